@@ -1,0 +1,25 @@
+"""Controllers: the interface, the registry, and the paper's two laws."""
+
+from .base import (
+    ENTRY_POINT_GROUP,
+    ControlContext,
+    Controller,
+    ControllerParams,
+    get_controller_class,
+    register_controller,
+    registered_controllers,
+)
+from .constant_gain import ConstantGainController
+from .ppc import PPCController
+
+__all__ = [
+    "ENTRY_POINT_GROUP",
+    "ControlContext",
+    "Controller",
+    "ControllerParams",
+    "ConstantGainController",
+    "PPCController",
+    "get_controller_class",
+    "register_controller",
+    "registered_controllers",
+]

@@ -1,0 +1,138 @@
+"""Desired task-space paths ``x_d(t)`` and their exact derivatives ``ẋ_d(t)``, by name.
+
+A trajectory is a frozen, validated parameter object with ``evaluate(t)``; ``t`` may be
+a scalar or an array ``(N,)`` [s], the results are ``(n,)`` or ``(N, n)`` [m], [m/s].
+Register a new one with ``@register_trajectory``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable, ClassVar, TypeVar
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from .errors import RegistryError
+
+__all__ = [
+    "Trajectory",
+    "PaperCircle",
+    "Circle",
+    "Point",
+    "register_trajectory",
+    "registered_trajectories",
+    "get_trajectory_class",
+]
+
+
+class Trajectory(BaseModel):
+    """Base of every trajectory: its fields are the YAML parameters."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    name: ClassVar[str]
+
+    @property
+    def dim(self) -> int:
+        """Number of task coordinates."""
+        raise NotImplementedError
+
+    def evaluate(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(x_d(t), ẋ_d(t))``."""
+        raise NotImplementedError
+
+
+T = TypeVar("T", bound=type[Trajectory])
+_REGISTRY: dict[str, type[Trajectory]] = {}
+
+
+def register_trajectory(cls: T) -> T:
+    _REGISTRY[cls.name] = cls
+    return cls
+
+
+def registered_trajectories() -> list[str]:
+    return sorted(_REGISTRY)
+
+
+def get_trajectory_class(name: str) -> type[Trajectory]:
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise RegistryError(
+            f"unknown trajectory {name!r}; registered: {', '.join(registered_trajectories())}"
+        ) from None
+
+
+Vec2 = tuple[float, float]
+
+
+@register_trajectory
+class PaperCircle(Trajectory):
+    """Paper eq. 27: a circle whose radius grows from 0 to ``radius``:
+
+    ``x_d(t) = center + radius (1 − e^(−rate t)) (cos ωt, sin ωt)``, ω = ``omega`` [rad/s].
+    """
+
+    name: ClassVar[str] = "paper_circle"
+    center: Vec2 = (0.45, 0.45)
+    radius: float = Field(0.1, gt=0)
+    rate: float = Field(1.0, gt=0, description="growth rate of the radius [1/s]")
+    omega: float = Field(math.pi, description="angular rate [rad/s]")
+
+    @property
+    def dim(self) -> int:
+        return 2
+
+    def evaluate(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        t = np.asarray(t, dtype=float)
+        c = np.asarray(self.center)
+        decay = np.exp(-self.rate * t)
+        rho = self.radius * (1.0 - decay)  # radius(t)
+        rho_dot = self.radius * self.rate * decay
+        cs, sn = np.cos(self.omega * t), np.sin(self.omega * t)
+        x = c + np.stack([rho * cs, rho * sn], axis=-1)
+        xdot = np.stack(
+            [rho_dot * cs - rho * self.omega * sn, rho_dot * sn + rho * self.omega * cs], axis=-1
+        )
+        return x, xdot
+
+
+@register_trajectory
+class Circle(Trajectory):
+    """A circle of constant radius: ``center + radius (cos(ωt + phase), sin(ωt + phase))``."""
+
+    name: ClassVar[str] = "circle"
+    center: Vec2 = (0.45, 0.45)
+    radius: float = Field(0.1, gt=0)
+    omega: float = Field(math.pi)
+    phase: float = 0.0
+
+    @property
+    def dim(self) -> int:
+        return 2
+
+    def evaluate(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        t = np.asarray(t, dtype=float)
+        a = self.omega * t + self.phase
+        c = np.asarray(self.center)
+        x = c + self.radius * np.stack([np.cos(a), np.sin(a)], axis=-1)
+        xdot = self.radius * self.omega * np.stack([-np.sin(a), np.cos(a)], axis=-1)
+        return x, xdot
+
+
+@register_trajectory
+class Point(Trajectory):
+    """Regulation to a fixed point: ``x_d = position``, ``ẋ_d = 0``."""
+
+    name: ClassVar[str] = "point"
+    position: tuple[float, ...] = Field(..., min_length=1)
+
+    @property
+    def dim(self) -> int:
+        return len(self.position)
+
+    def evaluate(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        t = np.asarray(t, dtype=float)
+        x = np.broadcast_to(np.asarray(self.position), t.shape + (self.dim,)).copy()
+        return x, np.zeros_like(x)
