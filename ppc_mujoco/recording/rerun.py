@@ -59,23 +59,25 @@ def error_path(i: int) -> str:
 
 def blueprint(n_task: int) -> rrb.Blueprint:
     """The saved layout: arm and x-y path on the left, the paper's plots to the right."""
-    top = rrb.EyeControls3D(position=(0.45, 0.45, 1.6), look_target=(0.45, 0.45, 0.0), eye_up=(0.0, 1.0, 0.0))
+    top = rrb.EyeControls3D(position=(0.45, 0.45, 0.45), look_target=(0.45, 0.45, 0.0), eye_up=(0.0, 1.0, 0.0))
     arm = rrb.Spatial3DView(
         origin=WORLD, name="Arm, desired and travelled paths (3D)",
-        eye_controls=rrb.EyeControls3D(position=(0.2, -0.9, 0.9), look_target=(0.3, 0.3, 0.0), eye_up=(0.0, 0.0, 1.0)),
+        eye_controls=rrb.EyeControls3D(position=(0.3, -0.55, 0.75), look_target=(0.35, 0.3, 0.0), eye_up=(0.0, 0.0, 1.0)),
     )
     xy = rrb.Spatial3DView(
-        origin=WORLD, name="Fig. 3: x-y path, desired vs travelled (top view)",
+        origin=WORLD, name="Fig. 3: x-y path, desired (red) vs travelled (blue), top view",
         contents=[DESIRED_PATH, TRAVELLED_PATH, END_EFFECTOR, TARGET], eye_controls=top,
     )
     errors = [
-        rrb.TimeSeriesView(origin=error_path(i), name=f"Figs. 1-2: e{i + 1} [m] with ±Δ{i + 1}")
+        rrb.TimeSeriesView(origin=error_path(i), name=f"Figs. 1-2: e{i + 1} [m] (blue) within ±Δ{i + 1} (red)",
+                           plot_legend=rrb.PlotLegend(visible=False))
         for i in range(n_task)
     ]
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(arm, xy, row_shares=[3, 2]),
-            rrb.Vertical(*errors, rrb.TimeSeriesView(origin=PHI_HAT.rsplit("/", 1)[0], name="Fig. 4: φ̂ [m] vs true lengths")),
+            rrb.Vertical(*errors, rrb.TimeSeriesView(origin=PHI_HAT.rsplit("/", 1)[0], name="Fig. 4: φ̂ [m] vs true lengths (grey)",
+                                                   plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.RightBottom))),
             rrb.Vertical(
                 rrb.TimeSeriesView(origin=COMMAND, name="Fig. 5: u [rad/s]"),
                 rrb.TimeSeriesView(origin=KAPPA, name="κ [1/s]"),
@@ -145,7 +147,7 @@ class RerunSink:
                 half = float(size[1])
                 start = pos + _quat_rotate(quat, [0.0, 0.0, -half])
                 arch = rr.Capsules3D(lengths=[2 * half], radii=[float(size[0])], translations=[start],
-                                     quaternions=[_xyzw(quat)], colors=[color])
+                                     quaternions=[_xyzw(quat)], colors=[color], fill_mode="solid")
             elif gtype == int(mujoco.mjtGeom.mjGEOM_CYLINDER):
                 arch = rr.Cylinders3D(lengths=[2 * float(size[1])], radii=[float(size[0])], centers=[pos],
                                       quaternions=[_xyzw(quat)], colors=[color], fill_mode="solid")
@@ -179,7 +181,7 @@ class RerunSink:
         rec.log(LYAPUNOV, rr.SeriesLines(colors=[GREEN], names=["V"]), static=True)
         # The desired path is known before the run.
         xyz = self._full_position(self.ctx.x_d)
-        rec.log(DESIRED_PATH, rr.LineStrips3D([xyz], colors=[RED], radii=[0.002], labels=["desired x_d"]), static=True)
+        rec.log(DESIRED_PATH, rr.LineStrips3D([xyz], colors=[RED], radii=[0.0015]), static=True)
 
     def _full_position(self, x_task: np.ndarray) -> np.ndarray:
         """Task coordinates ``(N, m)`` to 3D points at the site's other coordinates at q0."""
@@ -231,7 +233,7 @@ class RerunSink:
     def end(self, result: RunResult) -> None:
         if self._xyz_tail:
             xyz = np.concatenate(self._xyz_tail)
-            self.rec.log(TRAVELLED_PATH, rr.LineStrips3D([xyz], colors=[BLUE], radii=[0.002], labels=["travelled x"]), static=True)
+            self.rec.log(TRAVELLED_PATH, rr.LineStrips3D([xyz], colors=[BLUE], radii=[0.0015]), static=True)
         self.rec.flush()
         self.rec.disconnect()
         os.replace(self.tmp, self.path)

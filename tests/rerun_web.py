@@ -1,0 +1,105 @@
+"""Open an .rrd in the real Rerun web viewer in headless Chromium and take a screenshot.
+
+Used by the real-viewer test and to make the README picture:
+
+    python -m tests.rerun_web recordings/paper.rrd docs/rerun_paper.png
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_ARGS = [
+    "--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+    "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+]
+
+
+@dataclass
+class ViewerShot:
+    png: Path
+    console_errors: list[str] = field(default_factory=list)
+    page_text: str = ""
+    canvas_nonblank: bool = False
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def viewer_available() -> str | None:
+    """None if the viewer can be driven here, else the reason it cannot."""
+    if not Path(CHROMIUM).exists():
+        return f"{CHROMIUM} not installed"
+    if shutil.which("rerun") is None:
+        return "rerun CLI not on PATH"
+    try:
+        import playwright.sync_api  # noqa: F401
+    except ImportError:
+        return "playwright not installed"
+    return None
+
+
+def screenshot(rrd: Path, png: Path, *, width: int = 1600, height: int = 900, settle: float = 25.0) -> ViewerShot:
+    from playwright.sync_api import sync_playwright
+
+    port, grpc_port = _free_port(), _free_port()
+    proc = subprocess.Popen(
+        ["rerun", "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(port), "--port", str(grpc_port), str(rrd)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )
+    shot = ViewerShot(png=png)
+    try:
+        # wait for the HTTP server
+        deadline = time.time() + 30
+        while time.time() < deadline:
+            try:
+                socket.create_connection(("127.0.0.1", port), timeout=0.5).close()
+                break
+            except OSError:
+                time.sleep(0.2)
+        url = f"http://127.0.0.1:{port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc_port}%2Fproxy&renderer=webgl"
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
+            page = browser.new_page(viewport={"width": width, "height": height})
+            page.on("console", lambda m: shot.console_errors.append(m.text) if m.type == "error" else None)
+            page.on("pageerror", lambda e: shot.console_errors.append(str(e)))
+            page.goto(url, wait_until="load", timeout=60_000)
+            page.wait_for_selector("canvas", timeout=60_000)
+            time.sleep(settle)
+            png.parent.mkdir(parents=True, exist_ok=True)
+            page.screenshot(path=str(png))
+            shot.page_text = page.evaluate("document.body.innerText") or ""
+            browser.close()
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+    try:
+        import numpy as np
+        from matplotlib.image import imread  # optional
+
+        img = imread(png)
+        shot.canvas_nonblank = float(np.std(img[..., :3])) > 0.02
+    except Exception:
+        shot.canvas_nonblank = png.stat().st_size > 50_000
+    return shot
+
+
+if __name__ == "__main__":
+    result = screenshot(Path(sys.argv[1]), Path(sys.argv[2]))
+    print("console errors:", result.console_errors)
+    print("nonblank:", result.canvas_nonblank)

@@ -1,0 +1,99 @@
+"""The MCAP data contract, read back with the standard decoder (mcap-ros2-support)."""
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2._dynamic import serialize_dynamic
+from mcap_ros2.decoder import DecoderFactory
+
+from ppc_mujoco.engines import STEP_FIELDS, simulate
+from ppc_mujoco.recording.mcap import (
+    EVENT_TOPIC,
+    METADATA_NAME,
+    STEP_SCHEMA,
+    STEP_SCHEMA_NAME,
+    STEP_TOPIC,
+    McapSink,
+    decode_steps,
+    encode_steps,
+)
+from ppc_mujoco.scenario import load_scenario
+
+
+def random_columns(n_rows, n=2, m=2, p=2, seed=0):
+    rng = np.random.default_rng(seed)
+    widths = dict(q=n, qdot=n, x=m, x_d=m, xdot_d=m, e=m, delta=m, kappa=m, u=n, phi_hat=p)
+    cols = {f: rng.normal(size=(n_rows, w)) for f, w in widths.items()}
+    cols["t"] = rng.uniform(size=n_rows)
+    cols["lyapunov"] = rng.uniform(size=n_rows)
+    return cols
+
+
+@pytest.mark.parametrize("sizes", [(2, 2, 2), (3, 3, 5), (1, 1, 0), (7, 3, 4)])
+def test_bulk_encoder_matches_reference_encoder_byte_for_byte(sizes):
+    n, m, p = sizes
+    cols = random_columns(5, n, m, p)
+    encode = serialize_dynamic(STEP_SCHEMA_NAME, STEP_SCHEMA)[STEP_SCHEMA_NAME]
+    bulk = encode_steps(cols)
+    for i in range(5):
+        ref = encode({f: (float(cols[f][i]) if cols[f].ndim == 1 else cols[f][i].tolist()) for f in STEP_FIELDS})
+        assert bulk[i].tobytes() == ref
+    back = decode_steps([row.tobytes() for row in bulk])
+    for f in STEP_FIELDS:
+        np.testing.assert_array_equal(back[f], cols[f])
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    out = tmp_path_factory.mktemp("rec")
+    from .conftest import SCENARIOS
+
+    scenario = load_scenario(SCENARIOS / "paper_constant_gain.yaml")
+    import dataclasses
+
+    scenario = dataclasses.replace(scenario, duration=3.0)
+    result = simulate(scenario, sinks=[McapSink(out / "a.mcap")])
+    again = simulate(scenario, sinks=[McapSink(out / "b.mcap")])
+    return result, out / "a.mcap", out / "b.mcap", again
+
+
+def test_generic_reader_gets_every_step_and_field(recorded):
+    result, path, _, _ = recorded
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        msgs = list(reader.iter_decoded_messages(topics=[STEP_TOPIC]))
+    log = result.log
+    assert len(msgs) == log.count == 3000
+    for i in (0, 1, 1234, 2999):
+        schema, channel, message, decoded = msgs[i]
+        assert schema.encoding == "ros2msg" and channel.message_encoding == "cdr"
+        assert message.log_time == round(log.t[i] * 1e9)
+        for f in STEP_FIELDS:
+            np.testing.assert_array_equal(np.asarray(getattr(decoded, f)), getattr(log, f)[i])
+    times = [m[2].log_time for m in msgs]
+    assert times == sorted(times) and len(set(times)) == len(times)
+
+
+def test_events_metadata_and_attachments(recorded):
+    result, path, _, _ = recorded
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        events = [d for _, _, _, d in reader.iter_decoded_messages(topics=[EVENT_TOPIC])]
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+        attachments = {a.name: a for a in reader.iter_attachments()}
+    assert [e.kind for e in events] == [e.kind for e in result.events]
+    assert events[0].kind == "bound_crossed" and events[0].t == pytest.approx(result.events[0].t)
+    info = meta[METADATA_NAME]
+    import mujoco
+
+    assert info["mujoco_version"] == mujoco.__version__
+    assert info["engine"] == "mujoco" and info["scenario_name"] == "paper_constant_gain"
+    assert info["scenario_attachment"] in attachments and info["model_attachment"] in attachments
+    assert attachments[info["model_attachment"]].data.startswith(b"<!--") or b"<mujoco" in attachments[info["model_attachment"]].data
+    assert b"constant_gain" in attachments[info["scenario_attachment"]].data
+    assert meta["ppc_mujoco.result"]["status"] == "completed"
+
+
+def test_same_scenario_twice_gives_identical_recordings(recorded):
+    _, a, b, _ = recorded
+    assert a.read_bytes() == b.read_bytes()

@@ -1,0 +1,84 @@
+"""Loading scenario files: frozen objects, unknown keys and bad values named."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from ppc_mujoco.engines import prepare
+from ppc_mujoco.errors import ScenarioError
+from ppc_mujoco.scenario import load_scenario, loads_scenario
+
+from .conftest import ROOT, SCENARIOS, short_scenario_text
+
+
+def load_text(text, tmp_path, name="s.yaml"):
+    text = text.replace("model: ../models/two_link.xml", f"model: {ROOT / 'models' / 'two_link.xml'}")
+    path = tmp_path / name
+    path.write_text(text)
+    return load_scenario(path)
+
+
+def test_paper_scenario_values():
+    s = load_scenario(SCENARIOS / "paper.yaml")
+    assert s.name == "paper" and s.engine == "mujoco" and s.n_steps == 20000 and s.substeps == 1
+    np.testing.assert_array_equal(s.q0, [0.135, 1.82])
+    np.testing.assert_array_equal(s.delta, [0.02, 0.01])
+    assert s.controller_params.k == [1.0, 1.0] and s.controller_params.Gamma == [30.0, 30.0]
+    assert s.model_path == (ROOT / "models" / "two_link.xml").resolve()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        s.duration = 3.0
+
+
+@pytest.mark.parametrize(
+    "old, new, key, words",
+    [
+        ("duration: 2.0", "durration: 2.0", "durration", "did you mean 'duration'"),
+        ("  k: [1.0, 1.0]", "  k: [1.0, -1.0]", "controller", "positive"),
+        ("  Delta: [0.02, 0.01]", "  Delta: [0.02, 0.0]", "bounds", "Delta[1] must be positive"),
+        ("control_period: 0.001", "control_period: 0.0015", "(top level)", "whole multiple"),
+        ("  name: ppc ", "  name: pcc ", "controller.name", "registered: constant_gain, ppc"),
+        ("  name: paper_circle", "  name: spiral", "trajectory.name", "paper_circle"),
+        ("  Gamma: [30.0, 30.0]", "  Gamma: [30.0]", "controller", "Gamma needs 2 values"),
+        ("q0: [0.135, 1.82]", "q0: [0.135, abc]", "q0[1]", "valid number"),
+        ("engine: mujoco", "engine: bullet", "engine", "'mujoco' or 'kinematic'"),
+    ],
+)
+def test_bad_values_name_the_key(tmp_path, old, new, key, words):
+    text = short_scenario_text(2.0, **{old: new})
+    with pytest.raises(ScenarioError) as info:
+        load_text(text, tmp_path)
+    msg = str(info.value)
+    assert str(tmp_path / "s.yaml") in msg
+    assert f": {key}: " in msg, msg
+    assert words in msg, msg
+
+
+def test_yaml_syntax_error_gives_line(tmp_path):
+    with pytest.raises(ScenarioError, match=r"YAML syntax error: line 4, column 1: expected .,. or .]."):
+        load_text("name: x\nmodel: a\njoints: [a, b\n", tmp_path)
+
+
+def test_start_outside_the_bound_is_refused(tmp_path):
+    text = short_scenario_text(2.0, **{"  Delta: [0.02, 0.01]": "  Delta: [0.02, 0.001]"})
+    s = load_text(text, tmp_path)
+    with pytest.raises(ScenarioError, match=r"q0: \|e_2\(0\)\| = 0.00159.* Delta\[1\] = 0.001 m \(by 0.000593 m\)"):
+        prepare(s)
+
+
+def test_missing_site_lists_the_sites(tmp_path):
+    s = load_text(short_scenario_text(2.0, **{"site: end_effector": "site: tip"}), tmp_path)
+    with pytest.raises(ScenarioError, match=r"site: no site 'tip'.*sites: end_effector"):
+        prepare(s)
+
+
+def test_missing_model_file(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text(short_scenario_text(2.0))  # ../models relative to tmp: absent
+    with pytest.raises(ScenarioError, match=r"model: model file not found"):
+        prepare(load_scenario(path))
+
+
+def test_loads_scenario_from_text():
+    s = loads_scenario(short_scenario_text(1.0), path=SCENARIOS / "inline.yaml")
+    assert s.name == "paper" and s.n_steps == 1000
