@@ -15,14 +15,14 @@ still leaves every step recorded.
 from __future__ import annotations
 
 import time as _time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Iterable, Optional, Protocol
 
 import mujoco
 import numpy as np
 
 from .controllers import Controller, get_controller_class
-from .errors import ControllerFault, ScenarioError
+from .errors import ControllerFault, ModelError, ScenarioError
 from .kinematics import get_kinematics
 from .model import Arm, load_arm
 from .scenario import Scenario
@@ -95,6 +95,9 @@ class RunContext:
     t: np.ndarray  # (N,) control instants [s]
     x_d: np.ndarray  # (N, m)
     xdot_d: np.ndarray  # (N, m)
+    upper: Optional[np.ndarray] = None  # (N, m) bound above e [m]: e < upper
+    lower: Optional[np.ndarray] = None  # (N, m) bound below e [m] (magnitude): -lower < e
+    unidentifiable: tuple[str, ...] = ()  # offsets the kinematics cannot estimate (mjcf)
 
 
 @dataclass
@@ -136,17 +139,31 @@ def prepare(scenario: Scenario) -> RunContext:
     arm = load_arm(scenario)
     src = str(scenario.source_path) if scenario.source_path else None
     cls = get_controller_class(scenario.controller_name)
-    controller = cls(scenario.controller_params, scenario.control_context())
     kin_name = getattr(scenario.controller_params, "kinematics", None)
+    context = replace(scenario.control_context(), joint_range=arm.joint_range())
+    unidentifiable: tuple[str, ...] = ()
     if kin_name is not None:
-        kin = get_kinematics(kin_name)
+        try:
+            kin = get_kinematics(kin_name, arm)
+        except ModelError as exc:
+            raise ScenarioError(f"{arm.path.name}: {exc}", path=src, key="controller.kinematics") from None
         phi_true = arm.true_parameters(kin)
         names = kin.param_names
+        if kin.needs_model:
+            context = replace(context, kinematics=kin)
+            unidentifiable = tuple(getattr(kin, "unidentifiable", ()))
+            try:
+                cls.check_context(scenario.controller_params, context)
+            except ValueError as exc:
+                raise ScenarioError(f"{exc} (kinematics {kin_name} of {arm.path.name})", path=src, key="controller") from None
     else:
         phi_true, names = np.zeros(0), ()
+    controller = cls(scenario.controller_params, context)
     n = scenario.n_steps
     t = np.arange(n) * scenario.control_period
     x_d, xdot_d = scenario.trajectory.evaluate(t)
+    bounds = scenario.performance
+    upper, lower = bounds.upper_at(t), bounds.lower_at(t)
 
     data = mujoco.MjData(arm.model)
     data.qpos[arm.qpos_adr] = scenario.q0
@@ -165,7 +182,7 @@ def prepare(scenario: Scenario) -> RunContext:
         controller.initial_check(scenario.q0, x0, x_d[0])
     except ValueError as exc:
         raise ScenarioError(str(exc), path=src, key="q0") from None
-    return RunContext(scenario, arm, controller, phi_true, names, t, x_d, xdot_d)
+    return RunContext(scenario, arm, controller, phi_true, names, t, x_d, xdot_d, upper, lower, unidentifiable)
 
 
 def simulate(scenario: Scenario, *, sinks: Iterable[Sink] = (), progress=None) -> RunResult:
@@ -188,7 +205,7 @@ def simulate(scenario: Scenario, *, sinks: Iterable[Sink] = (), progress=None) -
     n, m = len(scenario.joints), len(scenario.task_axes)
     log = StepLog(n_steps, n, m, len(ctx.phi_true) if len(ctx.phi_true) else len(controller.signals()["phi_hat"]))
     events: list[Event] = []
-    delta = scenario.delta
+    upper, lower = ctx.upper, ctx.lower
     phi_true = ctx.phi_true
     qadr, dadr, act = arm.qpos_adr, arm.dof_adr, arm.actuator_ids
     site, axes = arm.site_id, arm.task_axes
@@ -247,6 +264,7 @@ def simulate(scenario: Scenario, *, sinks: Iterable[Sink] = (), progress=None) -
             log.x_d[k] = x_d
             log.xdot_d[k] = xdot_d
             log.e[k] = e
+            delta = upper[k]
             log.delta[k] = delta
             log.kappa[k] = sig["kappa"]
             log.u[k] = u
@@ -254,12 +272,13 @@ def simulate(scenario: Scenario, *, sinks: Iterable[Sink] = (), progress=None) -
             log.lyapunov[k] = controller.lyapunov(e, phi_true)
             log.count = k + 1
 
-            now_out = np.abs(e) >= delta
+            now_out = (e >= delta) | (e <= -lower[k])
             if np.any(now_out != outside):
+                bound = np.where(e >= 0, delta, lower[k])
                 for i in np.flatnonzero(now_out & ~outside):
-                    emit(Event(t, "bound_crossed", f"|e_{i + 1}| = {abs(e[i]):.5g} m >= Delta_{i + 1} = {delta[i]:g} m at t = {t:.4f} s"))
+                    emit(Event(t, "bound_crossed", f"|e_{i + 1}| = {abs(e[i]):.5g} m >= Delta_{i + 1} = {bound[i]:g} m at t = {t:.4f} s"))
                 for i in np.flatnonzero(~now_out & outside):
-                    emit(Event(t, "bound_reentered", f"|e_{i + 1}| = {abs(e[i]):.5g} m back inside Delta_{i + 1} = {delta[i]:g} m at t = {t:.4f} s"))
+                    emit(Event(t, "bound_reentered", f"|e_{i + 1}| = {abs(e[i]):.5g} m back inside Delta_{i + 1} = {bound[i]:g} m at t = {t:.4f} s"))
                 outside = now_out
                 if now_out.any() and scenario.on_violation == "stop":
                     status, message = "stopped", f"bound crossed at t = {t:.4f} s (on_violation: stop)"

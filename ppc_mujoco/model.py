@@ -26,6 +26,7 @@ class Arm:
       actuator_ids: ``(n,)`` velocity actuators, in joint order.
       task_axes: indices of the site coordinates that form ``x``.
       xml: the MJCF text, for the recording's attachment.
+      joint_ids: ``(n,)`` ids of the controlled joints.
     """
 
     model: mujoco.MjModel
@@ -37,6 +38,15 @@ class Arm:
     actuator_ids: np.ndarray
     task_axes: np.ndarray
     xml: str
+    joint_ids: np.ndarray = None
+
+    def joint_range(self) -> np.ndarray:
+        """``(n, 2)`` MJCF ``range`` of each controlled joint [rad or m]; ``(-inf, inf)``
+        for a joint without limits."""
+        out = np.tile([-np.inf, np.inf], (len(self.joint_ids), 1))
+        limited = self.model.jnt_limited[self.joint_ids].astype(bool)
+        out[limited] = self.model.jnt_range[self.joint_ids][limited]
+        return out
 
     def site_position(self, data: mujoco.MjData) -> np.ndarray:
         """``(n_task,)`` measured end-effector position [m] from ``data.site_xpos``."""
@@ -48,7 +58,12 @@ class Arm:
 
     def true_parameters(self, kin: KinematicModel) -> np.ndarray:
         """The true φ read off the model at ``q = 0``: for a planar chain, the distance
-        from each joint's anchor to the next anchor (the last to the site), in the task plane."""
+        from each joint's anchor to the next anchor (the last to the site), in the task plane;
+        for ``mjcf`` kinematics, the offset lengths ``ppc_mujoco.chain`` estimates."""
+        if kin.needs_model:
+            from .chain import extract_chain
+
+            return extract_chain(self.model, self.site_id, self.joint_ids, self.task_axes).phi
         data = mujoco.MjData(self.model)
         mujoco.mj_kinematics(self.model, data)
         jnt_ids = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in self.joint_names]
@@ -141,4 +156,5 @@ def load_arm(scenario) -> Arm:
         actuator_ids=np.array(act_ids),
         task_axes=np.array(scenario.task_axes),
         xml=xml,
+        joint_ids=np.array(jnt_ids, dtype=int),
     )

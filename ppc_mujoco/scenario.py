@@ -20,6 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from .controllers import ControlContext, ControllerParams, get_controller_class, registered_controllers
 from .errors import RegistryError, ScenarioError
+from .funnel import PerformanceBounds
 from .trajectories import Trajectory, get_trajectory_class, registered_trajectories
 
 __all__ = ["Scenario", "load_scenario", "parse_scenario", "ScenarioFile"]
@@ -40,14 +41,53 @@ class NamedBlock(BaseModel):
 
 
 class BoundsFile(_Strict):
-    Delta: list[float] = Field(..., min_length=1, description="performance bounds Δ_i [m]: |e_i| < Δ_i")
+    """Either ``Delta`` (constant) or the performance function ``rho0, rho_inf, l``
+    (``ρ(t) = (ρ0 − ρ∞) e^(−l t) + ρ∞``); ``lower`` makes them asymmetric:
+    ``−lower_i ρ_i < e_i < ρ_i``."""
+
+    Delta: Optional[list[float]] = Field(None, min_length=1, description="performance bounds Δ_i [m]: |e_i| < Δ_i")
+    rho0: Optional[list[float]] = Field(None, min_length=1, description="bound at t = 0 [m]")
+    rho_inf: Optional[list[float]] = Field(None, min_length=1, description="bound as t -> infinity [m]")
+    l: Optional[list[float]] = Field(None, min_length=1, description="decay rate of the bound [1/s]")
+    lower: Optional[list[float]] = Field(None, min_length=1, description="lower bound factor δ_i: -δ_i ρ_i < e_i (default 1)")
 
     @model_validator(mode="after")
     def _positive(self):
-        for i, d in enumerate(self.Delta):
-            if not d > 0:
-                raise ValueError(f"Delta[{i}] must be positive, got {d}")
+        funnel = [k for k in ("rho0", "rho_inf", "l") if getattr(self, k) is not None]
+        if self.Delta is not None and funnel:
+            raise ValueError(f"give either Delta or rho0/rho_inf/l, not both (got Delta and {', '.join(funnel)})")
+        if self.Delta is None and len(funnel) != 3:
+            missing = [k for k in ("rho0", "rho_inf", "l") if getattr(self, k) is None]
+            raise ValueError("needs Delta, or all of rho0, rho_inf and l" + (f" (missing {', '.join(missing)})" if funnel else ""))
+        keys = ["Delta"] if self.Delta is not None else ["rho0", "rho_inf"]
+        for key in keys + ["lower"] * (self.lower is not None):
+            for i, d in enumerate(getattr(self, key)):
+                if not d > 0:
+                    raise ValueError(f"{key}[{i}] must be positive, got {d}")
+        if self.l is not None:
+            for i, d in enumerate(self.l):
+                if not d >= 0:
+                    raise ValueError(f"l[{i}] must be >= 0, got {d}")
+        sizes = {k: len(getattr(self, k)) for k in ("Delta", "rho0", "rho_inf", "l", "lower") if getattr(self, k) is not None}
+        if len(set(sizes.values())) > 1:
+            raise ValueError("bounds lists differ in length: " + ", ".join(f"{k} has {v}" for k, v in sizes.items()))
+        if self.rho0 is not None:
+            for i, (a, b) in enumerate(zip(self.rho0, self.rho_inf)):
+                if a < b:
+                    raise ValueError(f"rho0[{i}] = {a} is below rho_inf[{i}] = {b}: the funnel must not widen")
         return self
+
+    @property
+    def size(self) -> int:
+        return len(self.Delta if self.Delta is not None else self.rho0)
+
+    def performance(self) -> PerformanceBounds:
+        if self.Delta is not None:
+            return PerformanceBounds.constant(self.Delta, self.lower)
+        lower = np.ones(len(self.rho0)) if self.lower is None else np.asarray(self.lower, dtype=float)
+        return PerformanceBounds(
+            np.asarray(self.rho0, dtype=float), np.asarray(self.rho_inf, dtype=float), np.asarray(self.l, dtype=float), lower
+        )
 
 
 class OutputFile(_Strict):
@@ -86,8 +126,9 @@ class ScenarioFile(_Strict):
             )
         if len(self.q0) != len(self.joints):
             raise ValueError(f"q0 has {len(self.q0)} values for {len(self.joints)} joints")
-        if len(self.bounds.Delta) != len(self.task_axes):
-            raise ValueError(f"bounds.Delta has {len(self.bounds.Delta)} values for {len(self.task_axes)} task axes")
+        if self.bounds.size != len(self.task_axes):
+            key = "Delta" if self.bounds.Delta is not None else "rho0"
+            raise ValueError(f"bounds.{key} has {self.bounds.size} values for {len(self.task_axes)} task axes")
         if self.actuators is not None and len(self.actuators) != len(self.joints):
             raise ValueError(f"actuators has {len(self.actuators)} names for {len(self.joints)} joints")
         return self
@@ -117,6 +158,13 @@ class Scenario:
     output: OutputFile
     source_path: Optional[Path] = None
     source_text: str = field(default="", repr=False)
+    #: the full performance bounds; None means ``|e_i| < delta_i``
+    bounds: Optional[PerformanceBounds] = None
+
+    @property
+    def performance(self) -> PerformanceBounds:
+        """The bounds the run is judged against (constant ``delta`` unless a funnel was given)."""
+        return self.bounds if self.bounds is not None else PerformanceBounds.constant(self.delta)
 
     @property
     def substeps(self) -> int:
@@ -135,7 +183,8 @@ class Scenario:
 
     def control_context(self) -> ControlContext:
         return ControlContext(
-            n_joints=len(self.joints), n_task=len(self.task_axes), delta=self.delta.copy(), period=self.control_period
+            n_joints=len(self.joints), n_task=len(self.task_axes), delta=self.delta.copy(), period=self.control_period,
+            bounds=self.bounds,
         )
 
     def with_engine(self, engine: str) -> "Scenario":
@@ -238,11 +287,12 @@ def parse_scenario(data: Any, *, path: str | Path = "<scenario>", text: str = ""
         trajectory=trajectory,
         controller_name=raw.controller.name,
         controller_params=params,
-        delta=np.asarray(raw.bounds.Delta, dtype=float),
+        delta=raw.bounds.performance().rho0.copy(),
         on_violation=raw.on_violation,
         output=raw.output,
         source_path=path,
         source_text=text,
+        bounds=raw.bounds.performance(),
     )
     try:
         ccls.check_context(params, scenario.control_context())

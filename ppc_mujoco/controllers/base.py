@@ -16,7 +16,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from importlib.metadata import entry_points
-from typing import ClassVar, TypeVar
+from typing import Any, ClassVar, Optional, TypeVar
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict
@@ -49,14 +49,31 @@ class ControlContext:
     Attributes:
       n_joints: number of joints ``n`` it commands.
       n_task: number of task coordinates.
-      delta: ``(n_task,)`` performance bounds Δ [m] the run is judged against.
+      delta: ``(n_task,)`` performance bounds Δ [m] the run is judged against (for a
+        time-varying bound, its value at t = 0).
       period: control period T [s]; the command is held over it.
+      bounds: the full performance bounds (``ppc_mujoco.funnel.PerformanceBounds``);
+        None means ``|e_i| < delta_i``.
+      kinematics: the ``KinematicModel`` built from the scenario's model, for kinematics
+        that are read from it (``mjcf``); set by the engine, None at parse time.
+      joint_range: ``(n, 2)`` joint limits from the model [rad or m] (±inf when
+        unlimited); set by the engine, None at parse time.
     """
 
     n_joints: int
     n_task: int
     delta: np.ndarray
     period: float
+    bounds: Optional[Any] = None
+    kinematics: Optional[Any] = None
+    joint_range: Optional[np.ndarray] = None
+
+    @property
+    def performance(self):
+        """``bounds``, or the constant ``|e_i| < delta_i`` when none were given."""
+        from ..funnel import PerformanceBounds
+
+        return self.bounds if self.bounds is not None else PerformanceBounds.constant(self.delta)
 
 
 class Controller(ABC):

@@ -7,6 +7,7 @@ from typing import Optional
 import numpy as np
 from pydantic import Field, model_validator
 
+from ..funnel import active_bound, lyapunov_funnel
 from ..laws import barrier_gain, barrier_ratio, lyapunov_ppc
 from .adaptive import AdaptiveJacobianController, AdaptiveParams
 from .base import ControlContext, register_controller
@@ -29,7 +30,13 @@ class PPCParams(AdaptiveParams):
 
 @register_controller
 class PPCController(AdaptiveJacobianController):
-    """``u = Ĵ⁻¹(ẋ_d + κe)`` with ``κ_i = k_i (1 + tan²(π e_i² / (2Δ_i²)))`` (eq. 7)."""
+    """``u = Ĵ⁻¹(ẋ_d + κe)`` with ``κ_i = k_i (1 + tan²(π e_i² / (2Δ_i²)))`` (eq. 7).
+
+    With time-varying or asymmetric bounds (``ppc_mujoco.funnel``, derivation in
+    ``docs/funnel.md``) Δ_i becomes the active bound ``b_i(t)``, the command gains the
+    funnel's rate, ``u = Ĵ⁻¹(ẋ_d + (κ − ρ̇/ρ) e)``, and the adaptation is weighted by
+    ``(β/b)²``; for constant symmetric bounds this is exactly the paper's law.
+    """
 
     name = "ppc"
     Params = PPCParams
@@ -39,7 +46,10 @@ class PPCController(AdaptiveJacobianController):
         super().__init__(params, context)
         self.k = np.asarray(params.k, dtype=float)
         self.delta = np.asarray(context.delta, dtype=float)
+        self.bounds = context.performance
+        self.paper_bounds = not self.bounds.time_varying and self.bounds.symmetric
         self.kappa_max = params.kappa_max if params.kappa_max is not None else 1.0 / context.period
+        self._t = 0.0
 
     @classmethod
     def check_context(cls, params: PPCParams, context: ControlContext) -> None:
@@ -47,15 +57,24 @@ class PPCController(AdaptiveJacobianController):
         if len(params.k) != context.n_task:
             raise ValueError(f"k needs {context.n_task} values, got {len(params.k)}")
 
+    def _active(self, t: float, e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The active bound ``b(t)`` and its steady value ``β`` on the side of each ``e_i``."""
+        bd = self.bounds
+        b = active_bound(e, bd.upper_at(t), bd.lower_at(t))
+        beta = active_bound(e, bd.rho_inf, bd.lower * bd.rho_inf)
+        return b, beta
+
     def initial_check(self, q, x, x_d):
         e = x_d - x
-        r = barrier_ratio(e, self.delta)
+        b, _ = self._active(0.0, e)
+        r = barrier_ratio(e, b)
         bad = np.flatnonzero(r >= 1.0)
         if bad.size:
             i = int(bad[0])
+            side = "Delta" if self.paper_bounds else ("the upper bound" if e[i] >= 0 else "the lower bound")
             raise ValueError(
-                f"|e_{i + 1}(0)| = {abs(e[i]):.6g} m is not inside the bound Delta[{i}] = {self.delta[i]:g} m "
-                f"(by {abs(e[i]) - self.delta[i]:.3g} m): the barrier gain of eq. 7 is undefined; "
+                f"|e_{i + 1}(0)| = {abs(e[i]):.6g} m is not inside {side}[{i}] = {b[i]:g} m "
+                f"(by {abs(e[i]) - b[i]:.3g} m): the barrier gain of eq. 7 is undefined; "
                 "start closer to x_d(0) or widen the bound"
             )
         super().initial_check(q, x, x_d)
@@ -63,5 +82,17 @@ class PPCController(AdaptiveJacobianController):
     def gain(self, e):
         return np.minimum(barrier_gain(e, self.k, self.delta), self.kappa_max)
 
+    def gains(self, t, e):
+        self._t = t
+        if self.paper_bounds:
+            return super().gains(t, e)
+        b, beta = self._active(t, e)
+        kappa = np.minimum(barrier_gain(e, self.k, b), self.kappa_max)
+        return kappa, kappa - self.bounds.rate_at(t), (beta / b) ** 2 * kappa
+
     def lyapunov(self, e, phi):
-        return float(lyapunov_ppc(e, np.asarray(phi) - self._phi_used, self.k, self.delta, self.gamma))
+        phi_tilde = np.asarray(phi) - self._phi_used
+        if self.paper_bounds:
+            return float(lyapunov_ppc(e, phi_tilde, self.k, self.delta, self.gamma))
+        b, beta = self._active(self._t, e)
+        return float(lyapunov_funnel(e, phi_tilde, self.k, b, beta, self.gamma))
