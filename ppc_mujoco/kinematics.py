@@ -177,8 +177,20 @@ def rotation_about(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """Rodrigues: rotation by ``angle`` ``(...,)`` [rad] about the unit ``axis`` ``(..., 3)``;
     ``(..., 3, 3)``."""
     k = _skew(np.asarray(axis, dtype=float))
+    return _rodrigues(k, k @ k, angle)
+
+
+def _rodrigues(k: np.ndarray, k2: np.ndarray, angle) -> np.ndarray:
     angle = np.asarray(angle, dtype=float)[..., None, None]
-    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
+    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * k2
+
+
+_C1, _C2 = [1, 2, 0], [2, 0, 1]
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a × b`` over the last axis (broadcasting; faster than ``np.cross`` for small arrays)."""
+    return a[..., _C1] * b[..., _C2] - a[..., _C2] * b[..., _C1]
 
 
 @register_kinematics
@@ -227,6 +239,11 @@ class SerialChain(KinematicModel):
     task_axes: np.ndarray
     unidentifiable: tuple[str, ...] = ()
 
+    def __post_init__(self):
+        k = _skew(np.asarray(self.axes, dtype=float))
+        object.__setattr__(self, "_k", k)
+        object.__setattr__(self, "_k2", k @ k)
+
     @classmethod
     def from_arm(cls, arm: "Arm") -> "SerialChain":
         from .chain import extract_chain
@@ -237,8 +254,8 @@ class SerialChain(KinematicModel):
     def _frames(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``Rc (..., n+1, 3, 3)``, ``a (..., n, 3)`` world joint axes, ``θ (..., n)``."""
         theta = np.asarray(q, dtype=float) - self.q_ref
-        rot = rotation_about(self.axes, np.where(self.is_slide, 0.0, theta))  # (..., n, 3, 3)
-        rc = [np.broadcast_to(np.eye(3), theta.shape[:-1] + (3, 3))]
+        rot = _rodrigues(self._k, self._k2, np.where(self.is_slide, 0.0, theta))  # (..., n, 3, 3)
+        rc = [np.zeros(theta.shape[:-1] + (3, 3)) + np.eye(3)]
         for j in range(self.n_joints):
             rc.append(rc[-1] @ rot[..., j, :, :])
         rc = np.stack(rc, axis=-3)
@@ -253,7 +270,7 @@ class SerialChain(KinematicModel):
     def _turned(self, a: np.ndarray, v: np.ndarray, levels: np.ndarray) -> np.ndarray:
         """``[j < k_t] a_j × v_t``: ``(..., n, T, 3)``, the velocity of term t per unit ζ_j."""
         mask = np.arange(self.n_joints)[:, None] < levels[None, :]
-        return np.cross(a[..., :, None, :], v[..., None, :, :]) * mask[..., None]
+        return _cross(a[..., :, None, :], v[..., None, :, :]) * mask[..., None]
 
     def _slides(self, rc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Slide directions ``Rc_{i−1} ω_i`` ``(..., s, 3)`` and their joint indices ``(s,)``."""

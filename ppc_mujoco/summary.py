@@ -26,6 +26,7 @@ class Summary:
     phi_true: np.ndarray
     steps: int
     steps_per_second: float
+    max_ratio: np.ndarray = None  # (m,) max over steps of e_i / (its active bound)
 
 
 def summarize(result: RunResult) -> Summary:
@@ -35,9 +36,13 @@ def summarize(result: RunResult) -> Summary:
     if len(e) == 0:
         e = np.zeros((0, len(delta)))
     abs_e = np.abs(e)
+    ctx = result.context
+    upper = ctx.upper[: len(e)] if ctx.upper is not None else np.broadcast_to(delta, e.shape)
+    lower = ctx.lower[: len(e)] if ctx.lower is not None else upper
+    ratio = np.where(e >= 0, e / upper, -e / lower)
     first = []
     for i in range(len(delta)):
-        hits = np.flatnonzero(abs_e[:, i] >= delta[i])
+        hits = np.flatnonzero(ratio[:, i] >= 1.0)
         first.append(float(log.t[hits[0]]) if hits.size else None)
     phi = log.column("phi_hat")
     return Summary(
@@ -51,6 +56,7 @@ def summarize(result: RunResult) -> Summary:
         phi_true=result.context.phi_true,
         steps=log.count,
         steps_per_second=log.count / result.wall_time if result.wall_time > 0 else float("nan"),
+        max_ratio=ratio.max(axis=0) if len(e) else np.zeros(len(delta)),
     )
 
 
@@ -67,9 +73,12 @@ def format_summary(result: RunResult, outputs: list[str] = ()) -> str:
     for i in range(len(s.delta)):
         fc = "-" if s.first_crossing[i] is None else f"{s.first_crossing[i]:.3f} s"
         lines.append(
-            f"  e{i + 1:<4}{s.max_abs_e[i]:>12.5f}{s.delta[i]:>11.4g}{s.max_abs_e[i] / s.delta[i]:>11.3f}"
+            f"  e{i + 1:<4}{s.max_abs_e[i]:>12.5f}{s.delta[i]:>11.4g}{s.max_ratio[i]:>11.3f}"
             f"{'held' if s.held[i] else 'LEFT':>8}{fc:>16}{s.rms_e[i]:>12.2e}{s.final_e[i]:>13.2e}"
         )
+    bounds = sc.performance
+    if bounds.time_varying or not bounds.symmetric:
+        lines += ["", f"  bounds: {bounds.describe()}; Delta column = rho(0), max/Delta = max of e_i / its bound at that step"]
     names = result.context.param_names
     if len(s.phi_final) and len(names):
         lines += ["", f"  {'param':<7}{'phi_hat(0)':>11}{'final':>10}{'true':>10}{'error':>10}"]
@@ -78,6 +87,8 @@ def format_summary(result: RunResult, outputs: list[str] = ()) -> str:
             lines.append(
                 f"  {name:<7}{phi0[j]:>11.4f}{s.phi_final[j]:>10.4f}{s.phi_true[j]:>10.4f}{s.phi_final[j] - s.phi_true[j]:>+10.4f}"
             )
+    if result.context.unidentifiable:
+        lines += ["", "  not estimated:"] + [f"    {note}" for note in result.context.unidentifiable]
     if result.events:
         lines += ["", f"  events ({len(result.events)}):"]
         shown = result.events[:8]

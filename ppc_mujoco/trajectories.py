@@ -11,7 +11,7 @@ import math
 from typing import Callable, ClassVar, TypeVar
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from .errors import RegistryError
 
@@ -20,6 +20,7 @@ __all__ = [
     "PaperCircle",
     "Circle",
     "Point",
+    "Circle3D",
     "register_trajectory",
     "registered_trajectories",
     "get_trajectory_class",
@@ -136,3 +137,60 @@ class Point(Trajectory):
         t = np.asarray(t, dtype=float)
         x = np.broadcast_to(np.asarray(self.position), t.shape + (self.dim,)).copy()
         return x, np.zeros_like(x)
+
+
+Vec3 = tuple[float, float, float]
+
+
+@register_trajectory
+class Circle3D(Trajectory):
+    """Eq. 27 in any plane of space: a circle whose radius grows from 0 to ``radius``,
+
+    ``x_d(t) = center + radius (1 − e^(−rate t)) (cos ωt a + sin ωt b)``, with ``a`` the unit
+    part of ``start`` across ``normal`` and ``b = normal × a`` (the circle turns positively
+    about ``normal``). With ``normal = z`` and ``start = x`` it is ``paper_circle`` in 3D.
+    """
+
+    name: ClassVar[str] = "circle3d"
+    center: Vec3
+    normal: Vec3 = (0.0, 0.0, 1.0)
+    start: Vec3 = Field((1.0, 0.0, 0.0), description="direction of x_d at ωt = 0 (its part across normal)")
+    radius: float = Field(0.1, gt=0)
+    rate: float = Field(1.0, gt=0, description="growth rate of the radius [1/s]")
+    omega: float = Field(math.pi, description="angular rate [rad/s]")
+
+    @model_validator(mode="after")
+    def _plane(self):
+        n = np.asarray(self.normal, dtype=float)
+        if not np.linalg.norm(n) > 0:
+            raise ValueError("normal must be a non-zero vector")
+        n = n / np.linalg.norm(n)
+        a = np.asarray(self.start, dtype=float)
+        a = a - (a @ n) * n
+        if not np.linalg.norm(a) > 1e-9:
+            raise ValueError(f"start {list(self.start)} is parallel to normal {list(self.normal)}")
+        return self
+
+    def basis(self) -> tuple[np.ndarray, np.ndarray]:
+        """The in-plane unit vectors ``(a, b)`` ``(3,)``."""
+        n = np.asarray(self.normal, dtype=float)
+        n = n / np.linalg.norm(n)
+        a = np.asarray(self.start, dtype=float)
+        a = a - (a @ n) * n
+        a = a / np.linalg.norm(a)
+        return a, np.cross(n, a)
+
+    @property
+    def dim(self) -> int:
+        return 3
+
+    def evaluate(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        t = np.asarray(t, dtype=float)[..., None]
+        a, b = self.basis()
+        decay = np.exp(-self.rate * t)
+        rho = self.radius * (1.0 - decay)
+        rho_dot = self.radius * self.rate * decay
+        cs, sn = np.cos(self.omega * t), np.sin(self.omega * t)
+        x = np.asarray(self.center) + rho * (cs * a + sn * b)
+        xdot = rho_dot * (cs * a + sn * b) + rho * self.omega * (-sn * a + cs * b)
+        return x, xdot

@@ -166,7 +166,7 @@ def encode_event(ev: Event) -> bytes:
 
 def run_metadata(ctx: RunContext) -> dict[str, str]:
     s = ctx.scenario
-    return {
+    meta = {
         "contract_version": CONTRACT_VERSION,
         "package": "ppc-mujoco",
         "package_version": __version__,
@@ -184,6 +184,14 @@ def run_metadata(ctx: RunContext) -> dict[str, str]:
         "param_names": ",".join(ctx.param_names),
         "phi_true": ",".join(repr(float(v)) for v in ctx.phi_true),
     }
+    bounds = s.performance
+    if bounds.time_varying or not bounds.symmetric:
+        # delta in /ppc/step is the upper bound; the lower one is -delta_lower_factor * delta
+        meta["bounds"] = bounds.describe()
+        meta["delta_lower_factor"] = ",".join(repr(float(v)) for v in bounds.lower)
+    if ctx.unidentifiable:
+        meta["unidentifiable"] = " | ".join(ctx.unidentifiable)
+    return meta
 
 
 def scenario_attachment_name(ctx: RunContext) -> str:

@@ -165,10 +165,15 @@ class RerunSink:
         s = ctx.scenario
         span = np.array([0.0, ctx.t[-1] if len(ctx.t) else s.duration])
         idx = [rr.TimeColumn(TIMELINE, duration=time_ns(span).astype("timedelta64[ns]"))]
+        bounds = s.performance
+        # A constant bound is two points per line; a time-varying one is logged per step (write).
+        self._bounds_per_step = bounds.time_varying
         for i, d in enumerate(s.delta):
             rec.log(error_path(i), rr.SeriesLines(colors=[BLUE], names=[f"e{i + 1}"], widths=[1.5]), static=True)
             rec.log(f"{error_path(i)}/bounds", rr.SeriesLines(colors=[RED, RED], names=[f"+Δ{i + 1}", f"−Δ{i + 1}"], widths=[1.0, 1.0]), static=True)
-            rec.send_columns(f"{error_path(i)}/bounds", indexes=idx, columns=rr.Scalars.columns(scalars=np.array([[d, -d], [d, -d]])))
+            if not self._bounds_per_step:
+                low = d * bounds.lower[i]
+                rec.send_columns(f"{error_path(i)}/bounds", indexes=idx, columns=rr.Scalars.columns(scalars=np.array([[d, -low], [d, -low]])))
         p = len(ctx.phi_true)
         if p:
             names = ctx.param_names
@@ -219,6 +224,11 @@ class RerunSink:
         e = log.e[start:stop]
         for i in range(e.shape[1]):
             rec.send_columns(error_path(i), indexes=idx, columns=rr.Scalars.columns(scalars=e[:, i]))
+            if self._bounds_per_step:
+                upper = log.delta[start:stop, i]
+                lower = upper * self.ctx.scenario.performance.lower[i]
+                rec.send_columns(f"{error_path(i)}/bounds", indexes=idx,
+                                 columns=rr.Scalars.columns(scalars=np.stack([upper, -lower], axis=1)))
         if log.phi_hat.shape[1]:
             rec.send_columns(PHI_HAT, indexes=idx, columns=rr.Scalars.columns(scalars=log.phi_hat[start:stop]))
         rec.send_columns(COMMAND, indexes=idx, columns=rr.Scalars.columns(scalars=log.u[start:stop]))

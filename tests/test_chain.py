@@ -1,0 +1,185 @@
+"""Kinematics read from the MJCF (kinematics: mjcf): eq. 26 for the paper's arm, finite
+differences and MuJoCo's own forward kinematics for every shipped model, and the
+identifiability report."""
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from ppc_mujoco.chain import chain_joints, extract_chain
+from ppc_mujoco.errors import ModelError
+
+ROOT = Path(__file__).resolve().parent.parent
+MODELS = sorted((ROOT / "models").glob("*.xml"))
+AXES = {"x": 0, "y": 1, "z": 2}
+
+
+def chain_of(model, site="end_effector", task_axes=(0, 1, 2)):
+    sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
+    return extract_chain(model, sid, chain_joints(model, sid), task_axes), sid
+
+
+def planar(model) -> bool:
+    """All hinge axes along z: the task is the x-y plane (as the shipped scenarios use)."""
+    return bool(np.allclose(np.abs(model.jnt_axis[:, 2]), 1.0))
+
+
+def numeric_jacobian(kin, q, phi, h=1e-6):
+    cols = []
+    for j in range(q.shape[-1]):
+        dq = np.zeros_like(q)
+        dq[..., j] = h
+        cols.append((kin.forward(q + dq, phi) - kin.forward(q - dq, phi)) / (2 * h))
+    return np.stack(cols, axis=-1)
+
+
+def test_two_link_reduces_to_eq_26():
+    model = mujoco.MjModel.from_xml_path(str(ROOT / "models" / "two_link.xml"))
+    ex, _ = chain_of(model, task_axes=(0, 1))
+    kin = ex.kinematics
+    assert kin.param_names == ("L1", "L2")
+    np.testing.assert_allclose(ex.phi, [0.6, 0.4], atol=1e-15)
+    assert ex.unidentifiable == ()
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        q = rng.uniform(-np.pi, np.pi, 2)
+        u = rng.normal(size=2)
+        s1, c1, s12, c12 = np.sin(q[0]), np.cos(q[0]), np.sin(q.sum()), np.cos(q.sum())
+        eq26 = [[-s1 * u[0], -s12 * (u[0] + u[1])], [c1 * u[0], c12 * (u[0] + u[1])]]
+        np.testing.assert_allclose(kin.regressor(q, u), eq26, rtol=0, atol=1e-15)
+        l1, l2 = rng.uniform(0.1, 1.0, 2)
+        eq24 = [[-l1 * s1 - l2 * s12, -l2 * s12], [l1 * c1 + l2 * c12, l2 * c12]]
+        np.testing.assert_allclose(kin.jacobian(q, [l1, l2]), eq24, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("path", MODELS, ids=lambda p: p.name)
+def test_every_shipped_model_against_finite_differences_and_mujoco(path):
+    model = mujoco.MjModel.from_xml_path(str(path))
+    ex, sid = chain_of(model, task_axes=(0, 1) if planar(model) else (0, 1, 2))
+    kin = ex.kinematics
+    rng = np.random.default_rng(1)
+    q = rng.uniform(-np.pi, np.pi, (16, kin.n_joints))
+    phi = ex.phi * rng.uniform(0.5, 1.5, (16, kin.n_params))
+    # J = ∂f/∂q for any φ
+    np.testing.assert_allclose(kin.jacobian(q, phi), numeric_jacobian(kin, q, phi), atol=1e-8)
+    # eq. 3: J(q; φ) ζ = W(q, ζ) φ (hinge chains)
+    zeta = rng.normal(size=q.shape)
+    lhs = np.einsum("bij,bj->bi", kin.jacobian(q, phi), zeta)
+    np.testing.assert_allclose(lhs, np.einsum("bip,bp->bi", kin.regressor(q, zeta), phi), atol=1e-12)
+    # with the model's φ, f is MuJoCo's own site position
+    data = mujoco.MjData(model)
+    for qi in q[:5]:
+        data.qpos[:] = qi
+        mujoco.mj_kinematics(model, data)
+        np.testing.assert_allclose(kin.forward(qi, ex.phi), data.site_xpos[sid, kin.task_axes], atol=1e-12)
+
+
+def test_three_dof_reports_the_shoulder_height_as_unidentifiable():
+    model = mujoco.MjModel.from_xml_path(str(ROOT / "models" / "three_dof_arm.xml"))
+    ex, _ = chain_of(model)
+    assert ex.kinematics.param_names == ("L2", "L3")
+    np.testing.assert_allclose(ex.phi, [0.5, 0.4])
+    assert ex.unidentifiable == (("h1", pytest.approx(0.3)),)
+    assert "h1 = 0.3 m: cannot affect J" in ex.kinematics.unidentifiable[0]
+
+
+OFFSET_ARM = """
+<mujoco>
+  <worldbody>
+    <body pos="0.1 -0.2 0.25">
+      <joint name="a" axis="0 0 1"/>
+      <geom size="0.02"/>
+      <body pos="0.5 0 0.1">
+        <joint name="b" axis="0 0 1"/>
+        <geom size="0.02"/>
+        <site name="end_effector" pos="0.3 0 -0.05"/>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def test_offsets_that_cannot_affect_the_planar_task_are_reported_not_estimated():
+    model = mujoco.MjModel.from_xml_string(OFFSET_ARM)
+    ex, sid = chain_of(model, task_axes=(0, 1))
+    names = dict(ex.unidentifiable)
+    # the base (0.1, -0.2, 0.25) and the heights along the hinge axes do not enter J
+    assert set(names) == {"base", "h1", "h2"}
+    np.testing.assert_allclose([names["base"], names["h1"], names["h2"]], [np.sqrt(0.01 + 0.04 + 0.0625), 0.1, 0.05])
+    assert ex.kinematics.param_names == ("L1", "L2")
+    np.testing.assert_allclose(ex.phi, [0.5, 0.3])
+    # f still places the site where MuJoCo does (the constant parts at the model's values)
+    data = mujoco.MjData(model)
+    data.qpos[:] = [0.4, -1.0]
+    mujoco.mj_kinematics(model, data)
+    np.testing.assert_allclose(ex.kinematics.forward([0.4, -1.0], ex.phi), data.site_xpos[sid, :2], atol=1e-12)
+
+
+DEPENDENT_ARM = """
+<mujoco>
+  <worldbody>
+    <body>
+      <joint name="turn" axis="0 0 1"/>
+      <geom size="0.02"/>
+      <body pos="0.5 0 0">
+        <joint name="extend" type="slide" axis="1 0 0"/>
+        <geom size="0.02"/>
+        <site name="end_effector" pos="0.3 0 0"/>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def test_parameters_that_cannot_be_told_apart_are_refused():
+    model = mujoco.MjModel.from_xml_string(DEPENDENT_ARM)
+    with pytest.raises(ModelError, match="cannot be told apart from L1"):
+        chain_of(model, task_axes=(0, 1))
+
+
+SLIDE_ARM = """
+<mujoco>
+  <worldbody>
+    <body pos="0 0 0.1">
+      <joint name="turn" axis="0 0 1"/>
+      <geom size="0.02"/>
+      <body pos="0.4 0 0">
+        <joint name="extend" type="slide" axis="0 1 0" ref="0.05"/>
+        <geom size="0.02"/>
+        <body pos="0 0.2 0" euler="0.3 0 0">
+          <joint name="wrist" axis="0 0 1"/>
+          <geom size="0.02"/>
+          <site name="end_effector" pos="0.25 0.05 0"/>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def test_slide_joints_give_the_parameter_difference_identity():
+    model = mujoco.MjModel.from_xml_string(SLIDE_ARM)
+    ex, sid = chain_of(model, task_axes=(0, 1, 2))
+    kin = ex.kinematics
+    rng = np.random.default_rng(2)
+    q = rng.uniform(-1, 1, (8, 3))
+    phi_a, phi_b = ex.phi * rng.uniform(0.5, 1.5, (2, 8, kin.n_params))
+    np.testing.assert_allclose(kin.jacobian(q, phi_a), numeric_jacobian(kin, q, phi_a), atol=1e-8)
+    zeta = rng.normal(size=q.shape)
+    dj = np.einsum("bij,bj->bi", kin.jacobian(q, phi_a) - kin.jacobian(q, phi_b), zeta)
+    np.testing.assert_allclose(dj, np.einsum("bip,bp->bi", kin.regressor(q, zeta), phi_a - phi_b), atol=1e-12)
+    data = mujoco.MjData(model)
+    data.qpos[:] = q[0]
+    mujoco.mj_kinematics(model, data)
+    np.testing.assert_allclose(kin.forward(q[0], ex.phi), data.site_xpos[sid], atol=1e-12)
+
+
+def test_uncontrolled_joint_on_the_chain_is_refused():
+    model = mujoco.MjModel.from_xml_path(str(ROOT / "models" / "two_link.xml"))
+    with pytest.raises(ModelError, match="uncontrolled joints on the chain: elbow"):
+        extract_chain(model, 0, [0], (0, 1))
