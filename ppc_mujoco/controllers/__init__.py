@@ -11,6 +11,7 @@ from .base import (
 )
 from .constant_gain import ConstantGainController
 from .ppc import PPCController
+from .ppc_redundant import RedundantPPCController
 
 __all__ = [
     "ENTRY_POINT_GROUP",
@@ -19,6 +20,7 @@ __all__ = [
     "ControllerParams",
     "ConstantGainController",
     "PPCController",
+    "RedundantPPCController",
     "get_controller_class",
     "register_controller",
     "registered_controllers",
