@@ -183,3 +183,24 @@ def test_uncontrolled_joint_on_the_chain_is_refused():
     model = mujoco.MjModel.from_xml_path(str(ROOT / "models" / "two_link.xml"))
     with pytest.raises(ModelError, match="uncontrolled joints on the chain: elbow"):
         extract_chain(model, 0, [0], (0, 1))
+
+
+@pytest.mark.parametrize("engine", ["kinematic", "mujoco"])
+def test_three_dof_scenario_holds_its_bounds(engine, tmp_path):
+    import yaml
+
+    from ppc_mujoco.engines import simulate
+    from ppc_mujoco.scenario import parse_scenario
+    from ppc_mujoco.summary import format_summary
+
+    path = ROOT / "scenarios" / "three_dof.yaml"
+    data = yaml.safe_load(path.read_text())
+    data["duration"] = 3.0
+    r = simulate(parse_scenario(data, path=path).with_engine(engine))
+    assert r.success
+    e = r.log.column("e")
+    assert e.shape == (3000, 3) and np.all(np.abs(e) < 0.02), np.abs(e).max(axis=0)
+    assert r.context.param_names == ("L2", "L3")
+    assert "h1 = 0.3 m: cannot affect J" in format_summary(r)
+    if engine == "kinematic":
+        assert np.diff(r.log.column("lyapunov")).max() < 1e-8

@@ -1,0 +1,59 @@
+"""A controller from outside the package: examples/ppc_example_controller is built and
+installed with pip into a private directory (never into the shared environment), and
+ppc-mujoco finds it through the ``ppc_mujoco.controllers`` entry point in a real CLI run."""
+
+import os
+import shutil
+import subprocess
+import sys
+
+import pytest
+from mcap.reader import make_reader
+
+from .conftest import ROOT
+
+EXAMPLE = ROOT / "examples" / "ppc_example_controller"
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    base = tmp_path_factory.mktemp("example")
+    src = base / "src"
+    shutil.copytree(EXAMPLE, src)  # pip builds in the source tree: keep the repository clean
+    target = base / "site"
+    proc = subprocess.run(
+        [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation", "--no-index",
+         "--target", str(target), str(src)],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert (target / "ppc_example_controller-0.1.0.dist-info" / "entry_points.txt").is_file()
+    return src, target
+
+
+def cli(args, extra_path=None, cwd=None):
+    env = dict(os.environ)
+    paths = [str(extra_path)] if extra_path else []
+    paths += [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p] or [str(ROOT)]
+    env["PYTHONPATH"] = os.pathsep.join(paths)
+    return subprocess.run([sys.executable, "-m", "ppc_mujoco.cli", *args], capture_output=True, text=True, timeout=300, env=env, cwd=cwd)
+
+
+def test_installed_entry_point_controller_runs(installed, tmp_path):
+    src, target = installed
+    proc = cli(["run", str(EXAMPLE / "scenario.yaml"), "--out", str(tmp_path)], extra_path=target)
+    assert proc.returncode == 0, proc.stderr
+    assert "nominal_jacobian controller, kinematic engine: completed (3000 steps" in proc.stdout
+    with open(tmp_path / "nominal_jacobian.mcap", "rb") as f:
+        reader = make_reader(f)
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+        steps = sum(1 for _ in reader.iter_messages(topics=["/ppc/step"]))
+    assert meta["ppc_mujoco"]["controller"] == "nominal_jacobian"
+    assert steps == 3000
+
+
+def test_without_the_package_the_name_is_unknown(tmp_path):
+    proc = cli(["run", str(EXAMPLE / "scenario.yaml"), "--out", str(tmp_path)])
+    assert proc.returncode == 2
+    assert "controller.name: unknown controller 'nominal_jacobian'" in proc.stderr
+    assert "Traceback" not in proc.stderr
