@@ -11,7 +11,7 @@ The defining identity (paper eq. 3, Property 1) is ``J(q; φ) ζ == W(q, ζ) φ`
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Callable, ClassVar, Optional
+from typing import TYPE_CHECKING, ClassVar, Optional
 
 import numpy as np
 

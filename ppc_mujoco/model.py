@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Optional
 
 import mujoco
 import numpy as np
@@ -38,7 +39,7 @@ class Arm:
     actuator_ids: np.ndarray
     task_axes: np.ndarray
     xml: str
-    joint_ids: np.ndarray = None
+    joint_ids: Optional[np.ndarray] = None
 
     def joint_range(self) -> np.ndarray:
         """``(n, 2)`` MJCF ``range`` of each controlled joint [rad or m]; ``(-inf, inf)``
