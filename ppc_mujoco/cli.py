@@ -1,4 +1,5 @@
-"""Command line: ``ppc-mujoco run SCENARIO``; ``main(argv) -> exit code``.
+"""Command line: ``ppc-mujoco run SCENARIO``, ``validate SCENARIO...``, ``schema``;
+``main(argv) -> exit code``.
 
 Exit codes: 0 success; 2 bad input (scenario, model, recording); 3 the run did not
 complete as specified (stopped by a bound or a fault); 130 / 143 interrupted by
@@ -10,6 +11,7 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+import threading
 from pathlib import Path
 
 from . import __version__
@@ -39,6 +41,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .scenario import load_scenario
     from .summary import format_summary
 
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _on_sigterm)  # from here on SIGTERM ends the run as SIGINT does
     scenario = load_scenario(args.scenario)
     if args.engine:
         scenario = scenario.with_engine(args.engine)
@@ -64,12 +68,9 @@ def cmd_run(args: argparse.Namespace) -> int:
             bar.update(n - done[0])
             done[0] = n
 
-    previous = signal.signal(signal.SIGTERM, _on_sigterm)
-    _SIGNALLED.clear()
     try:
         result = simulate(scenario, sinks=sinks, progress=progress)
     finally:
-        signal.signal(signal.SIGTERM, previous)
         if bar is not None:
             bar.close()
     if not args.quiet:
@@ -77,6 +78,47 @@ def cmd_run(args: argparse.Namespace) -> int:
     if result.status == "interrupted":
         return EXIT_SIGTERM if _SIGNALLED else EXIT_SIGINT
     return EXIT_OK if result.success else EXIT_RUN_FAILED
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    """Check scenario files as ``run`` would (schema, model compile, names, start)
+    without running them: one line per file, every problem listed."""
+    from .engines import prepare
+    from .scenario import load_scenario
+
+    failed = 0
+    for name in args.scenarios:
+        try:
+            scenario = load_scenario(name)
+            if args.engine:
+                scenario = scenario.with_engine(args.engine)
+            ctx = prepare(scenario)
+        except PpcError as exc:
+            failed += 1
+            print(f"ppc-mujoco: error: {exc}", file=sys.stderr)
+            continue
+        if not args.quiet:
+            print(
+                f"{name}: ok ({scenario.name}: {scenario.controller_name} controller, {scenario.engine} engine, "
+                f"{len(ctx.t)} steps of {scenario.control_period:g} s, model {ctx.arm.path.name})"
+            )
+    return EXIT_BAD_INPUT if failed else EXIT_OK
+
+
+def cmd_schema(args: argparse.Namespace) -> int:
+    """Print (or write) the scenario JSON Schema."""
+    from .schema import schema_text
+
+    text = schema_text()
+    if args.output:
+        try:
+            Path(args.output).write_text(text)
+        except OSError as exc:
+            print(f"ppc-mujoco: error: cannot write {args.output}: {exc.strerror or exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+    else:
+        sys.stdout.write(text)
+    return EXIT_OK
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -96,16 +138,34 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-rrd", action="store_true", help="do not write the Rerun file")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary")
     r.set_defaults(func=cmd_run)
+
+    v = sub.add_parser("validate", help="check scenario files (model, names, start) without running them")
+    v.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="scenario YAML files")
+    v.add_argument("--engine", choices=["mujoco", "kinematic"], help="check with this engine instead of the scenario's")
+    v.add_argument("-q", "--quiet", action="store_true", help="print only problems")
+    v.set_defaults(func=cmd_validate)
+
+    sc = sub.add_parser("schema", help="print the scenario files' JSON Schema (for editors)")
+    sc.add_argument("-o", "--output", metavar="FILE", help="write it to FILE instead")
+    sc.set_defaults(func=cmd_schema)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    previous = signal.getsignal(signal.SIGTERM)
+    _SIGNALLED.clear()
     try:
         return args.func(args)
     except PpcError as exc:
         print(f"ppc-mujoco: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except KeyboardInterrupt:  # before or after the run's loop (which handles its own)
+        print("ppc-mujoco: interrupted", file=sys.stderr)
+        return EXIT_SIGTERM if _SIGNALLED else EXIT_SIGINT
+    finally:
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)
 
 
 if __name__ == "__main__":

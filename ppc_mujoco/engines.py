@@ -22,10 +22,11 @@ import mujoco
 import numpy as np
 
 from .controllers import Controller, get_controller_class
-from .errors import ControllerFault, ScenarioError
+from .errors import ControllerFault, RecordingError, ScenarioError
 from .kinematics import get_kinematics
 from .model import Arm, load_arm
 from .scenario import Scenario
+from .signals import deferred_signals
 
 __all__ = ["Event", "StepLog", "RunResult", "Sink", "simulate", "prepare"]
 
@@ -40,7 +41,8 @@ STEP_FIELDS = ("t", "q", "qdot", "x", "x_d", "xdot_d", "e", "delta", "kappa", "u
 class Event:
     """Something that happened during a run: ``kind`` is a short tag
     (``bound_crossed``, ``bound_reentered``, ``run_stopped``, ``singular_jacobian``,
-    ``non_finite``, ``interrupted``), ``message`` a sentence for people."""
+    ``singular_released``, ``phi_projected``, ``phi_released``, ``non_finite``,
+    ``interrupted``), ``message`` a sentence for people."""
 
     t: float
     kind: str
@@ -163,9 +165,31 @@ def prepare(scenario: Scenario) -> RunContext:
             )
     try:
         controller.initial_check(scenario.q0, x0, x_d[0])
+    except ScenarioError as exc:
+        raise ScenarioError(exc.message, path=src, key=exc.key or "q0") from None
     except ValueError as exc:
         raise ScenarioError(str(exc), path=src, key="q0") from None
     return RunContext(scenario, arm, controller, phi_true, names, t, x_d, xdot_d)
+
+
+def _begin_sinks(sinks: list[Sink], ctx: RunContext) -> None:
+    """``begin`` every sink; an output that cannot be created is a ``RecordingError``."""
+    with deferred_signals():
+        for s in sinks:
+            try:
+                s.begin(ctx)
+            except OSError as exc:
+                where = getattr(exc, "filename", None) or getattr(s, "path", "")
+                raise RecordingError(f"cannot write {where}: {exc.strerror or exc}") from None
+
+
+def _controller_events(controller: Controller, t: float, emit) -> None:
+    """Move what the controller reported during its last ``compute`` to the run's events."""
+    pending = getattr(controller, "pending_events", None)
+    if pending:
+        for kind, message in pending:
+            emit(Event(t, kind, message))
+        pending.clear()
 
 
 def simulate(scenario: Scenario, *, sinks: Iterable[Sink] = (), progress=None) -> RunResult:
@@ -177,8 +201,7 @@ def simulate(scenario: Scenario, *, sinks: Iterable[Sink] = (), progress=None) -
     """
     ctx = prepare(scenario)
     sinks = list(sinks)
-    for s in sinks:
-        s.begin(ctx)
+    _begin_sinks(sinks, ctx)
     arm, model = ctx.arm, ctx.arm.model
     data = mujoco.MjData(model)
     data.qpos[arm.qpos_adr] = scenario.q0
@@ -199,17 +222,20 @@ def simulate(scenario: Scenario, *, sinks: Iterable[Sink] = (), progress=None) -
     status, message = "completed", f"ran {n_steps} steps"
     flushed = 0
 
+    # Sink calls never see a signal halfway: it is delivered when the call is done.
     def emit(ev: Event) -> None:
-        events.append(ev)
-        for s in sinks:
-            s.event(ev)
+        with deferred_signals():
+            events.append(ev)
+            for s in sinks:
+                s.event(ev)
 
     def flush(upto: int) -> None:
         nonlocal flushed
         if upto > flushed:
-            for s in sinks:
-                s.write(log, flushed, upto)
-            flushed = upto
+            with deferred_signals():
+                for s in sinks:
+                    s.write(log, flushed, upto)
+                flushed = upto
             if progress is not None:
                 progress(upto)
 
@@ -232,9 +258,12 @@ def simulate(scenario: Scenario, *, sinks: Iterable[Sink] = (), progress=None) -
             try:
                 u = controller.compute(t, q, x, x_d, xdot_d)
             except ControllerFault as fault:
+                _controller_events(controller, t, emit)
                 emit(Event(t, fault.kind, str(fault)))
                 status, message = "stopped", str(fault)
                 break
+            if controller.pending_events:
+                _controller_events(controller, t, emit)
             if not np.all(np.isfinite(u)):
                 emit(Event(t, "non_finite", f"non-finite command u = {u.tolist()} at t = {t:.4f} s"))
                 status, message = "stopped", f"non-finite command at t = {t:.4f} s"
@@ -281,11 +310,20 @@ def simulate(scenario: Scenario, *, sinks: Iterable[Sink] = (), progress=None) -
                 flush(log.count)
     except KeyboardInterrupt:
         status, message = "interrupted", f"interrupted after {log.count} steps"
-        t_last = float(log.t[log.count - 1]) if log.count else 0.0
-        emit(Event(t_last, "interrupted", message))
-    wall = _time.perf_counter() - wall0
-    flush(log.count)
-    result = RunResult(ctx, log, events, status, message, wall)
-    for s in sinks:
-        s.end(result)
+    # Finalising: further signals are dropped, the recordings are being completed anyway.
+    with deferred_signals(deliver=False):
+        if status == "interrupted":
+            t_last = float(log.t[log.count - 1]) if log.count else 0.0
+            ev = Event(t_last, "interrupted", message)
+            events.append(ev)
+            for s in sinks:
+                s.event(ev)
+        wall = _time.perf_counter() - wall0
+        if log.count > flushed:
+            for s in sinks:
+                s.write(log, flushed, log.count)
+            flushed = log.count
+        result = RunResult(ctx, log, events, status, message, wall)
+        for s in sinks:
+            s.end(result)
     return result

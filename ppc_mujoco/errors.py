@@ -9,17 +9,32 @@ class PpcError(Exception):
 
 
 class ScenarioError(PpcError, ValueError):
-    """A scenario file is malformed: the message names the file and the key."""
+    """A scenario file is malformed: the message names the file and the key.
 
-    def __init__(self, message: str, *, path: str | None = None, key: str | None = None):
+    One error may carry several problems (``problems``: ``[(key, message)]``, the first
+    being ``key``/``message``); ``str()`` gives one line per problem,
+    ``FILE: KEY: MESSAGE``.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        path: str | None = None,
+        key: str | None = None,
+        more: list[tuple[str, str]] = (),
+    ):
         self.path = path
         self.key = key
-        where = ""
-        if path is not None:
-            where = f"{path}: "
+        self.message = message
+        self.problems: list[tuple[str | None, str]] = [(key, message), *more]
+        super().__init__("\n".join(self._line(k, m) for k, m in self.problems))
+
+    def _line(self, key: str | None, message: str) -> str:
+        where = f"{self.path}: " if self.path is not None else ""
         if key:
             where += f"{key}: "
-        super().__init__(f"{where}{message}")
+        return f"{where}{message}"
 
 
 class ModelError(PpcError, ValueError):

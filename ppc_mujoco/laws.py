@@ -54,11 +54,13 @@ def lyapunov_ppc(e: np.ndarray, phi_tilde: np.ndarray, k: np.ndarray, delta: np.
     """Eq. 14: ``V = Σ_i (Δ_i² k_i / π) tan(π e_i² / (2 Δ_i²)) + ½ φ̃ᵀ Γ⁻¹ φ̃``.
 
     ``phi_tilde = φ − φ̂`` needs the true parameters: the engine, not the controller,
-    evaluates it for the log. Infinite outside the envelope.
+    evaluates it for the log. Outside the envelope (``|e_i| ≥ Δ_i``, where V is not
+    defined) the ratio is held at ``RATIO_MAX`` as in ``barrier_gain``: the value stays
+    finite (about ``6.4e8 k_i Δ_i² / π`` per axis outside), never inf or NaN.
     """
     delta = np.asarray(delta)
-    r = barrier_ratio(e, delta)
-    barrier = np.where(r < 1.0, np.asarray(k) * delta**2 / np.pi * np.tan(0.5 * np.pi * np.minimum(r, RATIO_MAX)), np.inf)
+    r = np.minimum(barrier_ratio(e, delta), RATIO_MAX)
+    barrier = np.asarray(k) * delta**2 / np.pi * np.tan(0.5 * np.pi * r)
     return barrier.sum(axis=-1) + 0.5 * np.sum(np.asarray(phi_tilde) ** 2 / np.asarray(gamma), axis=-1)
 
 

@@ -11,6 +11,7 @@ import numpy as np
 
 from .errors import ScenarioError
 from .kinematics import KinematicModel
+from .validation import suggest
 
 __all__ = ["Arm", "load_arm"]
 
@@ -62,6 +63,12 @@ def _names(model: mujoco.MjModel, obj: mujoco.mjtObj, count: int) -> list[str]:
     return [mujoco.mj_id2name(model, obj, i) or f"<unnamed {i}>" for i in range(count)]
 
 
+def _missing(kind: str, name: str, path: Path, existing: list[str]) -> str:
+    """``no site 'tip' in two_link.xml; did you mean ...? (sites: end_effector)``."""
+    listed = ", ".join(existing) or "none"
+    return f"no {kind} {name!r} in {path.name}{suggest(name, existing)} ({kind}s there: {listed})"
+
+
 def load_arm(scenario) -> Arm:
     """Compile ``scenario.model_path`` and resolve the scenario's names against it.
 
@@ -69,33 +76,38 @@ def load_arm(scenario) -> Arm:
     """
     src = str(scenario.source_path) if scenario.source_path else None
     path = Path(scenario.model_path)
+    if not path.exists():
+        raise ScenarioError(f"expected an MJCF file, but {path} does not exist (paths are relative to the scenario file)", path=src, key="model")
     if not path.is_file():
-        raise ScenarioError(f"model file not found: {path}", path=src, key="model")
+        raise ScenarioError(f"expected an MJCF file, but {path} is a directory", path=src, key="model")
     try:
         xml = path.read_text()
+    except OSError as exc:
+        raise ScenarioError(f"cannot read {path}: {exc.strerror or exc}", path=src, key="model") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"cannot read {path}: not UTF-8 text ({exc.reason} at byte {exc.start})", path=src, key="model") from None
+    try:
         model = mujoco.MjModel.from_xml_path(str(path))
-    except (ValueError, OSError, UnicodeDecodeError) as exc:
+    except (ValueError, OSError) as exc:
         msg = " ".join(str(exc).split())
         raise ScenarioError(f"MJCF {path} does not compile: {msg}", path=src, key="model") from None
     model.opt.timestep = scenario.timestep
 
     site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, scenario.site)
     if site_id < 0:
-        sites = ", ".join(_names(model, mujoco.mjtObj.mjOBJ_SITE, model.nsite)) or "none"
-        raise ScenarioError(f"no site {scenario.site!r} in {path.name}; sites: {sites}", path=src, key="site")
+        raise ScenarioError(_missing("site", scenario.site, path, _names(model, mujoco.mjtObj.mjOBJ_SITE, model.nsite)), path=src, key="site")
 
     jnt_ids = []
     for i, name in enumerate(scenario.joints):
         jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
         if jid < 0:
-            joints = ", ".join(_names(model, mujoco.mjtObj.mjOBJ_JOINT, model.njnt)) or "none"
-            raise ScenarioError(f"no joint {name!r} in {path.name}; joints: {joints}", path=src, key=f"joints[{i}]")
+            raise ScenarioError(_missing("joint", name, path, _names(model, mujoco.mjtObj.mjOBJ_JOINT, model.njnt)), path=src, key=f"joints[{i}]")
         if int(model.jnt_type[jid]) not in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)):
-            raise ScenarioError(f"joint {name!r} is not a hinge or slide joint", path=src, key=f"joints[{i}]")
+            raise ScenarioError(f"expected a hinge or slide joint, got {name!r} of another type", path=src, key=f"joints[{i}]")
         jnt_ids.append(jid)
     if model.nu < len(jnt_ids):
         raise ScenarioError(
-            f"{path.name} has {model.nu} actuators for {len(jnt_ids)} controlled joints", path=src, key="joints"
+            f"expected one actuator per controlled joint ({len(jnt_ids)}), but {path.name} has {model.nu}", path=src, key="joints"
         )
 
     act_ids = []
@@ -104,8 +116,14 @@ def load_arm(scenario) -> Arm:
             name = scenario.actuators[i]
             aid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
             if aid < 0:
-                acts = ", ".join(_names(model, mujoco.mjtObj.mjOBJ_ACTUATOR, model.nu)) or "none"
-                raise ScenarioError(f"no actuator {name!r} in {path.name}; actuators: {acts}", path=src, key=f"actuators[{i}]")
+                raise ScenarioError(_missing("actuator", name, path, _names(model, mujoco.mjtObj.mjOBJ_ACTUATOR, model.nu)), path=src, key=f"actuators[{i}]")
+            if int(model.actuator_trntype[aid]) != int(mujoco.mjtTrn.mjTRN_JOINT) or model.actuator_trnid[aid, 0] != jid:
+                target = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, int(model.actuator_trnid[aid, 0])) \
+                    if int(model.actuator_trntype[aid]) == int(mujoco.mjtTrn.mjTRN_JOINT) else "no joint"
+                raise ScenarioError(
+                    f"expected an actuator on joint {scenario.joints[i]!r}, got {name!r}, which drives {target!r}",
+                    path=src, key=f"actuators[{i}]",
+                )
         else:
             on_joint = [
                 a for a in range(model.nu)

@@ -7,7 +7,6 @@ package checks types again.
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 import math
 from dataclasses import dataclass, field, replace
@@ -16,11 +15,12 @@ from typing import Any, Literal, Optional
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from .controllers import ControlContext, ControllerParams, get_controller_class, registered_controllers
 from .errors import RegistryError, ScenarioError
 from .trajectories import Trajectory, get_trajectory_class, registered_trajectories
+from .validation import NAME_PATTERN, PositiveReal, Problem, Real, UniqueKeyLoader, problems_from, show, suggest
 
 __all__ = ["Scenario", "load_scenario", "parse_scenario", "ScenarioFile"]
 
@@ -40,14 +40,7 @@ class NamedBlock(BaseModel):
 
 
 class BoundsFile(_Strict):
-    Delta: list[float] = Field(..., min_length=1, description="performance bounds Δ_i [m]: |e_i| < Δ_i")
-
-    @model_validator(mode="after")
-    def _positive(self):
-        for i, d in enumerate(self.Delta):
-            if not d > 0:
-                raise ValueError(f"Delta[{i}] must be positive, got {d}")
-        return self
+    Delta: list[PositiveReal] = Field(..., min_length=1, description="performance bounds Δ_i [m]: |e_i| < Δ_i")
 
 
 class OutputFile(_Strict):
@@ -59,17 +52,17 @@ class OutputFile(_Strict):
 class ScenarioFile(_Strict):
     """The schema of a scenario YAML file."""
 
-    name: Optional[str] = Field(None, description="defaults to the file's stem")
+    name: Optional[str] = Field(None, pattern=NAME_PATTERN, description="defaults to the file's stem; names the outputs")
     description: str = ""
     model: str = Field(..., description="MJCF file, relative to the scenario file")
     site: str = Field("end_effector", description="end-effector site whose position is x")
     joints: list[str] = Field(..., min_length=1, description="the controlled joints, in the order of q")
     actuators: Optional[list[str]] = Field(None, description="velocity actuators, one per joint; default: the one on each joint")
-    task_axes: list[Literal["x", "y", "z"]] = Field(["x", "y"], description="site coordinates that form x")
-    q0: list[float] = Field(..., description="initial joint angles [rad]")
-    duration: float = Field(..., gt=0, description="[s]")
-    timestep: float = Field(0.001, gt=0, description="physics timestep [s]")
-    control_period: float = Field(0.001, gt=0, description="[s], a multiple of timestep; u is held over it")
+    task_axes: list[Literal["x", "y", "z"]] = Field(["x", "y"], min_length=1, description="site coordinates that form x")
+    q0: list[Real] = Field(..., description="initial joint angles [rad], one per joint")
+    duration: PositiveReal = Field(..., description="[s]")
+    timestep: PositiveReal = Field(0.001, description="physics timestep [s]")
+    control_period: PositiveReal = Field(0.001, description="[s], a multiple of timestep; u is held over it")
     engine: Literal["mujoco", "kinematic"] = "mujoco"
     trajectory: NamedBlock
     controller: NamedBlock
@@ -77,20 +70,31 @@ class ScenarioFile(_Strict):
     on_violation: Literal["continue", "stop"] = Field("continue", description="what a run does when |e_i| >= Δ_i")
     output: OutputFile = OutputFile()
 
-    @model_validator(mode="after")
-    def _consistent(self):
-        ratio = self.control_period / self.timestep
-        if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
-            raise ValueError(
-                f"control_period ({self.control_period:g} s) must be a whole multiple of timestep ({self.timestep:g} s)"
-            )
-        if len(self.q0) != len(self.joints):
-            raise ValueError(f"q0 has {len(self.q0)} values for {len(self.joints)} joints")
-        if len(self.bounds.Delta) != len(self.task_axes):
-            raise ValueError(f"bounds.Delta has {len(self.bounds.Delta)} values for {len(self.task_axes)} task axes")
-        if self.actuators is not None and len(self.actuators) != len(self.joints):
-            raise ValueError(f"actuators has {len(self.actuators)} names for {len(self.joints)} joints")
-        return self
+
+def _cross_checks(raw: ScenarioFile) -> list[Problem]:
+    """Problems between fields that are each valid alone."""
+    out: list[Problem] = []
+    ratio = raw.control_period / raw.timestep
+    if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
+        out.append((
+            "control_period",
+            f"expected a whole multiple of timestep ({raw.timestep:g} s), got {raw.control_period:g} s ({ratio:.4g} x timestep)",
+        ))
+    elif raw.duration < raw.control_period * (1 - 1e-9):
+        out.append(("duration", f"expected at least one control period ({raw.control_period:g} s), got {raw.duration:g} s"))
+    n = len(raw.joints)
+    for key, names in (("joints", raw.joints), ("task_axes", raw.task_axes), ("actuators", raw.actuators or [])):
+        for i, name in enumerate(names):
+            if name in names[:i]:
+                out.append((f"{key}[{i}]", f"expected each name once, got {name!r} again (also {key}[{names.index(name)}])"))
+    if len(raw.q0) != n:
+        out.append(("q0", f"expected {n} values (one per joint in joints), got {len(raw.q0)}: {show(raw.q0)}"))
+    if raw.actuators is not None and len(raw.actuators) != n:
+        out.append(("actuators", f"expected {n} names (one per joint in joints), got {len(raw.actuators)}"))
+    m = len(raw.task_axes)
+    if len(raw.bounds.Delta) != m:
+        out.append(("bounds.Delta", f"expected {m} values (one per task axis {raw.task_axes}), got {len(raw.bounds.Delta)}"))
+    return out
 
 
 @dataclass(frozen=True)
@@ -144,88 +148,89 @@ class Scenario:
         return replace(self, engine=engine)
 
 
-def _loc(loc: tuple[Any, ...], prefix: str = "") -> str:
-    out = prefix
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        else:
-            out += ("." if out else "") + str(part)
+def _named(kind: str, block: Any, registered: list[str], lookup, validate) -> tuple[Any, Any, list[Problem]]:
+    """Validate a ``trajectory:`` or ``controller:`` block by its ``name``:
+    ``(class, validated parameters, problems)``."""
+    if not isinstance(block, dict) or not isinstance(block.get("name"), str):
+        return None, None, []  # reported by the ScenarioFile validation
+    name = block["name"]
+    try:
+        cls = lookup(name)
+    except RegistryError:
+        return None, None, [(f"{kind}.name", f"unknown {kind} {name!r}{suggest(name, registered)} (registered: {', '.join(registered)})")]
+    params_model = getattr(cls, "Params", cls)
+    try:
+        return cls, validate(cls, {k: v for k, v in block.items() if k != "name"}), []
+    except ValidationError as exc:
+        return cls, None, problems_from(exc, params_model, kind, extra=["name"])
+
+
+def _string_keys(data: Any, loc: str = "") -> list[Problem]:
+    """Mapping keys that are not strings (YAML allows ``1:`` or ``true:``)."""
+    out: list[Problem] = []
+    if isinstance(data, dict):
+        for k, v in data.items():
+            if not isinstance(k, str):
+                out.append((loc or "(top level)", f"keys must be strings, got {show(k)}"))
+            else:
+                out += _string_keys(v, f"{loc}.{k}" if loc else k)
+    elif isinstance(data, list):
+        for i, v in enumerate(data):
+            out += _string_keys(v, f"{loc}[{i}]")
     return out
-
-
-def _messages(err: ValidationError, fields: list[str], prefix: str = "") -> list[tuple[str, str]]:
-    out = []
-    for item in err.errors():
-        loc = tuple(p for p in item["loc"] if not (isinstance(p, str) and p.startswith("function-")))
-        key = _loc(loc, prefix)
-        msg = item["msg"].removeprefix("Value error, ")
-        if item["type"] == "extra_forbidden":
-            bad = str(loc[-1]) if loc else ""
-            near = difflib.get_close_matches(bad, fields, n=1)
-            msg = f"unknown key{'; did you mean ' + repr(near[0]) + '?' if near else ''} (valid: {', '.join(fields)})"
-        elif "input" in item and item["type"] not in ("missing",):
-            value = item["input"]
-            if not isinstance(value, dict):
-                msg += f" (got {value!r})"
-        out.append((key or prefix or "(top level)", msg))
-    return out
-
-
-def _raise(errors: list[tuple[str, str]], path: str) -> None:
-    if not errors:
-        return
-    key, msg = errors[0]
-    text = msg if len(errors) == 1 else msg + "".join(f"\n{path}: {k}: {m}" for k, m in errors[1:])
-    raise ScenarioError(text, path=path, key=key)
-
-
-def _fields_of(model: type[BaseModel]) -> list[str]:
-    return list(model.model_fields)
 
 
 def parse_scenario(data: Any, *, path: str | Path = "<scenario>", text: str = "") -> Scenario:
-    """Validate a parsed YAML document into a ``Scenario``."""
+    """Validate a parsed YAML document into a ``Scenario``.
+
+    Raises ``ScenarioError`` listing every problem found (one line each, naming ``path``
+    and the key); never anything else for any ``data``.
+    """
     path = Path(path)
     shown = str(path)
+    if data is None:
+        raise ScenarioError("empty file; expected a mapping of scenario keys (model, joints, q0, ...)", path=shown)
     if not isinstance(data, dict):
-        raise ScenarioError(f"a scenario must be a mapping of keys, got {type(data).__name__}", path=shown)
+        raise ScenarioError(f"expected a mapping of scenario keys (model, joints, q0, ...), got {show(data)}", path=shown)
+    errors = _string_keys(data)
+    if errors:
+        _raise(errors, shown)
+    raw = None
     try:
         raw = ScenarioFile.model_validate(data)
     except ValidationError as exc:
-        _raise(_messages(exc, _fields_of(ScenarioFile)), shown)
-        raise  # unreachable
+        for key, msg in problems_from(exc, ScenarioFile):
+            if key in ("trajectory.name", "controller.name"):  # missing or not a string
+                kind = key.split(".")[0]
+                names = registered_trajectories() if kind == "trajectory" else registered_controllers()
+                msg += f" (registered {kind}s: {', '.join(names)})"
+            errors.append((key, msg))
+    if raw is not None:
+        errors += _cross_checks(raw)
 
-    errors: list[tuple[str, str]] = []
-    # Trajectory by name.
-    traj_data = dict(raw.trajectory.model_extra or {})
-    trajectory = None
-    try:
-        tcls = get_trajectory_class(raw.trajectory.name)
-        trajectory = tcls.model_validate(traj_data)
-        if trajectory.dim != len(raw.task_axes):
-            errors.append(("trajectory", f"{raw.trajectory.name!r} is {trajectory.dim}-dimensional, task_axes has {len(raw.task_axes)}"))
-    except RegistryError:
-        errors.append(("trajectory.name", f"unknown trajectory {raw.trajectory.name!r}; registered: {', '.join(registered_trajectories())}"))
-    except ValidationError as exc:
-        errors += _messages(exc, ["name"] + _fields_of(tcls), "trajectory")
-
-    # Controller by name.
-    ctrl_data = dict(raw.controller.model_extra or {})
-    params = None
-    try:
-        ccls = get_controller_class(raw.controller.name)
-        params = ccls.Params.model_validate(ctrl_data)
-    except RegistryError:
-        errors.append(("controller.name", f"unknown controller {raw.controller.name!r}; registered: {', '.join(registered_controllers())}"))
-    except ValidationError as exc:
-        errors += _messages(exc, ["name"] + _fields_of(ccls.Params), "controller")
+    tcls, trajectory, found = _named(
+        "trajectory", data.get("trajectory"), registered_trajectories(), get_trajectory_class,
+        lambda cls, d: cls.model_validate(d),
+    )
+    errors += found
+    ccls, params, found = _named(
+        "controller", data.get("controller"), registered_controllers(), get_controller_class,
+        lambda cls, d: cls.Params.model_validate(d),
+    )
+    errors += found
+    if raw is not None and trajectory is not None and trajectory.dim != len(raw.task_axes):
+        errors.append((
+            "trajectory",
+            f"expected a {len(raw.task_axes)}-dimensional path (task_axes {raw.task_axes}), "
+            f"got {raw.trajectory.name!r} of dimension {trajectory.dim}",
+        ))
     _raise(errors, shown)
 
+    model = Path(raw.model).expanduser()
     scenario = Scenario(
         name=raw.name or path.stem,
         description=raw.description,
-        model_path=(path.parent / raw.model).resolve() if not Path(raw.model).is_absolute() else Path(raw.model),
+        model_path=model if model.is_absolute() else (path.parent / model).resolve(),
         site=raw.site,
         joints=tuple(raw.joints),
         actuators=tuple(raw.actuators) if raw.actuators is not None else None,
@@ -246,9 +251,17 @@ def parse_scenario(data: Any, *, path: str | Path = "<scenario>", text: str = ""
     )
     try:
         ccls.check_context(params, scenario.control_context())
+    except ScenarioError as exc:  # names the parameter
+        raise ScenarioError(exc.message, path=shown, key=f"controller.{exc.key}" if exc.key else "controller") from None
     except ValueError as exc:
         raise ScenarioError(str(exc), path=shown, key="controller") from None
     return scenario
+
+
+def _raise(errors: list[Problem], path: str) -> None:
+    if errors:
+        (key, msg), *more = errors
+        raise ScenarioError(msg, path=path, key=key, more=more)
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -258,19 +271,24 @@ def load_scenario(path: str | Path) -> Scenario:
         text = path.read_text()
     except FileNotFoundError:
         raise ScenarioError("no such file", path=str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"cannot read: {exc}", path=str(path)) from None
+    except IsADirectoryError:
+        raise ScenarioError("is a directory; expected a scenario YAML file", path=str(path)) from None
+    except OSError as exc:
+        raise ScenarioError(f"cannot read: {exc.strerror or exc}", path=str(path)) from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"cannot read: not UTF-8 text ({exc.reason} at byte {exc.start})", path=str(path)) from None
     return loads_scenario(text, path=path)
 
 
 def loads_scenario(text: str, *, path: str | Path = "<scenario>") -> Scenario:
     """Validate scenario YAML text; ``path`` names it in messages and anchors ``model``."""
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=UniqueKeyLoader)
     except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark
+        mark = exc.problem_mark or exc.context_mark
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
-        raise ScenarioError(f"YAML syntax error: {where}{exc.problem}", path=str(path)) from None
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"YAML error: {exc}", path=str(path)) from None
+        context = f" ({exc.context})" if exc.context and exc.problem_mark is not None else ""
+        raise ScenarioError(f"YAML syntax error: {where}{exc.problem}{context}", path=str(path)) from None
+    except (yaml.YAMLError, ValueError, TypeError, RecursionError) as exc:  # e.g. a timestamp out of range
+        raise ScenarioError(f"YAML error: {' '.join(str(exc).split())}", path=str(path)) from None
     return parse_scenario(data, path=path, text=text)

@@ -8,12 +8,13 @@ Register a new one with ``@register_trajectory``.
 from __future__ import annotations
 
 import math
-from typing import Callable, ClassVar, TypeVar
+from typing import Annotated, ClassVar, TypeVar
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from .errors import RegistryError
+from .validation import PositiveReal, Real
 
 __all__ = [
     "Trajectory",
@@ -29,7 +30,7 @@ __all__ = [
 class Trajectory(BaseModel):
     """Base of every trajectory: its fields are the YAML parameters."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
     name: ClassVar[str]
 
     @property
@@ -64,7 +65,7 @@ def get_trajectory_class(name: str) -> type[Trajectory]:
         ) from None
 
 
-Vec2 = tuple[float, float]
+Vec2 = Annotated[list[Real], Field(min_length=2, max_length=2)]
 
 
 @register_trajectory
@@ -75,10 +76,10 @@ class PaperCircle(Trajectory):
     """
 
     name: ClassVar[str] = "paper_circle"
-    center: Vec2 = (0.45, 0.45)
-    radius: float = Field(0.1, gt=0)
-    rate: float = Field(1.0, gt=0, description="growth rate of the radius [1/s]")
-    omega: float = Field(math.pi, description="angular rate [rad/s]")
+    center: Vec2 = Field([0.45, 0.45], description="[m]")
+    radius: PositiveReal = Field(0.1, description="final radius [m]")
+    rate: PositiveReal = Field(1.0, description="growth rate of the radius [1/s]")
+    omega: Real = Field(math.pi, description="angular rate [rad/s]")
 
     @property
     def dim(self) -> int:
@@ -103,10 +104,10 @@ class Circle(Trajectory):
     """A circle of constant radius: ``center + radius (cos(ωt + phase), sin(ωt + phase))``."""
 
     name: ClassVar[str] = "circle"
-    center: Vec2 = (0.45, 0.45)
-    radius: float = Field(0.1, gt=0)
-    omega: float = Field(math.pi)
-    phase: float = 0.0
+    center: Vec2 = Field([0.45, 0.45], description="[m]")
+    radius: PositiveReal = Field(0.1, description="[m]")
+    omega: Real = Field(math.pi, description="angular rate [rad/s]")
+    phase: Real = Field(0.0, description="[rad]")
 
     @property
     def dim(self) -> int:
@@ -126,7 +127,7 @@ class Point(Trajectory):
     """Regulation to a fixed point: ``x_d = position``, ``ẋ_d = 0``."""
 
     name: ClassVar[str] = "point"
-    position: tuple[float, ...] = Field(..., min_length=1)
+    position: list[Real] = Field(..., min_length=1, description="[m]")
 
     @property
     def dim(self) -> int:

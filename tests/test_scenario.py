@@ -34,14 +34,14 @@ def test_paper_scenario_values():
     "old, new, key, words",
     [
         ("duration: 2.0", "durration: 2.0", "durration", "did you mean 'duration'"),
-        ("  k: [1.0, 1.0]", "  k: [1.0, -1.0]", "controller", "positive"),
-        ("  Delta: [0.02, 0.01]", "  Delta: [0.02, 0.0]", "bounds", "Delta[1] must be positive"),
-        ("control_period: 0.001", "control_period: 0.0015", "(top level)", "whole multiple"),
-        ("  name: ppc ", "  name: pcc ", "controller.name", "registered: constant_gain, ppc"),
+        ("  k: [1.0, 1.0]", "  k: [1.0, -1.0]", "controller.k[1]", "expected a number > 0, got -1.0"),
+        ("  Delta: [0.02, 0.01]", "  Delta: [0.02, 0.0]", "bounds.Delta[1]", "expected a number > 0, got 0.0"),
+        ("control_period: 0.001", "control_period: 0.0015", "control_period", "whole multiple of timestep"),
+        ("  name: ppc ", "  name: pcc ", "controller.name", "did you mean 'ppc'? (registered: constant_gain, ppc)"),
         ("  name: paper_circle", "  name: spiral", "trajectory.name", "paper_circle"),
-        ("  Gamma: [30.0, 30.0]", "  Gamma: [30.0]", "controller", "Gamma needs 2 values"),
-        ("q0: [0.135, 1.82]", "q0: [0.135, abc]", "q0[1]", "valid number"),
-        ("engine: mujoco", "engine: bullet", "engine", "'mujoco' or 'kinematic'"),
+        ("  Gamma: [30.0, 30.0]", "  Gamma: [30.0]", "controller.Gamma", "expected 2 values (L1, L2), got 1"),
+        ("q0: [0.135, 1.82]", "q0: [0.135, abc]", "q0[1]", "expected a number, got 'abc'"),
+        ("engine: mujoco", "engine: bullet", "engine", "'mujoco' or 'kinematic', got 'bullet'"),
     ],
 )
 def test_bad_values_name_the_key(tmp_path, old, new, key, words):
@@ -62,20 +62,20 @@ def test_yaml_syntax_error_gives_line(tmp_path):
 def test_start_outside_the_bound_is_refused(tmp_path):
     text = short_scenario_text(2.0, **{"  Delta: [0.02, 0.01]": "  Delta: [0.02, 0.001]"})
     s = load_text(text, tmp_path)
-    with pytest.raises(ScenarioError, match=r"q0: \|e_2\(0\)\| = 0.00159.* Delta\[1\] = 0.001 m \(by 0.000593 m\)"):
+    with pytest.raises(ScenarioError, match=r"q0: \|e_2\(0\)\| = 0.00159.* bounds.Delta\[1\] = 0.001 m \(outside by 0.000593 m\)"):
         prepare(s)
 
 
 def test_missing_site_lists_the_sites(tmp_path):
     s = load_text(short_scenario_text(2.0, **{"site: end_effector": "site: tip"}), tmp_path)
-    with pytest.raises(ScenarioError, match=r"site: no site 'tip'.*sites: end_effector"):
+    with pytest.raises(ScenarioError, match=r"site: no site 'tip'.*sites there: end_effector"):
         prepare(s)
 
 
 def test_missing_model_file(tmp_path):
     path = tmp_path / "s.yaml"
-    path.write_text(short_scenario_text(2.0))  # ../models relative to tmp: absent
-    with pytest.raises(ScenarioError, match=r"model: model file not found"):
+    path.write_text(short_scenario_text(2.0, **{"two_link.xml": "nope.xml"}))
+    with pytest.raises(ScenarioError, match=r"model: expected an MJCF file, but .*nope.xml does not exist"):
         prepare(load_scenario(path))
 
 

@@ -3,41 +3,44 @@ law ``dφ̂/dt = −Γ Wᵀ(q, u) κ e``; they differ only in how κ is chosen."
 
 from __future__ import annotations
 
-from typing import Optional
+from typing import Literal, Optional
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator
 
-from ..errors import ControllerFault
+from ..errors import ControllerFault, ScenarioError
 from ..kinematics import get_kinematics, registered_kinematics
 from ..laws import adaptation_rate, control_law
+from ..validation import NonNegativeReal, PositiveReal, Real, suggest
 from .base import ControlContext, Controller, ControllerParams
-
-PositiveVec = list[float]
 
 
 class AdaptiveParams(ControllerParams):
     kinematics: str = Field("planar_two_link", description="kinematic structure Ĵ is built from")
-    Gamma: list[float] = Field(..., min_length=1, description="adaptation gains, diagonal of Γ")
-    phi_hat0: list[float] = Field(..., min_length=1, description="initial estimate φ̂(0) [m]")
-    phi_bounds: Optional[tuple[list[float], list[float]]] = Field(
-        None, description="[lower, upper]: project φ̂ onto this box after each update (paper footnote 1)"
+    Gamma: list[PositiveReal] = Field(..., min_length=1, description="adaptation gains, diagonal of Γ")
+    phi_hat0: list[Real] = Field(..., min_length=1, description="initial estimate φ̂(0) [m]")
+    phi_bounds: Optional[list[list[Real]]] = Field(
+        None,
+        min_length=2,
+        max_length=2,
+        description="[lower, upper]: project φ̂ onto this box after each update (paper footnote 1); "
+        "an event is logged when a component starts or stops being held at a bound",
     )
-    min_det: float = Field(1e-9, ge=0, description="stop when |det Ĵ| falls below this [m²]")
+    min_det: NonNegativeReal = Field(1e-9, description="|det Ĵ| at or below this counts as singular [m²]")
+    singular: Literal["stop", "hold"] = Field(
+        "stop",
+        description="when Ĵ is singular: stop the run, or hold the last finite command until it is invertible again",
+    )
 
-    @model_validator(mode="after")
-    def _check(self):
-        if any(g <= 0 for g in self.Gamma):
-            raise ValueError(f"Gamma must be positive, got {self.Gamma}")
-        if self.kinematics not in registered_kinematics():
+    @field_validator("kinematics")
+    @classmethod
+    def _known(cls, name: str) -> str:
+        if name not in registered_kinematics():
             raise ValueError(
-                f"unknown kinematics {self.kinematics!r}; registered: {', '.join(registered_kinematics())}"
+                f"unknown kinematics {name!r}{suggest(name, registered_kinematics())} "
+                f"(registered: {', '.join(registered_kinematics())})"
             )
-        if self.phi_bounds is not None:
-            lo, hi = self.phi_bounds
-            if len(lo) != len(hi) or any(a > b for a, b in zip(lo, hi)):
-                raise ValueError("phi_bounds must be [lower, upper] of equal length with lower <= upper")
-        return self
+        return name
 
 
 class AdaptiveJacobianController(Controller):
@@ -61,22 +64,40 @@ class AdaptiveJacobianController(Controller):
     def check_context(cls, params: AdaptiveParams, context: ControlContext) -> None:
         kin = get_kinematics(params.kinematics)
         if kin.n_joints != context.n_joints:
-            raise ValueError(
-                f"kinematics {kin.name!r} has {kin.n_joints} joints, the scenario names {context.n_joints}"
+            raise ScenarioError(
+                f"{kin.name!r} has {kin.n_joints} joints, the scenario's joints list names {context.n_joints}",
+                key="kinematics",
             )
         if kin.n_task != context.n_task:
-            raise ValueError(f"kinematics {kin.name!r} has {kin.n_task} task coordinates, the scenario {context.n_task}")
+            raise ScenarioError(
+                f"{kin.name!r} has {kin.n_task} task coordinates, the scenario's task_axes {context.n_task}",
+                key="kinematics",
+            )
+        wanted = f"{kin.n_params} values ({', '.join(kin.param_names)})"
         for key in ("Gamma", "phi_hat0"):
             if len(getattr(params, key)) != kin.n_params:
-                raise ValueError(f"{key} needs {kin.n_params} values ({', '.join(kin.param_names)}), got {len(getattr(params, key))}")
-        if params.phi_bounds is not None and len(params.phi_bounds[0]) != kin.n_params:
-            raise ValueError(f"phi_bounds needs {kin.n_params} values per bound")
+                raise ScenarioError(f"expected {wanted}, got {len(getattr(params, key))}", key=key)
+        if params.phi_bounds is not None:
+            lo, hi = params.phi_bounds
+            for side, values in (("lower", lo), ("upper", hi)):
+                if len(values) != kin.n_params:
+                    raise ScenarioError(f"expected [lower, upper] with {wanted} each, got {len(values)} {side}", key="phi_bounds")
+            for i, (a, b) in enumerate(zip(lo, hi)):
+                if a > b:
+                    raise ScenarioError(f"expected lower <= upper, got lower {a:g} > upper {b:g}", key=f"phi_bounds[0][{i}]")
+            for i, (v, a, b) in enumerate(zip(params.phi_hat0, lo, hi)):
+                if not a <= v <= b:
+                    raise ScenarioError(f"expected a value inside phi_bounds [{a:g}, {b:g}], got {v:g}", key=f"phi_hat0[{i}]")
 
     def reset(self) -> None:
         self.phi_hat = self.phi_hat0.copy()
         n = self.context.n_task
         self._kappa = np.zeros(n)
         self._phi_used = self.phi_hat.copy()
+        self._u_last = np.zeros(self.context.n_joints)
+        self._holding = False  # Ĵ singular, last command held (singular: hold)
+        self._clipped = np.zeros(len(self.phi_hat0), dtype=bool)  # components held at a phi_bounds face
+        self.pending_events.clear()
 
     def gain(self, e: np.ndarray) -> np.ndarray:
         """Diagonal of κ ``(n,)`` for the error ``e``."""
@@ -85,9 +106,10 @@ class AdaptiveJacobianController(Controller):
     def initial_check(self, q: np.ndarray, x: np.ndarray, x_d: np.ndarray) -> None:
         det = float(np.linalg.det(self.kin.jacobian(q, self.phi_hat0)))
         if abs(det) <= self.params.min_det:
-            raise ValueError(
-                f"the estimated Jacobian is singular at q(0) with phi_hat0 = {list(self.phi_hat0)} "
-                f"(|det Ĵ| = {abs(det):.3g} <= min_det = {self.params.min_det:g})"
+            raise ScenarioError(
+                f"expected an estimate for which Ĵ is invertible at q0 = {np.asarray(q).tolist()}, "
+                f"got phi_hat0 = {self.phi_hat0.tolist()} (|det Ĵ| = {abs(det):.3g} <= min_det = {self.params.min_det:g})",
+                key="controller.phi_hat0",
             )
 
     def compute(self, t, q, x, x_d, xdot_d):
@@ -95,21 +117,53 @@ class AdaptiveJacobianController(Controller):
         kappa = self.gain(e)
         j_hat = self.kin.jacobian(q, self.phi_hat)
         det = float(np.linalg.det(j_hat))
-        if not abs(det) > self.params.min_det:
-            raise ControllerFault(
-                "singular_jacobian",
-                f"estimated Jacobian singular at t = {t:.4f} s: |det Ĵ| = {abs(det):.3g} <= min_det {self.params.min_det:g}",
-            )
-        u = control_law(j_hat, xdot_d, kappa, e)
+        if abs(det) > self.params.min_det:
+            u = control_law(j_hat, xdot_d, kappa, e)
+            if self._holding:
+                self._holding = False
+                self.pending_events.append(
+                    ("singular_released", f"|det Ĵ| = {abs(det):.3g} > min_det again at t = {t:.4f} s; the law resumes")
+                )
+        else:
+            u = self._singular(t, det)
         self._kappa = kappa
         self._phi_used = self.phi_hat
+        self._u_last = u
         # Explicit Euler over the control period: φ̂(t+T) = φ̂(t) + T dφ̂/dt (eq. 12).
         w = self.kin.regressor(q, u)
         phi_next = self.phi_hat + self.context.period * adaptation_rate(w, kappa, e, self.gamma)
         if self.phi_lo is not None:
-            phi_next = np.clip(phi_next, self.phi_lo, self.phi_hi)
+            phi_next = self._project(t, phi_next)
         self.phi_hat = phi_next
         return u
+
+    def _singular(self, t: float, det: float) -> np.ndarray:
+        """The command when ``|det Ĵ| <= min_det``: stop (``ControllerFault``) or hold."""
+        what = f"|det Ĵ| = {abs(det):.3g} <= min_det {self.params.min_det:g} at t = {t:.4f} s"
+        if self.params.singular == "stop":
+            raise ControllerFault("singular_jacobian", f"estimated Jacobian singular: {what}")
+        if not self._holding:
+            self._holding = True
+            self.pending_events.append(
+                ("singular_jacobian", f"estimated Jacobian singular: {what}; holding the last command u = {np.round(self._u_last, 6).tolist()}")
+            )
+        return self._u_last
+
+    def _project(self, t: float, phi: np.ndarray) -> np.ndarray:
+        """Paper footnote 1: φ̂ projected onto ``[phi_lo, phi_hi]``; an event when a
+        component starts or stops being held at a face of the box."""
+        clipped = (phi < self.phi_lo) | (phi > self.phi_hi)
+        if np.any(clipped != self._clipped):
+            names = self.kin.param_names
+            for j in np.flatnonzero(clipped & ~self._clipped):
+                side, bound = ("lower", self.phi_lo[j]) if phi[j] < self.phi_lo[j] else ("upper", self.phi_hi[j])
+                self.pending_events.append(
+                    ("phi_projected", f"estimate {names[j]} held at its {side} bound {bound:g} (update wanted {phi[j]:.5g}) at t = {t:.4f} s")
+                )
+            for j in np.flatnonzero(~clipped & self._clipped):
+                self.pending_events.append(("phi_released", f"estimate {names[j]} = {phi[j]:.5g} back inside phi_bounds at t = {t:.4f} s"))
+            self._clipped = clipped
+        return np.clip(phi, self.phi_lo, self.phi_hi)
 
     def signals(self) -> dict[str, np.ndarray]:
         return {"kappa": self._kappa, "phi_hat": self._phi_used}

@@ -39,7 +39,7 @@ ENTRY_POINT_GROUP = "ppc_mujoco.controllers"
 class ControllerParams(BaseModel):
     """Base of a controller's parameters (the YAML ``controller:`` block minus ``name``)."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
 
 @dataclass(frozen=True)
@@ -65,14 +65,21 @@ class Controller(ABC):
     name: ClassVar[str]
     Params: ClassVar[type[ControllerParams]]
 
+    #: ``(kind, message)`` of things that happened inside the controller during the
+    #: last ``compute`` (e.g. the projection of φ̂ became active); the engine moves them
+    #: to the run's events, stamped with the step's time. Append only on a change, never
+    #: every step.
+    pending_events: list[tuple[str, str]]
+
     def __init__(self, params: ControllerParams, context: ControlContext):
         self.params = params
         self.context = context
+        self.pending_events = []
 
     @classmethod
     def check_context(cls, params: ControllerParams, context: ControlContext) -> None:
-        """Raise ``ValueError`` (with a message naming the parameter) when ``params``
-        do not fit the scenario (e.g. vector lengths against ``n``)."""
+        """Raise ``ScenarioError(message, key=PARAMETER)`` (or a ``ValueError``) when
+        ``params`` do not fit the scenario (e.g. vector lengths against ``n``)."""
 
     @abstractmethod
     def reset(self) -> None:
@@ -101,7 +108,9 @@ class Controller(ABC):
         return float("nan")
 
     def initial_check(self, q: np.ndarray, x: np.ndarray, x_d: np.ndarray) -> None:
-        """Refuse to start (``ValueError``) when the law is undefined at t = 0."""
+        """Refuse to start when the law is undefined at t = 0: ``ScenarioError(message,
+        key=KEY)`` with the scenario key to blame (``q0``, ``controller.phi_hat0``), or a
+        ``ValueError`` (blamed on ``q0``)."""
 
 
 C = TypeVar("C", bound=type[Controller])

@@ -3,21 +3,17 @@
 from __future__ import annotations
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field
 
+from ..errors import ScenarioError
 from ..laws import lyapunov_constant_gain
+from ..validation import PositiveReal
 from .adaptive import AdaptiveJacobianController, AdaptiveParams
 from .base import ControlContext, register_controller
 
 
 class ConstantGainParams(AdaptiveParams):
-    kappa: list[float] = Field(..., min_length=1, description="constant diagonal of κ [1/s]")
-
-    @model_validator(mode="after")
-    def _check_kappa(self):
-        if any(v <= 0 for v in self.kappa):
-            raise ValueError(f"kappa must be positive, got {self.kappa}")
-        return self
+    kappa: list[PositiveReal] = Field(..., min_length=1, description="constant diagonal of κ [1/s]")
 
 
 @register_controller
@@ -36,7 +32,7 @@ class ConstantGainController(AdaptiveJacobianController):
     def check_context(cls, params: ConstantGainParams, context: ControlContext) -> None:
         super().check_context(params, context)
         if len(params.kappa) != context.n_task:
-            raise ValueError(f"kappa needs {context.n_task} values, got {len(params.kappa)}")
+            raise ScenarioError(f"expected {context.n_task} values (one per task axis), got {len(params.kappa)}", key="kappa")
 
     def gain(self, e):
         return self.kappa

@@ -5,26 +5,22 @@ from __future__ import annotations
 from typing import Optional
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field
 
+from ..errors import ScenarioError
 from ..laws import barrier_gain, barrier_ratio, lyapunov_ppc
+from ..validation import PositiveReal
 from .adaptive import AdaptiveJacobianController, AdaptiveParams
 from .base import ControlContext, register_controller
 
 
 class PPCParams(AdaptiveParams):
-    k: list[float] = Field(..., min_length=1, description="control gains k_i of eq. 7")
-    kappa_max: Optional[float] = Field(
+    k: list[PositiveReal] = Field(..., min_length=1, description="control gains k_i of eq. 7")
+    kappa_max: Optional[PositiveReal] = Field(
         None,
-        gt=0,
-        description="cap on each κ_i; default 1/T (larger makes the sampled loop e ← (1−κT)e overshoot)",
+        description="cap on each κ_i; default 1/T (larger makes the sampled loop e ← (1−κT)e overshoot). "
+        "Outside the envelope (|e_i| >= Δ_i) κ_i is held at this cap",
     )
-
-    @model_validator(mode="after")
-    def _check_k(self):
-        if any(v <= 0 for v in self.k):
-            raise ValueError(f"k must be positive, got {self.k}")
-        return self
 
 
 @register_controller
@@ -45,7 +41,7 @@ class PPCController(AdaptiveJacobianController):
     def check_context(cls, params: PPCParams, context: ControlContext) -> None:
         super().check_context(params, context)
         if len(params.k) != context.n_task:
-            raise ValueError(f"k needs {context.n_task} values, got {len(params.k)}")
+            raise ScenarioError(f"expected {context.n_task} values (one per task axis), got {len(params.k)}", key="k")
 
     def initial_check(self, q, x, x_d):
         e = x_d - x
@@ -53,10 +49,11 @@ class PPCController(AdaptiveJacobianController):
         bad = np.flatnonzero(r >= 1.0)
         if bad.size:
             i = int(bad[0])
-            raise ValueError(
-                f"|e_{i + 1}(0)| = {abs(e[i]):.6g} m is not inside the bound Delta[{i}] = {self.delta[i]:g} m "
-                f"(by {abs(e[i]) - self.delta[i]:.3g} m): the barrier gain of eq. 7 is undefined; "
-                "start closer to x_d(0) or widen the bound"
+            raise ScenarioError(
+                f"|e_{i + 1}(0)| = {abs(e[i]):.6g} m is not inside the bound bounds.Delta[{i}] = {self.delta[i]:g} m "
+                f"(outside by {abs(e[i]) - self.delta[i]:.3g} m): the barrier gain of eq. 7 is undefined; "
+                "start closer to x_d(0) or widen the bound",
+                key="q0",
             )
         super().initial_check(q, x, x_d)
 
