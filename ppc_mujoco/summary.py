@@ -79,7 +79,10 @@ def format_summary(result: RunResult, outputs: list[str] = ()) -> str:
                 f"  {name:<7}{phi0[j]:>11.4f}{s.phi_final[j]:>10.4f}{s.phi_true[j]:>10.4f}{s.phi_final[j] - s.phi_true[j]:>+10.4f}"
             )
     if result.events:
-        lines += ["", f"  events ({len(result.events)}):"]
+        counts: dict[str, int] = {}
+        for ev in result.events:
+            counts[ev.kind] = counts.get(ev.kind, 0) + 1
+        lines += ["", f"  events ({len(result.events)}: {', '.join(f'{n} {k}' for k, n in counts.items())}):"]
         shown = result.events[:8]
         lines += [f"    t = {ev.t:8.3f} s  {ev.kind:<16} {ev.message}" for ev in shown]
         if len(result.events) > len(shown):

@@ -28,7 +28,7 @@ def short_scenario(tmp_path: Path):
     """Write a short copy of the paper scenario next to a copy of the model; return its path."""
 
     def make(duration: float = 2.0, name: str = "short", **replace: str) -> Path:
-        text = short_scenario_text(duration, **replace).replace("name: paper", f"name: {name}")
+        text = short_scenario_text(duration, **replace).replace("name: paper\n", f"name: {name}\n", 1)
         text = text.replace("model: ../models/two_link.xml", f"model: {ROOT / 'models' / 'two_link.xml'}")
         path = tmp_path / f"{name}.yaml"
         path.write_text(text)

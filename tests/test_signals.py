@@ -1,0 +1,140 @@
+"""Nothing lost: a run stopped by a signal leaves complete recordings of every step
+up to the signal (real processes, real signals, recordings read back by mcap's readers)."""
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from mcap.exceptions import McapError
+from mcap.reader import NonSeekingReader, make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+from ppc_mujoco.engines import simulate
+from ppc_mujoco.recording.mcap import EVENT_TOPIC, RESULT_METADATA_NAME, STEP_TOPIC, McapSink
+from ppc_mujoco.scenario import load_scenario
+
+T_NS = 1_000_000  # control period of the paper scenario [ns]
+
+
+def start_long_run(short_scenario, out, *extra):
+    """``ppc-mujoco run`` on a 10-minute paper scenario; returns once the run has begun
+    writing (its ``.partial`` MCAP exists)."""
+    path = short_scenario(600.0, name="long")
+    exe = shutil.which("ppc-mujoco")
+    cmd = [exe] if exe else [sys.executable, "-m", "ppc_mujoco.cli"]
+    proc = subprocess.Popen([*cmd, "run", str(path), "--out", str(out), *extra],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    partial = out / "long.mcap.partial"
+    deadline = time.monotonic() + 60
+    while not partial.exists():
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "run did not start"
+        time.sleep(0.02)
+    return proc, partial
+
+
+def read_steps(path):
+    """Every step and event of a finished MCAP, through the seeking reader and the
+    standard ROS 2 decoder; also the result metadata."""
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        steps = [(m.log_time, d) for _, _, m, d in reader.iter_decoded_messages(topics=[STEP_TOPIC])]
+        events = [d for _, _, _, d in reader.iter_decoded_messages(topics=[EVENT_TOPIC])]
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+    return steps, events, meta
+
+
+def assert_contiguous_from_zero(stamps):
+    stamps = np.asarray(stamps)
+    assert len(stamps) > 0
+    np.testing.assert_array_equal(stamps, np.arange(len(stamps)) * T_NS)
+
+
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_signal_finalises_mcap_and_rrd_with_every_step(short_scenario, tmp_path, signum, code):
+    proc, partial = start_long_run(short_scenario, tmp_path)
+    time.sleep(1.0)
+    proc.send_signal(signum)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == code, stderr
+    assert "Traceback" not in stderr + stdout
+    assert not list(tmp_path.glob("*.partial"))
+    steps, events, meta = read_steps(tmp_path / "long.mcap")
+    assert_contiguous_from_zero([s for s, _ in steps])
+    assert [d.t for _, d in steps[:3]] == [0.0, 0.001, 0.002]
+    n = len(steps)
+    assert 100 < n < 600_000  # interrupted well inside the run
+    assert meta[RESULT_METADATA_NAME]["status"] == "interrupted"
+    assert int(meta[RESULT_METADATA_NAME]["steps"]) == n
+    assert events[-1].kind == "interrupted" and events[-1].t == pytest.approx(steps[-1][1].t)
+    assert "interrupted" in stdout and f"({n} steps" in stdout
+    rrd = tmp_path / "long.rrd"
+    assert rrd.stat().st_size > 10_000
+    rerun = shutil.which("rerun")
+    if rerun:
+        check = subprocess.run([rerun, "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=120)
+        assert check.returncode == 0, check.stderr
+
+
+def test_sigkill_leaves_partial_mcap_whose_complete_chunks_stream(short_scenario, tmp_path):
+    proc, partial = start_long_run(short_scenario, tmp_path, "--no-rrd")
+    deadline = time.monotonic() + 60
+    while partial.stat().st_size < 400_000:  # a few complete 1 MiB (uncompressed) chunks
+        assert proc.poll() is None and time.monotonic() < deadline
+        time.sleep(0.05)
+    proc.kill()
+    proc.communicate(timeout=60)
+    assert proc.returncode == -signal.SIGKILL
+    assert not (tmp_path / "long.mcap").exists()  # never a half-written final name
+    stamps = []
+    with open(partial, "rb") as f:
+        reader = NonSeekingReader(f, decoder_factories=[DecoderFactory()])
+        try:
+            for _, channel, message, step in reader.iter_decoded_messages(log_time_order=False):
+                if channel.topic == STEP_TOPIC:
+                    stamps.append(message.log_time)
+                    assert step.t * 1e9 == pytest.approx(message.log_time)
+        except (McapError, EOFError, ValueError):  # the truncated tail
+            pass
+    assert len(stamps) > 1000
+    assert_contiguous_from_zero(stamps)
+
+
+class SignalInWrite:
+    """A sink that delivers SIGINT to this process in the middle of its second write,
+    after the sinks before it have written the block."""
+
+    def __init__(self):
+        self.writes = 0
+
+    def begin(self, ctx):
+        pass
+
+    def write(self, log, start, stop):
+        self.writes += 1
+        if self.writes == 2:
+            signal.raise_signal(signal.SIGINT)
+            self.after_signal = True  # still runs: the signal waits until the sinks are done
+
+    def event(self, ev):
+        pass
+
+    def end(self, result):
+        pass
+
+
+def test_signal_inside_a_sink_write_neither_loses_nor_repeats_steps(tmp_path, short_scenario):
+    scenario = load_scenario(short_scenario(5.0))
+    probe = SignalInWrite()
+    result = simulate(scenario, sinks=[McapSink(tmp_path / "a.mcap"), probe])
+    assert result.status == "interrupted" and getattr(probe, "after_signal", False)
+    assert result.log.count == 2000  # stopped right after the second block
+    steps, events, meta = read_steps(tmp_path / "a.mcap")
+    assert_contiguous_from_zero([s for s, _ in steps])
+    assert len(steps) == result.log.count
+    assert [e.kind for e in events] == ["interrupted"]
