@@ -20,7 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from .controllers import ControlContext, ControllerParams, get_controller_class, registered_controllers
 from .errors import RegistryError, ScenarioError
 from .trajectories import Trajectory, get_trajectory_class, registered_trajectories
-from .validation import NAME_PATTERN, PositiveReal, Problem, Real, UniqueKeyLoader, problems_from, show, suggest
+from .validation import NAME_PATTERN, PositiveReal, Problem, Real, UniqueKeyLoader, key_path, problems_from, show, suggest
 
 __all__ = ["Scenario", "load_scenario", "parse_scenario", "ScenarioFile"]
 
@@ -165,18 +165,18 @@ def _named(kind: str, block: Any, registered: list[str], lookup, validate) -> tu
         return cls, None, problems_from(exc, params_model, kind, extra=["name"])
 
 
-def _string_keys(data: Any, loc: str = "") -> list[Problem]:
+def _string_keys(data: Any, loc: tuple = ()) -> list[Problem]:
     """Mapping keys that are not strings (YAML allows ``1:`` or ``true:``)."""
     out: list[Problem] = []
     if isinstance(data, dict):
         for k, v in data.items():
             if not isinstance(k, str):
-                out.append((loc or "(top level)", f"keys must be strings, got {show(k)}"))
+                out.append((key_path(loc) or "(top level)", f"keys must be strings, got {show(k)}"))
             else:
-                out += _string_keys(v, f"{loc}.{k}" if loc else k)
+                out += _string_keys(v, (*loc, k))
     elif isinstance(data, list):
         for i, v in enumerate(data):
-            out += _string_keys(v, f"{loc}[{i}]")
+            out += _string_keys(v, (*loc, i))
     return out
 
 

@@ -10,6 +10,7 @@ Every problem is a ``(key, message)`` pair: ``key`` is the path in the file
 from __future__ import annotations
 
 import difflib
+import re
 import typing
 from typing import Annotated, Any, Iterable
 
@@ -38,6 +39,8 @@ NonNegativeReal = Annotated[float, Strict(), AllowInfNan(False), Field(ge=0)]
 
 Problem = tuple[str, str]
 
+_PLAIN_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
 #: A name that becomes a file name: letters, digits, ``_ . -``, not starting with ``.`` or ``-``.
 NAME_PATTERN = r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$"
 
@@ -48,8 +51,10 @@ def key_path(loc: Iterable[Any], prefix: str = "") -> str:
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
-        else:
+        elif _PLAIN_KEY.fullmatch(str(part)):
             out += ("." if out else "") + str(part)
+        else:  # a key no scenario uses (spaces, dots, control characters): quoted, on one line
+            out += f"[{str(part)!r}]"
     return out
 
 
@@ -60,7 +65,7 @@ def show(value: Any, limit: int = 60) -> str:
     elif isinstance(value, bool):
         text = "true" if value else "false"
     elif isinstance(value, dict):
-        text = "a mapping {" + ", ".join(map(str, value)) + "}"
+        text = "a mapping {" + ", ".join(k if isinstance(k, str) and _PLAIN_KEY.fullmatch(k) else repr(k) for k in value) + "}"
     else:
         text = repr(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
