@@ -9,6 +9,7 @@ SIGINT / SIGTERM (the recordings hold every step up to the signal).
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import threading
@@ -163,6 +164,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:  # before or after the run's loop (which handles its own)
         print("ppc-mujoco: interrupted", file=sys.stderr)
         return EXIT_SIGTERM if _SIGNALLED else EXIT_SIGINT
+    except BrokenPipeError:  # output piped into `head` and the like: not an error of ours
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
     finally:
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)

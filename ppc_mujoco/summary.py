@@ -76,7 +76,7 @@ def format_summary(result: RunResult, outputs: list[str] = ()) -> str:
         phi0 = result.log.phi_hat[0] if result.log.count else s.phi_final
         for j, name in enumerate(names):
             lines.append(
-                f"  {name:<7}{phi0[j]:>11.4f}{s.phi_final[j]:>10.4f}{s.phi_true[j]:>10.4f}{s.phi_final[j] - s.phi_true[j]:>+10.4f}"
+                f"  {name:<7} {phi0[j]:>10.4f} {s.phi_final[j]:>9.4f} {s.phi_true[j]:>9.4f} {s.phi_final[j] - s.phi_true[j]:>+9.4f}"
             )
     if result.events:
         counts: dict[str, int] = {}
