@@ -85,12 +85,15 @@ def format_summary(result: RunResult, outputs: list[str] = ()) -> str:
         phi0 = result.log.phi_hat[0] if result.log.count else s.phi_final
         for j, name in enumerate(names):
             lines.append(
-                f"  {name:<7}{phi0[j]:>11.4f}{s.phi_final[j]:>10.4f}{s.phi_true[j]:>10.4f}{s.phi_final[j] - s.phi_true[j]:>+10.4f}"
+                f"  {name:<7} {phi0[j]:>10.4f} {s.phi_final[j]:>9.4f} {s.phi_true[j]:>9.4f} {s.phi_final[j] - s.phi_true[j]:>+9.4f}"
             )
     if result.context.unidentifiable:
         lines += ["", "  not estimated:"] + [f"    {note}" for note in result.context.unidentifiable]
     if result.events:
-        lines += ["", f"  events ({len(result.events)}):"]
+        counts: dict[str, int] = {}
+        for ev in result.events:
+            counts[ev.kind] = counts.get(ev.kind, 0) + 1
+        lines += ["", f"  events ({len(result.events)}: {', '.join(f'{n} {k}' for k, n in counts.items())}):"]
         shown = result.events[:8]
         lines += [f"    t = {ev.t:8.3f} s  {ev.kind:<16} {ev.message}" for ev in shown]
         if len(result.events) > len(shown):

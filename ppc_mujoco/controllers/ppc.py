@@ -5,27 +5,23 @@ from __future__ import annotations
 from typing import Optional
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field
 
+from ..errors import ScenarioError
 from ..funnel import active_bound, lyapunov_funnel
 from ..laws import barrier_gain, barrier_ratio, lyapunov_ppc
+from ..validation import PositiveReal
 from .adaptive import AdaptiveJacobianController, AdaptiveParams
 from .base import ControlContext, register_controller
 
 
 class PPCParams(AdaptiveParams):
-    k: list[float] = Field(..., min_length=1, description="control gains k_i of eq. 7")
-    kappa_max: Optional[float] = Field(
+    k: list[PositiveReal] = Field(..., min_length=1, description="control gains k_i of eq. 7")
+    kappa_max: Optional[PositiveReal] = Field(
         None,
-        gt=0,
-        description="cap on each κ_i; default 1/T (larger makes the sampled loop e ← (1−κT)e overshoot)",
+        description="cap on each κ_i; default 1/T (larger makes the sampled loop e ← (1−κT)e overshoot). "
+        "Outside the envelope (|e_i| >= Δ_i) κ_i is held at this cap",
     )
-
-    @model_validator(mode="after")
-    def _check_k(self):
-        if any(v <= 0 for v in self.k):
-            raise ValueError(f"k must be positive, got {self.k}")
-        return self
 
 
 @register_controller
@@ -55,7 +51,7 @@ class PPCController(AdaptiveJacobianController):
     def check_context(cls, params: PPCParams, context: ControlContext) -> None:
         super().check_context(params, context)
         if len(params.k) != context.n_task:
-            raise ValueError(f"k needs {context.n_task} values, got {len(params.k)}")
+            raise ScenarioError(f"expected {context.n_task} values (one per task axis), got {len(params.k)}", key="k")
 
     def _active(self, t: float, e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The active bound ``b(t)`` and its steady value ``β`` on the side of each ``e_i``."""
@@ -71,11 +67,14 @@ class PPCController(AdaptiveJacobianController):
         bad = np.flatnonzero(r >= 1.0)
         if bad.size:
             i = int(bad[0])
-            side = "Delta" if self.paper_bounds else ("the upper bound" if e[i] >= 0 else "the lower bound")
-            raise ValueError(
-                f"|e_{i + 1}(0)| = {abs(e[i]):.6g} m is not inside {side}[{i}] = {b[i]:g} m "
-                f"(by {abs(e[i]) - b[i]:.3g} m): the barrier gain of eq. 7 is undefined; "
-                "start closer to x_d(0) or widen the bound"
+            side = f"the bound bounds.Delta[{i}]" if self.paper_bounds else (
+                f"the upper bound [{i}]" if e[i] >= 0 else f"the lower bound [{i}]"
+            )
+            raise ScenarioError(
+                f"|e_{i + 1}(0)| = {abs(e[i]):.6g} m is not inside {side} = {b[i]:g} m "
+                f"(outside by {abs(e[i]) - b[i]:.3g} m): the barrier gain of eq. 7 is undefined; "
+                "start closer to x_d(0) or widen the bound",
+                key="q0",
             )
         super().initial_check(q, x, x_d)
 
