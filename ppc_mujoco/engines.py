@@ -168,10 +168,13 @@ def prepare(scenario: Scenario) -> RunContext:
     return RunContext(scenario, arm, controller, phi_true, names, t, x_d, xdot_d)
 
 
-def simulate(scenario: Scenario, *, sinks: Iterable[Sink] = (), progress=None) -> RunResult:
+def simulate(scenario: Scenario, *, sinks: Iterable[Sink] = (), progress=None, fused: bool = True) -> RunResult:
     """Run ``scenario`` with its engine; feed every step to ``sinks`` in blocks.
 
     ``progress``, if given, is called with the number of steps done after each block.
+    With ``fused`` (the default) a controller that has a fused law (``Controller.fused_law``)
+    runs in ``fused_loop.run_fused``, the same steps without a NumPy call per step;
+    ``fused=False`` forces the general loop below (the reference it is tested against).
     A ``KeyboardInterrupt`` (SIGINT, or SIGTERM turned into one by the CLI) ends the run
     cleanly: the sinks receive every finished step and an ``interrupted`` event.
     """
@@ -214,10 +217,15 @@ def simulate(scenario: Scenario, *, sinks: Iterable[Sink] = (), progress=None) -
                 progress(upto)
 
     q_ideal = scenario.q0.astype(float).copy()
+    law = controller.fused_law() if fused and n == m == 2 else None
     wall0 = _time.perf_counter()
     k = 0
     try:
-        for k in range(n_steps):
+        if law is not None:
+            from .fused_loop import run_fused
+
+            status, message = run_fused(ctx, data, log, law, emit, flush, BLOCK)
+        for k in range(n_steps if law is None else 0):
             t = ctx.t[k]
             if physics:
                 mujoco.mj_step1(model, data)

@@ -111,5 +111,26 @@ class AdaptiveJacobianController(Controller):
         self.phi_hat = phi_next
         return u
 
+    def _fused(self, barrier: bool, k: np.ndarray, kappa_max: float):
+        if self.params.kinematics != "planar_two_link":
+            return None
+        from ..fused import TwoLinkLaw
+
+        box = {}
+        if self.phi_lo is not None:
+            box = dict(lo1=float(self.phi_lo[0]), lo2=float(self.phi_lo[1]), hi1=float(self.phi_hi[0]), hi2=float(self.phi_hi[1]))
+        d = self.context.delta
+        return TwoLinkLaw(
+            barrier=barrier, k1=float(k[0]), k2=float(k[1]), d1=float(d[0]), d2=float(d[1]),
+            g1=float(self.gamma[0]), g2=float(self.gamma[1]), kappa_max=float(kappa_max),
+            period=float(self.context.period), min_det=float(self.params.min_det), **box,
+        )
+
+    def set_state(self, phi_hat: np.ndarray, phi_used: np.ndarray, kappa: np.ndarray) -> None:
+        """Take over the state a fused loop reached (``phi_hat`` next, the ones last used)."""
+        self.phi_hat = np.asarray(phi_hat, dtype=float)
+        self._phi_used = np.asarray(phi_used, dtype=float)
+        self._kappa = np.asarray(kappa, dtype=float)
+
     def signals(self) -> dict[str, np.ndarray]:
         return {"kappa": self._kappa, "phi_hat": self._phi_used}

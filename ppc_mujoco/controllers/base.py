@@ -103,6 +103,11 @@ class Controller(ABC):
     def initial_check(self, q: np.ndarray, x: np.ndarray, x_d: np.ndarray) -> None:
         """Refuse to start (``ValueError``) when the law is undefined at t = 0."""
 
+    def fused_law(self):
+        """The law as a ``ppc_mujoco.fused.TwoLinkLaw`` when it has that fast path (the
+        engines and sweeps then step it without a NumPy call per step), else None."""
+        return None
+
 
 C = TypeVar("C", bound=type[Controller])
 _REGISTRY: dict[str, type[Controller]] = {}

@@ -41,5 +41,8 @@ class ConstantGainController(AdaptiveJacobianController):
     def gain(self, e):
         return self.kappa
 
+    def fused_law(self):
+        return self._fused(False, self.kappa, float("inf"))
+
     def lyapunov(self, e, phi):
         return float(lyapunov_constant_gain(e, np.asarray(phi) - self._phi_used, self.kappa, self.gamma))

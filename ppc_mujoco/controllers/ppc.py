@@ -63,5 +63,8 @@ class PPCController(AdaptiveJacobianController):
     def gain(self, e):
         return np.minimum(barrier_gain(e, self.k, self.delta), self.kappa_max)
 
+    def fused_law(self):
+        return self._fused(True, self.k, self.kappa_max)
+
     def lyapunov(self, e, phi):
         return float(lyapunov_ppc(e, np.asarray(phi) - self._phi_used, self.k, self.delta, self.gamma))
