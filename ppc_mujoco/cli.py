@@ -79,6 +79,97 @@ def cmd_run(args: argparse.Namespace) -> int:
     return EXIT_OK if result.success else EXIT_RUN_FAILED
 
 
+def _record_choice(text: str, rows: list[dict]) -> list[int]:
+    """``worst``, ``worst:K`` or ``I,J,...``: run indices whose full MCAP to record."""
+    if text.startswith("worst"):
+        k = int(text.split(":", 1)[1]) if ":" in text else 1
+        return [int(r["run"]) for r in sorted(rows, key=lambda r: -r["max_ratio"])[:k]]
+    return [int(v) for v in text.split(",") if v.strip()]
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    import time
+
+    from .batch import figures_from_result, group_key, run_batch
+    from .engines import simulate
+    from .recording.mcap import McapSink
+    from .sweep import RowWriter, aggregate, format_aggregate, load_sweep, row_of, scenario_of, scenarios
+
+    if args.record and not (args.record.startswith("worst") or all(v.strip().isdigit() for v in args.record.split(","))):
+        raise PpcError(f"--record: expected worst, worst:K or run numbers like 0,5, got {args.record!r}")
+    sweep = load_sweep(args.sweep)
+    out = Path(args.out) if args.out else Path(sweep.out_dir)
+    rows_path = Path(args.rows) if args.rows else out / f"{sweep.name}.csv"
+    runs = list(scenarios(sweep))
+    groups: dict = {}
+    for item in runs:
+        groups.setdefault(group_key(item[2]), []).append(item)
+    chunk = args.batch or sweep.batch
+    total = sum(s.n_steps for _, _, s in runs)
+    bar = None
+    if sys.stderr.isatty() and not args.quiet or args.progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, unit="step", unit_scale=True, desc=sweep.name, smoothing=0.1)
+    writer = RowWriter(rows_path)
+    rows: list[dict] = []
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    _SIGNALLED.clear()
+    wall0 = time.perf_counter()
+    interrupted = False
+    try:
+        for items in groups.values():
+            for c in range(0, len(items), chunk):
+                part = items[c : c + chunk]
+                batchable = part[0][2].engine == "mujoco"
+                if batchable:
+                    law = None
+                    try:
+                        from .engines import prepare
+
+                        law = prepare(part[0][2]).controller.fused_law()
+                    except PpcError:
+                        raise
+                    batchable = law is not None
+                if batchable:
+                    figs = run_batch([s for _, _, s in part], threads=args.threads,
+                                     progress=bar.update if bar is not None else None)
+                else:  # no fused law or the ideal engine: one run at a time
+                    figs = []
+                    for _, _, s in part:
+                        figs.append(figures_from_result(simulate(s)))
+                        if bar is not None:
+                            bar.update(s.n_steps)
+                new = [row_of(i, values, f) for (i, values, _), f in zip(part, figs)]
+                writer.write(new)
+                rows += new
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        writer.close()
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - wall0
+    rows.sort(key=lambda r: r["run"])
+    agg = aggregate(rows)
+    if not args.quiet:
+        steps = sum(r["steps"] for r in rows)
+        print(format_aggregate(sweep, agg, rows))
+        print(f"\n  {wall:.1f} s wall, {steps / wall if wall > 0 else 0:,.0f} control steps/s; rows: {rows_path}")
+    if interrupted:
+        print(f"ppc-mujoco: sweep interrupted: {len(rows)} finished rows kept in {rows_path}", file=sys.stderr)
+        return EXIT_SIGTERM if _SIGNALLED else EXIT_SIGINT
+    if args.record and rows:
+        for i in _record_choice(args.record, rows):
+            s = scenario_of(sweep, i)
+            path = out / f"{s.name}.mcap"
+            simulate(s, sinks=[McapSink(path)])
+            if not args.quiet:
+                print(f"  recorded run {i}: {_size(path)}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="ppc-mujoco",
@@ -96,6 +187,17 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-rrd", action="store_true", help="do not write the Rerun file")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary")
     r.set_defaults(func=cmd_run)
+
+    w = sub.add_parser("sweep", help="run many variations of a scenario together, one row per run")
+    w.add_argument("sweep", help="sweep YAML file (base scenario + what varies)")
+    w.add_argument("--out", metavar="DIR", help="output directory (default: the sweep's output.dir)")
+    w.add_argument("--rows", metavar="FILE", help="the per-run table (default: <out>/<name>.csv)")
+    w.add_argument("--threads", type=int, default=0, help="threads for mujoco.batch (default 0: all CPUs)")
+    w.add_argument("--batch", type=int, help="runs in flight at once (default: the sweep's batch, 1000)")
+    w.add_argument("--record", metavar="WHICH", help="also write the full MCAP of runs: worst, worst:K, or I,J,...")
+    w.add_argument("--progress", action="store_true", help="show the progress bar even when stderr is not a terminal")
+    w.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no table")
+    w.set_defaults(func=cmd_sweep)
     return p
 
 

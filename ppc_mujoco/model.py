@@ -130,6 +130,11 @@ def load_arm(scenario) -> Arm:
                 path=src, key="actuators" if scenario.actuators is not None else f"joints[{i}]",
             )
         act_ids.append(aid)
+    kv = getattr(scenario, "kv", None)
+    if kv is not None:  # force = kv (ctrl - qvel): gain kv, bias -kv on velocity
+        for aid, gain in zip(act_ids, kv):
+            model.actuator_gainprm[aid, 0] = gain
+            model.actuator_biasprm[aid, 2] = -gain
 
     return Arm(
         model=model,

@@ -65,6 +65,7 @@ class ScenarioFile(_Strict):
     site: str = Field("end_effector", description="end-effector site whose position is x")
     joints: list[str] = Field(..., min_length=1, description="the controlled joints, in the order of q")
     actuators: Optional[list[str]] = Field(None, description="velocity actuators, one per joint; default: the one on each joint")
+    kv: Optional[list[float]] = Field(None, description="servo velocity gains, one per joint [N m s/rad]; default: the model's")
     task_axes: list[Literal["x", "y", "z"]] = Field(["x", "y"], description="site coordinates that form x")
     q0: list[float] = Field(..., description="initial joint angles [rad]")
     duration: float = Field(..., gt=0, description="[s]")
@@ -88,6 +89,8 @@ class ScenarioFile(_Strict):
             raise ValueError(f"q0 has {len(self.q0)} values for {len(self.joints)} joints")
         if len(self.bounds.Delta) != len(self.task_axes):
             raise ValueError(f"bounds.Delta has {len(self.bounds.Delta)} values for {len(self.task_axes)} task axes")
+        if self.kv is not None and (len(self.kv) != len(self.joints) or not all(v > 0 for v in self.kv)):
+            raise ValueError(f"kv needs {len(self.joints)} positive values, one per joint, got {self.kv}")
         if self.actuators is not None and len(self.actuators) != len(self.joints):
             raise ValueError(f"actuators has {len(self.actuators)} names for {len(self.joints)} joints")
         return self
@@ -117,6 +120,7 @@ class Scenario:
     output: OutputFile
     source_path: Optional[Path] = None
     source_text: str = field(default="", repr=False)
+    kv: Optional[tuple[float, ...]] = None
 
     @property
     def substeps(self) -> int:
@@ -243,6 +247,7 @@ def parse_scenario(data: Any, *, path: str | Path = "<scenario>", text: str = ""
         output=raw.output,
         source_path=path,
         source_text=text,
+        kv=tuple(raw.kv) if raw.kv is not None else None,
     )
     try:
         ccls.check_context(params, scenario.control_context())
