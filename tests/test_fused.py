@@ -71,3 +71,25 @@ def test_fused_loop_stops_like_the_general_loop():
     assert a.status == b.status == "stopped" and a.log.count == b.log.count
     assert [e.kind for e in a.events] == [e.kind for e in b.events] == ["bound_crossed", "run_stopped"]
     assert a.message == b.message
+
+
+def test_rerun_poses_from_the_batch_equal_mj_kinematics_per_row(tmp_path):
+    import mujoco
+
+    from ppc_mujoco.engines import prepare
+    from ppc_mujoco.recording.rerun import RerunSink
+
+    s = dataclasses.replace(load_scenario(SCENARIOS / "paper.yaml"), duration=1.2)
+    result = simulate(s)
+    sink = RerunSink(tmp_path / "a.rrd")
+    sink.begin(result.context)
+    q = result.log.column("q")
+    for rows in (q[:1000], q[1000:]):  # a full block, then a shorter one on the same batch
+        pos, quat, site = sink._poses(rows)
+        data = mujoco.MjData(sink.model)
+        for i in range(0, len(rows), 37):
+            data.qpos[result.context.arm.qpos_adr] = rows[i]
+            mujoco.mj_kinematics(sink.model, data)
+            assert np.array_equal(pos[i], data.xpos[sink.bodies]) and np.array_equal(quat[i], data.xquat[sink.bodies])
+            assert np.array_equal(site[i], data.site_xpos[result.context.arm.site_id])
+    sink.end(result)

@@ -199,16 +199,8 @@ class RerunSink:
         nrow = stop - start
         idx = [rr.TimeColumn(TIMELINE, duration=time_ns(log.t[start:stop]).astype("timedelta64[ns]"))]
         # Poses from the logged q.
-        nb = len(self.bodies)
-        pos = np.zeros((nrow, nb, 3))
-        quat = np.zeros((nrow, nb, 4))
-        site = np.zeros((nrow, 3))
-        for r in range(nrow):
-            data.qpos[arm.qpos_adr] = log.q[start + r]
-            mujoco.mj_kinematics(model, data)
-            pos[r] = data.xpos[self.bodies]
-            quat[r] = data.xquat[self.bodies]
-            site[r] = data.site_xpos[arm.site_id]
+        # Poses from the logged q: one mujoco.batch call for the block, a row per step.
+        pos, quat, site = self._poses(log.q[start:stop])
         for j, b in enumerate(self.bodies):
             rec.send_columns(self._body_path(b), indexes=idx,
                              columns=rr.Transform3D.columns(translation=pos[:, j], quaternion=_xyzw(quat[:, j])))
@@ -224,6 +216,26 @@ class RerunSink:
         rec.send_columns(COMMAND, indexes=idx, columns=rr.Scalars.columns(scalars=log.u[start:stop]))
         rec.send_columns(KAPPA, indexes=idx, columns=rr.Scalars.columns(scalars=log.kappa[start:stop]))
         rec.send_columns(LYAPUNOV, indexes=idx, columns=rr.Scalars.columns(scalars=log.lyapunov[start:stop]))
+
+    def _poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Body positions ``(R, nb, 3)``, quaternions ``(R, nb, 4)`` and the site ``(R, 3)``
+        at each row of ``q`` ``(R, n)``, as ``mj_kinematics`` gives them."""
+        from mujoco.batch import Batch
+
+        rows = len(q)
+        if getattr(self, "_kin", None) is None or self._kin.nsim < rows:
+            self._kin = Batch(self.model, max(rows, 1), nthread=1)
+            for name in ("xpos", "xquat", "site_xpos"):  # outputs are filled from the next call on
+                self._kin.bind(name)
+        b, arm = self._kin, self.ctx.arm
+        qpos = b.bind("qpos")
+        qpos[:rows] = self.model.qpos0
+        qpos[:rows, arm.qpos_adr] = q
+        ids = None if rows == b.nsim else np.arange(rows)
+        b.forward(ids, stage=int(mujoco.mjtStage.mjSTAGE_POS))
+        body = self.bodies
+        return (b.bind("xpos")[:rows][:, body].copy(), b.bind("xquat")[:rows][:, body].copy(),
+                b.bind("site_xpos")[:rows, arm.site_id].copy())
 
     def event(self, ev: Event) -> None:
         level = rr.TextLogLevel.WARN if ev.kind in ("bound_crossed", "run_stopped", "singular_jacobian", "non_finite") else rr.TextLogLevel.INFO
