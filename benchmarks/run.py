@@ -116,7 +116,7 @@ def _sweep_file(tmp: Path, runs: int, duration: float) -> Path:
     return path
 
 
-def bench_sweep(runs: int, duration: float, threads: int) -> dict:
+def bench_sweep(runs: int, duration: float, threads: int, repeat: int = 1) -> dict:
     from ppc_mujoco.cli import main
     from ppc_mujoco.engines import prepare
     from ppc_mujoco.scenario import load_scenario
@@ -127,8 +127,11 @@ def bench_sweep(runs: int, duration: float, threads: int) -> dict:
     path = _sweep_file(tmp, runs, duration)
     n = s.n_steps
     chunk = min(runs, 1000)
-    t_bare = _timed(lambda: [bare_batch(ctx.arm.model, s.q0, min(chunk, runs - c), n, threads) for c in range(0, runs, chunk)])
-    t_sweep = _timed(lambda: main(["sweep", str(path), "--out", str(tmp), "--threads", str(threads), "-q"]))
+    bares, sweeps = [], []
+    for _ in range(repeat):  # interleaved, so that a busy machine slows both alike
+        bares.append(_timed(lambda: [bare_batch(ctx.arm.model, s.q0, min(chunk, runs - c), n, threads) for c in range(0, runs, chunk)]))
+        sweeps.append(_timed(lambda: main(["sweep", str(path), "--out", str(tmp), "--threads", str(threads), "-q"])))
+    t_bare, t_sweep = min(bares), min(sweeps)
     return {
         "runs": runs, "steps": n, "threads": threads, "bare_s": t_bare, "sweep_s": t_sweep,
         "throughput_ratio": t_bare / t_sweep, "sweep_steps_per_s": runs * n / t_sweep,
@@ -183,6 +186,7 @@ def main(argv=None) -> int:
     p.add_argument("--runs", type=int, default=1000, help="sweep: number of runs (default 1000)")
     p.add_argument("--sweep-duration", type=float, default=20.0, help="sweep: seconds per run (default 20)")
     p.add_argument("--threads", type=int, default=os.cpu_count() or 1)
+    p.add_argument("--repeat", type=int, default=1, help="sweep: interleaved repetitions, best of each (default 1)")
     a = p.parse_args(argv)
     if a.what == "_child":
         print(json.dumps(_child(a.kind, a.value, a.threads)))
@@ -200,7 +204,7 @@ def main(argv=None) -> int:
         print(f"| general (NumPy laws.py) loop, no sinks | {r['plain_loop_us']:.1f} | {r['plain_ratio']:.1f} |")
         print(f"\nfiles: MCAP {r['mcap_MB']:.1f} MB, .rrd {r['rrd_MB']:.1f} MB\n")
     if a.what in ("sweep", "all"):
-        r = bench_sweep(a.runs, a.sweep_duration, a.threads)
+        r = bench_sweep(a.runs, a.sweep_duration, a.threads, a.repeat)
         print(f"## sweep: {r['runs']} paper runs × {r['steps']:,} control steps, {r['threads']} threads\n")
         print("| | wall [s] | control steps / s |\n| --- | --- | --- |")
         print(f"| bare mujoco.batch.Batch | {r['bare_s']:.2f} | {r['bare_steps_per_s']:,.0f} |")

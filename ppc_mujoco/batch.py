@@ -15,6 +15,7 @@ path: ``(steps, m)`` when every run shares it, ``(B, steps, m)`` when they diffe
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Callable, Optional, Sequence
@@ -24,6 +25,7 @@ import numpy as np
 from mujoco.batch import Batch
 
 from .engines import prepare
+from .model import load_arm
 from .fused import ARRAY, TwoLinkLaw, step as fused_step
 from .scenario import Scenario
 
@@ -121,20 +123,27 @@ def run_batch(
     xd_runs, vd_runs = [], []
     ctx0 = None
     for s in scenarios:
-        ctx = prepare(s)  # compiles the model, checks the start: errors name the file
+        # one compiled arm for all (same model, joints, site: group_key); checks the start
+        if ctx0 is None:
+            ctx = prepare(s)
+        else:
+            ctx = prepare(s, arm=ctx0.arm, desired=(ctx0.x_d, ctx0.xdot_d) if shared_path else None)
         law = ctx.controller.fused_law()
         if law is None:
             raise ValueError(f"controller {s.controller_name!r} on these kinematics has no fused law to batch")
         laws.append(law)
         q0.append(s.q0)
         phi0.append(ctx.controller.phi_hat0)
-        act = ctx.arm.actuator_ids
-        kv_gain.append(ctx.arm.model.actuator_gainprm[act, 0].copy())
-        kv_bias.append(ctx.arm.model.actuator_biasprm[act, 2].copy())
-        on_stop.append(s.on_violation == "stop")
         if ctx0 is None:
             ctx0 = ctx
-        elif not shared_path:
+            act = ctx.arm.actuator_ids
+            base = load_arm(dataclasses.replace(s, kv=None)).model if s.kv is not None else ctx.arm.model
+            gain0, bias0 = base.actuator_gainprm[act, 0].copy(), base.actuator_biasprm[act, 2].copy()
+        # as load_arm sets them for a run of its own
+        kv_gain.append(np.asarray(s.kv, float) if s.kv is not None else gain0)
+        kv_bias.append(-np.asarray(s.kv, float) if s.kv is not None else bias0)
+        on_stop.append(s.on_violation == "stop")
+        if ctx is not ctx0 and not shared_path:
             xd_runs.append(ctx.x_d)
             vd_runs.append(ctx.xdot_d)
     arm = ctx0.arm

@@ -130,10 +130,14 @@ class Sink(Protocol):
     def end(self, result: RunResult) -> None: ...
 
 
-def prepare(scenario: Scenario) -> RunContext:
+def prepare(scenario: Scenario, *, arm: Optional[Arm] = None, desired: Optional[tuple[np.ndarray, np.ndarray]] = None) -> RunContext:
     """Compile the model, build the controller and check the start (``|e(0)| < Δ``, ``Ĵ``
-    invertible). Raises ``ScenarioError`` naming the key on any problem."""
-    arm = load_arm(scenario)
+    invertible). Raises ``ScenarioError`` naming the key on any problem.
+
+    ``arm``: an already compiled arm for this scenario's model, joints and site (a batch
+    of runs shares one; its servo gains may differ from the scenario's ``kv``); ``desired``:
+    ``(x_d, ẋ_d)`` already evaluated at this scenario's control instants."""
+    arm = load_arm(scenario) if arm is None else arm
     src = str(scenario.source_path) if scenario.source_path else None
     cls = get_controller_class(scenario.controller_name)
     controller = cls(scenario.controller_params, scenario.control_context())
@@ -146,7 +150,7 @@ def prepare(scenario: Scenario) -> RunContext:
         phi_true, names = np.zeros(0), ()
     n = scenario.n_steps
     t = np.arange(n) * scenario.control_period
-    x_d, xdot_d = scenario.trajectory.evaluate(t)
+    x_d, xdot_d = scenario.trajectory.evaluate(t) if desired is None else desired
 
     data = mujoco.MjData(arm.model)
     data.qpos[arm.qpos_adr] = scenario.q0

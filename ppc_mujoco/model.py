@@ -49,6 +49,12 @@ class Arm:
     def true_parameters(self, kin: KinematicModel) -> np.ndarray:
         """The true φ read off the model at ``q = 0``: for a planar chain, the distance
         from each joint's anchor to the next anchor (the last to the site), in the task plane."""
+        cache = self.__dict__.setdefault("_phi_true", {})
+        if kin.name not in cache:
+            cache[kin.name] = self._true_parameters(kin)
+        return cache[kin.name].copy()
+
+    def _true_parameters(self, kin: KinematicModel) -> np.ndarray:
         data = mujoco.MjData(self.model)
         mujoco.mj_kinematics(self.model, data)
         jnt_ids = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in self.joint_names]

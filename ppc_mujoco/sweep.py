@@ -199,7 +199,7 @@ def _parameters(sweep: Sweep) -> Iterator[dict]:
             yield values
 
 
-def _scenario(sweep: Sweep, i: int, values: dict) -> Scenario:
+def _scenario(sweep: Sweep, i: int, values: dict, *, with_text: bool = False) -> Scenario:
     doc = copy.deepcopy(sweep.base)
     where = "set"
     try:
@@ -211,7 +211,8 @@ def _scenario(sweep: Sweep, i: int, values: dict) -> Scenario:
     except ValueError as exc:
         raise _err(sweep.path, where, str(exc)) from None
     doc["name"] = f"{sweep.name}-{i:05d}"
-    text = yaml.safe_dump(doc, sort_keys=False)
+    # The YAML text (for a recording's attachment) only where a recording is made.
+    text = yaml.safe_dump(doc, sort_keys=False) if with_text else ""
     # Anchored at the base file, so that model paths resolve as they do there.
     anchor = sweep.base_path.parent / f"{doc['name']}.yaml"
     try:
@@ -231,7 +232,7 @@ def scenario_of(sweep: Sweep, index: int) -> Scenario:
     """Run ``index`` of ``sweep`` as a scenario of its own."""
     for i, values in enumerate(_parameters(sweep)):
         if i == index:
-            return _scenario(sweep, i, values)
+            return _scenario(sweep, i, values, with_text=True)
     raise IndexError(f"{sweep.name} has {sweep.n_runs} runs, no run {index}")
 
 
