@@ -135,10 +135,14 @@ class Sink(Protocol):
     def end(self, result: RunResult) -> None: ...
 
 
-def prepare(scenario: Scenario) -> RunContext:
+def prepare(scenario: Scenario, *, arm: Optional[Arm] = None, desired: Optional[tuple[np.ndarray, np.ndarray]] = None) -> RunContext:
     """Compile the model, build the controller and check the start (``|e(0)| < Δ``, ``Ĵ``
-    invertible). Raises ``ScenarioError`` naming the key on any problem."""
-    arm = load_arm(scenario)
+    invertible). Raises ``ScenarioError`` naming the key on any problem.
+
+    ``arm``: an already compiled arm for this scenario's model, joints and site (a batch
+    of runs shares one; its servo gains may differ from the scenario's ``kv``); ``desired``:
+    ``(x_d, ẋ_d)`` already evaluated at this scenario's control instants."""
+    arm = load_arm(scenario) if arm is None else arm
     src = str(scenario.source_path) if scenario.source_path else None
     cls = get_controller_class(scenario.controller_name)
     kin_name = getattr(scenario.controller_params, "kinematics", None)
@@ -163,7 +167,7 @@ def prepare(scenario: Scenario) -> RunContext:
     controller = cls(scenario.controller_params, context)
     n = scenario.n_steps
     t = np.arange(n) * scenario.control_period
-    x_d, xdot_d = scenario.trajectory.evaluate(t)
+    x_d, xdot_d = scenario.trajectory.evaluate(t) if desired is None else desired
     bounds = scenario.performance
     upper, lower = bounds.upper_at(t), bounds.lower_at(t)
 
@@ -209,10 +213,13 @@ def _controller_events(controller: Controller, t: float, emit) -> None:
         pending.clear()
 
 
-def simulate(scenario: Scenario, *, sinks: Iterable[Sink] = (), progress=None) -> RunResult:
+def simulate(scenario: Scenario, *, sinks: Iterable[Sink] = (), progress=None, fused: bool = True) -> RunResult:
     """Run ``scenario`` with its engine; feed every step to ``sinks`` in blocks.
 
     ``progress``, if given, is called with the number of steps done after each block.
+    With ``fused`` (the default) a controller that has a fused law (``Controller.fused_law``)
+    runs in ``fused_loop.run_fused``, the same steps without a NumPy call per step;
+    ``fused=False`` forces the general loop below (the reference it is tested against).
     A ``KeyboardInterrupt`` (SIGINT, or SIGTERM turned into one by the CLI) ends the run
     cleanly: the sinks receive every finished step and an ``interrupted`` event.
     """
@@ -257,10 +264,15 @@ def simulate(scenario: Scenario, *, sinks: Iterable[Sink] = (), progress=None) -
                 progress(upto)
 
     q_ideal = scenario.q0.astype(float).copy()
+    law = controller.fused_law() if fused and n == m == 2 else None
     wall0 = _time.perf_counter()
     k = 0
     try:
-        for k in range(n_steps):
+        if law is not None:
+            from .fused_loop import run_fused
+
+            status, message = run_fused(ctx, data, log, law, emit, flush, BLOCK)
+        for k in range(n_steps if law is None else 0):
             t = ctx.t[k]
             if physics:
                 mujoco.mj_step1(model, data)

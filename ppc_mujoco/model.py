@@ -61,7 +61,13 @@ class Arm:
     def true_parameters(self, kin: KinematicModel) -> np.ndarray:
         """The true φ read off the model at ``q = 0``: for a planar chain, the distance
         from each joint's anchor to the next anchor (the last to the site), in the task plane;
-        for ``mjcf`` kinematics, the offset lengths ``ppc_mujoco.chain`` estimates."""
+        for ``mjcf`` kinematics, the offset lengths ``ppc_mujoco.chain`` estimates. Cached."""
+        cache = self.__dict__.setdefault("_phi_true", {})
+        if kin.name not in cache:
+            cache[kin.name] = self._true_parameters(kin)
+        return cache[kin.name].copy()
+
+    def _true_parameters(self, kin: KinematicModel) -> np.ndarray:
         if kin.needs_model:
             from .chain import extract_chain
 
@@ -164,6 +170,11 @@ def load_arm(scenario) -> Arm:
                 path=src, key="actuators" if scenario.actuators is not None else f"joints[{i}]",
             )
         act_ids.append(aid)
+    kv = getattr(scenario, "kv", None)
+    if kv is not None:  # force = kv (ctrl - qvel): gain kv, bias -kv on velocity
+        for aid, gain in zip(act_ids, kv):
+            model.actuator_gainprm[aid, 0] = gain
+            model.actuator_biasprm[aid, 2] = -gain
 
     return Arm(
         model=model,

@@ -105,6 +105,7 @@ class ScenarioFile(_Strict):
     site: str = Field("end_effector", description="end-effector site whose position is x")
     joints: list[str] = Field(..., min_length=1, description="the controlled joints, in the order of q")
     actuators: Optional[list[str]] = Field(None, description="velocity actuators, one per joint; default: the one on each joint")
+    kv: Optional[list[PositiveReal]] = Field(None, description="servo velocity gains, one per joint [N m s/rad]; default: the model's")
     task_axes: list[Literal["x", "y", "z"]] = Field(["x", "y"], min_length=1, description="site coordinates that form x")
     q0: list[Real] = Field(..., description="initial joint angles [rad], one per joint")
     duration: PositiveReal = Field(..., description="[s]")
@@ -136,6 +137,8 @@ def _cross_checks(raw: ScenarioFile) -> list[Problem]:
                 out.append((f"{key}[{i}]", f"expected each name once, got {name!r} again (also {key}[{names.index(name)}])"))
     if len(raw.q0) != n:
         out.append(("q0", f"expected {n} values (one per joint in joints), got {len(raw.q0)}: {show(raw.q0)}"))
+    if raw.kv is not None and len(raw.kv) != n:
+        out.append(("kv", f"expected {n} values (one per joint in joints), got {len(raw.kv)}"))
     if raw.actuators is not None and len(raw.actuators) != n:
         out.append(("actuators", f"expected {n} names (one per joint in joints), got {len(raw.actuators)}"))
     m = len(raw.task_axes)
@@ -176,6 +179,7 @@ class Scenario:
     def performance(self) -> PerformanceBounds:
         """The bounds the run is judged against (constant ``delta`` unless a funnel was given)."""
         return self.bounds if self.bounds is not None else PerformanceBounds.constant(self.delta)
+    kv: Optional[tuple[float, ...]] = None
 
     @property
     def substeps(self) -> int:
@@ -305,6 +309,7 @@ def parse_scenario(data: Any, *, path: str | Path = "<scenario>", text: str = ""
         source_path=path,
         source_text=text,
         bounds=raw.bounds.performance(),
+        kv=tuple(raw.kv) if raw.kv is not None else None,
     )
     try:
         ccls.check_context(params, scenario.control_context())

@@ -86,7 +86,7 @@ def test_constant_bounds_give_the_paper_law_exactly():
         ("  Delta: [0.02, 0.01]\n  rho0: [0.1, 0.1]\n", "either Delta or rho0/rho_inf/l"),
         ("  rho0: [0.1, 0.1]\n  rho_inf: [0.01, 0.01]\n", "missing l"),
         ("  rho0: [0.01, 0.1]\n  rho_inf: [0.02, 0.01]\n  l: [1, 1]\n", "rho0[0] = 0.01 is below rho_inf[0]"),
-        ("  rho0: [0.1, 0.1]\n  rho_inf: [0.01, 0.01]\n  l: [1, 1]\n  lower: [1, 0]\n", "lower[1] must be positive"),
+        ("  rho0: [0.1, 0.1]\n  rho_inf: [0.01, 0.01]\n  l: [1, 1]\n  lower: [1, 0]\n", "bounds.lower[1]: expected a number > 0, got 0"),
         ("  rho0: [0.1, 0.1]\n  rho_inf: [0.01, 0.01]\n  l: [1]\n", "l has 1"),
     ],
 )

@@ -129,6 +129,11 @@ class Controller(ABC):
         key=KEY)`` with the scenario key to blame (``q0``, ``controller.phi_hat0``), or a
         ``ValueError`` (blamed on ``q0``)."""
 
+    def fused_law(self):
+        """The law as a ``ppc_mujoco.fused.TwoLinkLaw`` when it has that fast path (the
+        engines and sweeps then step it without a NumPy call per step), else None."""
+        return None
+
 
 C = TypeVar("C", bound=type[Controller])
 _REGISTRY: dict[str, type[Controller]] = {}

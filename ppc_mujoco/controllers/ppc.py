@@ -89,6 +89,11 @@ class PPCController(AdaptiveJacobianController):
         kappa = np.minimum(barrier_gain(e, self.k, b), self.kappa_max)
         return kappa, kappa - self.bounds.rate_at(t), (beta / b) ** 2 * kappa
 
+    def fused_law(self):
+        if not self.paper_bounds:  # a funnel or asymmetric bound: the general path
+            return None
+        return self._fused(True, self.k, self.kappa_max)
+
     def lyapunov(self, e, phi):
         phi_tilde = np.asarray(phi) - self._phi_used
         if self.paper_bounds:
