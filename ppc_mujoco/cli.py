@@ -1,8 +1,10 @@
-"""Command line: ``ppc-mujoco run SCENARIO``; ``main(argv) -> exit code``.
+"""Command line: ``ppc-mujoco run SCENARIO``, ``check``, ``diff``, ``view``, ``plot``;
+``main(argv) -> exit code``.
 
-Exit codes: 0 success; 2 bad input (scenario, model, recording); 3 the run did not
-complete as specified (stopped by a bound or a fault); 130 / 143 interrupted by
-SIGINT / SIGTERM (the recordings hold every step up to the signal).
+Exit codes: 0 success; 1 drift (``check``, ``diff``: the recordings differ); 2 bad input
+(scenario, model, recording); 3 the run did not complete as specified (stopped by a
+bound or a fault); 130 / 143 interrupted by SIGINT / SIGTERM (the recordings hold every
+step up to the signal).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from pathlib import Path
 from . import __version__
 from .errors import PpcError
 
-EXIT_OK, EXIT_BAD_INPUT, EXIT_RUN_FAILED = 0, 2, 3
+EXIT_OK, EXIT_DRIFT, EXIT_BAD_INPUT, EXIT_RUN_FAILED = 0, 1, 2, 3
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143
 
 
@@ -79,6 +81,169 @@ def cmd_run(args: argparse.Namespace) -> int:
     return EXIT_OK if result.success else EXIT_RUN_FAILED
 
 
+def _tolerances(args: argparse.Namespace):
+    from .recording.compare import Tolerance, Tolerances, ToleranceError, parse_tolerance
+
+    try:
+        default = Tolerance(args.atol, args.rtol)
+    except ValueError as exc:
+        raise ToleranceError(f"--atol/--rtol: {exc}") from None
+    return Tolerances(default, dict(parse_tolerance(spec, default) for spec in args.tol))
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    from .errors import RecordingError
+    from .recording.replay import check_recording
+
+    tol = _tolerances(args)
+    res = check_recording(args.recording, against=args.against, tolerances=tol)
+    rec, cmp = res.recording, res.comparison
+    if rec.damage:
+        verdict = "match" if cmp.ok else f"do not match ({cmp.first})"
+        raise RecordingError(
+            f"{args.recording}: {rec.damage}; these steps {verdict} a re-run of {res.source}, "
+            "but a damaged file cannot serve as a reference (re-record it)"
+        )
+    if cmp.ok:
+        print(f"PASS {args.recording}: {rec.describe()} match a re-run of {res.source} within {tol.default} |recorded|"
+              + (f" (overrides: {', '.join(f'{k}: {v}' for k, v in tol.fields.items())})" if tol.fields else ""))
+        _print_deviations(cmp, args.quiet)
+        return EXIT_OK
+    print(cmp.report())
+    return EXIT_DRIFT
+
+
+def _print_deviations(cmp, quiet: bool) -> None:
+    if quiet:
+        return
+    if cmp.identical:
+        print("  every compared value is bit-identical")
+    else:
+        print("  largest deviations:\n" + cmp.table(rows=6))
+
+
+def cmd_diff(args: argparse.Namespace) -> int:
+    from .errors import RecordingError
+    from .recording.compare import compare_recordings
+    from .recording.mcap import read_recording
+
+    tol = _tolerances(args)
+    a, b = read_recording(args.a), read_recording(args.b)
+    for rec in (a, b):
+        if rec.damage:
+            raise RecordingError(f"{rec.path}: {rec.damage}")
+    cmp = compare_recordings(a, b, tol)
+    if cmp.ok:
+        print(f"PASS: {args.b} matches {args.a} within {tol.default} |recorded| ({a.describe()})")
+        _print_deviations(cmp, args.quiet)
+        return EXIT_OK
+    print(cmp.report())
+    return EXIT_DRIFT
+
+
+def _rerun_cli() -> list[str]:
+    import shutil
+
+    exe = shutil.which("rerun")
+    return [exe] if exe else [sys.executable, "-m", "rerun"]
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    import subprocess
+    import tempfile
+
+    from .errors import RecordingError
+
+    path = Path(args.recording)
+    if not path.is_file():
+        raise RecordingError(f"{path}: no such file")
+    tmp = None
+    if path.suffix == ".rrd":
+        if args.save:
+            raise RecordingError(f"{path}: --save rebuilds an .rrd from an .mcap recording; this is already an .rrd")
+        rrd = path
+    else:
+        from .recording.mcap import read_recording
+        from .recording.replay import write_rrd
+
+        rec = read_recording(path)
+        if rec.damage:
+            print(f"ppc-mujoco: warning: {path}: {rec.damage}; showing what was recovered", file=sys.stderr)
+        if args.save:
+            rrd = Path(args.save)
+        else:
+            tmp = tempfile.TemporaryDirectory(prefix="ppc-view-")
+            rrd = Path(tmp.name) / (path.stem + ".rrd")
+        write_rrd(rec, rrd)
+        if args.save:
+            print(f"wrote {_size(rrd)}")
+            if not args.web:
+                return EXIT_OK
+    cmd = _rerun_cli() + (["--serve-web", "--bind", args.bind, "--web-viewer-port", str(args.port)] if args.web else []) + [str(rrd)]
+    if args.web:
+        print(f"serving the web viewer at http://{args.bind}:{args.port} (Ctrl-C to stop)", flush=True)
+    try:
+        return subprocess.call(cmd)
+    except KeyboardInterrupt:
+        return EXIT_OK
+    finally:
+        if tmp is not None:
+            tmp.cleanup()
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from .errors import RecordingError
+    from .plots import plot_recordings
+    from .recording.mcap import read_recording
+
+    recs = [read_recording(p) for p in args.recordings]
+    for rec in recs:
+        if rec.damage:
+            print(f"ppc-mujoco: warning: {rec.path}: {rec.damage}; plotting what was recovered", file=sys.stderr)
+        if not rec.n_steps:
+            raise RecordingError(f"{rec.path}: no steps to plot")
+    written = plot_recordings(recs, Path(args.out))
+    print("wrote " + ", ".join(str(p) for p in written))
+    return EXIT_OK
+
+
+def _add_tolerance_options(p: argparse.ArgumentParser) -> None:
+    from .recording.compare import DEFAULT_ATOL, DEFAULT_RTOL
+
+    p.add_argument("--atol", type=float, default=DEFAULT_ATOL, help=f"absolute tolerance (default {DEFAULT_ATOL:g})")
+    p.add_argument("--rtol", type=float, default=DEFAULT_RTOL, help=f"relative tolerance (default {DEFAULT_RTOL:g})")
+    p.add_argument("--tol", action="append", default=[], metavar="FIELD=ATOL[,RTOL]",
+                   help="tolerance for one field, e.g. --tol e=1e-8 or --tol phi_hat=1e-7,1e-5 (repeatable)")
+    p.add_argument("-q", "--quiet", action="store_true", help="on a match, print only the PASS line")
+
+
+def _add_recording_commands(sub) -> None:
+    c = sub.add_parser("check", help="re-run a recording's scenario with this code and compare; exit 1 on drift")
+    c.add_argument("recording", help="MCAP recording (the reference)")
+    c.add_argument("--against", metavar="SCENARIO", help="re-run this scenario file instead of the recorded one")
+    _add_tolerance_options(c)
+    c.set_defaults(func=cmd_check)
+
+    d = sub.add_parser("diff", help="compare two MCAP recordings (no re-run); exit 1 if they differ")
+    d.add_argument("a", help="reference recording")
+    d.add_argument("b", help="recording compared against it")
+    _add_tolerance_options(d)
+    d.set_defaults(func=cmd_diff)
+
+    v = sub.add_parser("view", help="open a recording in the Rerun viewer (an .mcap is rebuilt into an .rrd first)")
+    v.add_argument("recording", help=".rrd or .mcap file")
+    v.add_argument("--save", metavar="OUT.rrd", help="only write the rebuilt .rrd (from an .mcap), do not open a viewer")
+    v.add_argument("--web", action="store_true", help="serve the web viewer (for a machine without a display)")
+    v.add_argument("--bind", default="127.0.0.1", help="address for --web (default 127.0.0.1)")
+    v.add_argument("--port", type=int, default=9090, help="web viewer port for --web (default 9090)")
+    v.set_defaults(func=cmd_view)
+
+    pl = sub.add_parser("plot", help="the paper's figures (PNG and PDF) from one or two MCAP recordings")
+    pl.add_argument("recordings", nargs="+", metavar="RECORDING", help="MCAP recording(s); two: side by side (e.g. PPC and constant gain)")
+    pl.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    pl.set_defaults(func=cmd_plot)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="ppc-mujoco",
@@ -96,6 +261,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-rrd", action="store_true", help="do not write the Rerun file")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary")
     r.set_defaults(func=cmd_run)
+    _add_recording_commands(sub)
     return p
 
 
