@@ -164,12 +164,16 @@ class Comparison:
 
     def table(self, rows: int = 12) -> str:
         """The fields with the largest deviation relative to their tolerance."""
-        devs = sorted(self.deviations, key=lambda d: -d.ratio)[:rows]
+        nonzero = [d for d in self.deviations if d.max_abs != 0]
+        devs = sorted(nonzero, key=lambda d: -d.ratio)[:rows]
         lines = [f"  {'field':<20}{'max |diff|':>12}{'/ tol':>10}{'at t [s]':>11}{'tolerance':>26}"]
         for d in devs:
             name = f"{d.topic} {d.field}" + (f"[{d.component}]" if d.component is not None and d.max_abs > 0 else "")
             t = f"{d.t:.3f}" if d.t is not None and d.max_abs > 0 else "-"
             lines.append(f"  {name:<20}{d.max_abs:>12.3g}{d.ratio:>10.3g}{t:>11}{str(d.tolerance):>26}")
+        same = [d.field for d in self.deviations if d.max_abs == 0]
+        if same:
+            lines.append(f"  bit-identical: {', '.join(same)}")
         return "\n".join(lines)
 
     def report(self, *, max_divergences: int = 5) -> str:
@@ -275,8 +279,13 @@ def compare_recordings(reference: Recording, candidate: Recording, tolerances: T
                                   new="present" if in_new else "missing"))
         elif in_ref and reference.schemas[topic] != candidate.schemas[topic]:
             (na, ta), (nb, tb) = reference.schemas[topic], candidate.schemas[topic]
-            what = f"schema {na!r}" if na != nb else f"schema {na!r} text ({len(ta)} vs {len(tb)} characters)"
-            out.append(Divergence("schema", topic, recorded=what if na == nb else repr(na), new=repr(nb) if na != nb else "changed"))
+            if na != nb:
+                out.append(Divergence("schema", topic, recorded=repr(na), new=repr(nb)))
+            else:
+                la, lb = ta.splitlines(), tb.splitlines()
+                k = next((i for i, (x, y) in enumerate(zip(la, lb)) if x != y), min(len(la), len(lb)))
+                line = lambda ls: repr(ls[k]) if k < len(ls) else "(end)"
+                out.append(Divergence("schema", topic, recorded=f"{na} line {k + 1}: {line(la)}", new=line(lb)))
     for topic in sorted((set(reference.schemas) ^ set(candidate.schemas)) - {STEP_TOPIC, EVENT_TOPIC}):
         out.append(Divergence("missing_topic", topic, recorded="present" if topic in reference.schemas else "missing",
                               new="present" if topic in candidate.schemas else "missing"))
