@@ -161,6 +161,17 @@ def cmd_view(args: argparse.Namespace) -> int:
     if path.suffix == ".rrd":
         if args.save:
             raise RecordingError(f"{path}: --save rebuilds an .rrd from an .mcap recording; this is already an .rrd")
+        with open(path, "rb") as f:
+            magic = f.read(4)
+        if not magic:
+            raise RecordingError(f"{path}: empty file, not a Rerun recording")
+        if not magic.startswith(b"RRF"):
+            raise RecordingError(f"{path}: not a Rerun .rrd file (it does not start with the RRF magic bytes)")
+        verify = subprocess.run(_rerun_cli() + ["rrd", "verify", str(path)], capture_output=True, text=True)
+        if verify.returncode != 0 or "1 file verified" not in verify.stdout + verify.stderr:
+            why = [line for line in (verify.stderr + verify.stdout).splitlines()
+                   if line.strip() and not line.startswith("Error: Verification failed")]
+            raise RecordingError(f"{path}: not a readable .rrd file (rerun rrd verify: {why[-1].strip() if why else 'failed'})")
         rrd = path
     else:
         from .recording.mcap import read_recording

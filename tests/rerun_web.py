@@ -30,6 +30,42 @@ class ViewerShot:
     console_errors: list[str] = field(default_factory=list)
     page_text: str = ""
     canvas_nonblank: bool = False
+    failed_requests: list[tuple[str, str]] = field(default_factory=list)  # (url, error)
+
+
+OFFLINE_ERRORS = ("net::ERR_NAME_NOT_RESOLVED", "net::ERR_INTERNET_DISCONNECTED", "net::ERR_CONNECTION_REFUSED",
+                  "net::ERR_ADDRESS_UNREACHABLE", "net::ERR_NETWORK_ACCESS_DENIED")
+
+
+def is_local(url: str) -> bool:
+    from urllib.parse import urlparse
+
+    return urlparse(url).hostname in ("127.0.0.1", "localhost", "::1")
+
+
+def real_errors(shot: ViewerShot) -> list[str]:
+    """Console errors other than those an offline machine causes: when every failed
+    request went to an external host and failed to resolve or connect, the browser's
+    'Failed to load resource: net::ERR_...' and the viewer's 'TypeError: Failed to
+    fetch' for them are the network's, not the viewer's."""
+    external_only = all(not is_local(u) and any(e in err for e in OFFLINE_ERRORS) for u, err in shot.failed_requests)
+    out = []
+    for msg in shot.console_errors:
+        offline = msg.startswith("Failed to load resource: net::ERR_") and any(e in msg for e in OFFLINE_ERRORS)
+        fetch = msg.startswith("TypeError: Failed to fetch")
+        if external_only and shot.failed_requests and (offline or fetch):
+            continue
+        out.append(msg)
+    return out
+
+
+def ocr_text(png: Path) -> str | None:
+    """The text in a screenshot, by Tesseract; None if ``tesseract`` is not installed."""
+    exe = shutil.which("tesseract")
+    if exe is None:
+        return None
+    proc = subprocess.run([exe, str(png), "-", "--psm", "11"], capture_output=True, text=True, timeout=300)
+    return proc.stdout
 
 
 def _free_port() -> int:
@@ -51,7 +87,8 @@ def viewer_available() -> str | None:
     return None
 
 
-def screenshot(rrd: Path, png: Path, *, width: int = 1600, height: int = 900, settle: float = 25.0) -> ViewerShot:
+def screenshot(rrd: Path, png: Path, *, width: int = 1600, height: int = 900, settle: float = 25.0,
+               scale: float = 1.0) -> ViewerShot:
     from playwright.sync_api import sync_playwright
 
     port, grpc_port = _free_port(), _free_port()
@@ -72,8 +109,9 @@ def screenshot(rrd: Path, png: Path, *, width: int = 1600, height: int = 900, se
         url = f"http://127.0.0.1:{port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc_port}%2Fproxy&renderer=webgl"
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
-            page = browser.new_page(viewport={"width": width, "height": height})
+            page = browser.new_page(viewport={"width": width, "height": height}, device_scale_factor=scale)
             page.on("console", lambda m: shot.console_errors.append(m.text) if m.type == "error" else None)
+            page.on("requestfailed", lambda r: shot.failed_requests.append((r.url, r.failure or "")))
             page.on("pageerror", lambda e: shot.console_errors.append(str(e)))
             page.goto(url, wait_until="load", timeout=60_000)
             page.wait_for_selector("canvas", timeout=60_000)
@@ -102,4 +140,5 @@ def screenshot(rrd: Path, png: Path, *, width: int = 1600, height: int = 900, se
 if __name__ == "__main__":
     result = screenshot(Path(sys.argv[1]), Path(sys.argv[2]))
     print("console errors:", result.console_errors)
+    print("failed requests:", result.failed_requests)
     print("nonblank:", result.canvas_nonblank)
