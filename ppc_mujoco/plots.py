@@ -116,40 +116,35 @@ def _xy_path(recs: Sequence[Recording]):
     return fig
 
 
-def _phi_hat(recs: Sequence[Recording]):
+def _series(recs: Sequence[Recording], name: str, ylabel: str, labels, *, true_values=None, legend_loc: str):
+    """One time-series panel per recording: the components of step field ``name``;
+    ``labels(rec, k)`` names them, ``true_values(rec)`` gives reference lines."""
     fig, axes = _figure(1, len(recs), 1.9, sharey="row")
     for c, rec in enumerate(recs):
         ax = axes[0, c]
-        t, phi = rec.steps["t"], rec.steps["phi_hat"]
-        names = _param_names(rec, phi.shape[1])
-        true = [float(v) for v in rec.info.get("phi_true", "").split(",") if v]
-        for j in range(phi.shape[1]):
-            ax.plot(t, phi[:, j], color=SERIES[j % len(SERIES)], label=f"{names[j]} estimate")
-            if j < len(true):
-                ax.axhline(true[j], color=GREY, ls=":", lw=0.9, label="true lengths" if j == 0 else None)
+        t, y = rec.steps["t"], rec.steps[name]
+        names = labels(rec, y.shape[1])
+        for j in range(y.shape[1]):
+            ax.plot(t, y[:, j], color=SERIES[j % len(SERIES)], label=names[j])
+        for j, v in enumerate(true_values(rec) if true_values else []):
+            ax.axhline(v, color=GREY, ls=":", lw=0.9, label="true lengths" if j == 0 else None)
         ax.set_xlabel("time t [s]")
         if c == 0:
-            ax.set_ylabel("φ̂ [m]")
+            ax.set_ylabel(ylabel)
         ax.set_xlim(t[0], t[-1])
         ax.set_title(_title(rec))
-        ax.legend(loc="lower right", ncols=2)
+        ax.legend(loc=legend_loc, ncols=2)
     return fig
+
+
+def _phi_hat(recs: Sequence[Recording]):
+    return _series(recs, "phi_hat", "φ̂ [m]", lambda rec, p: [f"{n} estimate" for n in _param_names(rec, p)],
+                   true_values=lambda rec: [float(v) for v in rec.info.get("phi_true", "").split(",") if v],
+                   legend_loc="lower right")
 
 
 def _command(recs: Sequence[Recording]):
-    fig, axes = _figure(1, len(recs), 1.9, sharey="row")
-    for c, rec in enumerate(recs):
-        ax = axes[0, c]
-        t, u = rec.steps["t"], rec.steps["u"]
-        for j in range(u.shape[1]):
-            ax.plot(t, u[:, j], color=SERIES[j % len(SERIES)], label=f"u{_sub(j + 1)}")
-        ax.set_xlabel("time t [s]")
-        if c == 0:
-            ax.set_ylabel("u [rad/s]")
-        ax.set_xlim(t[0], t[-1])
-        ax.set_title(_title(rec))
-        ax.legend(loc="upper right", ncols=u.shape[1])
-    return fig
+    return _series(recs, "u", "u [rad/s]", lambda rec, n: [f"u{_sub(j + 1)}" for j in range(n)], legend_loc="upper right")
 
 
 def plot_recordings(recs: Sequence[Recording], out: Path, *, formats: Sequence[str] = ("png", "pdf")) -> list[Path]:

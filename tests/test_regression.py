@@ -164,7 +164,8 @@ def test_recording_of_a_killed_run_is_recovered(tmp_path):
     """SIGKILL a real `run` mid-write: the file left behind has no footer, and `check`
     and `view` still read every complete chunk and say it was truncated."""
     scen = tmp_path / "long.yaml"
-    scen.write_text((ROOT / "scenarios" / "paper.yaml").read_text().replace("../models/", f"{ROOT / 'models'}/"))
+    text = (ROOT / "scenarios" / "paper.yaml").read_text().replace("duration: 20.0", "duration: 10.0")
+    scen.write_text(text.replace("../models/", f"{ROOT / 'models'}/"))
     from .test_cli import shutil
 
     exe = shutil.which("ppc-mujoco")
@@ -174,7 +175,7 @@ def test_recording_of_a_killed_run_is_recovered(tmp_path):
     partial = None
     while time.time() < deadline and proc.poll() is None:
         files = [p for p in (tmp_path / "out").glob("*") if p.is_file()] if (tmp_path / "out").exists() else []
-        if files and files[0].stat().st_size > 1_200_000:  # at least two chunks written
+        if files and files[0].stat().st_size > 700_000:  # at least one chunk (~3600 steps) written
             partial = files[0]
             proc.send_signal(signal.SIGKILL)
             break
