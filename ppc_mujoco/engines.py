@@ -26,6 +26,7 @@ from .errors import ControllerFault, ScenarioError
 from .kinematics import get_kinematics
 from .model import Arm, load_arm
 from .scenario import Scenario
+from .sensing import Measurement
 
 __all__ = ["Event", "StepLog", "RunResult", "Sink", "simulate", "prepare"]
 
@@ -33,7 +34,8 @@ __all__ = ["Event", "StepLog", "RunResult", "Sink", "simulate", "prepare"]
 BLOCK = 1000
 
 #: Fields of a control step, in the order of the MCAP message (the data contract).
-STEP_FIELDS = ("t", "q", "qdot", "x", "x_d", "xdot_d", "e", "delta", "kappa", "u", "phi_hat", "lyapunov")
+STEP_FIELDS = ("t", "q", "qdot", "x", "x_d", "xdot_d", "e", "delta", "kappa", "u", "phi_hat", "lyapunov",
+               "tau", "q_true", "x_true", "e_true")
 
 
 @dataclass(frozen=True)
@@ -53,8 +55,12 @@ class Event:
 class StepLog:
     """Preallocated columns, one row per control step.
 
-    Shapes (N rows): ``t (N,)``, ``q qdot u (N, n)``, ``x x_d xdot_d e delta kappa
-    (N, m)``, ``phi_hat (N, p)``, ``lyapunov (N,)``.
+    Shapes (N rows): ``t (N,)``, ``q qdot u tau q_true (N, n)``, ``x x_d xdot_d e delta
+    kappa x_true e_true (N, m)``, ``phi_hat (N, p)``, ``lyapunov (N,)``.
+
+    ``q``, ``x``, ``e`` are what the controller saw (after ``sensing``); ``q_true``,
+    ``x_true``, ``e_true`` are the plant's (equal to them when sensing is ideal).
+    ``tau`` is the servo force ``data.actuator_force`` at t (NaN under the kinematic engine).
     """
 
     def __init__(self, n_rows: int, n: int, m: int, p: int):
@@ -73,6 +79,10 @@ class StepLog:
         self.u = z((n_rows, n))
         self.phi_hat = z((n_rows, p))
         self.lyapunov = z(n_rows)
+        self.tau = np.full((n_rows, n), np.nan)
+        self.q_true = z((n_rows, n))
+        self.x_true = z((n_rows, m))
+        self.e_true = z((n_rows, m))
 
     def column(self, name: str) -> np.ndarray:
         """The filled rows of one column."""
@@ -184,6 +194,8 @@ def simulate(scenario: Scenario, *, sinks: Iterable[Sink] = (), progress=None) -
     data.qpos[arm.qpos_adr] = scenario.q0
     controller = ctx.controller
     controller.reset()
+    sensors = Measurement(scenario.sensing)
+    sensors.reset()
     n_steps = len(ctx.t)
     n, m = len(scenario.joints), len(scenario.task_axes)
     log = StepLog(n_steps, n, m, len(ctx.phi_true) if len(ctx.phi_true) else len(controller.signals()["phi_hat"]))
@@ -225,10 +237,12 @@ def simulate(scenario: Scenario, *, sinks: Iterable[Sink] = (), progress=None) -
             else:
                 data.qpos[qadr] = q_ideal
                 mujoco.mj_kinematics(model, data)
-            q = data.qpos[qadr]
-            x = data.site_xpos[site, axes]
+            q_true = data.qpos[qadr]
+            x_true = data.site_xpos[site, axes]
+            q, x = sensors.measure(k, q_true, x_true)
             x_d, xdot_d = ctx.x_d[k], ctx.xdot_d[k]
             e = x_d - x
+            e_true = x_d - x_true
             try:
                 u = controller.compute(t, q, x, x_d, xdot_d)
             except ControllerFault as fault:
@@ -251,9 +265,13 @@ def simulate(scenario: Scenario, *, sinks: Iterable[Sink] = (), progress=None) -
             log.kappa[k] = sig["kappa"]
             log.u[k] = u
             log.phi_hat[k] = sig["phi_hat"]
-            log.lyapunov[k] = controller.lyapunov(e, phi_true)
+            log.lyapunov[k] = controller.lyapunov(e_true, phi_true)
+            log.q_true[k] = q_true
+            log.x_true[k] = x_true
+            log.e_true[k] = e_true
             log.count = k + 1
 
+            e = e_true  # the bound is judged on the true error
             now_out = np.abs(e) >= delta
             if np.any(now_out != outside):
                 for i in np.flatnonzero(now_out & ~outside):
@@ -269,6 +287,7 @@ def simulate(scenario: Scenario, *, sinks: Iterable[Sink] = (), progress=None) -
             if physics:
                 data.ctrl[act] = u
                 mujoco.mj_step2(model, data)
+                log.tau[k] = data.actuator_force[act]
                 for _ in range(extra):
                     mujoco.mj_step(model, data)
                 if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:

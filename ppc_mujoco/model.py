@@ -131,6 +131,16 @@ def load_arm(scenario) -> Arm:
             )
         act_ids.append(aid)
 
+    physics = getattr(scenario, "physics", None)
+    if physics is not None and physics.active:
+        # Servo and plant overrides through MjSpec; element ids are unchanged by them.
+        from .physics import compile_with_physics
+
+        model = compile_with_physics(
+            path, physics, joints=list(scenario.joints), timestep=scenario.timestep, base=model, src=src,
+            actuators=[mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in act_ids],
+        )
+
     return Arm(
         model=model,
         path=path,

@@ -20,6 +20,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from .controllers import ControlContext, ControllerParams, get_controller_class, registered_controllers
 from .errors import RegistryError, ScenarioError
+from .physics import PhysicsFile
+from .sensing import SensingFile, SensingSpec, resolve_sensing
 from .trajectories import Trajectory, get_trajectory_class, registered_trajectories
 
 __all__ = ["Scenario", "load_scenario", "parse_scenario", "ScenarioFile"]
@@ -76,6 +78,8 @@ class ScenarioFile(_Strict):
     bounds: BoundsFile
     on_violation: Literal["continue", "stop"] = Field("continue", description="what a run does when |e_i| >= Δ_i")
     output: OutputFile = OutputFile()
+    physics: PhysicsFile = Field(PhysicsFile(), description="servo and plant overrides of the MJCF (ppc_mujoco.physics)")
+    sensing: SensingFile = Field(SensingFile(), description="camera and encoder model (ppc_mujoco.sensing)")
 
     @model_validator(mode="after")
     def _consistent(self):
@@ -117,6 +121,8 @@ class Scenario:
     output: OutputFile
     source_path: Optional[Path] = None
     source_text: str = field(default="", repr=False)
+    physics: PhysicsFile = PhysicsFile()
+    sensing: Optional[SensingSpec] = None  # None: the controller sees the true x and q
 
     @property
     def substeps(self) -> int:
@@ -243,12 +249,19 @@ def parse_scenario(data: Any, *, path: str | Path = "<scenario>", text: str = ""
         output=raw.output,
         source_path=path,
         source_text=text,
+        physics=raw.physics,
+        sensing=_sensing(raw, shown),
     )
     try:
         ccls.check_context(params, scenario.control_context())
     except ValueError as exc:
         raise ScenarioError(str(exc), path=shown, key="controller") from None
     return scenario
+
+
+def _sensing(raw: ScenarioFile, shown: str) -> Optional[SensingSpec]:
+    spec = resolve_sensing(raw.sensing, control_period=raw.control_period, m=len(raw.task_axes), n=len(raw.joints), src=shown)
+    return None if spec.ideal else spec
 
 
 def load_scenario(path: str | Path) -> Scenario:

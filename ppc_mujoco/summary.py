@@ -1,5 +1,5 @@
-"""The summary printed after a run: how the error compared with the bounds, where the
-estimates ended, how fast it ran."""
+"""The summary printed after a run: how the (true) error compared with the bounds, where
+the estimates ended, the effort and margin (``ppc_mujoco.metrics``), how fast it ran."""
 
 from __future__ import annotations
 
@@ -8,8 +8,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .engines import RunResult
+from .metrics import NEAR_BOUND, Metrics, run_metrics
 
-__all__ = ["Summary", "summarize", "format_summary"]
+__all__ = ["Summary", "summarize", "format_summary", "format_metrics"]
 
 
 @dataclass(frozen=True)
@@ -26,11 +27,12 @@ class Summary:
     phi_true: np.ndarray
     steps: int
     steps_per_second: float
+    metrics: Metrics | None = None
 
 
 def summarize(result: RunResult) -> Summary:
     log = result.log
-    e = log.column("e")
+    e = log.column("e_true")
     delta = result.scenario.delta
     if len(e) == 0:
         e = np.zeros((0, len(delta)))
@@ -51,6 +53,7 @@ def summarize(result: RunResult) -> Summary:
         phi_true=result.context.phi_true,
         steps=log.count,
         steps_per_second=log.count / result.wall_time if result.wall_time > 0 else float("nan"),
+        metrics=run_metrics(log.columns(), delta, result.scenario.control_period),
     )
 
 
@@ -78,6 +81,7 @@ def format_summary(result: RunResult, outputs: list[str] = ()) -> str:
             lines.append(
                 f"  {name:<7}{phi0[j]:>11.4f}{s.phi_final[j]:>10.4f}{s.phi_true[j]:>10.4f}{s.phi_final[j] - s.phi_true[j]:>+10.4f}"
             )
+    lines += ["", *format_metrics(s.metrics, sensing=result.scenario.sensing is not None)]
     if result.events:
         lines += ["", f"  events ({len(result.events)}):"]
         shown = result.events[:8]
@@ -87,3 +91,20 @@ def format_summary(result: RunResult, outputs: list[str] = ()) -> str:
     if outputs:
         lines += ["", "  wrote " + ", ".join(outputs)]
     return "\n".join(lines)
+
+
+def _vec(v: np.ndarray, fmt: str) -> str:
+    return "(" + ", ".join(format(float(x), fmt) for x in np.ravel(v)) + ")"
+
+
+def format_metrics(m: Metrics, *, sensing: bool = False) -> list[str]:
+    """Two lines (three with sensing): effort, then margin."""
+    lines = [
+        f"  effort: peak |u| {_vec(m.u_peak, '.4g')} rad/s, RMS u {_vec(m.u_rms, '.4g')} rad/s, "
+        f"int |u|^2 dt {float(m.effort):.4g} rad^2/s, peak kappa {_vec(m.kappa_peak, '.4g')} 1/s",
+        f"  margin: min 1 - max|e|/Delta {float(m.margin_min):+.3f} {_vec(m.margin, '+.3f')}, "
+        f"time with |e| >= {NEAR_BOUND:.0%} Delta {_vec(m.time_near_bound, '.3f')} s",
+    ]
+    if sensing:
+        lines.append(f"  sensing: the measured |e| was at the barrier's pole (>= Delta) for {float(m.time_measured_at_pole):.3f} s")
+    return lines

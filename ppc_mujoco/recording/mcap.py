@@ -4,7 +4,8 @@ Topics (ROS 2 message definitions, CDR encoding, zstd chunks):
 
 * ``/ppc/step`` (``ppc_mujoco/msg/Step``): one message per control step, log time =
   simulation time [ns]; fields ``t q qdot x x_d xdot_d e delta kappa u phi_hat
-  lyapunov`` (scalars float64, vectors float64[]).
+  lyapunov tau q_true x_true e_true`` (scalars float64, vectors float64[]); ``q x e``
+  are what the controller saw, ``*_true`` the plant's.
 * ``/ppc/events`` (``ppc_mujoco/msg/Event``): ``t kind message``.
 
 Metadata ``ppc_mujoco`` (versions, engine, scenario name, attachment names) and
@@ -17,6 +18,7 @@ the standard CDR one (tested byte for byte against ``mcap-ros2-support``'s encod
 
 from __future__ import annotations
 
+import json
 import os
 import platform
 from dataclasses import dataclass, field
@@ -30,6 +32,7 @@ from mcap_ros2._dynamic import serialize_dynamic
 
 from .. import __version__
 from ..engines import STEP_FIELDS, Event, RunContext, RunResult, StepLog
+from ..metrics import run_metrics
 
 __all__ = [
     "STEP_TOPIC", "EVENT_TOPIC", "STEP_SCHEMA_NAME", "STEP_SCHEMA", "EVENT_SCHEMA_NAME", "EVENT_SCHEMA",
@@ -44,7 +47,7 @@ METADATA_NAME = "ppc_mujoco"
 RESULT_METADATA_NAME = "ppc_mujoco.result"
 PROFILE = "ros2"
 LIBRARY = f"ppc-mujoco/{__version__}"
-CONTRACT_VERSION = "1"
+CONTRACT_VERSION = "2"
 
 #: Vector fields of a step (the rest, ``t`` and ``lyapunov``, are scalars).
 SCALAR_FIELDS = ("t", "lyapunov")
@@ -52,17 +55,21 @@ SCALAR_FIELDS = ("t", "lyapunov")
 STEP_SCHEMA = """\
 # One control step of a ppc-mujoco run (SI units).
 float64 t          # simulation time [s]
-float64[] q        # joint angles [rad]
+float64[] q        # joint angles as the controller measured them [rad]
 float64[] qdot     # joint velocities [rad/s]
-float64[] x        # measured end-effector position [m]
+float64[] x        # end-effector position as the controller measured it [m]
 float64[] x_d      # desired position [m]
 float64[] xdot_d   # desired velocity [m/s]
-float64[] e        # tracking error x_d - x [m]
+float64[] e        # tracking error the controller saw, x_d - x [m]
 float64[] delta    # performance bound: |e_i| < delta_i [m]
 float64[] kappa    # diagonal of the gain matrix [1/s]
 float64[] u        # joint-velocity command [rad/s]
 float64[] phi_hat  # kinematic parameter estimates [m]
-float64 lyapunov   # V of eq. 14, evaluated with the true parameters
+float64 lyapunov   # V of eq. 14, evaluated with the true parameters and e_true
+float64[] tau      # servo force per joint, data.actuator_force [N m] (NaN: kinematic engine)
+float64[] q_true   # true joint angles [rad]
+float64[] x_true   # true end-effector site position [m]
+float64[] e_true   # true tracking error x_d - x_true [m]; the bounds are judged on it
 """
 
 EVENT_SCHEMA = """\
@@ -183,6 +190,8 @@ def run_metadata(ctx: RunContext) -> dict[str, str]:
         "joints": ",".join(s.joints),
         "param_names": ",".join(ctx.param_names),
         "phi_true": ",".join(repr(float(v)) for v in ctx.phi_true),
+        "physics": json.dumps(s.physics.metadata(), sort_keys=True),
+        "sensing": json.dumps(s.sensing.metadata() if s.sensing is not None else {}, sort_keys=True),
     }
 
 
@@ -234,9 +243,12 @@ class McapSink:
         self._writer.add_message(self._event, ts, encode_event(ev), ts, 0)
 
     def end(self, result: RunResult) -> None:
+        s = result.scenario
+        metrics = run_metrics(result.log.columns(), s.delta, s.control_period).row()
         self._writer.add_metadata(
             RESULT_METADATA_NAME,
-            {"status": result.status, "message": result.message, "steps": str(result.log.count), "events": str(len(result.events))},
+            {"status": result.status, "message": result.message, "steps": str(result.log.count), "events": str(len(result.events)),
+             **{f"metric.{k}": repr(v) for k, v in metrics.items()}},
         )
         self._writer.finish()
         self._file.close()

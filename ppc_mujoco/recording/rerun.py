@@ -7,9 +7,9 @@ the run goes on; unchanging data is static. ``blueprint()`` lays out the views:
 * the 3D arm (its MuJoCo geoms, moving) with the desired and travelled paths;
 * Figs. 1-2: each error component with its ±Δ bound lines;
 * Fig. 3: the x-y path against the desired one (top view);
-* Fig. 4: φ̂ against the true lengths; Fig. 5: u; and κ, V, the events.
+* Fig. 4: φ̂ against the true lengths; Fig. 5: u; the servo force τ; and κ, V, the events.
 
-The arm's pose is recomputed from the logged ``q`` with ``mj_kinematics``, so an ``.rrd``
+The arm's pose is recomputed from the logged ``q_true`` with ``mj_kinematics``, so an ``.rrd``
 rebuilt from an MCAP recording is the same as the one written during the run.
 """
 
@@ -41,6 +41,7 @@ ERROR = "/error"  # /error/e1, /error/e1/bounds, ...
 PHI_HAT = "/phi_hat/estimate"
 PHI_TRUE = "/phi_hat/true"
 COMMAND = "/u"
+TAU = "/tau"
 KAPPA = "/kappa"
 LYAPUNOV = "/lyapunov"
 EVENTS = "/events"
@@ -80,10 +81,11 @@ def blueprint(n_task: int) -> rrb.Blueprint:
                                                    plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.RightBottom))),
             rrb.Vertical(
                 rrb.TimeSeriesView(origin=COMMAND, name="Fig. 5: u [rad/s]"),
+                rrb.TimeSeriesView(origin=TAU, name="servo force τ [N m]"),
                 rrb.TimeSeriesView(origin=KAPPA, name="κ [1/s]"),
                 rrb.TimeSeriesView(origin=LYAPUNOV, name="V (eq. 14)"),
                 rrb.TextLogView(origin=EVENTS, name="Events"),
-                row_shares=[3, 3, 3, 1],
+                row_shares=[3, 3, 3, 3, 1],
             ),
             column_shares=[4, 3, 3],
         ),
@@ -177,6 +179,7 @@ class RerunSink:
             rec.send_columns(PHI_TRUE, indexes=idx, columns=rr.Scalars.columns(scalars=np.tile(ctx.phi_true, (2, 1))))
         n, m = len(s.joints), len(s.task_axes)
         rec.log(COMMAND, rr.SeriesLines(colors=SERIES[:n], names=[f"u{j + 1}" for j in range(n)]), static=True)
+        rec.log(TAU, rr.SeriesLines(colors=SERIES[:n], names=[f"τ{j + 1}" for j in range(n)]), static=True)
         rec.log(KAPPA, rr.SeriesLines(colors=SERIES[:m], names=[f"κ{j + 1}" for j in range(m)]), static=True)
         rec.log(LYAPUNOV, rr.SeriesLines(colors=[GREEN], names=["V"]), static=True)
         # The desired path is known before the run.
@@ -198,13 +201,13 @@ class RerunSink:
         rec, model, data, arm = self.rec, self.model, self.data, self.ctx.arm
         nrow = stop - start
         idx = [rr.TimeColumn(TIMELINE, duration=time_ns(log.t[start:stop]).astype("timedelta64[ns]"))]
-        # Poses from the logged q.
+        # Poses from the logged true q (q is what the controller measured).
         nb = len(self.bodies)
         pos = np.zeros((nrow, nb, 3))
         quat = np.zeros((nrow, nb, 4))
         site = np.zeros((nrow, 3))
         for r in range(nrow):
-            data.qpos[arm.qpos_adr] = log.q[start + r]
+            data.qpos[arm.qpos_adr] = log.q_true[start + r]
             mujoco.mj_kinematics(model, data)
             pos[r] = data.xpos[self.bodies]
             quat[r] = data.xquat[self.bodies]
@@ -222,6 +225,9 @@ class RerunSink:
         if log.phi_hat.shape[1]:
             rec.send_columns(PHI_HAT, indexes=idx, columns=rr.Scalars.columns(scalars=log.phi_hat[start:stop]))
         rec.send_columns(COMMAND, indexes=idx, columns=rr.Scalars.columns(scalars=log.u[start:stop]))
+        tau = log.tau[start:stop]
+        if np.isfinite(tau).all():  # the kinematic engine has no servo force
+            rec.send_columns(TAU, indexes=idx, columns=rr.Scalars.columns(scalars=tau))
         rec.send_columns(KAPPA, indexes=idx, columns=rr.Scalars.columns(scalars=log.kappa[start:stop]))
         rec.send_columns(LYAPUNOV, indexes=idx, columns=rr.Scalars.columns(scalars=log.lyapunov[start:stop]))
 
