@@ -28,7 +28,7 @@ from typing import Optional, Union
 
 import mujoco
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from .errors import ScenarioError
 
@@ -51,24 +51,37 @@ class PhysicsFile(BaseModel):
     masses: Optional[dict[str, float]] = Field(None, description="{body name: mass [kg]}")
     command_delay: float = Field(0.0, ge=0, description="servo command latency [s], a multiple of timestep")
 
-    @model_validator(mode="after")
-    def _check(self):
-        for key in ("kv",):
-            for v in _as_list(getattr(self, key)):
-                if not v > 0:
-                    raise ValueError(f"{key} must be positive, got {v}")
-        for key in ("damping", "frictionloss"):
-            for v in _as_list(getattr(self, key)):
-                if v < 0:
-                    raise ValueError(f"{key} must be >= 0, got {v}")
-        for key in ("forcerange", "ctrlrange"):
-            for lo, hi in _as_pairs(getattr(self, key)):
-                if not lo < hi:
-                    raise ValueError(f"{key} needs lo < hi, got [{lo}, {hi}]")
-        for name, v in (self.masses or {}).items():
-            if not v > 0:
-                raise ValueError(f"masses.{name} must be positive, got {v}")
-        return self
+    @field_validator("kv")
+    @classmethod
+    def _positive(cls, v):
+        for x in _as_list(v):
+            if not x > 0:
+                raise ValueError(f"must be positive, got {x}")
+        return v
+
+    @field_validator("damping", "frictionloss")
+    @classmethod
+    def _non_negative(cls, v):
+        for x in _as_list(v):
+            if x < 0:
+                raise ValueError(f"must be >= 0, got {x}")
+        return v
+
+    @field_validator("forcerange", "ctrlrange")
+    @classmethod
+    def _ranges(cls, v):
+        for lo, hi in _as_pairs(v):
+            if not lo < hi:
+                raise ValueError(f"needs lo < hi, got [{lo}, {hi}]")
+        return v
+
+    @field_validator("masses")
+    @classmethod
+    def _masses(cls, v):
+        for name, x in (v or {}).items():
+            if not x > 0:
+                raise ValueError(f"{name} must be positive, got {x}")
+        return v
 
     @property
     def active(self) -> bool:
