@@ -79,6 +79,39 @@ def cmd_run(args: argparse.Namespace) -> int:
     return EXIT_OK if result.success else EXIT_RUN_FAILED
 
 
+def cmd_baseline(args: argparse.Namespace) -> int:
+    """Run the reference scenario, find the matched constant gain, write and run it."""
+    from .baseline import format_comparison, match_baseline, write_matched
+    from .engines import simulate
+    from .recording.mcap import McapSink
+    from .recording.rerun import RerunSink
+    from .scenario import load_scenario
+    from .summary import format_summary
+
+    base = Path(args.scenario)
+    ref = load_scenario(base)  # bad input is reported before any run
+    out = Path(args.out) if args.out else Path(ref.output.dir)
+    say = (lambda line: None) if args.quiet else (lambda line: print(line, file=sys.stderr))
+    b = match_baseline(base, args.match, engine=args.engine, log=say)
+    target = Path(args.write) if args.write else out / f"{ref.name}_matched_{args.match}.yaml"
+    matched = write_matched(b, base, target)
+    sinks, paths = [], []
+    if not args.no_mcap:
+        paths.append(out / f"{matched.name}.mcap")
+        sinks.append(McapSink(paths[-1]))
+    if not args.no_rrd:
+        paths.append(out / f"{matched.name}.rrd")
+        sinks.append(RerunSink(paths[-1]))
+    result = simulate(matched.with_engine(args.engine) if args.engine else matched, sinks=sinks)
+    if not args.quiet:
+        print(format_summary(result, [_size(p) for p in paths if p.exists()] + [str(target)]))
+        print()
+        print(f"{ref.name} against its constant-gain baseline matched by {args.match} "
+              f"(kappa = {', '.join(f'{v:.4f}' for v in b.kappa)}; {b.evaluations} runs to find it):")
+        print(format_comparison(b))
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="ppc-mujoco",
@@ -96,6 +129,18 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-rrd", action="store_true", help="do not write the Rerun file")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary")
     r.set_defaults(func=cmd_run)
+
+    b = sub.add_parser("baseline", help="constant-gain baseline matched to a reference run (same peak kappa or same effort)")
+    b.add_argument("scenario", help="reference scenario YAML file (normally a ppc scenario)")
+    b.add_argument("--match", choices=["peak_kappa", "effort"], default="effort",
+                   help="peak_kappa: kappa_i = max_t kappa_i of the reference; effort: same int |u|^2 dt (bisection)")
+    b.add_argument("--engine", choices=["mujoco", "kinematic"], help="override the scenario's engine")
+    b.add_argument("--out", metavar="DIR", help="output directory (default: the scenario's output.dir)")
+    b.add_argument("--write", metavar="FILE", help="where to write the matched scenario (default: DIR/<name>_matched_<match>.yaml)")
+    b.add_argument("--no-mcap", action="store_true", help="do not write the matched run's MCAP file")
+    b.add_argument("--no-rrd", action="store_true", help="do not write the matched run's Rerun file")
+    b.add_argument("-q", "--quiet", action="store_true", help="no output")
+    b.set_defaults(func=cmd_baseline)
     return p
 
 
