@@ -83,7 +83,7 @@ def _bisect_log(f: Callable[[float], float], lo: float, hi: float, f_lo: float, 
     return math.sqrt(lo * hi), n
 
 
-def match_baseline(base: str | Path, match: str, *, engine: Optional[str] = None, rtol: float = 1e-3,
+def match_baseline(base: str | Path, match: str, *, engine: Optional[str] = None, overrides: dict = {}, rtol: float = 1e-3,
                    scan: tuple[float, float, float] = (1 / 8, 64.0, 2.0), max_iter: int = 30,
                    log: Callable[[str], None] = lambda s: None) -> Baseline:
     """Run ``base`` (the reference) and find and run its matched constant-gain variant.
@@ -92,13 +92,14 @@ def match_baseline(base: str | Path, match: str, *, engine: Optional[str] = None
       base: scenario file of the reference run.
       match: one of ``MATCHES``.
       engine: override the scenario's engine for both runs.
+      overrides: variant keys applied to both runs (``ppc_mujoco.variants``).
       rtol: relative tolerance on the matched effort.
       scan: ``(lowest, highest, factor)`` of the scale ``c`` scanned for a bracket.
       log: called with a line of progress.
     """
     if match not in MATCHES:
         raise ScenarioError(f"unknown match {match!r}; choose one of {', '.join(MATCHES)}", key="--match")
-    extra = {"engine": engine} if engine else {}
+    extra = {**overrides, **({"engine": engine} if engine else {})}
     ref_scenario = variant(base, extra)
     reference = simulate(ref_scenario)
     ref_m = _metrics(reference)

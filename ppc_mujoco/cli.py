@@ -141,6 +141,10 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--no-rrd", action="store_true", help="do not write the matched run's Rerun file")
     b.add_argument("-q", "--quiet", action="store_true", help="no output")
     b.set_defaults(func=cmd_baseline)
+
+    from .studies import add_parser as add_study_parser
+
+    add_study_parser(sub)
     return p
 
 
