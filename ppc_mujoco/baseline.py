@@ -28,7 +28,7 @@ from .engines import RunResult, simulate
 from .errors import ScenarioError
 from .metrics import Metrics, run_metrics
 from .scenario import Scenario, parse_scenario
-from .variants import load_document, variant, variant_text
+from .variants import variant, variant_text
 
 __all__ = ["MATCHES", "Baseline", "constant_gain_overrides", "match_baseline", "format_comparison"]
 

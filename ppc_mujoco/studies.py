@@ -119,9 +119,9 @@ def _threshold(base: Path, make: Callable[[float], dict], held_at: float, broken
     rows = []
     lo, hi = held_at, broken_at
     for _ in range(steps):
-        mid = math.sqrt(lo * hi) if geometric else 0.5 * (lo + hi)
+        mid = float(f"{math.sqrt(lo * hi) if geometric else 0.5 * (lo + hi):.6g}")
         if integer:
-            mid = round(mid / integer) * integer
+            mid = float(f"{round(mid / integer) * integer:.9g}")
             if min(abs(mid - lo), abs(mid - hi)) < 0.5 * integer:
                 break
         overrides, labels = make(mid)
@@ -235,7 +235,7 @@ def study_servo(sf: StudyFile, base: Path, say) -> tuple[list[dict], dict, Calla
 
     def figure(path):
         plt = _plt()
-        fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+        fig, axes = plt.subplots(1, 4, figsize=(15, 3.6))
         ideal = _rows_where(rows, knob="ideal")[0]
         rs = sorted(_rows_where(rows, knob="kv"), key=lambda r: r["kv_scale"])
         s = np.array([r["kv_scale"] for r in rs])
@@ -249,17 +249,14 @@ def study_servo(sf: StudyFile, base: Path, say) -> tuple[list[dict], dict, Calla
         axes[0].set(xscale="log", yscale="log", xlabel="kv / kv_nominal (2000, 600 N m s/rad)", ylabel="max |e_i| / Δ_i", title="bound")
         axes[1].set(xscale="log", yscale="log", xlabel="kv / kv_nominal", ylabel="RMS e, last quarter [mm]", title="steady error")
         axes[2].set(xscale="log", yscale="log", xlabel="kv / kv_nominal", ylabel="final estimate error [mm]", title="estimate drift")
+        tr = sorted(t_rows, key=lambda r: r["torque_limit"])
+        for i in (1, 2):
+            axes[3].plot([r["torque_limit"] for r in tr], [r[f"ratio_{i}"] for r in tr], "-o", ms=3, label=f"max|e{i}|/Δ{i}")
+        axes[3].axhline(1.0, color="red", lw=1)
+        axes[3].set(xscale="log", yscale="log", xlabel="servo torque limit ±τ_max [N m] (nominal kv)",
+                    ylabel="max |e_i| / Δ_i", title="torque limit")
         for a in axes:
             a.legend(fontsize=7)
-        if t_rows:
-            ax = axes[0].inset_axes([0.08, 0.55, 0.38, 0.4])
-            tr = sorted(t_rows, key=lambda r: r["torque_limit"])
-            ax.plot([r["torque_limit"] for r in tr], [_ratio(r) for r in tr], "-o", ms=2, color="k")
-            ax.axhline(1.0, color="red", lw=0.8)
-            ax.set_xscale("log")
-            ax.set_yscale("log")
-            ax.set_title("torque limit [N m]", fontsize=7)
-            ax.tick_params(labelsize=6)
         return _save(fig, path)
 
     return rows, findings, figure
@@ -273,10 +270,19 @@ def study_camera(sf: StudyFile, base: Path, say) -> tuple[list[dict], dict, Call
     rows = run_rows(runs, say)
     findings = {}
     nr = _rows_where(rows, knob="noise")
-    at_pole = [r["noise"] for r in nr if r["time_measured_at_pole"] > 0]
-    findings["noise_first_at_pole"] = min(at_pole) if at_pole else None
     broken = [r["noise"] for r in nr if not r["held"]]
+    held = [r["noise"] for r in nr if r["held"] and (not broken or r["noise"] < min(broken))]
     findings["noise_first_broken"] = min(broken) if broken else None
+    if held and broken:
+        def make_noise(sig):
+            return {**sf.overrides, "sensing.camera.noise": sig}, {"knob": "noise", "noise": sig}
+
+        lo, hi, extra = _threshold(base, make_noise, max(held), min(broken), sf.refine, geometric=False,
+                                   integer=1e-6, say=say)  # to the micrometre
+        rows += extra
+        findings["noise_last_held"], findings["noise_first_broken"] = lo, hi
+    at_pole = [r["noise"] for r in _rows_where(rows, knob="noise") if r["time_measured_at_pole"] > 0]
+    findings["noise_first_at_pole"] = min(at_pole) if at_pole else None
     lr = _rows_where(rows, knob="latency")
     broken = [r["latency"] for r in lr if not r["held"]]
     findings["latency_first_broken"] = min(broken) if broken else None
@@ -297,6 +303,18 @@ def study_camera(sf: StudyFile, base: Path, say) -> tuple[list[dict], dict, Call
     show = findings["noise_first_at_pole"]
     if show is not None:
         trace = simulate(variant(base, {**sf.overrides, "sensing.camera.noise": show}))
+        log, delta = trace.log, trace.scenario.delta
+        hit = np.flatnonzero(np.any(np.abs(log.column("e")) >= delta, axis=1))
+        if hit.size:  # what the controller did when the measurement first reached the pole
+            k = int(hit[0])
+            later = min(k + int(round(0.05 / trace.scenario.control_period)), log.count - 1)
+            findings["at_pole"] = {
+                "noise": show, "t": float(log.t[k]),
+                "true_ratio": (np.abs(log.e_true[k]) / delta).round(3).tolist(),
+                "kappa_before": log.kappa[max(k - 1, 0)].round(2).tolist(), "kappa": log.kappa[k].round(2).tolist(),
+                "phi_hat_50ms_later": log.phi_hat[later].round(3).tolist(),
+                "true_ratio_50ms_later": (np.abs(log.e_true[later]) / delta).round(3).tolist(),
+            }
 
     def figure(path):
         plt = _plt()
@@ -307,7 +325,7 @@ def study_camera(sf: StudyFile, base: Path, say) -> tuple[list[dict], dict, Call
         axes[0].plot(x, [r["time_measured_at_pole"] for r in rs], "-s", ms=3, label="time measured |e| ≥ Δ [s]")
         axes[0].plot(x, [r["kappa_peak"] / 1e3 for r in rs], "-^", ms=3, label="peak κ / 1000")
         axes[0].axhline(1.0, color="red", lw=1)
-        axes[0].set(xlabel="camera noise σ [mm]", title="noise (seeded, σ per axis)")
+        axes[0].set(xlabel="camera noise σ [mm]", yscale="log", title="noise (seed 0, σ on both axes)")
         rs = sorted(_rows_where(rows, knob="latency"), key=lambda r: r["latency"])
         x = np.array([r["latency"] for r in rs]) * 1e3
         axes[1].plot(x, [_ratio(r) for r in rs], "-o", ms=3, label="true max|e|/Δ")
@@ -322,8 +340,9 @@ def study_camera(sf: StudyFile, base: Path, say) -> tuple[list[dict], dict, Call
             t = log.column("t")
             k = np.flatnonzero(np.abs(log.column("e")[:, 1]) >= trace.scenario.delta[1])
             centre = t[k[0]] if len(k) else 1.0
-            w = (t > centre - 0.05) & (t < centre + 0.05)
+            w = (t > centre - 0.15) & (t < centre + 0.01)
             d2 = trace.scenario.delta[1] * 1e3
+            axes[2].set_ylim(-1.6 * d2, 1.6 * d2)
             axes[2].plot(t[w], log.column("e")[w, 1] * 1e3, lw=0.8, label="measured e2 (controller)")
             axes[2].plot(t[w], log.column("e_true")[w, 1] * 1e3, lw=1.2, label="true e2")
             axes[2].axhline(d2, color="red", lw=1)
@@ -331,7 +350,8 @@ def study_camera(sf: StudyFile, base: Path, say) -> tuple[list[dict], dict, Call
             ax2 = axes[2].twinx()
             ax2.plot(t[w], log.column("kappa")[w, 1], color="k", lw=0.6, alpha=0.6, label="κ2")
             ax2.set_ylabel("κ2 [1/s]")
-            axes[2].set(xlabel="t [s]", ylabel="e2 [mm]", title=f"σ = {show * 1e3:g} mm: at the pole κ hits its cap")
+            ax2.set_yscale("log")
+            axes[2].set(xlabel="t [s]", ylabel="e2 [mm]", title=f"σ = {show * 1e3:g} mm: measured e2 reaches Δ2, κ2 jumps to its cap")
             axes[2].legend(fontsize=7, loc="lower left")
         return _save(fig, path)
 
