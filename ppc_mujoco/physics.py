@@ -128,6 +128,8 @@ def apply_physics(spec: mujoco.MjSpec, physics: PhysicsFile, *, joints: list[str
       base: the model compiled without overrides (current body masses).
     """
     n = len(joints)
+    if any(a is None for a in actuators):
+        raise ScenarioError("servo overrides need named actuators in the MJCF", path=src, key="physics")
     acts = [spec.actuator(a) for a in actuators]
     jnts = [spec.joint(j) for j in joints]
     if physics.kv is not None:

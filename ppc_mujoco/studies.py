@@ -351,7 +351,7 @@ def study_camera(sf: StudyFile, base: Path, say) -> tuple[list[dict], dict, Call
             ax2.plot(t[w], log.column("kappa")[w, 1], color="k", lw=0.6, alpha=0.6, label="κ2")
             ax2.set_ylabel("κ2 [1/s]")
             ax2.set_yscale("log")
-            axes[2].set(xlabel="t [s]", ylabel="e2 [mm]", title=f"σ = {show * 1e3:g} mm: measured e2 reaches Δ2, κ2 jumps to its cap")
+            axes[2].set(xlabel="t [s]", ylabel="e2 [mm]", title=f"σ = {show * 1e3:g} mm: e2 and κ2 (right axis)")
             axes[2].legend(fontsize=7, loc="lower left")
         return _save(fig, path)
 
