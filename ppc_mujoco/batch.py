@@ -88,6 +88,8 @@ def group_key(s: Scenario) -> tuple:
         str(s.model_path), s.joints, s.actuators, s.site, s.task_axes, s.timestep, s.control_period,
         s.n_steps, s.engine, s.controller_name, getattr(p, "kinematics", None),
         getattr(p, "phi_bounds", None) is not None,
+        s.physics.model_copy(update={"kv": None}).model_dump_json(),  # kv may differ within a batch
+        s.sensing is None,
     )
 
 
@@ -137,7 +139,8 @@ def run_batch(
         if ctx0 is None:
             ctx0 = ctx
             act = ctx.arm.actuator_ids
-            base = load_arm(dataclasses.replace(s, kv=None)).model if s.kv is not None else ctx.arm.model
+            base = (load_arm(dataclasses.replace(s, physics=s.physics.model_copy(update={"kv": None}))).model
+                    if s.kv is not None else ctx.arm.model)
             gain0, bias0 = base.actuator_gainprm[act, 0].copy(), base.actuator_biasprm[act, 2].copy()
         # as load_arm sets them for a run of its own
         kv_gain.append(np.asarray(s.kv, float) if s.kv is not None else gain0)

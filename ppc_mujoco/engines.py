@@ -27,6 +27,7 @@ from .kinematics import get_kinematics
 from .model import Arm, load_arm
 from .scenario import Scenario
 from .signals import deferred_signals
+from .sensing import Measurement
 
 __all__ = ["Event", "StepLog", "RunResult", "Sink", "simulate", "prepare"]
 
@@ -34,7 +35,8 @@ __all__ = ["Event", "StepLog", "RunResult", "Sink", "simulate", "prepare"]
 BLOCK = 1000
 
 #: Fields of a control step, in the order of the MCAP message (the data contract).
-STEP_FIELDS = ("t", "q", "qdot", "x", "x_d", "xdot_d", "e", "delta", "kappa", "u", "phi_hat", "lyapunov")
+STEP_FIELDS = ("t", "q", "qdot", "x", "x_d", "xdot_d", "e", "delta", "kappa", "u", "phi_hat", "lyapunov",
+               "tau", "q_true", "x_true", "e_true")
 
 
 @dataclass(frozen=True)
@@ -55,8 +57,13 @@ class Event:
 class StepLog:
     """Preallocated columns, one row per control step.
 
-    Shapes (N rows): ``t (N,)``, ``q qdot u (N, n)``, ``x x_d xdot_d e delta kappa
-    (N, m)``, ``phi_hat (N, p)``, ``lyapunov (N,)``.
+    Shapes (N rows): ``t (N,)``, ``q qdot u tau q_true (N, n)``, ``x x_d xdot_d e delta
+    kappa x_true e_true (N, m)``, ``phi_hat (N, p)``, ``lyapunov (N,)``.
+
+    ``q``, ``x``, ``e`` are what the controller saw (after ``sensing``); ``q_true``,
+    ``x_true``, ``e_true`` are the plant's (equal to them when sensing is ideal).
+    ``tau`` is the servo force ``data.actuator_force`` over the step from t (0 under the kinematic
+    engine, which has no actuator, and at a step where the run stopped before applying u).
     """
 
     def __init__(self, n_rows: int, n: int, m: int, p: int):
@@ -75,6 +82,10 @@ class StepLog:
         self.u = z((n_rows, n))
         self.phi_hat = z((n_rows, p))
         self.lyapunov = z(n_rows)
+        self.tau = z((n_rows, n))
+        self.q_true = z((n_rows, n))
+        self.x_true = z((n_rows, m))
+        self.e_true = z((n_rows, m))
 
     def column(self, name: str) -> np.ndarray:
         """The filled rows of one column."""
@@ -231,6 +242,8 @@ def simulate(scenario: Scenario, *, sinks: Iterable[Sink] = (), progress=None, f
     data.qpos[arm.qpos_adr] = scenario.q0
     controller = ctx.controller
     controller.reset()
+    sensors = Measurement(scenario.sensing)
+    sensors.reset()
     n_steps = len(ctx.t)
     n, m = len(scenario.joints), len(scenario.task_axes)
     log = StepLog(n_steps, n, m, len(ctx.phi_true) if len(ctx.phi_true) else len(controller.signals()["phi_hat"]))
@@ -264,7 +277,7 @@ def simulate(scenario: Scenario, *, sinks: Iterable[Sink] = (), progress=None, f
                 progress(upto)
 
     q_ideal = scenario.q0.astype(float).copy()
-    law = controller.fused_law() if fused and n == m == 2 else None
+    law = controller.fused_law() if fused and n == m == 2 and scenario.sensing is None else None
     wall0 = _time.perf_counter()
     k = 0
     try:
@@ -280,10 +293,12 @@ def simulate(scenario: Scenario, *, sinks: Iterable[Sink] = (), progress=None, f
             else:
                 data.qpos[qadr] = q_ideal
                 mujoco.mj_kinematics(model, data)
-            q = data.qpos[qadr]
-            x = data.site_xpos[site, axes]
+            q_true = data.qpos[qadr]
+            x_true = data.site_xpos[site, axes]
+            q, x = sensors.measure(k, q_true, x_true)
             x_d, xdot_d = ctx.x_d[k], ctx.xdot_d[k]
             e = x_d - x
+            e_true = x_d - x_true
             try:
                 u = controller.compute(t, q, x, x_d, xdot_d)
             except ControllerFault as fault:
@@ -310,9 +325,13 @@ def simulate(scenario: Scenario, *, sinks: Iterable[Sink] = (), progress=None, f
             log.kappa[k] = sig["kappa"]
             log.u[k] = u
             log.phi_hat[k] = sig["phi_hat"]
-            log.lyapunov[k] = controller.lyapunov(e, phi_true)
+            log.lyapunov[k] = controller.lyapunov(e_true, phi_true)
+            log.q_true[k] = q_true
+            log.x_true[k] = x_true
+            log.e_true[k] = e_true
             log.count = k + 1
 
+            e = e_true  # the bound is judged on the true error
             now_out = (e >= delta) | (e <= -lower[k])
             if np.any(now_out != outside):
                 bound = np.where(e >= 0, delta, lower[k])
@@ -329,6 +348,7 @@ def simulate(scenario: Scenario, *, sinks: Iterable[Sink] = (), progress=None, f
             if physics:
                 data.ctrl[act] = u
                 mujoco.mj_step2(model, data)
+                log.tau[k] = data.actuator_force[act]
                 for _ in range(extra):
                     mujoco.mj_step(model, data)
                 if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:

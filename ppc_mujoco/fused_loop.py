@@ -22,8 +22,8 @@ from .fused import SCALAR, TwoLinkLaw, step as fused_step
 
 __all__ = ["run_fused", "ROW_WIDTH"]
 
-#: Values per buffered row: t q1 q2 qd1 qd2 x1 x2 xd1 xd2 vd1 vd2 e1 e2 k1 k2 u1 u2 p1 p2 V.
-ROW_WIDTH = 20
+#: Values per buffered row: t q1 q2 qd1 qd2 x1 x2 xd1 xd2 vd1 vd2 e1 e2 k1 k2 u1 u2 p1 p2 V tau1 tau2.
+ROW_WIDTH = 22
 
 
 def _commit(buf: list, log, delta: np.ndarray) -> None:
@@ -44,6 +44,11 @@ def _commit(buf: list, log, delta: np.ndarray) -> None:
     log.u[k0:k1] = a[:, 15:17]
     log.phi_hat[k0:k1] = a[:, 17:19]
     log.lyapunov[k0:k1] = a[:, 19]
+    log.tau[k0:k1] = a[:, 20:22]
+    # The fused loop runs only without a sensing model: the controller saw the truth.
+    log.q_true[k0:k1] = a[:, 1:3]
+    log.x_true[k0:k1] = a[:, 5:7]
+    log.e_true[k0:k1] = a[:, 11:13]
     log.count = k1
     buf.clear()
 
@@ -66,6 +71,7 @@ def run_fused(ctx, data: mujoco.MjData, log, law: TwoLinkLaw, emit, flush, block
     a0, a1 = (int(i) for i in arm.qpos_adr)
     v0, v1 = (int(i) for i in arm.dof_adr)
     c0, c1 = (int(i) for i in arm.actuator_ids)
+    force = data.actuator_force
     ax0, ax1 = (int(i) for i in arm.task_axes)
     qpos, qvel, ctrl = data.qpos, data.qvel, data.ctrl
     site = data.site_xpos[arm.site_id]
@@ -133,6 +139,7 @@ def run_fused(ctx, data: mujoco.MjData, log, law: TwoLinkLaw, emit, flush, block
                         emit(Event(t, "bound_reentered", f"|e_{i + 1}| = {abs(e):.5g} m back inside Delta_{i + 1} = {d:g} m at t = {t:.4f} s"))
                 out1, out2 = o1, o2
                 if (o1 or o2) and stop_on_violation:
+                    extend((0.0, 0.0))  # u was not applied: no servo force
                     status, message = "stopped", f"bound crossed at t = {t:.4f} s (on_violation: stop)"
                     emit(Event(t, "run_stopped", message))
                     break
@@ -141,6 +148,7 @@ def run_fused(ctx, data: mujoco.MjData, log, law: TwoLinkLaw, emit, flush, block
                 ctrl[c0] = u1
                 ctrl[c1] = u2
                 step2(model, data)
+                extend((float(force[c0]), float(force[c1])))
                 for _ in range(extra):
                     mstep(model, data)
                 if badqacc.number:
@@ -148,6 +156,7 @@ def run_fused(ctx, data: mujoco.MjData, log, law: TwoLinkLaw, emit, flush, block
                     emit(Event(t, "non_finite", message))
                     break
             else:
+                extend((0.0, 0.0))
                 q1i = q1i + T * u1
                 q2i = q2i + T * u2
             if done - log.count >= block:

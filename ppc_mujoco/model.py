@@ -170,11 +170,15 @@ def load_arm(scenario) -> Arm:
                 path=src, key="actuators" if scenario.actuators is not None else f"joints[{i}]",
             )
         act_ids.append(aid)
-    kv = getattr(scenario, "kv", None)
-    if kv is not None:  # force = kv (ctrl - qvel): gain kv, bias -kv on velocity
-        for aid, gain in zip(act_ids, kv):
-            model.actuator_gainprm[aid, 0] = gain
-            model.actuator_biasprm[aid, 2] = -gain
+    physics = getattr(scenario, "physics", None)
+    if physics is not None and physics.active:
+        # Servo and plant overrides through MjSpec; element ids are unchanged by them.
+        from .physics import compile_with_physics
+
+        model = compile_with_physics(
+            path, physics, joints=list(scenario.joints), timestep=scenario.timestep, base=model, src=src,
+            actuators=[mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in act_ids],
+        )
 
     return Arm(
         model=model,

@@ -20,6 +20,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from .controllers import ControlContext, ControllerParams, get_controller_class, registered_controllers
 from .errors import RegistryError, ScenarioError
 from .funnel import PerformanceBounds
+from .physics import PhysicsFile
+from .sensing import SensingFile, SensingSpec, resolve_sensing
 from .trajectories import Trajectory, get_trajectory_class, registered_trajectories
 from .validation import NAME_PATTERN, NonNegativeReal, PositiveReal, Problem, Real, UniqueKeyLoader, key_path, problems_from, show, suggest
 
@@ -105,7 +107,6 @@ class ScenarioFile(_Strict):
     site: str = Field("end_effector", description="end-effector site whose position is x")
     joints: list[str] = Field(..., min_length=1, description="the controlled joints, in the order of q")
     actuators: Optional[list[str]] = Field(None, description="velocity actuators, one per joint; default: the one on each joint")
-    kv: Optional[list[PositiveReal]] = Field(None, description="servo velocity gains, one per joint [N m s/rad]; default: the model's")
     task_axes: list[Literal["x", "y", "z"]] = Field(["x", "y"], min_length=1, description="site coordinates that form x")
     q0: list[Real] = Field(..., description="initial joint angles [rad], one per joint")
     duration: PositiveReal = Field(..., description="[s]")
@@ -117,6 +118,8 @@ class ScenarioFile(_Strict):
     bounds: BoundsFile
     on_violation: Literal["continue", "stop"] = Field("continue", description="what a run does when |e_i| >= Δ_i")
     output: OutputFile = OutputFile()
+    physics: PhysicsFile = Field(PhysicsFile(), description="servo and plant overrides of the MJCF (ppc_mujoco.physics)")
+    sensing: SensingFile = Field(SensingFile(), description="camera and encoder model (ppc_mujoco.sensing)")
 
 
 def _cross_checks(raw: ScenarioFile) -> list[Problem]:
@@ -137,8 +140,6 @@ def _cross_checks(raw: ScenarioFile) -> list[Problem]:
                 out.append((f"{key}[{i}]", f"expected each name once, got {name!r} again (also {key}[{names.index(name)}])"))
     if len(raw.q0) != n:
         out.append(("q0", f"expected {n} values (one per joint in joints), got {len(raw.q0)}: {show(raw.q0)}"))
-    if raw.kv is not None and len(raw.kv) != n:
-        out.append(("kv", f"expected {n} values (one per joint in joints), got {len(raw.kv)}"))
     if raw.actuators is not None and len(raw.actuators) != n:
         out.append(("actuators", f"expected {n} names (one per joint in joints), got {len(raw.actuators)}"))
     m = len(raw.task_axes)
@@ -179,7 +180,16 @@ class Scenario:
     def performance(self) -> PerformanceBounds:
         """The bounds the run is judged against (constant ``delta`` unless a funnel was given)."""
         return self.bounds if self.bounds is not None else PerformanceBounds.constant(self.delta)
-    kv: Optional[tuple[float, ...]] = None
+    physics: PhysicsFile = PhysicsFile()
+    sensing: Optional[SensingSpec] = None  # None: the controller sees the true x and q
+
+    @property
+    def kv(self) -> Optional[tuple[float, ...]]:
+        """Servo gains per joint set by ``physics.kv`` (None: the model's)."""
+        if self.physics.kv is None:
+            return None
+        kv = self.physics.kv if isinstance(self.physics.kv, list) else [self.physics.kv]
+        return tuple(float(v) for v in (kv * len(self.joints) if len(kv) == 1 else kv))
 
     @property
     def substeps(self) -> int:
@@ -309,7 +319,8 @@ def parse_scenario(data: Any, *, path: str | Path = "<scenario>", text: str = ""
         source_path=path,
         source_text=text,
         bounds=raw.bounds.performance(),
-        kv=tuple(raw.kv) if raw.kv is not None else None,
+        physics=raw.physics,
+        sensing=_sensing(raw, shown),
     )
     try:
         ccls.check_context(params, scenario.control_context())
@@ -324,6 +335,11 @@ def _raise(errors: list[Problem], path: str) -> None:
     if errors:
         (key, msg), *more = errors
         raise ScenarioError(msg, path=path, key=key, more=more)
+
+
+def _sensing(raw: ScenarioFile, shown: str) -> Optional[SensingSpec]:
+    spec = resolve_sensing(raw.sensing, control_period=raw.control_period, m=len(raw.task_axes), n=len(raw.joints), src=shown)
+    return None if spec.ideal else spec
 
 
 def load_scenario(path: str | Path) -> Scenario:

@@ -14,7 +14,7 @@ A sweep file (YAML) names a base scenario and what varies::
     batch: 1000                 # runs in flight at once (memory is proportional)
 
 Keys are dotted paths into the scenario file (``controller.k``, ``duration``,
-``control_period``, ``timestep``, ``q0``, ``bounds.Delta``, ``trajectory.omega``, ``kv``,
+``control_period``, ``timestep``, ``q0``, ``bounds.Delta``, ``trajectory.omega``, ``physics.kv``,
 ``model``...). A grid is a list of values; a scalar value for a key whose base value is
 a list is applied to every component (``controller.k: [0.5, 1]`` means ``[0.5, 0.5]``,
 then ``[1, 1]``). A draw is ``uniform(lo, hi)`` or ``normal(mean, std)`` with scalars

@@ -61,7 +61,7 @@ def test_fused_loop_matches_the_general_loop(name, engine):
     assert (a.status, a.log.count) == (b.status, b.log.count)
     assert [(e.t, e.kind) for e in a.events] == [(e.t, e.kind) for e in b.events]
     for f in STEP_FIELDS:
-        np.testing.assert_allclose(a.log.column(f), b.log.column(f), rtol=1e-10, atol=1e-13, err_msg=f)
+        np.testing.assert_allclose(a.log.column(f), b.log.column(f), rtol=1e-10, atol=1e-9 if f == "tau" else 1e-13, err_msg=f)  # tau = kv (u - qdot): kv ~ 2000 amplifies rounding
     np.testing.assert_allclose(a.context.controller.phi_hat, b.context.controller.phi_hat, rtol=1e-12)
 
 

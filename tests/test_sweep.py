@@ -35,7 +35,7 @@ n: 3
 set: {duration: 1.5, control_period: 0.002}
 vary:
   controller.k: [0.3, 2.0]
-  kv: [[2000, 600], [2, 0.6]]
+  physics.kv: [[2000, 600], [2, 0.6]]
   on_violation: [continue, stop]
   controller.phi_hat0: uniform([0.1, 0.1], [1.0, 1.0])
 """)

@@ -84,6 +84,6 @@ def test_paper_recording_renders_its_views_in_the_web_viewer(tmp_path):
     text = rerun_web.ocr_text(png)
     (ARTIFACTS / "rerun_paper_viewer.txt").write_text(text)
     titles = view_names(blueprint(2).root_container)
-    assert len(titles) == 9
+    assert len(titles) == 10  # arm, x-y path, e1, e2, phi_hat, u, tau, kappa, V, events
     missing = titles_on_screen(titles, text)
     assert not missing, f"view titles not on screen: {missing}; OCR text in artifacts/rerun_paper_viewer.txt"
