@@ -30,6 +30,10 @@ def _commit(buf: list, log, delta: np.ndarray) -> None:
     """Copy buffered rows into the log's columns and empty the buffer."""
     if not buf:
         return
+    if len(buf) % ROW_WIDTH == ROW_WIDTH - 2:
+        # Interrupted after the row was buffered but before the servo force was known
+        # (a signal inside mj_step2): that step's force is 0, as in the general loop.
+        buf.extend((0.0, 0.0))
     a = np.array(buf, dtype=float).reshape(-1, ROW_WIDTH)
     k0, k1 = log.count, log.count + len(a)
     log.t[k0:k1] = a[:, 0]

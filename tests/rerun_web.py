@@ -87,6 +87,26 @@ def viewer_available() -> str | None:
     return None
 
 
+def _stop_group(proc: subprocess.Popen) -> None:
+    """SIGTERM the server's process group (wrapper and viewer binary), then SIGKILL."""
+    import os
+    import signal
+
+    for sig, wait in ((signal.SIGTERM, 10), (signal.SIGKILL, 5)):
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            return
+        try:
+            proc.wait(timeout=wait)
+            os.killpg(proc.pid, 0)  # still a member alive?
+        except subprocess.TimeoutExpired:
+            continue
+        except ProcessLookupError:
+            return
+        time.sleep(0.5)
+
+
 def screenshot(rrd: Path, png: Path, *, width: int = 1600, height: int = 900, settle: float = 25.0,
                scale: float = 1.0) -> ViewerShot:
     from playwright.sync_api import sync_playwright
@@ -95,6 +115,7 @@ def screenshot(rrd: Path, png: Path, *, width: int = 1600, height: int = 900, se
     proc = subprocess.Popen(
         ["rerun", "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(port), "--port", str(grpc_port), str(rrd)],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        start_new_session=True,  # `rerun` is a wrapper that starts the viewer binary: stop the whole group
     )
     shot = ViewerShot(png=png)
     try:
@@ -121,11 +142,7 @@ def screenshot(rrd: Path, png: Path, *, width: int = 1600, height: int = 900, se
             shot.page_text = page.evaluate("document.body.innerText") or ""
             browser.close()
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        _stop_group(proc)
     try:
         import numpy as np
         from matplotlib.image import imread  # optional

@@ -93,3 +93,19 @@ def test_rerun_poses_from_the_batch_equal_mj_kinematics_per_row(tmp_path):
             assert np.array_equal(pos[i], data.xpos[sink.bodies]) and np.array_equal(quat[i], data.xquat[sink.bodies])
             assert np.array_equal(site[i], data.site_xpos[result.context.arm.site_id])
     sink.end(result)
+
+
+def test_a_row_interrupted_before_its_servo_force_is_committed_with_zero_force():
+    """A signal inside mj_step2 arrives after the step's row is buffered but before its
+    force is known: the row is kept (tau 0, as the general loop leaves it), not lost."""
+    from ppc_mujoco.engines import StepLog
+    from ppc_mujoco.fused_loop import ROW_WIDTH, _commit
+
+    log = StepLog(3, 2, 2, 2)
+    full = [float(i) for i in range(ROW_WIDTH)]
+    buf = full + full[: ROW_WIDTH - 2]
+    _commit(buf, log, np.array([0.02, 0.01]))
+    assert log.count == 2 and buf == []
+    np.testing.assert_array_equal(log.tau[0], full[-2:])
+    np.testing.assert_array_equal(log.tau[1], [0.0, 0.0])
+    np.testing.assert_array_equal(log.q[1], full[1:3])
