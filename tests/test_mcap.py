@@ -97,3 +97,21 @@ def test_events_metadata_and_attachments(recorded):
 def test_same_scenario_twice_gives_identical_recordings(recorded):
     _, a, b, _ = recorded
     assert a.read_bytes() == b.read_bytes()
+
+
+@pytest.mark.parametrize("chunk_size", [1 << 20, 40_000, 1])
+def test_bulk_message_writing_gives_the_same_file_as_add_message_per_step(tmp_path, chunk_size):
+    """The fast path (records built with NumPy, chunks split where the writer would split
+    them) against the plain one: byte for byte, events and several chunks included."""
+    import dataclasses
+
+    from .conftest import SCENARIOS
+
+    scenario = dataclasses.replace(load_scenario(SCENARIOS / "paper_constant_gain.yaml"), duration=2.5)
+    fast, plain = tmp_path / "fast.mcap", tmp_path / "plain.mcap"
+    simulate(scenario, sinks=[McapSink(fast, chunk_size=chunk_size)])
+    simulate(scenario, sinks=[McapSink(plain, chunk_size=chunk_size, bulk=False)])
+    assert fast.read_bytes() == plain.read_bytes()
+    with open(fast, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary.statistics.message_count > 2500 and summary.statistics.chunk_count >= (1 if chunk_size > 1e6 else 3)

@@ -34,7 +34,7 @@ from typing import Mapping, Optional
 import mujoco
 import numpy as np
 from mcap.exceptions import EndOfFile, RecordLengthLimitExceeded
-from mcap.records import Attachment, Channel, Chunk, Footer, Header, Message, Metadata, Schema
+from mcap.records import Attachment, Channel, Chunk, Footer, Header, Message, MessageIndex, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
@@ -170,6 +170,70 @@ def decode_steps(payloads: list[bytes]) -> dict[str, np.ndarray]:
     return out
 
 
+_MESSAGE_OPCODE = 0x05
+_MESSAGE_HEADER = 2 + 4 + 8 + 8  # channel id, sequence, log time, publish time
+
+
+def add_messages(writer: Writer, channel_id: int, log_times: np.ndarray, payloads: np.ndarray, sequence: int,
+                 *, bulk: bool = True) -> int:
+    """Add one message per row of ``payloads`` ``(N, L)`` uint8 with ``log_times`` ``(N,)``
+    [ns] (publish time = log time, sequences from ``sequence``); return the next sequence.
+
+    The bulk path builds the N Message records with NumPy and hands them to the writer's
+    current chunk in slices that end exactly where ``Writer.add_message`` would close a
+    chunk, updating its message index and statistics as it would: the file is byte for
+    byte the same as with ``add_message`` per row (tested), at a fraction of the cost.
+    It reaches into ``mcap.writer.Writer``'s private state; if that is not there (another
+    mcap version), it falls back to ``add_message`` per row.
+    """
+    n = len(payloads)
+    builder = getattr(writer, "_Writer__chunk_builder", None)
+    stats = getattr(writer, "_Writer__statistics", None)
+    chunk_size = getattr(writer, "_Writer__chunk_size", None)
+    finalize = getattr(writer, "_Writer__finalize_chunk", None)
+    if not bulk or n == 0 or builder is None or stats is None or chunk_size is None or finalize is None:
+        for i in range(n):
+            ts = int(log_times[i])
+            writer.add_message(channel_id, ts, payloads[i].tobytes(), ts, sequence + i)
+        return sequence + n
+    size = 9 + _MESSAGE_HEADER + payloads.shape[1]
+    rec = np.empty((n, size), dtype=np.uint8)
+    rec[:, 0] = _MESSAGE_OPCODE
+    rec[:, 1:9] = np.full(n, _MESSAGE_HEADER + payloads.shape[1], "<u8").view(np.uint8).reshape(n, 8)
+    rec[:, 9:11] = np.full(n, channel_id, "<u2").view(np.uint8).reshape(n, 2)
+    rec[:, 11:15] = (np.arange(sequence, sequence + n) & 0xFFFFFFFF).astype("<u4").view(np.uint8).reshape(n, 4)
+    stamps = np.asarray(log_times, dtype="<u8")
+    rec[:, 15:23] = stamps.view(np.uint8).reshape(n, 8)
+    rec[:, 23:31] = rec[:, 15:23]
+    rec[:, 31:] = payloads
+    times = stamps.tolist()
+    if stats.message_count == 0:
+        stats.message_start_time = times[0]
+    stats.message_start_time = min(stats.message_start_time, min(times))
+    stats.message_end_time = max(stats.message_end_time, max(times))
+    stats.channel_message_counts[channel_id] += n
+    stats.message_count += n
+    i = 0
+    while i < n:
+        count = builder.count
+        # add_message closes the chunk after the first message that takes it past chunk_size
+        j = min(n, i + max(1, (chunk_size - count) // size + 1))
+        if builder.num_messages == 0:
+            builder.message_start_time = times[i]
+        builder.message_start_time = min(builder.message_start_time, min(times[i:j]))
+        builder.message_end_time = max(builder.message_end_time, max(times[i:j]))
+        index = builder.message_indices.get(channel_id)
+        if not index:
+            index = builder.message_indices[channel_id] = MessageIndex(channel_id=channel_id, records=[])
+        index.records.extend(zip(times[i:j], range(count, count + (j - i) * size, size)))
+        builder.num_messages += j - i
+        builder.record_writer.write(rec[i:j].tobytes())
+        if builder.count > chunk_size:
+            finalize()
+        i = j
+    return sequence + n
+
+
 def time_ns(t: np.ndarray) -> np.ndarray:
     """Simulation time [s] to integer nanoseconds, rounded (not truncated)."""
     return np.rint(np.asarray(t) * 1e9).astype(np.int64)
@@ -226,10 +290,13 @@ class McapSink:
     """Writes a run to ``path`` as it goes (chunked, so a crash keeps complete chunks),
     under ``path + '.partial'`` until the run ends, then renames."""
 
-    def __init__(self, path: str | Path, *, chunk_size: int = 1 << 20):
+    def __init__(self, path: str | Path, *, chunk_size: int = 1 << 20, bulk: bool = True):
+        """``bulk=False`` adds the step messages one ``Writer.add_message`` at a time (the
+        reference the bulk path is tested against; same bytes, slower)."""
         self.path = Path(path)
         self.tmp = self.path.with_name(self.path.name + ".partial")
         self.chunk_size = chunk_size
+        self.bulk = bulk
         self._seq = 0
 
     def begin(self, ctx: RunContext) -> None:
@@ -250,12 +317,7 @@ class McapSink:
     def write(self, log: StepLog, start: int, stop: int) -> None:
         payloads = encode_steps(log.columns(start, stop))
         stamps = time_ns(log.t[start:stop])
-        add = self._writer.add_message
-        ch = self._step
-        for i in range(stop - start):
-            ts = int(stamps[i])
-            add(ch, ts, payloads[i].tobytes(), ts, self._seq)
-            self._seq += 1
+        self._seq = add_messages(self._writer, self._step, stamps, payloads, self._seq, bulk=self.bulk)
 
     def event(self, ev: Event) -> None:
         ts = int(time_ns(ev.t))
