@@ -16,8 +16,7 @@ path: ``(steps, m)`` when every run shares it, ``(B, steps, m)`` when they diffe
 from __future__ import annotations
 
 import dataclasses
-import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Optional, Sequence
 
 import mujoco

@@ -15,7 +15,7 @@ still leaves every step recorded.
 from __future__ import annotations
 
 import time as _time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Iterable, Optional, Protocol
 
 import mujoco

@@ -35,3 +35,20 @@ def short_scenario(tmp_path: Path):
         return path
 
     return make
+
+
+def read_generic(path):
+    """Every step and event of a finished MCAP through the seeking reader and the standard
+    ROS 2 decoder (``mcap-ros2-support``), plus the metadata: ``(steps, events, meta)`` with
+    ``steps`` a list of ``(log_time, decoded)``."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    from ppc_mujoco.recording.mcap import EVENT_TOPIC, STEP_TOPIC
+
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        steps = [(m.log_time, d) for _, _, m, d in reader.iter_decoded_messages(topics=[STEP_TOPIC])]
+        events = [d for _, _, _, d in reader.iter_decoded_messages(topics=[EVENT_TOPIC])]
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+    return steps, events, meta

@@ -7,7 +7,6 @@ Used by the real-viewer test and to make the README picture:
 
 from __future__ import annotations
 
-import re
 import shutil
 import socket
 import subprocess

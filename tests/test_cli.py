@@ -1,10 +1,8 @@
 """The command line as a user runs it: a real process, real files."""
 
-import os
 import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader

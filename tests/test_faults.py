@@ -9,16 +9,14 @@ import sys
 
 import numpy as np
 import pytest
-from mcap.reader import make_reader
-from mcap_ros2.decoder import DecoderFactory
 
 from ppc_mujoco.controllers import ControlContext, PPCController
 from ppc_mujoco.engines import STEP_FIELDS, simulate
-from ppc_mujoco.recording.mcap import EVENT_TOPIC, RESULT_METADATA_NAME, STEP_TOPIC, McapSink
+from ppc_mujoco.recording.mcap import RESULT_METADATA_NAME, McapSink
 from ppc_mujoco.scenario import load_scenario
 from ppc_mujoco.trajectories import Point
 
-from .conftest import SCENARIOS
+from .conftest import SCENARIOS, read_generic
 
 
 def run_cli(*args):
@@ -28,12 +26,7 @@ def run_cli(*args):
 
 
 def read_recording(path):
-    with open(path, "rb") as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        steps = [(m.log_time, d) for _, _, m, d in reader.iter_decoded_messages(topics=[STEP_TOPIC])]
-        events = [d for _, _, _, d in reader.iter_decoded_messages(topics=[EVENT_TOPIC])]
-        meta = {m.name: m.metadata for m in reader.iter_metadata()}
-    return steps, events, meta
+    return read_generic(path)
 
 
 def assert_complete_and_finite(steps, n_expected):

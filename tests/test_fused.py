@@ -76,7 +76,6 @@ def test_fused_loop_stops_like_the_general_loop():
 def test_rerun_poses_from_the_batch_equal_mj_kinematics_per_row(tmp_path):
     import mujoco
 
-    from ppc_mujoco.engines import prepare
     from ppc_mujoco.recording.rerun import RerunSink
 
     s = dataclasses.replace(load_scenario(SCENARIOS / "paper.yaml"), duration=1.2)

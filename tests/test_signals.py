@@ -1,7 +1,6 @@
 """Nothing lost: a run stopped by a signal leaves complete recordings of every step
 up to the signal (real processes, real signals, recordings read back by mcap's readers)."""
 
-import os
 import shutil
 import signal
 import subprocess
@@ -11,12 +10,14 @@ import time
 import numpy as np
 import pytest
 from mcap.exceptions import McapError
-from mcap.reader import NonSeekingReader, make_reader
+from mcap.reader import NonSeekingReader
 from mcap_ros2.decoder import DecoderFactory
 
 from ppc_mujoco.engines import simulate
-from ppc_mujoco.recording.mcap import EVENT_TOPIC, RESULT_METADATA_NAME, STEP_TOPIC, McapSink
+from ppc_mujoco.recording.mcap import RESULT_METADATA_NAME, STEP_TOPIC, McapSink
 from ppc_mujoco.scenario import load_scenario
+
+from .conftest import read_generic
 
 T_NS = 1_000_000  # control period of the paper scenario [ns]
 
@@ -39,14 +40,7 @@ def start_long_run(short_scenario, out, *extra):
 
 
 def read_steps(path):
-    """Every step and event of a finished MCAP, through the seeking reader and the
-    standard ROS 2 decoder; also the result metadata."""
-    with open(path, "rb") as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        steps = [(m.log_time, d) for _, _, m, d in reader.iter_decoded_messages(topics=[STEP_TOPIC])]
-        events = [d for _, _, _, d in reader.iter_decoded_messages(topics=[EVENT_TOPIC])]
-        meta = {m.name: m.metadata for m in reader.iter_metadata()}
-    return steps, events, meta
+    return read_generic(path)
 
 
 def assert_contiguous_from_zero(stamps):

@@ -2,14 +2,12 @@
 format, the CLI, and an interrupt keeping finished rows."""
 
 import csv
-import math
 import os
 import signal
 import subprocess
 import sys
 import time
 
-import numpy as np
 import pytest
 
 from ppc_mujoco.batch import figures_from_result, group_key, run_batch

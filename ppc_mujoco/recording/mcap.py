@@ -26,7 +26,7 @@ import io
 import json
 import os
 import platform
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
 from typing import Mapping, Optional
@@ -34,7 +34,7 @@ from typing import Mapping, Optional
 import mujoco
 import numpy as np
 from mcap.exceptions import EndOfFile, RecordLengthLimitExceeded
-from mcap.records import Attachment, Channel, Chunk, Footer, Header, Message, MessageIndex, Metadata, Schema
+from mcap.records import Attachment, Channel, Chunk, Footer, Message, MessageIndex, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic

@@ -203,7 +203,7 @@ class RerunSink:
 
     # -- per block ----------------------------------------------------------------
     def write(self, log: StepLog, start: int, stop: int) -> None:
-        rec, model, data, arm = self.rec, self.model, self.data, self.ctx.arm
+        rec = self.rec
         nrow = stop - start
         idx = [rr.TimeColumn(TIMELINE, duration=time_ns(log.t[start:stop]).astype("timedelta64[ns]"))]
         # Poses from the logged true q (q is what the controller measured): one
