@@ -204,6 +204,21 @@ def prepare(scenario: Scenario, *, arm: Optional[Arm] = None, desired: Optional[
     return RunContext(scenario, arm, controller, phi_true, names, t, x_d, xdot_d, upper, lower, unidentifiable)
 
 
+def bound_events(t: float, e, bound, now_out, before) -> list[Event]:
+    """The events of the axes whose inside/outside state changed at ``t``: crossings
+    first, then re-entries. ``e``, ``bound`` (the active bound, by sign), ``now_out`` and
+    ``before`` are per axis (arrays or tuples); shared by the general and fused loops."""
+    crossed = [Event(t, "bound_crossed", f"|e_{i + 1}| = {abs(e[i]):.5g} m >= Delta_{i + 1} = {bound[i]:g} m at t = {t:.4f} s")
+               for i in range(len(e)) if now_out[i] and not before[i]]
+    back = [Event(t, "bound_reentered", f"|e_{i + 1}| = {abs(e[i]):.5g} m back inside Delta_{i + 1} = {bound[i]:g} m at t = {t:.4f} s")
+            for i in range(len(e)) if before[i] and not now_out[i]]
+    return crossed + back
+
+
+def stop_message(t: float) -> str:
+    return f"bound crossed at t = {t:.4f} s (on_violation: stop)"
+
+
 def _begin_sinks(sinks: list[Sink], ctx: RunContext) -> None:
     """``begin`` every sink; an output that cannot be created is a ``RecordingError``."""
     with deferred_signals():
@@ -334,14 +349,11 @@ def simulate(scenario: Scenario, *, sinks: Iterable[Sink] = (), progress=None, f
             e = e_true  # the bound is judged on the true error
             now_out = (e >= delta) | (e <= -lower[k])
             if np.any(now_out != outside):
-                bound = np.where(e >= 0, delta, lower[k])
-                for i in np.flatnonzero(now_out & ~outside):
-                    emit(Event(t, "bound_crossed", f"|e_{i + 1}| = {abs(e[i]):.5g} m >= Delta_{i + 1} = {bound[i]:g} m at t = {t:.4f} s"))
-                for i in np.flatnonzero(~now_out & outside):
-                    emit(Event(t, "bound_reentered", f"|e_{i + 1}| = {abs(e[i]):.5g} m back inside Delta_{i + 1} = {bound[i]:g} m at t = {t:.4f} s"))
+                for ev in bound_events(t, e, np.where(e >= 0, delta, lower[k]), now_out, outside):
+                    emit(ev)
                 outside = now_out
                 if now_out.any() and scenario.on_violation == "stop":
-                    status, message = "stopped", f"bound crossed at t = {t:.4f} s (on_violation: stop)"
+                    status, message = "stopped", stop_message(t)
                     emit(Event(t, "run_stopped", message))
                     break
 

@@ -63,7 +63,7 @@ def run_fused(ctx, data: mujoco.MjData, log, law: TwoLinkLaw, emit, flush, block
     ``emit(Event)`` records an event, ``flush(count)`` hands rows to the sinks. The
     controller object ends in the state the loop reached (``set_state``).
     """
-    from .engines import Event  # engines imports this module lazily
+    from .engines import Event, bound_events, stop_message  # engines imports this module lazily
 
     scenario, arm = ctx.scenario, ctx.arm
     model = arm.model
@@ -135,16 +135,12 @@ def run_fused(ctx, data: mujoco.MjData, log, law: TwoLinkLaw, emit, flush, block
 
             o1, o2 = abs(e1) >= d1, abs(e2) >= d2
             if o1 != out1 or o2 != out2:
-                for i, (now, before, e, d) in enumerate(((o1, out1, e1, d1), (o2, out2, e2, d2))):
-                    if now and not before:
-                        emit(Event(t, "bound_crossed", f"|e_{i + 1}| = {abs(e):.5g} m >= Delta_{i + 1} = {d:g} m at t = {t:.4f} s"))
-                for i, (now, before, e, d) in enumerate(((o1, out1, e1, d1), (o2, out2, e2, d2))):
-                    if before and not now:
-                        emit(Event(t, "bound_reentered", f"|e_{i + 1}| = {abs(e):.5g} m back inside Delta_{i + 1} = {d:g} m at t = {t:.4f} s"))
+                for ev in bound_events(t, (e1, e2), (d1, d2), (o1, o2), (out1, out2)):
+                    emit(ev)
                 out1, out2 = o1, o2
                 if (o1 or o2) and stop_on_violation:
                     extend((0.0, 0.0))  # u was not applied: no servo force
-                    status, message = "stopped", f"bound crossed at t = {t:.4f} s (on_violation: stop)"
+                    status, message = "stopped", stop_message(t)
                     emit(Event(t, "run_stopped", message))
                     break
 
