@@ -11,13 +11,31 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import signal
+import subprocess
 import sys
+import tempfile
 import threading
 from pathlib import Path
 
+from tqdm import tqdm
+
 from . import __version__
-from .errors import PpcError
+from .apps.baseline import format_comparison, match_baseline, write_matched
+from .apps.plots import plot_recordings
+from .apps.studies import STUDIES, run_study
+from .apps.summary import format_summary
+from .apps.sweep import format_aggregate, load_sweep, run_sweep, scenarios
+from .errors import PpcError, RecordingError
+from .run.engine import Sink, simulate
+from .run.prepare import prepare
+from .sinks.compare import DEFAULT_ATOL, DEFAULT_RTOL, Tolerance, ToleranceError, Tolerances, compare_recordings, parse_tolerance
+from .sinks.mcap import McapSink, read_recording
+from .sinks.replay import check_recording, write_rrd
+from .sinks.rerun import RerunSink
+from .spec.scenario import load_scenario
+from .spec.schema import schema_text
 
 EXIT_OK, EXIT_DRIFT, EXIT_BAD_INPUT, EXIT_RUN_FAILED = 0, 1, 2, 3
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143
@@ -36,65 +54,55 @@ def _size(path: Path) -> str:
     return f"{path} ({path.stat().st_size / 1e6:.1f} MB)"
 
 
-def cmd_run(args: argparse.Namespace) -> int:
-    from .engines import simulate
-    from .recording.mcap import McapSink
-    from .recording.rerun import RerunSink
-    from .scenario import load_scenario
-    from .summary import format_summary
+def _exit_of(result) -> int:
+    """130 / 143 for a run that a signal ended (or that ended in the block the signal came in), else 0 or 3."""
+    if result.signum is not None:
+        return EXIT_SIGTERM if result.signum == signal.SIGTERM else EXIT_SIGINT
+    return EXIT_OK if result.success else EXIT_RUN_FAILED
 
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, _on_sigterm)  # from here on SIGTERM ends the run as SIGINT does
+
+def _bar(total: int, desc: str, quiet: bool, force: bool = False):
+    """A tqdm bar on a terminal (or when forced), else None."""
+    if (sys.stderr.isatty() and not quiet) or force:
+        return tqdm(total=total, unit="step", unit_scale=True, desc=desc, leave=False, smoothing=0.1)
+    return None
+
+
+def cmd_run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     if args.engine:
         scenario = scenario.with_engine(args.engine)
     out = Path(args.out) if args.out else Path(scenario.output.dir)
     stem = f"{scenario.name}_{scenario.engine}" if args.suffix_engine else scenario.name
-    sinks, paths = [], []
+    sinks: list[Sink] = []
+    paths: list[Path] = []
     if scenario.output.mcap and not args.no_mcap:
         paths.append(out / f"{stem}.mcap")
         sinks.append(McapSink(paths[-1]))
     if scenario.output.rrd and not args.no_rrd:
         paths.append(out / f"{stem}.rrd")
         sinks.append(RerunSink(paths[-1]))
-
-    progress = None
-    bar = None
-    if sys.stderr.isatty() and not args.quiet:
-        from tqdm import tqdm
-
-        bar = tqdm(total=scenario.n_steps, unit="step", desc=scenario.name, leave=False)
-        done = [0]
-
-        def progress(n: int) -> None:
-            bar.update(n - done[0])
-            done[0] = n
-
+    bar = _bar(scenario.n_steps, scenario.name, args.quiet)
     try:
-        result = simulate(scenario, sinks=sinks, progress=progress)
+        result = simulate(scenario, sinks=sinks, progress=bar.update if bar is not None else None, keep_log=False)
     finally:
         if bar is not None:
             bar.close()
     if not args.quiet:
         print(format_summary(result, [_size(p) for p in paths if p.exists()]))
-    if result.status == "interrupted":
-        return EXIT_SIGTERM if _SIGNALLED else EXIT_SIGINT
-    return EXIT_OK if result.success else EXIT_RUN_FAILED
+    return _exit_of(result)
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
     """Check scenario files as ``run`` would (schema, model compile, names, start)
     without running them: one line per file, every problem listed."""
-    from .engines import prepare
-    from .scenario import load_scenario
-
     failed = 0
     for name in args.scenarios:
         try:
             scenario = load_scenario(name)
             if args.engine:
                 scenario = scenario.with_engine(args.engine)
-            ctx = prepare(scenario)
+            setup = prepare(scenario)
         except PpcError as exc:
             failed += 1
             print(f"ppc-mujoco: error: {exc}", file=sys.stderr)
@@ -102,15 +110,13 @@ def cmd_validate(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(
                 f"{name}: ok ({scenario.name}: {scenario.controller_name} controller, {scenario.engine} engine, "
-                f"{len(ctx.t)} steps of {scenario.control_period:g} s, model {ctx.arm.path.name})"
+                f"{scenario.n_steps} steps of {scenario.control_period:g} s, model {setup.arm.path.name})"
             )
     return EXIT_BAD_INPUT if failed else EXIT_OK
 
 
 def cmd_schema(args: argparse.Namespace) -> int:
     """Print (or write) the scenario JSON Schema."""
-    from .schema import schema_text
-
     text = schema_text()
     if args.output:
         try:
@@ -123,100 +129,33 @@ def cmd_schema(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _record_choice(text: str, rows: list[dict]) -> list[int]:
-    """``worst``, ``worst:K`` or ``I,J,...``: run indices whose full MCAP to record."""
-    if text.startswith("worst"):
-        k = int(text.split(":", 1)[1]) if ":" in text else 1
-        return [int(r["run"]) for r in sorted(rows, key=lambda r: -r["max_ratio"])[:k]]
-    return [int(v) for v in text.split(",") if v.strip()]
-
-
 def cmd_sweep(args: argparse.Namespace) -> int:
-    import time
-
-    from .batch import figures_from_result, group_key, run_batch
-    from .engines import simulate
-    from .recording.mcap import McapSink
-    from .sweep import RowWriter, aggregate, format_aggregate, load_sweep, row_of, scenario_of, scenarios
-
     if args.record and not (args.record.startswith("worst") or all(v.strip().isdigit() for v in args.record.split(","))):
         raise PpcError(f"--record: expected worst, worst:K or run numbers like 0,5, got {args.record!r}")
     sweep = load_sweep(args.sweep)
     out = Path(args.out) if args.out else Path(sweep.out_dir)
     rows_path = Path(args.rows) if args.rows else out / f"{sweep.name}.csv"
-    runs = list(scenarios(sweep))
-    groups: dict = {}
-    for item in runs:
-        groups.setdefault(group_key(item[2]), []).append(item)
-    chunk = args.batch or sweep.batch
-    total = sum(s.n_steps for _, _, s in runs)
-    bar = None
-    if sys.stderr.isatty() and not args.quiet or args.progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=total, unit="step", unit_scale=True, desc=sweep.name, smoothing=0.1)
-    writer = RowWriter(rows_path)
-    rows: list[dict] = []
-    previous = signal.signal(signal.SIGTERM, _on_sigterm)
-    _SIGNALLED.clear()
-    wall0 = time.perf_counter()
-    interrupted = False
+    total = sum(s.n_steps for _, _, s in scenarios(sweep))
+    bar = _bar(total, sweep.name, args.quiet, force=args.progress)
     try:
-        for items in groups.values():
-            for c in range(0, len(items), chunk):
-                part = items[c : c + chunk]
-                batchable = part[0][2].engine == "mujoco"
-                if batchable:
-                    law = None
-                    try:
-                        from .engines import prepare
-
-                        law = prepare(part[0][2]).controller.fused_law()
-                    except PpcError:
-                        raise
-                    batchable = law is not None
-                if batchable:
-                    figs = run_batch([s for _, _, s in part], threads=args.threads,
-                                     progress=bar.update if bar is not None else None)
-                else:  # no fused law or the ideal engine: one run at a time
-                    figs = []
-                    for _, _, s in part:
-                        figs.append(figures_from_result(simulate(s)))
-                        if bar is not None:
-                            bar.update(s.n_steps)
-                new = [row_of(i, values, f) for (i, values, _), f in zip(part, figs)]
-                writer.write(new)
-                rows += new
-    except KeyboardInterrupt:
-        interrupted = True
+        res = run_sweep(sweep, rows_path=rows_path, out=out, threads=args.threads, batch=args.batch, record=args.record,
+                        progress=bar.update if bar is not None else None)
     finally:
-        signal.signal(signal.SIGTERM, previous)
-        writer.close()
         if bar is not None:
             bar.close()
-    wall = time.perf_counter() - wall0
-    rows.sort(key=lambda r: r["run"])
-    agg = aggregate(rows)
     if not args.quiet:
-        steps = sum(r["steps"] for r in rows)
-        print(format_aggregate(sweep, agg, rows))
-        print(f"\n  {wall:.1f} s wall, {steps / wall if wall > 0 else 0:,.0f} control steps/s; rows: {rows_path}")
-    if interrupted:
-        print(f"ppc-mujoco: sweep interrupted: {len(rows)} finished rows kept in {rows_path}", file=sys.stderr)
-        return EXIT_SIGTERM if _SIGNALLED else EXIT_SIGINT
-    if args.record and rows:
-        for i in _record_choice(args.record, rows):
-            s = scenario_of(sweep, i)
-            path = out / f"{s.name}.mcap"
-            simulate(s, sinks=[McapSink(path)])
-            if not args.quiet:
-                print(f"  recorded run {i}: {_size(path)}")
+        steps = sum(r["steps"] for r in res.rows)
+        print(format_aggregate(sweep, res.aggregate, res.rows))
+        print(f"\n  {res.wall:.1f} s wall, {steps / res.wall if res.wall > 0 else 0:,.0f} control steps/s; rows: {rows_path}")
+        for path in res.recorded:
+            print(f"  recorded {_size(path)}")
+    if res.interrupted:
+        print(f"ppc-mujoco: sweep interrupted: {len(res.rows)} finished rows kept in {rows_path}", file=sys.stderr)
+        return EXIT_SIGTERM if res.signum == signal.SIGTERM or _SIGNALLED else EXIT_SIGINT
     return EXIT_OK
 
 
-def _tolerances(args: argparse.Namespace):
-    from .recording.compare import Tolerance, Tolerances, ToleranceError, parse_tolerance
-
+def _tolerances(args: argparse.Namespace) -> Tolerances:
     try:
         default = Tolerance(args.atol, args.rtol)
     except ValueError as exc:
@@ -225,9 +164,6 @@ def _tolerances(args: argparse.Namespace):
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    from .errors import RecordingError
-    from .recording.replay import check_recording
-
     tol = _tolerances(args)
     res = check_recording(args.recording, against=args.against, tolerances=tol)
     rec, cmp = res.recording, res.comparison
@@ -256,10 +192,6 @@ def _print_deviations(cmp, quiet: bool) -> None:
 
 
 def cmd_diff(args: argparse.Namespace) -> int:
-    from .errors import RecordingError
-    from .recording.compare import compare_recordings
-    from .recording.mcap import read_recording
-
     tol = _tolerances(args)
     a, b = read_recording(args.a), read_recording(args.b)
     for rec in (a, b):
@@ -275,18 +207,11 @@ def cmd_diff(args: argparse.Namespace) -> int:
 
 
 def _rerun_cli() -> list[str]:
-    import shutil
-
     exe = shutil.which("rerun")
     return [exe] if exe else [sys.executable, "-m", "rerun"]
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    import subprocess
-    import tempfile
-
-    from .errors import RecordingError
-
     path = Path(args.recording)
     if not path.is_file():
         raise RecordingError(f"{path}: no such file")
@@ -307,9 +232,6 @@ def cmd_view(args: argparse.Namespace) -> int:
             raise RecordingError(f"{path}: not a readable .rrd file (rerun rrd verify: {why[-1].strip() if why else 'failed'})")
         rrd = path
     else:
-        from .recording.mcap import read_recording
-        from .recording.replay import write_rrd
-
         rec = read_recording(path)
         if rec.damage:
             print(f"ppc-mujoco: warning: {path}: {rec.damage}; showing what was recovered", file=sys.stderr)
@@ -336,10 +258,6 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    from .errors import RecordingError
-    from .plots import plot_recordings
-    from .recording.mcap import read_recording
-
     recs = [read_recording(p) for p in args.recordings]
     for rec in recs:
         if rec.damage:
@@ -352,8 +270,6 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _add_tolerance_options(p: argparse.ArgumentParser) -> None:
-    from .recording.compare import DEFAULT_ATOL, DEFAULT_RTOL
-
     p.add_argument("--atol", type=float, default=DEFAULT_ATOL, help=f"absolute tolerance (default {DEFAULT_ATOL:g})")
     p.add_argument("--rtol", type=float, default=DEFAULT_RTOL, help=f"relative tolerance (default {DEFAULT_RTOL:g})")
     p.add_argument("--tol", action="append", default=[], metavar="FIELD=ATOL[,RTOL]",
@@ -390,13 +306,6 @@ def _add_recording_commands(sub) -> None:
 
 def cmd_baseline(args: argparse.Namespace) -> int:
     """Run the reference scenario, find the matched constant gain, write and run it."""
-    from .baseline import format_comparison, match_baseline, write_matched
-    from .engines import simulate
-    from .recording.mcap import McapSink
-    from .recording.rerun import RerunSink
-    from .scenario import load_scenario
-    from .summary import format_summary
-
     base = Path(args.scenario)
     ref = load_scenario(base)  # bad input is reported before any run
     out = Path(args.out) if args.out else Path(ref.output.dir)
@@ -404,20 +313,41 @@ def cmd_baseline(args: argparse.Namespace) -> int:
     b = match_baseline(base, args.match, engine=args.engine, log=say)
     target = Path(args.write) if args.write else out / f"{ref.name}_matched_{args.match}.yaml"
     matched = write_matched(b, base, target)
-    sinks, paths = [], []
+    sinks: list[Sink] = []
+    paths: list[Path] = []
     if not args.no_mcap:
         paths.append(out / f"{matched.name}.mcap")
         sinks.append(McapSink(paths[-1]))
     if not args.no_rrd:
         paths.append(out / f"{matched.name}.rrd")
         sinks.append(RerunSink(paths[-1]))
-    result = simulate(matched.with_engine(args.engine) if args.engine else matched, sinks=sinks)
+    result = simulate(matched.with_engine(args.engine) if args.engine else matched, sinks=sinks, keep_log=False)
     if not args.quiet:
         print(format_summary(result, [_size(p) for p in paths if p.exists()] + [str(target)]))
         print()
         print(f"{ref.name} against its constant-gain baseline matched by {args.match} "
               f"(kappa = {', '.join(f'{v:.4f}' for v in b.kappa)}; {b.evaluations} runs to find it):")
         print(format_comparison(b))
+    return EXIT_OK
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k}: {_fmt(x)}" for k, x in v.items()) + "}"
+    return str(v)
+
+
+def cmd_study(args: argparse.Namespace) -> int:
+    say = (lambda s: None) if args.quiet else (lambda s: print(s, file=sys.stderr))
+    res = run_study(args.name, figure=args.figure, table=args.table, say=say)
+    print(f"study {res.name}: {len(res.rows)} runs")
+    for k, v in res.findings.items():
+        print(f"  {k}: {_fmt(v)}")
+    print(f"  wrote {res.figure}, {res.table}")
     return EXIT_OK
 
 
@@ -473,16 +403,22 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("-q", "--quiet", action="store_true", help="no output")
     b.set_defaults(func=cmd_baseline)
 
-    from .studies import add_parser as add_study_parser
-
-    add_study_parser(sub)
+    st = sub.add_parser("study", help="run a study (scenarios/studies/NAME.yaml): a loop of runs, a table and a figure")
+    st.add_argument("name", help="study name (" + ", ".join(STUDIES) + ") or a study file")
+    st.add_argument("--figure", metavar="PNG", help="figure path (default: docs/figures/NAME.png)")
+    st.add_argument("--table", metavar="CSV", help="rows path (default: recordings/studies/NAME.csv)")
+    st.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+    st.set_defaults(func=cmd_study)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.getsignal(signal.SIGTERM)
     _SIGNALLED.clear()
+    if main_thread:  # SIGTERM outside a run (which notes it itself) ends the command as Ctrl-C does
+        signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return args.func(args)
     except PpcError as exc:
@@ -495,9 +431,21 @@ def main(argv: list[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
     finally:
-        if threading.current_thread() is threading.main_thread():
+        if main_thread:
             signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)
 
 
+def entry() -> None:
+    """The ``ppc-mujoco`` command: ``main()``, then exit without the interpreter's teardown.
+
+    Every file has been closed and every thread joined when ``main`` returns, so tearing the
+    interpreter down (numba's LLVM, Rerun's and MuJoCo's libraries) only costs time: about
+    0.3 s measured after a run, a quarter of a short run's wall time."""
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

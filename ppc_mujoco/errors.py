@@ -3,6 +3,8 @@ matching builtin, so callers can catch either."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 
 class PpcError(Exception):
     """Root of every error this package raises on purpose."""
@@ -22,7 +24,7 @@ class ScenarioError(PpcError, ValueError):
         *,
         path: str | None = None,
         key: str | None = None,
-        more: list[tuple[str, str]] = (),
+        more: Sequence[tuple[str, str]] = (),
     ):
         self.path = path
         self.key = key
@@ -50,14 +52,3 @@ class RegistryError(PpcError, KeyError):
 
     def __str__(self) -> str:  # KeyError would quote the message
         return str(self.args[0]) if self.args else ""
-
-
-class ControllerFault(PpcError, ArithmeticError):
-    """The controller cannot produce a finite command (e.g. ``Ĵ`` singular).
-
-    Raised during a run; the engine records it as an event and stops the run.
-    """
-
-    def __init__(self, kind: str, message: str):
-        self.kind = kind
-        super().__init__(message)

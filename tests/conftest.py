@@ -44,7 +44,7 @@ def read_generic(path):
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
-    from ppc_mujoco.recording.mcap import EVENT_TOPIC, STEP_TOPIC
+    from ppc_mujoco.sinks.mcap import EVENT_TOPIC, STEP_TOPIC
 
     with open(path, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])

@@ -3,15 +3,24 @@ schema), the way a user's damaged or drifted reference would look. Test tooling 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable, Optional
+from typing import Optional
 
 import numpy as np
 from mcap.writer import CompressionType, Writer
 
-from ppc_mujoco.recording.mcap import (
-    EVENT_SCHEMA, EVENT_SCHEMA_NAME, EVENT_TOPIC, STEP_SCHEMA, STEP_SCHEMA_NAME, STEP_TOPIC, encode_event,
-    encode_steps, read_recording, time_ns,
+from ppc_mujoco.sinks.mcap import (
+    EVENT_SCHEMA,
+    EVENT_SCHEMA_NAME,
+    EVENT_TOPIC,
+    STEP_SCHEMA,
+    STEP_SCHEMA_NAME,
+    STEP_TOPIC,
+    encode_event,
+    encode_steps,
+    read_recording,
+    time_ns,
 )
 
 

@@ -4,8 +4,9 @@ against the ideal one."""
 import numpy as np
 import pytest
 
-from ppc_mujoco.engines import simulate
-from ppc_mujoco.scenario import load_scenario
+from ppc_mujoco.maths.kinematics import forward, planar_two_link
+from ppc_mujoco.run.engine import simulate
+from ppc_mujoco.spec.scenario import load_scenario
 
 from .conftest import SCENARIOS
 
@@ -34,6 +35,8 @@ def test_ppc_holds_the_bounds_and_converges(runs, engine):
     # the estimates approach the true lengths from (0.2, 0.2)
     np.testing.assert_allclose(r.log.column("phi_hat")[-1], PHI_TRUE, atol=0.01)
     assert not [ev for ev in r.events if ev.kind == "bound_crossed"]
+    # the run's figures say the same
+    assert np.all(r.metrics.held) and np.all(r.metrics.max_ratio < 1.0)
 
 
 def test_ppc_command_is_smooth(runs):
@@ -50,6 +53,7 @@ def test_constant_gain_leaves_both_bounds(runs, engine):
     assert np.all(e.max(axis=0) > DELTA)
     crossed = {ev.message.split("|")[1] for ev in r.events if ev.kind == "bound_crossed"}
     assert crossed == {"e_1", "e_2"}
+    assert not np.any(r.metrics.held)
     assert r.success  # on_violation: continue
 
 
@@ -63,10 +67,15 @@ def test_mujoco_follows_the_ideal_run(runs):
 
 def test_lyapunov_does_not_increase_under_the_ideal_engine(runs):
     for name in ("paper", "paper_constant_gain"):
-        v = runs[name, "kinematic"].log.column("lyapunov")
+        r = runs[name, "kinematic"]
+        v = r.log.column("lyapunov")
         assert v[-1] < 1e-3 * v[0]
         # explicit sampling of a continuous law: increases only at integration-error level
-        assert np.diff(v).max() < 1e-8, np.diff(v).max()
+        rise = np.diff(v).max()
+        assert rise < 1e-8, rise
+        # the figure the loop keeps as it goes is that very increase
+        assert r.metrics.v_max_rise == rise, (r.metrics.v_max_rise, rise)
+        assert r.metrics.v_max_rise < 1e-8
 
 
 def test_step_log_is_consistent(runs):
@@ -74,10 +83,14 @@ def test_step_log_is_consistent(runs):
     np.testing.assert_allclose(log.column("e"), log.column("x_d") - log.column("x"), atol=0)
     np.testing.assert_allclose(log.column("t"), np.arange(20000) * 1e-3)
     assert np.all(np.isfinite(log.column("lyapunov")))
-    # measured x is the MuJoCo site: within the servo lag of the true forward map at q
-    from ppc_mujoco.kinematics import PlanarTwoLink
-
-    fk = PlanarTwoLink().forward(log.column("q"), PHI_TRUE)
+    # without sensing the controller measures the truth
+    np.testing.assert_array_equal(log.column("x"), log.column("x_true"))
+    np.testing.assert_array_equal(log.column("q"), log.column("q_true"))
+    np.testing.assert_array_equal(log.column("e"), log.column("e_true"))
+    # measured x is the MuJoCo site: the paper's forward map with the true lengths at q
+    chain = planar_two_link()
+    q = log.column("q")
+    fk = np.array([forward(chain, q[k], PHI_TRUE) for k in range(len(q))])
     np.testing.assert_allclose(log.column("x"), fk, atol=1e-12)
 
 
@@ -85,3 +98,12 @@ def test_kinematic_engine_integrates_q_exactly(runs):
     log = runs["paper", "kinematic"].log
     q, u = log.column("q"), log.column("u")
     np.testing.assert_allclose(q[1:], q[:-1] + 1e-3 * u[:-1], rtol=0, atol=1e-13)
+    # the ideal plant follows the command: qdot is u
+    np.testing.assert_array_equal(log.column("qdot"), u)
+
+
+@pytest.mark.parametrize("name", ["paper", "paper_constant_gain"])
+def test_tau_is_zero_under_the_kinematic_engine_and_the_servo_force_under_mujoco(runs, name):
+    assert np.all(runs[name, "kinematic"].log.column("tau") == 0.0)
+    tau = runs[name, "mujoco"].log.column("tau")
+    assert np.all(np.isfinite(tau)) and np.abs(tau).max() > 0

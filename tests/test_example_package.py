@@ -7,8 +7,11 @@ import shutil
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from mcap.reader import make_reader
+
+from ppc_mujoco.sinks.mcap import read_recording
 
 from .conftest import ROOT
 
@@ -27,7 +30,11 @@ def installed(tmp_path_factory):
         capture_output=True, text=True, timeout=300,
     )
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert (target / "ppc_example_controller-0.1.0.dist-info" / "entry_points.txt").is_file()
+    entry_points = target / "ppc_example_controller-0.1.0.dist-info" / "entry_points.txt"
+    assert entry_points.is_file()
+    text = entry_points.read_text()
+    assert "[ppc_mujoco.controllers]" in text
+    assert "nominal_jacobian = ppc_example_controller:NominalJacobian" in text
     return src, target
 
 
@@ -49,7 +56,14 @@ def test_installed_entry_point_controller_runs(installed, tmp_path):
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
         steps = sum(1 for _ in reader.iter_messages(topics=["/ppc/step"]))
     assert meta["ppc_mujoco"]["controller"] == "nominal_jacobian"
+    assert meta["ppc_mujoco.result"]["status"] == "completed"
     assert steps == 3000
+    # the recorded steps are the example law's: no adaptation (phi_hat is phi_nominal), kappa = K
+    rec = read_recording(tmp_path / "nominal_jacobian.mcap")
+    assert not rec.damage
+    np.testing.assert_array_equal(rec.steps["phi_hat"], np.tile([0.54, 0.36], (3000, 1)))
+    np.testing.assert_array_equal(rec.steps["kappa"], np.tile([5.0, 5.0], (3000, 1)))
+    assert np.all(np.isfinite(rec.steps["u"]))
 
 
 def test_without_the_package_the_name_is_unknown(tmp_path):

@@ -6,8 +6,9 @@ from mcap.reader import make_reader
 from mcap_ros2._dynamic import serialize_dynamic
 from mcap_ros2.decoder import DecoderFactory
 
-from ppc_mujoco.engines import STEP_FIELDS, simulate
-from ppc_mujoco.recording.mcap import (
+from ppc_mujoco.run.engine import simulate
+from ppc_mujoco.run.record import STEP_FIELDS, STEP_NAMES
+from ppc_mujoco.sinks.mcap import (
     EVENT_TOPIC,
     METADATA_NAME,
     STEP_SCHEMA,
@@ -17,7 +18,7 @@ from ppc_mujoco.recording.mcap import (
     decode_steps,
     encode_steps,
 )
-from ppc_mujoco.scenario import load_scenario
+from ppc_mujoco.spec.scenario import load_scenario
 
 
 def random_columns(n_rows, n=2, m=2, p=2, seed=0):
@@ -36,11 +37,26 @@ def test_bulk_encoder_matches_reference_encoder_byte_for_byte(sizes):
     encode = serialize_dynamic(STEP_SCHEMA_NAME, STEP_SCHEMA)[STEP_SCHEMA_NAME]
     bulk = encode_steps(cols)
     for i in range(5):
-        ref = encode({f: (float(cols[f][i]) if cols[f].ndim == 1 else cols[f][i].tolist()) for f in STEP_FIELDS})
+        ref = encode({f: (float(cols[f][i]) if cols[f].ndim == 1 else cols[f][i].tolist()) for f in STEP_NAMES})
         assert bulk[i].tobytes() == ref
     back = decode_steps([row.tobytes() for row in bulk])
-    for f in STEP_FIELDS:
+    for f in STEP_NAMES:
         np.testing.assert_array_equal(back[f], cols[f])
+
+
+def test_step_schema_is_generated_from_the_field_table():
+    """One line per field of ``run.record.STEP_FIELDS``, in order, typed by its size, with
+    its unit; the standard decoder reads exactly those fields."""
+    lines = [line for line in STEP_SCHEMA.splitlines() if line.strip() and not line.startswith("#")]
+    assert [tuple(line.split("#")[0].split()) for line in lines] == [
+        ("float64" if f.size == "1" else "float64[]", f.name) for f in STEP_FIELDS]
+    for line, f in zip(lines, STEP_FIELDS):
+        assert f.doc in line and (line.endswith(f"[{f.unit}]") if f.unit else not line.endswith("]")), line
+    from mcap_ros2._dynamic import generate_dynamic
+
+    cols = random_columns(1)
+    decoded = generate_dynamic(STEP_SCHEMA_NAME, STEP_SCHEMA)[STEP_SCHEMA_NAME](encode_steps(cols)[0].tobytes())
+    assert tuple(decoded.__slots__) == STEP_NAMES
 
 
 @pytest.fixture(scope="module")
@@ -68,7 +84,7 @@ def test_generic_reader_gets_every_step_and_field(recorded):
         schema, channel, message, decoded = msgs[i]
         assert schema.encoding == "ros2msg" and channel.message_encoding == "cdr"
         assert message.log_time == round(log.t[i] * 1e9)
-        for f in STEP_FIELDS:
+        for f in STEP_NAMES:
             np.testing.assert_array_equal(np.asarray(getattr(decoded, f)), getattr(log, f)[i])
     times = [m[2].log_time for m in msgs]
     assert times == sorted(times) and len(set(times)) == len(times)
@@ -87,6 +103,7 @@ def test_events_metadata_and_attachments(recorded):
     import mujoco
 
     assert info["mujoco_version"] == mujoco.__version__
+    assert info["contract_version"] == "3"
     assert info["engine"] == "mujoco" and info["scenario_name"] == "paper_constant_gain"
     assert info["scenario_attachment"] in attachments and info["model_attachment"] in attachments
     assert attachments[info["model_attachment"]].data.startswith(b"<!--") or b"<mujoco" in attachments[info["model_attachment"]].data

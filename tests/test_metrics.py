@@ -1,49 +1,120 @@
-"""Effort and margin metrics, the tau field and the metadata of a recording, fair
-baselines and the study runner (CLI subprocesses)."""
+"""A run's figures (``result.metrics``, kept by the loop as the run goes) against the log of
+the same run worked out by hand; the tau field and the metadata of a recording; fair
+baselines and the study runner (the command line, ``ppc_mujoco.cli.main``)."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-from ppc_mujoco.engines import simulate
-from ppc_mujoco.metrics import run_metrics
-from ppc_mujoco.recording.mcap import METADATA_NAME, RESULT_METADATA_NAME, STEP_TOPIC, McapSink
-from ppc_mujoco.studies import wilson_interval
-from ppc_mujoco.variants import variant
+from ppc_mujoco.cli import main
+from ppc_mujoco.maths.stats import wilson_interval
+from ppc_mujoco.run.engine import simulate
+from ppc_mujoco.run.results import Metrics
+from ppc_mujoco.sinks.mcap import METADATA_NAME, RESULT_METADATA_NAME, STEP_TOPIC, McapSink
+from ppc_mujoco.spec.scenario import load_scenario
+from ppc_mujoco.spec.variants import variant
 
 from .conftest import ROOT, SCENARIOS
 
 PAPER = SCENARIOS / "paper.yaml"
+NEAR = 0.9  # "near the bound": |e_i| >= 90 % of its active bound
 
 
-def test_metrics_by_hand():
-    cols = {
-        "u": np.array([[1.0, 0.0], [0.0, 2.0], [-3.0, 0.0]]),
-        "kappa": np.array([[1.0, 2.0], [5.0, 1.0], [1.0, 1.0]]),
-        "e": np.array([[0.0, 0.0], [0.019, 0.0], [0.0, -0.02]]),  # measured: e2 at the pole once
-        "e_true": np.array([[0.0, 0.0], [0.0185, 0.0], [0.0, -0.005]]),
+def by_hand(result) -> dict:
+    """Every figure of ``Metrics`` from the run's log: on ``e_true``, against the bound
+    active at each step (the logged upper bound ``delta`` where e >= 0, ``lower * delta`` below)."""
+    log, s = result.log, result.scenario
+    period = s.control_period
+    e, e_seen, up = log.column("e_true"), log.column("e"), log.column("delta")
+    low = s.bounds.lower * up
+    ratio = np.where(e >= 0, e / up, -e / low)
+    ratio_seen = np.where(e_seen >= 0, e_seen / up, -e_seen / low)
+    u, kappa, v = log.column("u"), log.column("kappa"), log.column("lyapunov")
+    crossed = ratio >= 1.0
+    first = np.array([log.t[np.argmax(crossed[:, i])] if crossed[:, i].any() else np.nan for i in range(e.shape[1])])
+    return {
+        "steps": log.count,
+        "period": period,
+        "max_abs_e": np.abs(e).max(axis=0),
+        "rms_e": np.sqrt(np.mean(e**2, axis=0)),
+        "final_e": e[-1],
+        "max_ratio": ratio.max(axis=0),
+        "margin": 1.0 - ratio.max(axis=0),
+        "first_crossing": first,
+        "u_peak": np.abs(u).max(axis=0),
+        "u_rms": np.sqrt(np.mean(u**2, axis=0)),
+        "effort": period * np.sum(u**2),  # ∫‖u‖² dt of the held command
+        "kappa_peak": kappa.max(axis=0),
+        "time_near_bound": period * np.sum(ratio >= NEAR, axis=0),
+        "time_near_any": period * np.sum(np.any(ratio >= NEAR, axis=1)),
+        "time_measured_at_pole": period * np.sum(np.any(ratio_seen >= 1.0, axis=1)),
+        "phi_final": log.column("phi_hat")[-1],
+        "v_max_rise": np.diff(v).max(),
     }
-    m = run_metrics(cols, np.array([0.02, 0.01]), 0.1)
-    np.testing.assert_allclose(m.u_peak, [3, 2])
-    np.testing.assert_allclose(m.u_rms, [np.sqrt(10 / 3), np.sqrt(4 / 3)])
-    assert float(m.effort) == pytest.approx(0.1 * 14)
-    np.testing.assert_allclose(m.kappa_peak, [5, 2])
-    np.testing.assert_allclose(m.margin, [1 - 0.925, 1 - 0.5])
-    assert float(m.margin_min) == pytest.approx(0.075)
-    np.testing.assert_allclose(m.time_near_bound, [0.1, 0.0])
-    assert float(m.time_near_any) == pytest.approx(0.1)
-    assert float(m.time_measured_at_pole) == pytest.approx(0.1)
+
+
+EXACT = ("steps", "period", "max_abs_e", "final_e", "max_ratio", "margin", "first_crossing", "u_peak", "kappa_peak", "phi_final",
+         "v_max_rise")
+
+
+def check_metrics(result) -> Metrics:
+    m = result.metrics
+    want = by_hand(result)
+    assert set(want) <= {f for f in Metrics.__dataclass_fields__}
+    for name, value in want.items():
+        got = getattr(m, name)
+        if name in EXACT:  # maxima, last values, counts: the same numbers
+            np.testing.assert_array_equal(got, value, err_msg=name)
+        else:  # sums (the loop adds step by step, NumPy pairwise)
+            np.testing.assert_allclose(got, value, rtol=1e-12, atol=1e-15, err_msg=name)
+    assert m.margin_min == pytest.approx(float(np.min(want["margin"])), abs=0)
+    np.testing.assert_array_equal(m.held, np.isnan(want["first_crossing"]))
     row = m.row()
-    assert row["u_peak"] == 3 and row["kappa_peak"] == 5 and row["margin_min"] == pytest.approx(0.075)
-    # a leading batch axis gives the same numbers row by row
-    batch = run_metrics({k: np.stack([v, 2 * v]) for k, v in cols.items()}, np.array([0.02, 0.01]), 0.1)
-    np.testing.assert_allclose(batch.effort, [1.4, 5.6])
-    np.testing.assert_allclose(batch.u_peak[0], m.u_peak)
+    assert row["effort"] == m.effort and row["margin_min"] == m.margin_min
+    assert row["u_peak"] == float(np.max(m.u_peak)) and row["kappa_peak"] == float(np.max(m.kappa_peak))
+    for i, x in enumerate(m.margin):
+        assert row[f"margin_{i + 1}"] == float(x)
+    return m
+
+
+@pytest.fixture(scope="module")
+def paper_run():
+    return simulate(variant(PAPER, {"duration": 3.0}))
+
+
+def test_paper_metrics_by_hand(paper_run):
+    m = check_metrics(paper_run)
+    assert m.steps == 3000 and np.all(m.held) and m.margin_min > 0.1
+    assert np.all(m.time_near_bound == 0) and m.time_measured_at_pole == 0
+    # the barrier gain grew above k = 1 at the start, where e was largest
+    assert np.all(m.kappa_peak > 1.0)
+
+
+@pytest.mark.parametrize("on_violation", ["stop", "continue"])
+def test_soft_servo_metrics_by_hand_when_the_bound_breaks(on_violation):
+    r = simulate(variant(SCENARIOS / "soft_servo.yaml", {"duration": 3.0, "on_violation": on_violation}))
+    m = check_metrics(r)
+    assert not np.all(m.held) and m.margin_min < 0
+    crossings = [ev.t for ev in r.events if ev.kind == "bound_crossed"]
+    assert np.nanmin(m.first_crossing) == pytest.approx(min(crossings), abs=1e-12)
+    if on_violation == "stop":  # the crossing step is the last one recorded, and counted
+        assert r.status == "stopped" and r.log.t[-1] == pytest.approx(np.nanmin(m.first_crossing), abs=1e-12)
+    else:
+        assert r.status == "completed" and m.steps == 3000 and m.time_near_any > 0
+
+
+def test_funnel_margin_is_judged_against_the_bound_at_each_step():
+    r = simulate(load_scenario(SCENARIOS / "funnel.yaml"))
+    m = check_metrics(r)
+    assert r.success and np.all(m.held)
+    assert m.margin_min == pytest.approx(0.083, abs=2e-3)
+    # against rho(0) (the loose start) the same run would look far safer: not what is reported
+    e, rho0 = r.log.column("e_true"), r.scenario.bounds.rho0
+    assert np.min(1 - np.abs(e).max(axis=0) / rho0) > 0.3
+    assert np.all(m.time_near_bound[1] > 0)  # e2 comes close to the shrinking bound
 
 
 def test_wilson_interval():
@@ -51,6 +122,7 @@ def test_wilson_interval():
     assert lo == 0 and hi == pytest.approx(0.1135, abs=1e-4)
     lo, hi = wilson_interval(5, 20)
     assert (lo, hi) == (pytest.approx(0.1119, abs=1e-4), pytest.approx(0.4687, abs=1e-4))
+    assert wilson_interval(0, 0) == (0.0, 1.0)
 
 
 def test_recording_has_tau_metrics_and_settings(tmp_path):
@@ -70,9 +142,12 @@ def test_recording_has_tau_metrics_and_settings(tmp_path):
     assert json.loads(info["physics"]) == {"forcerange": [-5.0, 5.0]}
     sensing = json.loads(info["sensing"])
     assert sensing["seed"] == 3 and sensing["camera_noise"] == [1e-4, 1e-4]
+    # the figures of a run with sensing: judged on e_true, the pole time on the measured e
+    m = check_metrics(r)
     res = meta[RESULT_METADATA_NAME]
-    m = run_metrics(r.log.columns(), sc.delta, sc.control_period).row()
-    assert float(res["metric.effort"]) == m["effort"] and float(res["metric.margin_min"]) == m["margin_min"]
+    row = m.row()
+    assert float(res["metric.effort"]) == row["effort"] and float(res["metric.margin_min"]) == row["margin_min"]
+    assert float(res["metric.time_measured_at_pole"]) == row["time_measured_at_pole"]
 
 
 def test_paper_run_without_settings_records_them_as_off(tmp_path):
@@ -81,10 +156,6 @@ def test_paper_run_without_settings_records_them_as_off(tmp_path):
     with open(path, "rb") as f:
         meta = {m.name: m.metadata for m in make_reader(f).iter_metadata()}
     assert json.loads(meta[METADATA_NAME]["physics"]) == {} and json.loads(meta[METADATA_NAME]["sensing"]) == {}
-
-
-def cli(*args, cwd=ROOT):
-    return subprocess.run([sys.executable, "-m", "ppc_mujoco.cli", *args], capture_output=True, text=True, cwd=cwd, timeout=600)
 
 
 @pytest.fixture
@@ -96,43 +167,44 @@ def short_paper(tmp_path):
 
 
 @pytest.mark.parametrize("match", ["peak_kappa", "effort"])
-def test_baseline_cli_matches_the_reference(short_paper, tmp_path, match):
+def test_baseline_cli_matches_the_reference(short_paper, tmp_path, match, capsys):
     out = tmp_path / "out"
-    p = cli("baseline", str(short_paper), "--match", match, "--out", str(out), "--no-rrd")
-    assert p.returncode == 0, p.stderr
+    code = main(["baseline", str(short_paper), "--match", match, "--out", str(out), "--no-rrd"])
+    printed = capsys.readouterr()
+    assert code == 0, printed.err
     written = out / f"short_matched_{match}.yaml"
     assert written.is_file() and (out / f"short_matched_{match}.mcap").is_file()
     ref = simulate(variant(short_paper))
-    ref_m = run_metrics(ref.log.columns(), ref.scenario.delta, ref.scenario.control_period)
-    from ppc_mujoco.scenario import load_scenario
-
+    ref_m = check_metrics(ref)
     matched = load_scenario(written)  # a valid scenario file on its own
     assert matched.controller_name == "constant_gain"
     got = simulate(matched)
-    m = run_metrics(got.log.columns(), matched.delta, matched.control_period)
+    m = check_metrics(got)
     if match == "peak_kappa":
         np.testing.assert_allclose(matched.controller_params.kappa, ref_m.kappa_peak)
         np.testing.assert_allclose(m.kappa_peak, ref_m.kappa_peak)
     else:
         assert float(m.effort) == pytest.approx(float(ref_m.effort), rel=1e-3)
-    assert "constant_gain, matched" in p.stdout and "reference: ppc" in p.stdout
+    assert "constant_gain, matched" in printed.out and "reference: ppc" in printed.out
 
 
-def test_baseline_cli_bad_input_is_one_line(tmp_path):
-    p = cli("baseline", str(tmp_path / "missing.yaml"))
-    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "missing.yaml" in p.stderr
+def test_baseline_cli_bad_input_is_one_line(tmp_path, capsys):
+    code = main(["baseline", str(tmp_path / "missing.yaml")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "missing.yaml" in err
 
 
-def test_study_runner_writes_figure_and_table(tmp_path):
+def test_study_runner_writes_figure_and_table(tmp_path, capsys):
     study = tmp_path / "tiny.yaml"
     study.write_text(
         f"study: control_period\nbase: {PAPER}\noverrides: {{duration: 1.0}}\nengines: [kinematic]\n"
         "values: {control_period: [0.002, 0.05]}\nrefine: 2\n"
     )
     fig, table = tmp_path / "tiny.png", tmp_path / "tiny.csv"
-    p = cli("study", str(study), "--figure", str(fig), "--table", str(table), "-q")
-    assert p.returncode == 0, p.stderr
+    code = main(["study", str(study), "--figure", str(fig), "--table", str(table), "-q"])
+    printed = capsys.readouterr()
+    assert code == 0, printed.err
     assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     lines = table.read_text().splitlines()
     assert lines[0].startswith("engine,control_period,status") and len(lines) == 1 + 2 + 2
-    assert "kinematic: {last_held: 0.002" in p.stdout
+    assert "kinematic: {last_held: 0.002" in printed.out

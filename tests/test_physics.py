@@ -4,10 +4,11 @@ specified (read back from MjModel) and changes the run in the expected direction
 import numpy as np
 import pytest
 
-from ppc_mujoco.engines import prepare, simulate
+from ppc_mujoco.arm.model import load_arm
 from ppc_mujoco.errors import ScenarioError
-from ppc_mujoco.model import load_arm
-from ppc_mujoco.variants import variant
+from ppc_mujoco.run.engine import simulate
+from ppc_mujoco.run.prepare import prepare
+from ppc_mujoco.spec.variants import variant
 
 from .conftest import SCENARIOS
 

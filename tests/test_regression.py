@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 
-from ppc_mujoco.recording.mcap import STEP_SCHEMA, read_recording
+from ppc_mujoco.sinks.mcap import CONTRACT_VERSION, STEP_SCHEMA, STEP_TOPIC, read_recording
 
 from .conftest import ROOT
 from .mcap_edit import edited_copy
@@ -24,6 +24,15 @@ GOLDEN = sorted((ROOT / "recordings").glob("*.mcap"))
 def test_golden_recordings_are_committed():
     names = {p.name for p in GOLDEN}
     assert {"paper.mcap", "paper_constant_gain.mcap"} <= names
+
+
+@pytest.mark.parametrize("recording", GOLDEN, ids=[p.name for p in GOLDEN])
+def test_committed_recordings_follow_the_current_contract(recording):
+    """A reference made by the current writer: its contract version and step schema."""
+    rec = read_recording(recording)
+    assert rec.damage is None
+    assert rec.info["contract_version"] == CONTRACT_VERSION, "regenerate: ppc-mujoco run scenarios/<name>.yaml --out recordings --no-rrd"
+    assert rec.schemas[STEP_TOPIC][1] == STEP_SCHEMA
 
 
 @pytest.mark.parametrize("recording", GOLDEN, ids=[p.name for p in GOLDEN])
@@ -163,7 +172,7 @@ def test_recording_of_a_killed_run_is_recovered(tmp_path):
     """SIGKILL a real `run` mid-write: the file left behind has no footer, and `check`
     and `view` still read every complete chunk and say it was truncated."""
     scen = tmp_path / "long.yaml"
-    text = (ROOT / "scenarios" / "paper.yaml").read_text().replace("duration: 20.0", "duration: 10.0")
+    text = (ROOT / "scenarios" / "paper.yaml").read_text().replace("duration: 20.0", "duration: 100.0")
     scen.write_text(text.replace("../models/", f"{ROOT / 'models'}/"))
     from .test_cli import shutil
 
@@ -173,8 +182,8 @@ def test_recording_of_a_killed_run_is_recovered(tmp_path):
     deadline = time.time() + 120
     partial = None
     while time.time() < deadline and proc.poll() is None:
-        files = [p for p in (tmp_path / "out").glob("*") if p.is_file()] if (tmp_path / "out").exists() else []
-        if files and files[0].stat().st_size > 700_000:  # at least one chunk (~3600 steps) written
+        files = list((tmp_path / "out").glob("*.mcap.partial")) if (tmp_path / "out").exists() else []
+        if files and files[0].stat().st_size > 700_000:  # at least one chunk (~3000 steps) written
             partial = files[0]
             proc.send_signal(signal.SIGKILL)
             break

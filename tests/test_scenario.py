@@ -5,9 +5,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from ppc_mujoco.engines import prepare
 from ppc_mujoco.errors import ScenarioError
-from ppc_mujoco.scenario import load_scenario, loads_scenario
+from ppc_mujoco.run.prepare import prepare
+from ppc_mujoco.spec.scenario import load_scenario, loads_scenario
 
 from .conftest import ROOT, SCENARIOS, short_scenario_text
 
@@ -23,7 +23,9 @@ def test_paper_scenario_values():
     s = load_scenario(SCENARIOS / "paper.yaml")
     assert s.name == "paper" and s.engine == "mujoco" and s.n_steps == 20000 and s.substeps == 1
     np.testing.assert_array_equal(s.q0, [0.135, 1.82])
-    np.testing.assert_array_equal(s.delta, [0.02, 0.01])
+    np.testing.assert_array_equal(s.bounds.rho0, [0.02, 0.01])  # the paper's constant |e_i| < Delta_i
+    np.testing.assert_array_equal(s.bounds.rho_inf, [0.02, 0.01])
+    assert not s.bounds.time_varying and s.bounds.symmetric
     assert s.controller_params.k == [1.0, 1.0] and s.controller_params.Gamma == [30.0, 30.0]
     assert s.model_path == (ROOT / "models" / "two_link.xml").resolve()
     with pytest.raises(dataclasses.FrozenInstanceError):
@@ -42,6 +44,9 @@ def test_paper_scenario_values():
         ("  Gamma: [30.0, 30.0]", "  Gamma: [30.0]", "controller.Gamma", "expected 2 values (L1, L2), got 1"),
         ("q0: [0.135, 1.82]", "q0: [0.135, abc]", "q0[1]", "expected a number, got 'abc'"),
         ("engine: mujoco", "engine: bullet", "engine", "'mujoco' or 'kinematic', got 'bullet'"),
+        # the controller model against the arm, at load time (before any model is compiled)
+        ("  name: ppc ", "  name: ppc_redundant ", "controller.name",
+         "is for redundant arms (more joints than task axes), got 2 joints for 2 task axes; use ppc"),
     ],
 )
 def test_bad_values_name_the_key(tmp_path, old, new, key, words):

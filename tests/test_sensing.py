@@ -1,101 +1,147 @@
 """The measurement model (``sensing:``): seeded noise, latency, held samples, dropouts,
-on its own and inside real runs."""
+encoder noise. It is implemented once, in the compiled loop, so every property is checked
+on real runs: the measured ``x`` / ``q`` the controller saw against the true ``x_true`` /
+``q_true`` logged beside them, under both engines."""
 
 import numpy as np
 import pytest
 
-from ppc_mujoco.engines import simulate
 from ppc_mujoco.errors import ScenarioError
-from ppc_mujoco.sensing import Camera, Encoder, SensingSpec
-from ppc_mujoco.variants import variant
+from ppc_mujoco.run.engine import Batch, simulate
+from ppc_mujoco.run.prepare import prepare
+from ppc_mujoco.spec.variants import variant
 
 from .conftest import SCENARIOS
 
 PAPER = SCENARIOS / "paper.yaml"
+T = 1e-3  # control period of the paper scenario [s]
+ENGINES = ["mujoco", "kinematic"]
 
 
-def spec(**kw):
-    base = dict(seed=0, x_noise=np.zeros(2), q_noise=np.zeros(2))
-    base.update(kw)
-    return SensingSpec(**base)
+def short(duration=1.0, **overrides):
+    return variant(PAPER, {"duration": duration, **overrides})
 
 
-def signal(n=300):
-    t = np.arange(n) * 1e-3
-    return np.stack([np.sin(7 * t), np.cos(3 * t)], axis=-1)
+def measured(duration=1.0, engine="kinematic", **sensing):
+    """A short run with ``sensing.<key>: value`` overrides; ``(x, x_true, result)``."""
+    r = simulate(short(duration, engine=engine, **{f"sensing.{k}": v for k, v in sensing.items()}))
+    assert r.log.count == round(duration / T)
+    return r.log.column("x"), r.log.column("x_true"), r
 
 
-def run_camera(cam, xs):
-    cam.reset()
-    return np.array([cam.measure(k, x) for k, x in enumerate(xs)])
+# --- noise -------------------------------------------------------------------
 
-
-def test_noise_with_a_seed_is_reproducible_and_another_seed_differs():
-    xs = signal()
-    s = spec(x_noise=np.array([1e-3, 2e-3]))
-    a = run_camera(Camera(s, seed=7), xs)
-    b = run_camera(Camera(s, seed=7), xs)
-    c = run_camera(Camera(s, seed=8), xs)
+@pytest.mark.parametrize("engine", ENGINES)
+def test_noise_with_a_seed_is_reproducible_and_another_seed_differs(engine):
+    noise = [1e-3, 2e-3]
+    a, a_true, _ = measured(2.0, engine, seed=7, **{"camera.noise": noise})
+    b, b_true, _ = measured(2.0, engine, seed=7, **{"camera.noise": noise})
+    c, _, _ = measured(2.0, engine, seed=8, **{"camera.noise": noise})
     np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(a_true, b_true)
     assert np.all(a != c)
-    # reset() restarts the streams
-    cam = Camera(s, seed=7)
-    run_camera(cam, xs)
-    np.testing.assert_array_equal(run_camera(cam, xs), a)
     # the noise has the requested standard deviation per axis
-    np.testing.assert_allclose((a - xs).std(axis=0), [1e-3, 2e-3], rtol=0.15)
-
-
-@pytest.mark.parametrize("d", [0, 1, 5, 17])
-def test_latency_of_d_steps_shifts_the_measurement_by_exactly_d_steps(d):
-    xs = signal()
-    meas = run_camera(Camera(spec(latency_steps=d)), xs)
-    np.testing.assert_array_equal(meas[d:], xs[: len(xs) - d])
-    np.testing.assert_array_equal(meas[:d], np.repeat(xs[:1], d, axis=0))  # at rest before t = 0
-
-
-@pytest.mark.parametrize("s,d", [(4, 0), (10, 3), (7, 7)])
-def test_held_camera_sample_is_constant_between_samples(s, d):
-    xs = signal()
-    meas = run_camera(Camera(spec(sample_steps=s, latency_steps=d)), xs)
-    for k in range(len(xs)):
-        j = max(k - d, 0) // s * s  # latest sample delivered by step k
-        np.testing.assert_array_equal(meas[k], xs[j])
-    changes = np.flatnonzero(np.any(np.diff(meas, axis=0) != 0, axis=1)) + 1
-    assert np.all((changes - d) % s == 0)
-
-
-def test_dropout_holds_the_previous_value():
-    xs = signal(4000)
-    meas = run_camera(Camera(spec(dropout=0.3), seed=3), xs)
-    fresh = np.all(meas == xs, axis=1)
-    assert fresh[0]
-    assert 0.25 < 1 - fresh.mean() < 0.35
-    for k in np.flatnonzero(~fresh):
-        np.testing.assert_array_equal(meas[k], meas[k - 1])
+    np.testing.assert_allclose((a - a_true).std(axis=0), noise, rtol=0.15)
+    # and no bias
+    assert np.all(np.abs((a - a_true).mean(axis=0)) < 4 * np.array(noise) / np.sqrt(len(a)))
 
 
 def test_batch_rows_with_their_own_seeds_equal_single_runs():
-    xs = signal(100)
-    s = spec(x_noise=np.array([1e-3, 1e-3]), dropout=0.2, sample_steps=2, latency_steps=3)
-    batch = run_camera(Camera(s, seed=[4, 5]), np.stack([xs, xs + 1], axis=1))  # (N, B=2, m)
-    np.testing.assert_array_equal(batch[:, 0], run_camera(Camera(s, seed=4), xs))
-    np.testing.assert_array_equal(batch[:, 1], run_camera(Camera(s, seed=5), xs + 1))
+    # A batch of two runs with their own seeds (as a sweep runs them) measures exactly what
+    # each one measures alone.
+    over = {"sensing.camera.noise": 1e-3, "sensing.camera.dropout": 0.2, "sensing.camera.sample_period": 2 * T,
+            "sensing.camera.latency": 3 * T, "sensing.encoder.noise": 1e-4}
+    scenarios = [short(0.5, **over, **{"sensing.seed": seed}) for seed in (4, 5)]
+    together = Batch([prepare(s) for s in scenarios], threads=2, recorded=[0, 1]).run(keep_log=[0, 1])
+    for s, r in zip(scenarios, together):
+        alone = simulate(s)
+        for f in ("x", "q", "x_true", "u", "e_true"):
+            np.testing.assert_array_equal(r.log.column(f), alone.log.column(f), err_msg=f)
+    assert np.any(together[0].log.column("x") != together[1].log.column("x"))
 
 
-def test_encoder_noise():
-    e = Encoder(spec(q_noise=np.array([1e-4, 0.0])), seed=1)
-    q = np.array([[0.1, 0.2]] * 2000)
-    meas = np.array([e.measure(k, qk) for k, qk in enumerate(q)])
-    assert np.all(meas[:, 1] == 0.2)
-    assert meas[:, 0].std() == pytest.approx(1e-4, rel=0.1)
+# --- latency and held samples ------------------------------------------------
+
+@pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.parametrize("d", [0, 1, 5, 17])
+def test_latency_of_d_steps_shifts_the_measurement_by_exactly_d_steps(engine, d):
+    x, x_true, r = measured(0.3, engine, **{"camera.latency": d * T})
+    # x[k] = x_true[max(k - d, 0)]: before the first delivery, the arm at rest at x(0)
+    k = np.arange(len(x))
+    np.testing.assert_array_equal(x, x_true[np.maximum(k - d, 0)])
+    if d:
+        assert r.scenario.sensing.latency_steps == d
+        assert np.any(x != x_true)  # the run moved: the shift means something
+    else:
+        assert r.scenario.sensing is None  # an ideal camera: the controller sees the truth
 
 
-# --- inside a run -----------------------------------------------------------
+def test_latency_in_steps_equals_latency_in_seconds():
+    a, _, _ = measured(0.3, **{"camera.latency": 4 * T})
+    b, _, _ = measured(0.3, **{"camera.latency_steps": 4})
+    np.testing.assert_array_equal(a, b)
 
-def short(**overrides):
-    return variant(PAPER, {"duration": 1.0, **overrides})
 
+@pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.parametrize("s,d", [(4, 0), (10, 3), (7, 7)])
+def test_held_camera_sample_is_constant_between_samples(engine, s, d):
+    x, x_true, r = measured(0.3, engine, **{"camera.sample_period": s * T, "camera.latency_steps": d})
+    assert r.scenario.sensing.sample_steps == s
+    for k in range(len(x)):
+        j = max(k - d, 0) // s * s  # latest sample delivered by step k
+        np.testing.assert_array_equal(x[k], x_true[j])
+    changes = np.flatnonzero(np.any(np.diff(x, axis=0) != 0, axis=1)) + 1
+    assert len(changes) > 10
+    assert np.all((changes - d) % s == 0)
+
+
+def test_run_camera_sample_held_between_samples():
+    x, x_true, _ = measured(1.0, "mujoco", **{"camera.sample_period": 0.01})
+    blocks = x.reshape(-1, 10, 2)
+    assert np.all(blocks == blocks[:, :1])
+    np.testing.assert_array_equal(blocks[:, 0], x_true[::10])
+
+
+# --- dropouts ----------------------------------------------------------------
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_dropout_holds_the_previous_value(engine):
+    x, x_true, _ = measured(4.0, engine, seed=3, **{"camera.dropout": 0.3})
+    fresh = np.all(x == x_true, axis=1)
+    assert fresh[0]
+    assert 0.25 < 1 - fresh[1:].mean() < 0.35
+    lost = np.flatnonzero(~fresh)
+    assert len(lost)
+    for k in lost:
+        np.testing.assert_array_equal(x[k], x[k - 1])
+    # a lost sample is never delivered late: x is the truth at the last step whose sample arrived
+    last = np.maximum.accumulate(np.where(fresh, np.arange(len(x)), 0))
+    np.testing.assert_array_equal(x, x_true[last])
+
+
+def test_dropouts_do_not_change_the_noise_draws_of_the_other_streams():
+    # Three streams spawned from the seed: turning dropouts on leaves the encoder's draws alone.
+    q_noise = [1e-4, 2e-4]
+    a = simulate(short(0.5, **{"sensing.seed": 9, "sensing.encoder.noise": q_noise}))
+    b = simulate(short(0.5, **{"sensing.seed": 9, "sensing.encoder.noise": q_noise, "sensing.camera.dropout": 0.5}))
+    noise_a = a.log.column("q") - a.log.column("q_true")
+    noise_b = b.log.column("q") - b.log.column("q_true")
+    np.testing.assert_allclose(noise_a, noise_b, rtol=0, atol=1e-15)
+
+
+# --- encoder -----------------------------------------------------------------
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_encoder_noise(engine):
+    r = simulate(short(2.0, engine=engine, **{"sensing.seed": 1, "sensing.encoder.noise": [1e-4, 0.0]}))
+    q, q_true = r.log.column("q"), r.log.column("q_true")
+    np.testing.assert_array_equal(q[:, 1], q_true[:, 1])
+    assert (q - q_true)[:, 0].std() == pytest.approx(1e-4, rel=0.1)
+    # the encoder has no effect on the camera
+    np.testing.assert_array_equal(r.log.column("x"), r.log.column("x_true"))
+
+
+# --- inside a run ------------------------------------------------------------
 
 @pytest.fixture(scope="module")
 def noisy_runs():
@@ -114,23 +160,6 @@ def test_run_with_seeded_noise_is_reproducible(noisy_runs):
     np.testing.assert_array_equal(log.column("e"), log.column("x_d") - log.column("x"))
     np.testing.assert_array_equal(log.column("e_true"), log.column("x_d") - log.column("x_true"))
     assert 3e-4 < np.std(log.column("x") - log.column("x_true")) < 7e-4
-
-
-@pytest.mark.parametrize("engine", ["mujoco", "kinematic"])
-def test_run_latency_shifts_measured_x_by_d_steps(engine):
-    d = 4
-    r = simulate(short(**{"sensing.camera.latency": d * 1e-3, "engine": engine}))
-    x, x_true = r.log.column("x"), r.log.column("x_true")
-    np.testing.assert_array_equal(x[d:], x_true[:-d])
-    assert r.scenario.sensing.latency_steps == d
-
-
-def test_run_camera_sample_held_between_samples():
-    r = simulate(short(**{"sensing.camera.sample_period": 0.01}))
-    x, x_true = r.log.column("x"), r.log.column("x_true")
-    blocks = x.reshape(-1, 10, 2)
-    assert np.all(blocks == blocks[:, :1])
-    np.testing.assert_array_equal(blocks[:, 0], x_true[::10])
 
 
 @pytest.mark.parametrize("key,value,message", [

@@ -1,5 +1,7 @@
 """Nothing lost: a run stopped by a signal leaves complete recordings of every step
-up to the signal (real processes, real signals, recordings read back by mcap's readers)."""
+up to the signal (real processes, real signals, recordings read back by mcap's readers).
+SIGINT and SIGTERM end the run after the block of ``BLOCK`` (1000) steps they arrive in:
+every step of that block is recorded, then an ``interrupted`` event."""
 
 import shutil
 import signal
@@ -13,9 +15,9 @@ from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader
 from mcap_ros2.decoder import DecoderFactory
 
-from ppc_mujoco.engines import simulate
-from ppc_mujoco.recording.mcap import RESULT_METADATA_NAME, STEP_TOPIC, McapSink
-from ppc_mujoco.scenario import load_scenario
+from ppc_mujoco.run.engine import BLOCK, simulate
+from ppc_mujoco.sinks.mcap import RESULT_METADATA_NAME, STEP_TOPIC, McapSink
+from ppc_mujoco.spec.scenario import load_scenario
 
 from .conftest import read_generic
 
@@ -63,6 +65,7 @@ def test_signal_finalises_mcap_and_rrd_with_every_step(short_scenario, tmp_path,
     assert [d.t for _, d in steps[:3]] == [0.0, 0.001, 0.002]
     n = len(steps)
     assert 100 < n < 600_000  # interrupted well inside the run
+    assert BLOCK == 1000 and n % BLOCK == 0  # ended after a whole block, every step of it recorded
     assert meta[RESULT_METADATA_NAME]["status"] == "interrupted"
     assert int(meta[RESULT_METADATA_NAME]["steps"]) == n
     assert events[-1].kind == "interrupted" and events[-1].t == pytest.approx(steps[-1][1].t)
@@ -100,35 +103,96 @@ def test_sigkill_leaves_partial_mcap_whose_complete_chunks_stream(short_scenario
 
 
 class SignalInWrite:
-    """A sink that delivers SIGINT to this process in the middle of its second write,
-    after the sinks before it have written the block."""
+    """A sink that delivers SIGINT to this process in the middle of its second write (on the
+    engine's sink thread, after the sinks before it have written the block). Each write is
+    slow, so the engine, which hands blocks over faster than they are written, waits for room
+    in the sink queue and is still stepping when the signal arrives."""
 
-    def __init__(self):
+    def __init__(self, signal_at=2, pause=0.05):
         self.writes = 0
+        self.signal_at = signal_at
+        self.pause = pause
+        self.t = []
+        self.ended = False
 
-    def begin(self, ctx):
+    def begin(self, setup):
         pass
 
-    def write(self, log, start, stop):
+    def write(self, block):
         self.writes += 1
-        if self.writes == 2:
+        self.t.append(np.array(block["t"]))
+        time.sleep(self.pause)
+        if self.writes == self.signal_at:
             signal.raise_signal(signal.SIGINT)
-            self.after_signal = True  # still runs: the signal waits until the sinks are done
+            self.after_signal = True  # still runs: the signal only ends the run
 
     def event(self, ev):
         pass
 
     def end(self, result):
-        pass
+        self.ended = True
 
 
 def test_signal_inside_a_sink_write_neither_loses_nor_repeats_steps(tmp_path, short_scenario):
-    scenario = load_scenario(short_scenario(5.0))
+    scenario = load_scenario(short_scenario(30.0))
     probe = SignalInWrite()
     result = simulate(scenario, sinks=[McapSink(tmp_path / "a.mcap"), probe])
     assert result.status == "interrupted" and getattr(probe, "after_signal", False)
-    assert result.log.count == 2000  # stopped right after the second block
+    assert result.signum == signal.SIGINT
+    n = result.log.count
+    assert n % BLOCK == 0 and 2 * BLOCK <= n < scenario.n_steps  # stopped after a whole block, well inside the run
+    # the sink got every block once, in order
+    assert probe.writes == n // BLOCK and probe.ended
+    np.testing.assert_array_equal(np.concatenate(probe.t), result.log.column("t"))
+    np.testing.assert_array_equal(result.log.column("t"), np.arange(n) * 1e-3)
     steps, events, meta = read_steps(tmp_path / "a.mcap")
     assert_contiguous_from_zero([s for s, _ in steps])
-    assert len(steps) == result.log.count
+    assert len(steps) == n
     assert [e.kind for e in events] == ["interrupted"]
+    assert [e.kind for e in result.events] == ["interrupted"]
+    assert meta[RESULT_METADATA_NAME]["status"] == "interrupted"
+    assert not list(tmp_path.glob("*.partial"))
+
+
+class SignalAfterTheLastBlock(SignalInWrite):
+    """A slow sink that delivers SIGINT once the engine has stepped the last block (its
+    ``progress`` callback saw every step), while the sinks are still writing the blocks
+    handed to them: every step has been run, the recordings are not yet finalised."""
+
+    def __init__(self, total):
+        super().__init__(signal_at=0, pause=0.1)
+        self.total = total
+        self.stepped = 0
+        self.signalled = False
+
+    def progress(self, steps):
+        self.stepped += steps
+
+    def write(self, block):
+        self.writes += 1
+        self.t.append(np.array(block["t"]))
+        time.sleep(self.pause)
+        if self.stepped >= self.total and not self.signalled:
+            self.signalled = True
+            signal.raise_signal(signal.SIGINT)
+
+
+def test_signal_while_the_recordings_are_finished_loses_nothing(tmp_path, short_scenario):
+    scenario = load_scenario(short_scenario(20.0))
+    probe = SignalAfterTheLastBlock(scenario.n_steps)
+    # probe first: the MCAP sink's end (which finalises the file) is handed over after it
+    try:
+        result = simulate(scenario, sinks=[probe, McapSink(tmp_path / "a.mcap")], progress=probe.progress)
+    except KeyboardInterrupt:  # reported as this test's failure, not as the end of the session
+        time.sleep(1.0)  # let the sink threads finish whatever they were given
+        partial = sorted(p.name for p in tmp_path.glob("*.partial"))
+        pytest.fail("a SIGINT after the last block, while the sinks were still writing, escaped simulate() as "
+                    f"KeyboardInterrupt; left unfinished: {partial or 'nothing'}")
+    assert probe.signalled
+    n = result.log.count
+    assert n == scenario.n_steps or (result.status == "interrupted" and n % BLOCK == 0)
+    assert not list(tmp_path.glob("*.partial")), "the MCAP was not finalised"
+    steps, events, meta = read_steps(tmp_path / "a.mcap")
+    assert_contiguous_from_zero([s for s, _ in steps])
+    assert len(steps) == n
+    assert meta[RESULT_METADATA_NAME]["status"] == result.status

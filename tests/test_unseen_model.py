@@ -6,8 +6,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from ppc_mujoco.engines import simulate
-from ppc_mujoco.scenario import load_scenario
+from ppc_mujoco.maths.kinematics import forward
+from ppc_mujoco.run.engine import simulate
+from ppc_mujoco.spec.scenario import load_scenario
 
 UNSEEN = """
 <mujoco model="unseen">
@@ -73,14 +74,17 @@ bounds: {{Delta: [0.02, 0.02, 0.02]}}
 def test_unseen_model_runs_inside_its_bounds(scenario_path, engine):
     r = simulate(load_scenario(scenario_path).with_engine(engine))
     assert r.success, r.message
-    ctx = r.context
+    setup = r.setup
     # every offset of the chain that can affect J is a parameter; the rest are reported
-    assert len(ctx.param_names) == 5, ctx.param_names
-    assert any(note.startswith("base = ") for note in ctx.unidentifiable)
+    assert len(setup.param_names) == 5, setup.param_names
+    assert any(note.startswith("base = ") for note in setup.unidentifiable)
     e = r.log.column("e")
     assert np.all(np.abs(e) < 0.02), np.abs(e).max(axis=0)
+    assert np.all(r.metrics.held)
     if engine == "kinematic":
         assert np.diff(r.log.column("lyapunov")).max() < 1e-8
+        assert r.metrics.v_max_rise < 1e-8
         # the chain's f with the model's lengths is MuJoCo's site, all along the run
-        kin = ctx.controller.kin
-        np.testing.assert_allclose(kin.forward(r.log.column("q"), ctx.phi_true), r.log.column("x"), atol=1e-12)
+        chain, phi, q = setup.kinematics.chain, setup.phi_true, r.log.column("q")
+        fk = np.array([forward(chain, q[k], phi) for k in range(len(q))])
+        np.testing.assert_allclose(fk, r.log.column("x"), atol=1e-12)

@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from ppc_mujoco.cli import main
-from ppc_mujoco.schema import scenario_schema, schema_text
+from ppc_mujoco.spec.schema import scenario_schema, schema_text
 
 from .conftest import ROOT, SCENARIOS
 
@@ -75,7 +75,7 @@ CASES = [
     ("controller_missing_name", edit("  name: ppc ", "  #"), "controller.name", "required key is missing (registered controllers: constant_gain, ppc, ppc_redundant)"),
     ("trajectory", edit("  name: paper_circle", "  name: spiral"), "trajectory.name", "unknown trajectory 'spiral' (registered: circle, circle3d, paper_circle, point)"),
     ("kinematics", edit("  kinematics: planar_two_link", "  kinematics: planar_2link"), "controller.kinematics",
-     "unknown kinematics 'planar_2link'; did you mean 'planar_two_link'?"),
+     "expected one of 'planar_two_link' or 'mjcf', got 'planar_2link'"),
     ("name", edit("name: paper\n", "name: ../paper\n"), "name", "expected a name made of letters, digits, '_', '.' and '-'"),
     ("phi_bounds_order", edit("  phi_hat0: [0.2, 0.2]", "  phi_hat0: [0.2, 0.2]\n  phi_bounds: [[0.1, 0.5], [1.0, 0.3]]"),
      "controller.phi_bounds[0][1]", "expected lower <= upper, got lower 0.5 > upper 0.3"),
@@ -95,8 +95,20 @@ CASES = [
     ("actuator_wrong_joint", edit("joints: [shoulder, elbow]", "joints: [shoulder, elbow]\nactuators: [elbow_servo, shoulder_servo]"),
      "actuators[0]", "expected an actuator on joint 'shoulder', got 'elbow_servo', which drives 'elbow'"),
     ("joint_count", edit(MODEL, "{tmp}/three.xml", "joints: [shoulder, elbow]", "joints: [shoulder, elbow, wrist]",
-                         "q0: [0.135, 1.82]", "q0: [0.135, 1.82, 0.0]"),
-     "controller.kinematics", "'planar_two_link' has 2 joints, the scenario's joints list names 3"),
+                         "q0: [0.135, 1.82]", "q0: [0.135, 1.82, 0.0]", "  name: ppc ", "  name: ppc_redundant "),
+     "controller.kinematics", "three.xml: planar_two_link needs 2 joints and 2 task axes, got 3 and 2"),
+    # the controller against the arm: a square law on a redundant arm, a redundant one on a square arm
+    ("controller_square_on_redundant", edit(MODEL, "{tmp}/three.xml", "joints: [shoulder, elbow]", "joints: [shoulder, elbow, wrist]",
+                                            "q0: [0.135, 1.82]", "q0: [0.135, 1.82, 0.0]"),
+     "controller.name", "'ppc' needs as many joints as task axes (a square Ĵ), got 3 joints for 2 task axes; "
+     "for a redundant arm use ppc_redundant"),
+    ("constant_gain_on_redundant", edit(MODEL, "{tmp}/three.xml", "joints: [shoulder, elbow]", "joints: [shoulder, elbow, wrist]",
+                                        "q0: [0.135, 1.82]", "q0: [0.135, 1.82, 0.0]", "  name: ppc ", "  name: constant_gain ",
+                                        "  k: [1.0, 1.0]", "  kappa: [0.825, 0.825]"),
+     "controller.name", "'constant_gain' needs as many joints as task axes (a square Ĵ), got 3 joints for 2 task axes; "
+     "for a redundant arm use ppc_redundant"),
+    ("controller_redundant_on_square", edit("  name: ppc ", "  name: ppc_redundant "), "controller.name",
+     "'ppc_redundant' is for redundant arms (more joints than task axes), got 2 joints for 2 task axes; use ppc"),
     ("trajectory_dim", edit("  name: paper_circle", "  name: point\n  position: [0.4, 0.4, 0.0]\n#",
                             "  center: [0.45, 0.45]\n  radius: 0.1\n  rate: 1.0\n  omega: 3.141592653589793", ""),
      "trajectory", "expected a 2-dimensional path (task_axes ['x', 'y']), got 'point' of dimension 3"),

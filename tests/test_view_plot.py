@@ -9,7 +9,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from ppc_mujoco.plots import FIGURES
+from ppc_mujoco.apps.plots import FIGURES
 
 from .conftest import ROOT
 from .test_cli import run_cli

@@ -18,7 +18,7 @@ import shutil
 
 import pytest
 
-from ppc_mujoco.recording.rerun import blueprint
+from ppc_mujoco.sinks.rerun import blueprint
 
 from . import rerun_web
 from .conftest import ROOT

@@ -6,54 +6,91 @@
 the textbook baseline the adaptive law improves on. It lives outside the package and is
 found through the entry point ``ppc_mujoco.controllers`` in this directory's
 pyproject.toml; a scenario uses it as ``controller: {name: nominal_jacobian, ...}``.
+
+A controller is a parameter block (``Params``), the arrays its compiled step reads
+(``Arrays``, leading axis: the runs of a batch), a ``pack`` from the one to the other, and
+the step itself, compiled with numba and written once for a single run and a batch; the
+engine's loop calls it every control step (see ``ppc_mujoco.kernels.base``).
 """
 
 from __future__ import annotations
 
+import math
+from typing import Literal, NamedTuple
+
 import numpy as np
 from pydantic import Field
 
-from ppc_mujoco.controllers import ControlContext, Controller, ControllerParams
-from ppc_mujoco.kinematics import get_kinematics, kinematics_needs_model
+from ppc_mujoco.kernels import Controller, ControllerParams
+from ppc_mujoco.maths.jit import njit
+from ppc_mujoco.maths.kinematics import Chain, chain_pose, pose_jacobian
+from ppc_mujoco.maths.linalg import damped_least_squares
+from ppc_mujoco.numbers import Real
 
-__all__ = ["NominalJacobianController", "NominalJacobianParams"]
+__all__ = ["NominalJacobian", "NominalJacobianParams", "NominalJacobianArrays"]
 
 
 class NominalJacobianParams(ControllerParams):
-    kinematics: str = Field("planar_two_link", description="kinematic structure (any registered name, mjcf included)")
-    phi_nominal: list[float] = Field(..., min_length=1, description="the believed parameters φ_nom [m]")
-    K: list[float] = Field(..., min_length=1, description="diagonal feedback gain [1/s]")
+    kinematics: Literal["planar_two_link", "mjcf"] = Field("planar_two_link", description="kinematic structure J is built from")
+    phi_nominal: list[Real] = Field(..., min_length=1, description="the believed parameters φ_nom [m]")
+    K: list[Real] = Field(..., min_length=1, description="diagonal feedback gain [1/s]")
 
 
-class NominalJacobianController(Controller):
+class NominalJacobianArrays(NamedTuple):
+    """``chain`` (shared), ``phi (B, p)`` the believed parameters, ``K (B, m)`` the gains."""
+
+    chain: Chain
+    phi: np.ndarray
+    K: np.ndarray
+
+
+class NoState(NamedTuple):
+    """The law keeps nothing from one step to the next."""
+
+    none: np.ndarray
+
+
+@njit
+def nominal_step(par, st, b, k, t, obs, work, out, ev):
+    chain_pose(par.chain, obs.q, work.pose)
+    pose_jacobian(par.chain, work.pose, par.phi[b], work.jac)
+    for i in range(obs.e.shape[0]):
+        out.kappa[i] = par.K[b, i]
+        work.v[i] = obs.xdot_d[i] + par.K[b, i] * obs.e[i]
+    for j in range(obs.q.shape[0]):
+        work.z[j] = 0.0
+    for j in range(par.phi.shape[1]):
+        out.phi_used[j] = par.phi[b, j]
+    damped_least_squares(work.jac, work.v, work.z, 0.0, 0.0, work.a_m, work.w_m, work.lu_m, work.rhs, work.y, out.u)
+    return 0
+
+
+@njit
+def nominal_lyapunov(par, st, b, obs, out, phi_true):
+    return math.nan  # no Lyapunov function
+
+
+class NominalJacobian(Controller):
     """``u = J(q; φ_nom)⁺ (ẋ_d + K e)``."""
 
     name = "nominal_jacobian"
     Params = NominalJacobianParams
-    params: NominalJacobianParams
-
-    def __init__(self, params: NominalJacobianParams, context: ControlContext):
-        super().__init__(params, context)
-        self.kin = context.kinematics if context.kinematics is not None else get_kinematics(params.kinematics)
-        self.phi = np.asarray(params.phi_nominal, dtype=float)
-        self.k = np.asarray(params.K, dtype=float)
+    Arrays = NominalJacobianArrays
+    step = nominal_step
+    lyapunov = nominal_lyapunov
+    square = None  # the pseudo-inverse serves square and redundant arms
+    start_inside_bounds = False
 
     @classmethod
-    def check_context(cls, params: NominalJacobianParams, context: ControlContext) -> None:
-        if len(params.K) != context.n_task:
-            raise ValueError(f"K needs {context.n_task} values, got {len(params.K)}")
-        if context.kinematics is None and kinematics_needs_model(params.kinematics):
-            return
-        kin = context.kinematics if context.kinematics is not None else get_kinematics(params.kinematics)
-        if len(params.phi_nominal) != kin.n_params:
-            raise ValueError(f"phi_nominal needs {kin.n_params} values ({', '.join(kin.param_names)})")
+    def check(cls, params, dims):
+        if len(params.K) != dims.m:
+            raise ValueError(f"K needs {dims.m} values, got {len(params.K)}")
+        if dims.p is not None and len(params.phi_nominal) != dims.p:
+            raise ValueError(f"phi_nominal needs {dims.p} values ({', '.join(dims.param_names)})")
 
-    def reset(self) -> None:
-        pass
-
-    def compute(self, t, q, x, x_d, xdot_d):
-        j = self.kin.jacobian(q, self.phi)
-        return np.linalg.pinv(j) @ (xdot_d + self.k * (x_d - x))
-
-    def signals(self):
-        return {"kappa": self.k, "phi_hat": self.phi}
+    @classmethod
+    def pack(cls, params, dims):
+        B = len(params)
+        arrays = NominalJacobianArrays(dims[0].chain, np.array([p.phi_nominal for p in params], dtype=float).reshape(B, -1),
+                                       np.array([p.K for p in params], dtype=float).reshape(B, -1))
+        return arrays, NoState(np.zeros(B))

@@ -1,0 +1,2 @@
+"""What the command line offers, as library functions: the summary, sweeps, studies,
+fair baselines and the paper's figures."""

@@ -1,0 +1,162 @@
+"""The paper's figures from MCAP recordings, as PNG and PDF (matplotlib, no display).
+
+One column per recording, so two recordings (the PPC run and the constant-gain one)
+sit side by side:
+
+* ``fig1-2_tracking_error``: each error component ``e_i`` with its ``±Δ_i`` bounds
+  (the paper's Fig. 1 for the constant gain, Fig. 2 for PPC);
+* ``fig3_xy_path``: the travelled x-y path against the desired one;
+* ``fig4_phi_hat``: the estimates ``φ̂`` against the true lengths;
+* ``fig5_command``: the joint-velocity command ``u``.
+
+Sized for a journal column (3.5 in per recording), serif type at 8 pt.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+from ..sinks.mcap import Recording
+
+__all__ = ["plot_recordings", "FIGURES", "COLUMN_WIDTH"]
+
+#: Width of one panel column [in] (a journal column).
+COLUMN_WIDTH = 3.5
+FIGURES = ("fig1-2_tracking_error", "fig3_xy_path", "fig4_phi_hat", "fig5_command")
+
+STYLE = {
+    "font.family": "serif",
+    "font.serif": ["DejaVu Serif"],
+    "mathtext.fontset": "dejavuserif",
+    "font.size": 8,
+    "axes.titlesize": 8,
+    "axes.labelsize": 8,
+    "legend.fontsize": 7,
+    "xtick.labelsize": 7,
+    "ytick.labelsize": 7,
+    "lines.linewidth": 0.9,
+    "axes.linewidth": 0.6,
+    "axes.grid": True,
+    "grid.linewidth": 0.3,
+    "grid.alpha": 0.5,
+    "legend.frameon": False,
+    "savefig.dpi": 300,
+    "savefig.bbox": "tight",
+    "savefig.pad_inches": 0.02,
+}
+
+BLUE, RED, ORANGE, GREY = "#1f5fbf", "#c82828", "#e08a00", "#777777"
+SERIES = [BLUE, ORANGE, "#2a9d5a", "#8a4fc2"]
+CONTROLLER_TITLES = {"ppc": "PPC, κ from eq. 7", "constant_gain": "constant gain κ"}
+
+
+def _title(rec: Recording) -> str:
+    info = rec.info
+    ctrl = info.get("controller", "?")
+    title = CONTROLLER_TITLES.get(ctrl, ctrl)
+    if ctrl == "constant_gain" and "kappa" in rec.steps and rec.n_steps:
+        title += " = " + ", ".join(f"{k:g}" for k in rec.steps["kappa"][0])
+    return f"{title} ({info.get('engine', '?')})"
+
+
+def _param_names(rec: Recording, p: int) -> list[str]:
+    names = [n for n in rec.info.get("param_names", "").split(",") if n]
+    return names if len(names) == p else [f"φ{j + 1}" for j in range(p)]
+
+
+def _sub(i: int) -> str:
+    return "".join("₀₁₂₃₄₅₆₇₈₉"[int(c)] for c in str(i))
+
+
+def _figure(n_rows: int, n_cols: int, row_height: float, **kw):
+    from matplotlib.figure import Figure  # noqa: PLC0415 (matplotlib costs 0.3 s of start-up: imported to draw)
+
+    fig = Figure(figsize=(COLUMN_WIDTH * n_cols, row_height * n_rows), layout="constrained")
+    axes = fig.subplots(n_rows, n_cols, squeeze=False, **kw)
+    return fig, axes
+
+
+def _tracking_error(recs: Sequence[Recording]):
+    m = recs[0].steps["e"].shape[1]
+    fig, axes = _figure(m, len(recs), 1.35, sharex="col", sharey="row")
+    for c, rec in enumerate(recs):
+        t, e, delta = rec.steps["t"], rec.steps["e"], rec.steps["delta"]
+        for i in range(m):
+            ax = axes[i, c]
+            ax.plot(t, 1e3 * e[:, i], color=BLUE, label=f"e{_sub(i + 1)}")
+            ax.plot(t, 1e3 * delta[:, i], color=RED, ls="--", lw=0.8, label=f"±Δ{_sub(i + 1)}")
+            ax.plot(t, -1e3 * delta[:, i], color=RED, ls="--", lw=0.8)
+            if c == 0:
+                ax.set_ylabel(f"e{_sub(i + 1)} [mm]")
+            if i == 0:
+                ax.set_title(_title(rec))
+                ax.legend(loc="upper right", ncols=2)
+        axes[-1, c].set_xlabel("time t [s]")
+        axes[-1, c].set_xlim(t[0], t[-1])
+    return fig
+
+
+def _xy_path(recs: Sequence[Recording]):
+    fig, axes = _figure(1, len(recs), 3.0, sharey="row")
+    for c, rec in enumerate(recs):
+        ax = axes[0, c]
+        x, xd = rec.steps["x"], rec.steps["x_d"]
+        ax.plot(xd[:, 0], xd[:, 1], color=RED, ls="--", lw=0.8, label="desired $x_d$")
+        ax.plot(x[:, 0], x[:, 1], color=BLUE, lw=0.7, label="travelled $x$")
+        ax.plot(x[0, 0], x[0, 1], "o", color=BLUE, ms=3, label="start")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("x [m]")
+        if c == 0:
+            ax.set_ylabel("y [m]")
+        ax.set_title(_title(rec))
+    fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="outside lower center", ncols=3)
+    return fig
+
+
+def _series(recs: Sequence[Recording], name: str, ylabel: str, labels, *, true_values=None, legend_loc: str):
+    """One time-series panel per recording: the components of step field ``name``;
+    ``labels(rec, k)`` names them, ``true_values(rec)`` gives reference lines."""
+    fig, axes = _figure(1, len(recs), 1.9, sharey="row")
+    for c, rec in enumerate(recs):
+        ax = axes[0, c]
+        t, y = rec.steps["t"], rec.steps[name]
+        names = labels(rec, y.shape[1])
+        for j in range(y.shape[1]):
+            ax.plot(t, y[:, j], color=SERIES[j % len(SERIES)], label=names[j])
+        for j, v in enumerate(true_values(rec) if true_values else []):
+            ax.axhline(v, color=GREY, ls=":", lw=0.9, label="true lengths" if j == 0 else None)
+        ax.set_xlabel("time t [s]")
+        if c == 0:
+            ax.set_ylabel(ylabel)
+        ax.set_xlim(t[0], t[-1])
+        ax.set_title(_title(rec))
+        ax.legend(loc=legend_loc, ncols=2)
+    return fig
+
+
+def _phi_hat(recs: Sequence[Recording]):
+    return _series(recs, "phi_hat", "φ̂ [m]", lambda rec, p: [f"{n} estimate" for n in _param_names(rec, p)],
+                   true_values=lambda rec: [float(v) for v in rec.info.get("phi_true", "").split(",") if v],
+                   legend_loc="lower right")
+
+
+def _command(recs: Sequence[Recording]):
+    return _series(recs, "u", "u [rad/s]", lambda rec, n: [f"u{_sub(j + 1)}" for j in range(n)], legend_loc="upper right")
+
+
+def plot_recordings(recs: Sequence[Recording], out: Path, *, formats: Sequence[str] = ("png", "pdf")) -> list[Path]:
+    """Write the figures of ``recs`` (one column each) into ``out``; returns the files."""
+    import matplotlib  # noqa: PLC0415 (matplotlib costs 0.3 s of start-up: imported to draw)
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    with matplotlib.rc_context(dict(STYLE)):  # type: ignore[arg-type]  # mpl types its keys as a Literal
+        for name, make in zip(FIGURES, (_tracking_error, _xy_path, _phi_hat, _command)):
+            fig = make(recs)
+            for fmt in formats:
+                path = out / f"{name}.{fmt}"
+                fig.savefig(path, metadata={"CreationDate": None} if fmt == "pdf" else None)
+                written.append(path)
+    return written

@@ -1,0 +1,74 @@
+"""The summary printed after a run: how the true error compared with the bounds active at
+each step, where the estimates ended, the effort and margin, how fast it ran. Everything is
+read from the run's figures (``run.results.Metrics``), which the loop keeps as it goes."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..run.results import NEAR_BOUND, Metrics, RunResult
+
+__all__ = ["format_summary", "format_metrics"]
+
+
+def format_summary(result: RunResult, outputs: Sequence[str] = ()) -> str:
+    m = result.metrics
+    sc = result.scenario
+    rate = m.steps / result.wall_time if result.wall_time > 0 else float("nan")
+    bounds = sc.bounds
+    lines = [
+        f"{sc.name}: {sc.controller_name} controller, {sc.engine} engine: {result.status} "
+        f"({m.steps} steps, {sc.control_period * m.steps:.3f} s simulated, {result.wall_time:.2f} s wall, "
+        f"{rate:,.0f} steps/s)",
+        "",
+        f"  {'axis':<5}{'max|e| [m]':>12}{'Delta [m]':>11}{'max/Delta':>11}{'bound':>8}{'first crossing':>16}"
+        f"{'RMS e [m]':>12}{'final e [m]':>13}",
+    ]
+    for i in range(len(bounds.rho0)):
+        fc = "-" if np.isnan(m.first_crossing[i]) else f"{m.first_crossing[i]:.3f} s"
+        lines.append(
+            f"  e{i + 1:<4}{m.max_abs_e[i]:>12.5f}{bounds.rho0[i]:>11.4g}{m.max_ratio[i]:>11.3f}"
+            f"{'held' if m.held[i] else 'LEFT':>8}{fc:>16}{m.rms_e[i]:>12.2e}{m.final_e[i]:>13.2e}"
+        )
+    if bounds.time_varying or not bounds.symmetric:
+        lines += ["", f"  bounds: {bounds.describe()}; Delta column = rho(0), max/Delta = max of e_i / its bound at that step"]
+    names = result.setup.param_names
+    if len(m.phi_final) and len(names):
+        phi0 = getattr(sc.controller_params, "phi_hat0", None)
+        lines += ["", f"  {'param':<7}{'phi_hat(0)':>11}{'final':>10}{'true':>10}{'error':>10}"]
+        for j, name in enumerate(names):
+            true = result.setup.phi_true[j]
+            start = f"{phi0[j]:>10.4f}" if phi0 is not None else f"{'-':>10}"
+            lines.append(f"  {name:<7} {start} {m.phi_final[j]:>9.4f} {true:>9.4f} {m.phi_final[j] - true:>+9.4f}")
+    if result.setup.unidentifiable:
+        lines += ["", "  not estimated:"] + [f"    {note}" for note in result.setup.unidentifiable]
+    lines += ["", *format_metrics(m, sensing=sc.sensing is not None)]
+    if result.events:
+        counts = result.event_counts
+        lines += ["", f"  events ({len(result.events)}: {', '.join(f'{n} {k}' for k, n in counts.items())}):"]
+        shown = result.events[:8]
+        lines += [f"    t = {ev.t:8.3f} s  {ev.kind:<16} {ev.message}" for ev in shown]
+        if len(result.events) > len(shown):
+            lines.append(f"    ... {len(result.events) - len(shown)} more (see /ppc/events in the MCAP)")
+    if outputs:
+        lines += ["", "  wrote " + ", ".join(outputs)]
+    return "\n".join(lines)
+
+
+def _vec(v: np.ndarray, fmt: str) -> str:
+    return "(" + ", ".join(format(float(x), fmt) for x in np.ravel(v)) + ")"
+
+
+def format_metrics(m: Metrics, *, sensing: bool = False) -> list[str]:
+    """Two lines (three with sensing): effort, then margin."""
+    lines = [
+        f"  effort: peak |u| {_vec(m.u_peak, '.4g')} rad/s, RMS u {_vec(m.u_rms, '.4g')} rad/s, "
+        f"int |u|^2 dt {float(m.effort):.4g} rad^2/s, peak kappa {_vec(m.kappa_peak, '.4g')} 1/s",
+        f"  margin: min 1 - max|e|/bound {float(m.margin_min):+.3f} {_vec(m.margin, '+.3f')}, "
+        f"time with |e| >= {NEAR_BOUND:.0%} of its bound {_vec(m.time_near_bound, '.3f')} s",
+    ]
+    if sensing:
+        lines.append(f"  sensing: the measured |e| was at the barrier's pole (>= its bound) for {float(m.time_measured_at_pole):.3f} s")
+    return lines

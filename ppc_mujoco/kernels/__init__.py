@@ -1,0 +1,28 @@
+"""Controllers: each one's step, composed from ``ppc_mujoco.maths`` (the only place a law is
+composed), and the registry of controllers by name."""
+
+from .base import (
+    ENTRY_POINT_GROUP,
+    Controller,
+    ControllerParams,
+    Dims,
+    Observation,
+    Output,
+    Work,
+    controller_files,
+    controller_lyapunov,
+    controller_step,
+    get_controller_class,
+    new_work,
+    register_controller,
+    registered_controllers,
+)
+from .constant_gain import ConstantGain
+from .ppc import PPC
+from .ppc_redundant import RedundantPPC
+
+__all__ = [
+    "ENTRY_POINT_GROUP", "Controller", "ControllerParams", "Dims", "Observation", "Output", "Work", "new_work",
+    "controller_step", "controller_lyapunov", "controller_files", "get_controller_class", "register_controller", "registered_controllers",
+    "PPC", "ConstantGain", "RedundantPPC",
+]

@@ -1,0 +1,95 @@
+"""The paper's baseline (Fig. 1): the same law and adaptation with κ constant,
+
+    u = Ĵ⁻¹(ẋ_d + κ e),   dφ̂/dt = −Γ Wᵀ(q, u) κ e,   V = ½ eᵀκe + ½ φ̃ᵀΓ⁻¹φ̃,
+
+whose derivative under ideal kinematics is ``−eᵀκ²e``, as eq. 19 is for the barrier.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from pydantic import Field
+
+from ..maths.jit import njit
+from ..numbers import PositiveReal
+from .adaptive import (
+    STOP,
+    AdaptiveArrays,
+    AdaptiveParams,
+    AdaptiveState,
+    adapt,
+    check_adaptive,
+    check_invertible_start,
+    pack_adaptive,
+    singular_guard,
+    square_command,
+)
+from .base import Controller, register_controller
+from .ppc import check_gains
+
+__all__ = ["ConstantGainParams", "ConstantGainArrays", "ConstantGain"]
+
+
+class ConstantGainParams(AdaptiveParams):
+    kappa: list[PositiveReal] = Field(..., min_length=1, description="constant diagonal of κ [1/s]")
+
+
+class ConstantGainArrays(NamedTuple):
+    """``adapt`` (the shared part), ``kappa (B, m)``."""
+
+    adapt: AdaptiveArrays
+    kappa: np.ndarray
+
+
+@njit(inline=True)
+def constant_gain_step(par, st, b, k, t, obs, work, out, ev):
+    for i in range(obs.e.shape[0]):
+        out.kappa[i] = par.kappa[b, i]
+    conditioning = square_command(par.adapt, st, b, obs, work, out.kappa, out.u)
+    if singular_guard(par.adapt, st, b, k, conditioning, out.u, ev) == STOP:
+        return 1
+    adapt(par.adapt, st, b, k, obs, work, out.kappa, out, ev)
+    return 0
+
+
+@njit(inline=True)
+def constant_gain_lyapunov(par, st, b, obs, out, phi_true):
+    v = 0.0
+    for i in range(obs.e_true.shape[0]):
+        e = obs.e_true[i]
+        v += par.kappa[b, i] * (e * e)
+    a = 0.0
+    for j in range(out.phi_used.shape[0]):
+        f = phi_true[j] - out.phi_used[j]
+        a += f * f / par.adapt.gamma[b, j]
+    return 0.5 * v + 0.5 * a
+
+
+@register_controller
+class ConstantGain(Controller):
+    """``u = Ĵ⁻¹(ẋ_d + κe)``, ``dφ̂/dt = −Γ Wᵀ κ e`` with ``κ = diag(kappa)`` fixed."""
+
+    name = "constant_gain"
+    Params = ConstantGainParams
+    Arrays = ConstantGainArrays
+    step = constant_gain_step
+    lyapunov = constant_gain_lyapunov
+    lyapunov_title = "V = ½ eᵀκe + ½ φ̃ᵀΓ⁻¹φ̃"
+    start_inside_bounds = False
+
+    @classmethod
+    def check(cls, params, dims):
+        check_adaptive(params, dims)
+        check_gains(params, dims, "kappa")
+
+    @classmethod
+    def pack(cls, params, dims) -> tuple[ConstantGainArrays, AdaptiveState]:
+        adaptive, state = pack_adaptive(params, dims)
+        kappa = np.array([par.kappa for par in params], dtype=float).reshape(len(params), dims[0].m)
+        return ConstantGainArrays(adaptive, kappa), state
+
+    @classmethod
+    def initial_check(cls, params, dims, q0):
+        check_invertible_start(params, dims, q0, square=True)

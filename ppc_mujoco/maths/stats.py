@@ -1,0 +1,20 @@
+"""Statistics of many runs."""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["wilson_interval"]
+
+Z95 = 1.959963984540054
+
+
+def wilson_interval(k: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval of the proportion ``k / n`` (95 % by default); ``(0, 1)`` for ``n = 0``."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = k / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return (max(0.0, centre - half), min(1.0, centre + half))

@@ -1,0 +1,1 @@
+"""Running scenarios: the one compiled loop, the plants behind it, sensing, events, results."""

@@ -1,0 +1,482 @@
+"""The engine: runs made ready (``prepare``) stepped by the one compiled loop
+(``run.loop.run_rows``), a block of ``BLOCK`` control steps at a time.
+
+A single run is a batch of one: ``simulate(scenario, sinks=...)`` and a sweep's
+``run_scenarios(scenarios)`` both go through ``Batch``. Between blocks the engine, in
+Python: evaluates the desired paths of the block (NumPy, each trajectory's ``evaluate``),
+draws the block's sensing noise (``run.sensing``), turns the loop's event records into
+``Event`` objects, hands the recorded steps to the sinks (each on a thread of its own, so
+that encoding uses the other core while the next block is stepped), reports progress, and ends
+the run cleanly on SIGINT or SIGTERM (``run.signals``).
+
+Engines: ``mujoco`` (physics: ``mj_step1`` → law → ``ctrl`` → ``mj_step2``, then
+``substeps − 1`` further ``mj_step`` with the command held) and ``kinematic`` (the
+paper's ideal plant ``q̇ = u``: ``q(t+T) = q(t) + T u`` exactly under the zero-order hold,
+``x`` the model's site at ``q``). Runs of either engine may share a batch.
+"""
+
+from __future__ import annotations
+
+import os
+import queue
+import threading
+import time as _time
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from functools import partial
+from typing import Optional, Protocol
+
+import mujoco
+import numpy as np
+
+from ..arm.model import Arm, load_arm
+from ..errors import RecordingError
+from ..kernels import new_work
+from ..kernels.events import EVENT_KINDS, INTERRUPTED, describe, max_per_step, new_event_buffer
+from ..spec.scenario import Scenario
+from . import record as R
+from .loop import (
+    COMPLETED,
+    RUNNING,
+    STOPPED,
+    BoundArrays,
+    DesiredPath,
+    Plant,
+    Progress,
+    Record,
+    Sensing,
+    ThreadData,
+    loop_function,
+    new_scratch,
+)
+from .prepare import RunSetup, prepare
+from .results import Event, RunResult, StepLog, metrics_of
+from .sensing import SensingStreams
+from .signals import Interruption, interruptions
+
+__all__ = ["BLOCK", "Sink", "SinkThread", "Batch", "simulate", "run_scenarios", "group_key", "STATE_SPEC"]
+
+#: Control steps per block: the loop's unit of work, of recording and of interruption.
+BLOCK = 1000
+#: Event records a run holds between two drains.
+EVENT_CAPACITY = 256
+#: The MuJoCo state a run carries from one block to the next (``mj_getState``).
+STATE_SPEC = int(mujoco.mjtState.mjSTATE_INTEGRATION)
+
+
+class Sink(Protocol):
+    """Receives a run as it goes: ``begin`` before the first step, ``write`` each block of
+    recorded steps (``{field: (R,) or (R, w)}`` per ``run.record.STEP_FIELDS``), ``event``
+    each event (before the block it happened in), ``end`` with the result."""
+
+    def begin(self, setup: RunSetup) -> None: ...
+    def write(self, block: dict[str, np.ndarray]) -> None: ...
+    def event(self, ev: Event) -> None: ...
+    def end(self, result: RunResult) -> None: ...
+
+
+class SinkThread:
+    """Calls one sink's methods in order on a thread of its own (each sink has one, so that
+    the MCAP and Rerun encoders and the loop use the cores together); the first error is kept
+    and re-raised by ``check``."""
+
+    def __init__(self) -> None:
+        self._queue: queue.Queue = queue.Queue(maxsize=8)
+        self.error: Optional[BaseException] = None
+        self._thread = threading.Thread(target=self._work, name="ppc-mujoco sinks", daemon=True)
+        self._thread.start()
+
+    def _work(self) -> None:
+        while True:
+            call = self._queue.get()
+            if call is None:
+                return
+            if self.error is None:
+                try:
+                    call()
+                except BaseException as exc:  # kept, raised in the engine's thread
+                    self.error = exc
+
+    def submit(self, call: Callable[[], None]) -> None:
+        self._queue.put(call)
+
+    def close(self) -> None:
+        self._queue.put(None)
+        self._thread.join()
+
+    def check(self) -> None:
+        if self.error is not None:
+            exc = self.error
+            if isinstance(exc, OSError):
+                raise RecordingError(f"cannot write {exc.filename or ''}: {exc.strerror or exc}") from None
+            raise exc
+
+
+class _Workers:
+    """The sink threads of a run, by sink."""
+
+    def __init__(self, threads: dict[int, SinkThread]):
+        self.threads = threads
+
+    def submit(self, sink: Sink, call: Callable[[], None]) -> None:
+        self.threads[id(sink)].submit(call)
+
+    def close(self) -> None:
+        for t in self.threads.values():
+            t.close()
+
+    def check(self) -> None:
+        for t in self.threads.values():
+            t.check()
+
+
+def group_key(setup: RunSetup) -> tuple:
+    """Runs with equal keys can share a batch: one controller and chain, one model structure."""
+    s = setup.scenario
+    model = setup.arm.model
+    return (setup.controller.name, str(s.model_path), s.joints, s.site, s.task_axes, setup.kinematics.param_names,
+            mujoco.mj_stateSize(model, STATE_SPEC), model.nq, model.nv, model.nu, model.nsite)
+
+
+def _thread_data(data: mujoco.MjData) -> ThreadData:
+    return ThreadData(data._address, data.qpos, data.qvel, data.qacc, data.ctrl, data.actuator_force, data.site_xpos)
+
+
+class Batch:
+    """Runs of one group (``group_key``) stepped together; owns their ``MjData`` (one per
+    thread), MuJoCo states, controller arrays and buffers.
+
+    Args:
+      setups: the runs, made ready by ``prepare``.
+      threads: threads stepping them (each a share of the runs and an ``MjData`` of its own).
+      recorded: indices of the runs whose steps go to sinks or to an in-memory log.
+      keep_events: keep every run's events as ``Event`` objects (else only counts, and the
+        event that stopped a run).
+    """
+
+    def __init__(self, setups: Sequence[RunSetup], *, threads: int = 1, recorded: Iterable[int] = (),
+                 keep_events: bool = True):
+        if not setups:
+            raise ValueError("a batch needs at least one run")
+        key = group_key(setups[0])
+        for s in setups[1:]:
+            if group_key(s) != key:
+                raise ValueError(f"run {s.scenario.name} cannot share a batch with {setups[0].scenario.name} (group_key)")
+        self.setups = list(setups)
+        self.keep_events = keep_events
+        B = len(setups)
+        s0 = setups[0]
+        n, m, p = s0.dims.n, s0.dims.m, len(s0.phi_true)
+        self.n, self.m, self.p = n, m, p
+        arm0 = s0.arm
+        self.threads = max(1, min(threads, B))
+        # MuJoCo: the runs' models and initial states; one MjData per thread.
+        self._models = [s.arm.model for s in setups]
+        size = mujoco.mj_stateSize(arm0.model, STATE_SPEC)
+        state = np.zeros((B, size))
+        templates: dict[int, mujoco.MjData] = {}
+        for b, s in enumerate(setups):
+            model = s.arm.model
+            data = templates.setdefault(id(model), mujoco.MjData(model))
+            mujoco.mj_resetData(model, data)
+            data.qpos[s.arm.qpos_adr] = s.scenario.q0
+            mujoco.mj_getState(model, data, state[b], STATE_SPEC)
+        self._data = [mujoco.MjData(arm0.model) for _ in range(self.threads)]
+        self._views = [_thread_data(d) for d in self._data]
+        self.plant = Plant(
+            model=np.array([mdl._address for mdl in self._models], dtype=np.int64),
+            physics=np.array([s.scenario.engine == "mujoco" for s in setups], dtype=np.bool_),
+            substeps=np.array([s.scenario.substeps for s in setups], dtype=np.int64),
+            steps=np.array([s.scenario.n_steps for s in setups], dtype=np.int64),
+            period=np.array([s.scenario.control_period for s in setups], dtype=float),
+            state=state, state_spec=STATE_SPEC,
+            q_ideal=np.array([s.scenario.q0 for s in setups], dtype=float).reshape(B, n),
+            qpos_adr=np.ascontiguousarray(arm0.qpos_adr, dtype=np.int64),
+            dof_adr=np.ascontiguousarray(arm0.dof_adr, dtype=np.int64),
+            actuator=np.ascontiguousarray(arm0.actuator_ids, dtype=np.int64),
+            site=int(arm0.site_id), task_axes=np.ascontiguousarray(arm0.task_axes, dtype=np.int64),
+        )
+        # The law.
+        self.par, self.st = s0.controller.pack([s.scenario.controller_params for s in setups], [s.dims for s in setups])
+        self._work = [new_work(s0.kinematics.chain, n, m, p) for _ in range(self.threads)]
+        self._scratch = [new_scratch(n, m, p) for _ in range(self.threads)]
+        # Bounds and desired paths.
+        bounds = [s.scenario.bounds for s in setups]
+        self.bounds = BoundArrays(*(np.array([getattr(bd, f) for bd in bounds], dtype=float).reshape(B, m)
+                                    for f in ("rho0", "rho_inf", "rate", "lower")))
+        paths: dict[tuple, int] = {}
+        of = np.zeros(B, dtype=np.int64)
+        self._path_of: list[tuple] = []
+        for b, s in enumerate(setups):
+            k = (type(s.scenario.trajectory).__name__, s.scenario.trajectory.model_dump_json(), s.scenario.control_period)
+            if k not in paths:
+                paths[k] = len(paths)
+                self._path_of.append((s.scenario.trajectory, s.scenario.control_period))
+            of[b] = paths[k]
+        self.path = DesiredPath(np.zeros((len(paths), BLOCK, m)), np.zeros((len(paths), BLOCK, m)), of)
+        # Sensing.
+        specs = [s.scenario.sensing for s in setups]
+        on = np.array([sp is not None for sp in specs], dtype=np.bool_)
+        rows = B if on.any() else 0
+        depth = max([sp.latency_steps for sp in specs if sp is not None] + [0]) + 1
+        self.streams = SensingStreams(specs)
+
+        def per(getter, width, default):
+            return np.array([getter(sp) if sp is not None else default for sp in specs], dtype=float).reshape(B, width)
+
+        self.sensing = Sensing(
+            on=on,
+            camera_noise=per(lambda sp: sp.x_noise, m, np.zeros(m)),
+            latency=np.array([sp.latency_steps if sp else 0 for sp in specs], dtype=np.int64),
+            sample=np.array([sp.sample_steps if sp else 1 for sp in specs], dtype=np.int64),
+            dropout=np.array([sp.dropout if sp else 0.0 for sp in specs], dtype=float),
+            encoder_noise=per(lambda sp: sp.q_noise, n, np.zeros(n)),
+            camera_draw=np.zeros((rows, BLOCK, m)), dropout_draw=np.zeros((rows, BLOCK)),
+            encoder_draw=np.zeros((rows, BLOCK, n)),
+            ring=np.zeros((B, depth, m)), ring_lost=np.zeros((B, depth), dtype=np.bool_), held=np.zeros((B, m)),
+        )
+        # Records, figures, events.
+        self.layout = R.layout(n, m, p)
+        self.recorded = sorted(set(recorded))
+        slot = np.full(B, -1, dtype=np.int64)
+        slot[self.recorded] = np.arange(len(self.recorded))
+        self.record = Record(np.zeros((len(self.recorded), BLOCK, self.layout.width)), slot, self.layout.offsets)
+        self.figure_layout = R.figure_layout(n, m, p)
+        self.progress = Progress(
+            k_next=np.zeros(B, dtype=np.int64), status=np.full(B, RUNNING, dtype=np.int64),
+            outside=np.zeros((B, m), dtype=np.bool_),
+            stop_on_violation=np.array([s.scenario.on_violation == "stop" for s in setups], dtype=np.bool_),
+            phi_true=np.array([s.phi_true for s in setups], dtype=float).reshape(B, p),
+            figures=R.new_figures(B, self.figure_layout), figure_offsets=self.figure_layout.offsets,
+            event_room=max_per_step(m, p),
+        )
+        self.events = new_event_buffer(B, EVENT_CAPACITY)
+        self._rows = [np.arange(t, B, self.threads, dtype=np.int64) for t in range(self.threads)]
+
+    # -- one block --------------------------------------------------------------------------
+    def _fill_block(self, k0: int) -> None:
+        steps = np.arange(k0, k0 + BLOCK)
+        for g, (trajectory, period) in enumerate(self._path_of):
+            x_d, xdot_d = trajectory.evaluate(steps * period)
+            self.path.x_d[g] = x_d
+            self.path.xdot_d[g] = xdot_d
+        if self.sensing.on.any():
+            self.streams.draw(k0, BLOCK, self.sensing.camera_draw, self.sensing.dropout_draw, self.sensing.encoder_draw)
+
+    def _step(self, k0: int, k1: int, pool: Optional[ThreadPoolExecutor]) -> None:
+        run_rows = loop_function()
+
+        def call(t: int) -> None:
+            run_rows(self._rows[t], k0, k1, self.plant, self._views[t], self.path, self.bounds, self.sensing, self.par,
+                     self.st, self.record, self.progress, self._work[t], self._scratch[t], self.events)
+
+        if pool is None:
+            call(0)
+        else:
+            list(pool.map(call, range(self.threads)))
+
+    def run(self, *, sinks: Optional[dict[int, list[Sink]]] = None, keep_log: Iterable[int] = (),
+            progress: Optional[Callable[[int], None]] = None, interruption: Optional[Interruption] = None
+            ) -> list[RunResult]:
+        """Step every run to its end (or until SIGINT / SIGTERM); return their results in order.
+
+        ``sinks[b]`` receive run ``b``'s steps and events (runs given to the constructor as
+        ``recorded``); ``keep_log``: runs whose steps are also kept in memory
+        (``RunResult.log``); ``progress(steps)`` after each block with the control steps
+        advanced since the last call. ``interruption``: the note of SIGINT and SIGTERM the
+        caller keeps (``run.signals.interruptions``); without one the batch keeps its own
+        while it runs and until its sinks have ended. A signal ends the runs after the block
+        it arrived in; every result then carries ``signum`` (runs that had finished keep
+        their status, the others are ``interrupted``).
+        """
+        if interruption is None:
+            with interruptions() as flag:
+                return self._run(sinks or {}, set(keep_log), progress, flag)
+        return self._run(sinks or {}, set(keep_log), progress, interruption)
+
+    def _run(self, sinks: dict[int, list[Sink]], keep: set[int], progress: Optional[Callable[[int], None]],
+             flag: Interruption) -> list[RunResult]:
+        B = len(self.setups)
+        events: list[list[Event]] = [[] for _ in range(B)]
+        counts: list[dict[str, int]] = [{} for _ in range(B)]
+        last: list[Optional[Event]] = [None] * B
+        blocks: dict[int, list[dict[str, np.ndarray]]] = {b: [] for b in keep}
+        written = np.zeros(B, dtype=np.int64)
+        workers = {id(s): SinkThread() for run in sinks.values() for s in run}
+        worker = _Workers(workers) if workers else None
+        pool = ThreadPoolExecutor(self.threads, thread_name_prefix="ppc-mujoco step") if self.threads > 1 else None
+        stop = self.progress
+        wall0 = _time.perf_counter()
+        try:
+            for k0 in range(0, int(self.plant.steps.max()), BLOCK):
+                if flag or not np.any(stop.status == RUNNING):
+                    break
+                k1 = k0 + BLOCK
+                before = int(stop.k_next.sum())
+                self._fill_block(k0)
+                while True:
+                    self._step(k0, k1, pool)
+                    self._drain(events, counts, last, sinks, worker)
+                    ends = np.minimum(k1, self.plant.steps)
+                    if not np.any((stop.status == RUNNING) & (stop.k_next < ends)):
+                        break
+                self._hand_over(k0, written, sinks, blocks, worker)
+                if progress is not None:
+                    progress(int(stop.k_next.sum()) - before)
+                if worker is not None:
+                    worker.check()
+            wall = _time.perf_counter() - wall0
+            results = [self._result(b, events[b], counts[b], last[b], blocks.get(b), wall, flag) for b in range(B)]
+            if worker is not None:
+                for b, result in enumerate(results):
+                    for s in sinks.get(b, []):
+                        if result.status == "interrupted":
+                            worker.submit(s, partial(s.event, result.events[-1]))
+                        worker.submit(s, partial(s.end, result))
+        finally:
+            if worker is not None:
+                worker.close()
+            if pool is not None:
+                pool.shutdown()
+        if worker is not None:
+            worker.check()
+        return results
+
+    def _drain(self, events, counts, last, sinks, worker) -> None:
+        ev = self.events
+        for b in np.flatnonzero(ev.held):
+            setup = self.setups[b]
+            period = setup.scenario.control_period
+            keep = self.keep_events or b in sinks
+            recs = ev.records[b, : ev.held[b]]
+            for code, k, index, a, c in recs:
+                kind = EVENT_KINDS[int(code)][0]
+                counts[b][kind] = counts[b].get(kind, 0) + 1
+                if keep:
+                    _, message = describe(int(code), k * period, int(index), a, c, setup.param_names)
+                    event = Event(k * period, kind, message)
+                    events[b].append(event)
+                    for s in sinks.get(b, []):
+                        worker.submit(s, partial(s.event, event))
+            code, k, index, a, c = recs[-1]
+            last[b] = Event(k * period, *describe(int(code), k * period, int(index), a, c, setup.param_names))
+            ev.held[b] = 0
+
+    def _hand_over(self, k0, written, sinks, blocks, worker) -> None:
+        """Give the block's recorded steps to the sinks and the in-memory logs."""
+        for b in self.recorded:
+            lo, hi = int(written[b]), int(self.progress.k_next[b])
+            if hi <= lo:
+                continue
+            rows = self.record.rows[self.record.slot[b], lo - k0:hi - k0].copy()
+            block = R.columns_of(rows, self.layout)
+            for s in sinks.get(b, []):
+                worker.submit(s, partial(s.write, block))
+            if b in blocks:
+                blocks[b].append(block)
+            written[b] = hi
+
+    def _result(self, b, events, counts, last, blocks, wall, flag: Interruption) -> RunResult:
+        setup = self.setups[b]
+        period = setup.scenario.control_period
+        metrics = metrics_of(self.progress.figures[b], self.figure_layout, period)
+        status_code = int(self.progress.status[b])
+        reason = ""
+        if status_code == COMPLETED:
+            status, message = "completed", f"ran {metrics.steps} steps"
+        elif status_code == STOPPED:
+            status, reason = "stopped", last.kind if last is not None else "stopped"
+            message = last.message if last is not None else "stopped"
+        else:
+            status = "interrupted"
+            t_last = (metrics.steps - 1) * period if metrics.steps else 0.0
+            kind, message = describe(INTERRUPTED, t_last, 0, metrics.steps, 0.0)
+            event = Event(t_last, kind, message)
+            events.append(event)
+            counts[kind] = counts.get(kind, 0) + 1
+            reason = kind
+        log = None
+        if blocks is not None:
+            widths = {f.name: int(w) for f, w in zip(self.layout.fields, self.layout.widths)}
+            log = StepLog(blocks, widths)
+        return RunResult(setup, status, message, reason, events, dict(counts), metrics, wall, log, flag.signum)
+
+
+def _begin(sinks: Sequence[Sink], setup: RunSetup) -> None:
+    for s in sinks:
+        try:
+            s.begin(setup)
+        except OSError as exc:
+            where = exc.filename or getattr(s, "path", "")
+            raise RecordingError(f"cannot write {where}: {exc.strerror or exc}") from None
+
+
+def simulate(scenario: Scenario, *, sinks: Sequence[Sink] = (), progress: Optional[Callable[[int], None]] = None,
+             keep_log: bool = True) -> RunResult:
+    """Run ``scenario`` (a batch of one); feed its steps and events to ``sinks`` as it goes.
+
+    ``progress(steps)`` is called after each block with the control steps advanced;
+    ``keep_log=False`` keeps no steps in memory (the result's figures are computed as the
+    run goes; memory is then set by the block, not the duration). SIGINT or SIGTERM ends
+    the run after the current block: the sinks receive every step and an ``interrupted``
+    event, and ``RunResult.signum`` says which signal it was.
+    """
+    setup = prepare(scenario)
+    sinks = list(sinks)
+    with interruptions() as flag:  # from the first file created to the last one finished
+        _begin(sinks, setup)
+        batch = Batch([setup], recorded=[0] if (sinks or keep_log) else [])
+        return batch.run(sinks={0: sinks}, keep_log=[0] if keep_log else [], progress=progress, interruption=flag)[0]
+
+
+@dataclass
+class _ArmCache:
+    arms: dict
+
+    def get(self, s: Scenario) -> Arm:
+        key = (str(s.model_path), s.joints, s.actuators, s.site, s.task_axes, s.timestep, s.physics.model_dump_json())
+        if key not in self.arms:
+            self.arms[key] = load_arm(s)
+        return self.arms[key]
+
+
+def run_scenarios(scenarios: Iterable[Scenario], *, threads: int = 0, batch: int = 1000,
+                  progress: Optional[Callable[[int], None]] = None, interruption: Optional[Interruption] = None
+                  ) -> Iterator[tuple[int, RunResult]]:
+    """Run many scenarios, ``batch`` at a time, grouped into batches that share a model and a
+    controller; yield ``(index, result)`` for each (in run order within a batch). Runs keep
+    no steps and no events (their counts and the one that stopped them). ``threads = 0``:
+    one per CPU. A scenario that cannot start raises ``ScenarioError``.
+
+    SIGINT or SIGTERM (noted in ``interruption`` if the caller keeps one, else by each batch
+    while it runs) ends the runs after the block it arrived in: that batch's results carry
+    ``signum``, and no later batch starts."""
+    threads = threads or os.cpu_count() or 1
+    cache = _ArmCache({})
+    chunk: list[tuple[int, Scenario]] = []
+    stopped = False
+
+    def flush() -> Iterator[tuple[int, RunResult]]:
+        nonlocal stopped
+        groups: dict[tuple, list[tuple[int, RunSetup]]] = {}
+        for i, s in chunk:
+            setup = prepare(s, arm=cache.get(s))
+            groups.setdefault(group_key(setup), []).append((i, setup))
+        chunk.clear()
+        for members in groups.values():
+            if stopped:
+                return
+            results = Batch([st for _, st in members], threads=threads, keep_events=False).run(
+                progress=progress, interruption=interruption)
+            yield from zip((i for i, _ in members), results)
+            stopped = any(r.signum is not None for r in results)
+
+    for i, s in enumerate(scenarios):
+        if stopped:
+            return
+        chunk.append((i, s))
+        if len(chunk) >= batch:
+            yield from flush()
+    if chunk and not stopped:
+        yield from flush()

@@ -1,0 +1,415 @@
+"""The one stepping loop, compiled: every run, single or in a batch, under either engine.
+
+``run_rows(rows, k0, k1, ...)`` (compiled by ``loop_function()``) advances each run ``b`` in ``rows`` from its next step to
+``min(k1, its planned steps)``, on one thread's ``MjData`` (the run's MuJoCo state is
+loaded at the start and saved at the end; a batch of runs shares a few ``MjData``, one per
+thread, as ``mujoco.batch`` does). Per control step ``k`` at ``t = k T``:
+
+1. the plant at t: ``mj_step1`` (positions and velocities at t; ``mujoco`` engine) or the
+   ideal joints ``q`` put into ``qpos`` and ``mj_kinematics`` (``kinematic`` engine), then
+   the true ``q`` and site position ``x``;
+2. sensing: the measured ``q`` and ``x`` (camera noise, latency, sample period, dropouts;
+   encoder noise), from draws the engine made with NumPy for the block;
+3. the active bounds at t (``maths.bounds``) and the errors ``e = x_d − x`` (measured) and
+   ``e_true = x_d − x_true``;
+4. the controller's step (``kernels.controller_step``): a fault stops the run before the
+   step is recorded, as does a non-finite command;
+5. the record of the step (runs that are recorded), V, the running figures (on ``e_true``);
+6. bound events on ``e_true`` (crossing, re-entry); ``on_violation: stop`` stops after the row;
+7. the plant over the control period: ``ctrl = u``, ``mj_step2``, the servo force,
+   ``substeps − 1`` further ``mj_step`` (unstable physics stops the run), or ``q ← q + T u``.
+
+A run whose event buffer could not take another step's events pauses; the engine drains
+the buffer and calls again. The loop is written once; ``NUMBA_DISABLE_JIT=1`` runs it as
+Python (``maths.jit``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from ..kernels import Observation, Output, controller_files, controller_lyapunov, controller_step
+from ..kernels.events import BOUND_CROSSED, BOUND_REENTERED, NON_FINITE_COMMAND, RUN_STOPPED, UNSTABLE, emit
+from ..maths.bounds import active_bound, bound_rate, bound_ratio, steady_bound, upper_bound
+from ..maths.jit import compiled_cache_dir, njit
+from . import record as R
+from .natives import get_state, mj_kinematics, mj_step, mj_step1, mj_step2, set_state
+
+__all__ = ["Plant", "ThreadData", "DesiredPath", "BoundArrays", "Sensing", "Record", "Progress", "run_rows",
+           "RUNNING", "COMPLETED", "STOPPED", "NEAR_BOUND", "MAX_VALUE", "Scratch", "new_scratch",
+           "loop_function"]
+
+#: Status of a run.
+RUNNING, COMPLETED, STOPPED = 0, 1, 2
+
+#: "Near the bound" means ``|e_i| >= NEAR_BOUND`` times its active bound.
+NEAR_BOUND = 0.9
+#: MuJoCo's ``mjMAXVAL``: a state value beyond it (or not finite) is unstable physics.
+MAX_VALUE = 1e10
+
+
+class Plant(NamedTuple):
+    """The arms of a batch (leading axis B). ``model (B,)`` ``MjModel`` addresses;
+    ``physics (B,)`` True for the ``mujoco`` engine, False for the ideal ``kinematic`` one;
+    ``substeps steps (B,)`` physics steps per control step and planned control steps;
+    ``period (B,)`` T [s]; ``state (B, S)`` MuJoCo integration states (``state_spec``);
+    ``q_ideal (B, n)`` the kinematic engine's joints; ``qpos_adr dof_adr actuator (n,)``,
+    ``site`` and ``task_axes (m,)`` (shared by the batch)."""
+
+    model: np.ndarray
+    physics: np.ndarray
+    substeps: np.ndarray
+    steps: np.ndarray
+    period: np.ndarray
+    state: np.ndarray
+    state_spec: int
+    q_ideal: np.ndarray
+    qpos_adr: np.ndarray
+    dof_adr: np.ndarray
+    actuator: np.ndarray
+    site: int
+    task_axes: np.ndarray
+
+
+class ThreadData(NamedTuple):
+    """One thread's ``MjData``: its ``address`` and views of ``qpos qvel qacc ctrl actuator_force``
+    and ``site_xpos (nsite, 3)``."""
+
+    address: int
+    qpos: np.ndarray
+    qvel: np.ndarray
+    qacc: np.ndarray
+    ctrl: np.ndarray
+    actuator_force: np.ndarray
+    site_xpos: np.ndarray
+
+
+class DesiredPath(NamedTuple):
+    """``x_d xdot_d (G, block, m)``: the G distinct desired paths over the block; ``of (B,)``
+    which one each run follows."""
+
+    x_d: np.ndarray
+    xdot_d: np.ndarray
+    of: np.ndarray
+
+
+class BoundArrays(NamedTuple):
+    """``rho0 rho_inf rate lower (B, m)`` of ``−lower ρ(t) < e < ρ(t)``."""
+
+    rho0: np.ndarray
+    rho_inf: np.ndarray
+    rate: np.ndarray
+    lower: np.ndarray
+
+
+class Sensing(NamedTuple):
+    """The measurement model per run (``on (B,)``: off means the controller sees the truth):
+    ``camera_noise (B, m)`` [m], ``latency sample (B,)`` [steps], ``dropout (B,)``,
+    ``encoder_noise (B, n)`` [rad]; the block's standard-normal and uniform draws
+    ``camera_draw (B, block, m)``, ``dropout_draw (B, block)``, ``encoder_draw (B, block, n)``
+    (rows at the block's steps); the camera's samples in flight ``ring (B, D+1, m)``,
+    ``ring_lost (B, D+1)`` and the delivered one ``held (B, m)``."""
+
+    on: np.ndarray
+    camera_noise: np.ndarray
+    latency: np.ndarray
+    sample: np.ndarray
+    dropout: np.ndarray
+    encoder_noise: np.ndarray
+    camera_draw: np.ndarray
+    dropout_draw: np.ndarray
+    encoder_draw: np.ndarray
+    ring: np.ndarray
+    ring_lost: np.ndarray
+    held: np.ndarray
+
+
+class Record(NamedTuple):
+    """``rows (R, block, width)`` step records of the recorded runs; ``slot (B,)`` a run's
+    index in ``rows`` (-1: not recorded); ``offsets (F,)`` of the step fields."""
+
+    rows: np.ndarray
+    slot: np.ndarray
+    offsets: np.ndarray
+
+
+class Progress(NamedTuple):
+    """``k_next (B,)`` the next step; ``status (B,)``; ``outside (B, m)`` the bounds' state;
+    ``stop_on_violation (B,)``; ``phi_true (B, p)`` the model's parameters (for V);
+    ``figures (B, W)`` at ``figure_offsets (F,)``; ``event_room`` records a step may need."""
+
+    k_next: np.ndarray
+    status: np.ndarray
+    outside: np.ndarray
+    stop_on_violation: np.ndarray
+    phi_true: np.ndarray
+    figures: np.ndarray
+    figure_offsets: np.ndarray
+    event_room: int
+
+
+@njit
+def _put(row, offsets, field, values):
+    o = offsets[field]
+    for i in range(values.shape[0]):
+        row[o + i] = values[i]
+
+
+@njit
+def _unstable(data):
+    for a in (data.qpos, data.qvel, data.qacc):
+        for i in range(a.shape[0]):
+            v = a[i]
+            if not (abs(v) <= MAX_VALUE):
+                return True
+    return False
+
+
+@njit
+def _measure(sensing, b, k, k0, x_true, q_true, x, q):
+    """The measured ``x`` and ``q`` at step ``k`` from the true ones (see ``Sensing``)."""
+    if not sensing.on[b]:
+        for i in range(x.shape[0]):
+            x[i] = x_true[i]
+        for j in range(q.shape[0]):
+            q[j] = q_true[j]
+        return
+    r = k - k0
+    for j in range(q.shape[0]):
+        q[j] = q_true[j] + sensing.encoder_noise[b, j] * sensing.encoder_draw[b, r, j]
+    d = sensing.latency[b]
+    s = sensing.sample[b]
+    if k % s == 0:  # a sample is taken; delivered at k + d unless lost
+        slot = k % (d + 1)
+        for i in range(x.shape[0]):
+            sensing.ring[b, slot, i] = x_true[i] + sensing.camera_noise[b, i] * sensing.camera_draw[b, r, i]
+        sensing.ring_lost[b, slot] = k > 0 and sensing.dropout_draw[b, r] < sensing.dropout[b]
+        if k == 0:  # before the first delivery: the sample of the arm at rest at x(0)
+            for i in range(x.shape[0]):
+                sensing.held[b, i] = sensing.ring[b, slot, i]
+    j = k - d
+    if j >= 0 and j % s == 0:
+        slot = j % (d + 1)
+        if not sensing.ring_lost[b, slot]:
+            for i in range(x.shape[0]):
+                sensing.held[b, i] = sensing.ring[b, slot, i]
+    for i in range(x.shape[0]):
+        x[i] = sensing.held[b, i]
+
+
+class Scratch(NamedTuple):
+    """A thread's arrays for one step: the observation, the controller's output, the true
+    ``q qdot (n,)`` and ``x (m,)``, the bounds' new state ``outside (m,)``."""
+
+    obs: Observation
+    out: Output
+    q_true: np.ndarray
+    qdot: np.ndarray
+    x_true: np.ndarray
+    outside: np.ndarray
+
+
+def new_scratch(n: int, m: int, p: int) -> Scratch:
+    return Scratch(Observation(*(np.zeros(n if i == 0 else m) for i in range(len(Observation._fields)))),
+                   Output(np.zeros(n), np.zeros(m), np.zeros(p)), np.zeros(n), np.zeros(n), np.zeros(m), np.zeros(m))
+
+
+def run_rows(rows, k0, k1, plant, data, path, bounds, sensing, par, st, record, progress, work, scratch, ev):
+    """Advance the runs ``rows`` (an ``int64`` array of batch indices) over the block
+    ``[k0, k1)`` on one thread (``data``, ``work``, ``scratch``); see the module for one step.
+
+    Call it through ``loop_function()``, which compiles it."""
+    obs, out = scratch.obs, scratch.out
+    q_true, qdot, x_true, scratch_m = scratch.q_true, scratch.qdot, scratch.x_true, scratch.outside
+    for index in range(rows.shape[0]):
+        b = rows[index]
+        if progress.status[b] != RUNNING:
+            continue
+        k = progress.k_next[b]
+        k_end = min(k1, plant.steps[b])
+        if k >= k_end:
+            continue
+        model = plant.model[b]
+        d = data.address
+        physics = plant.physics[b]
+        period = plant.period[b]
+        n = plant.qpos_adr.shape[0]
+        m = plant.task_axes.shape[0]
+        fo = progress.figure_offsets
+        fig = progress.figures[b]
+        slot = record.slot[b]
+        g = path.of[b]
+        set_state(model, d, plant.state[b], plant.state_spec)
+        while k < k_end:
+            if ev.held[b] + progress.event_room > ev.records.shape[1]:
+                break  # pause: the engine drains the events and calls again
+            t = k * period
+            r = k - k0
+            # 1. the plant at t
+            if physics:
+                mj_step1(model, d)
+                for j in range(n):
+                    q_true[j] = data.qpos[plant.qpos_adr[j]]
+                    qdot[j] = data.qvel[plant.dof_adr[j]]
+            else:
+                for j in range(n):
+                    data.qpos[plant.qpos_adr[j]] = plant.q_ideal[b, j]
+                    q_true[j] = plant.q_ideal[b, j]
+                mj_kinematics(model, d)
+            for i in range(m):
+                x_true[i] = data.site_xpos[plant.site, plant.task_axes[i]]
+            # 2. what the controller measures
+            _measure(sensing, b, k, k0, x_true, q_true, obs.x, obs.q)
+            # 3. bounds and errors
+            for i in range(m):
+                up = upper_bound(t, bounds.rho0[b, i], bounds.rho_inf[b, i], bounds.rate[b, i])
+                obs.upper[i] = up
+                obs.lower[i] = bounds.lower[b, i] * up
+                obs.rate[i] = bound_rate(t, bounds.rho0[b, i], bounds.rho_inf[b, i], bounds.rate[b, i])
+                steady = steady_bound(bounds.rho0[b, i], bounds.rho_inf[b, i], bounds.rate[b, i])
+                obs.steady_upper[i] = steady
+                obs.steady_lower[i] = bounds.lower[b, i] * steady
+                obs.x_d[i] = path.x_d[g, r, i]
+                obs.xdot_d[i] = path.xdot_d[g, r, i]
+                obs.e[i] = obs.x_d[i] - obs.x[i]
+                obs.e_true[i] = obs.x_d[i] - x_true[i]
+            # 4. the law
+            if controller_step(par, st, b, k, t, obs, work, out, ev) != 0:
+                progress.status[b] = STOPPED
+                break
+            bad = -1
+            for j in range(n):
+                if not math.isfinite(out.u[j]):
+                    bad = j
+                    break
+            if bad >= 0:
+                emit(ev, b, NON_FINITE_COMMAND, k, bad, out.u[bad], 0.0)
+                progress.status[b] = STOPPED
+                break
+            if not physics:
+                for j in range(n):
+                    qdot[j] = out.u[j]
+            # 5. record, V, running figures
+            v = controller_lyapunov(par, st, b, obs, out, progress.phi_true[b])
+            if slot >= 0:
+                row = record.rows[slot, r]
+                o = record.offsets
+                row[o[R.T]] = t
+                _put(row, o, R.Q, obs.q)
+                _put(row, o, R.QDOT, qdot)
+                _put(row, o, R.X, obs.x)
+                _put(row, o, R.X_D, obs.x_d)
+                _put(row, o, R.XDOT_D, obs.xdot_d)
+                _put(row, o, R.E, obs.e)
+                _put(row, o, R.DELTA, obs.upper)
+                _put(row, o, R.KAPPA, out.kappa)
+                _put(row, o, R.U, out.u)
+                _put(row, o, R.PHI_HAT, out.phi_used)
+                row[o[R.LYAPUNOV]] = v
+                for j in range(n):
+                    row[o[R.TAU] + j] = 0.0
+                _put(row, o, R.Q_TRUE, q_true)
+                _put(row, o, R.X_TRUE, x_true)
+                _put(row, o, R.E_TRUE, obs.e_true)
+            rows_before = fig[fo[R.ROWS]]
+            fig[fo[R.ROWS]] = rows_before + 1.0
+            near_any = False
+            at_pole = False
+            for i in range(m):
+                e = obs.e_true[i]
+                ratio = bound_ratio(e, obs.upper[i], obs.lower[i])
+                if abs(e) > fig[fo[R.MAX_ABS_E] + i]:
+                    fig[fo[R.MAX_ABS_E] + i] = abs(e)
+                if ratio > fig[fo[R.MAX_RATIO] + i]:
+                    fig[fo[R.MAX_RATIO] + i] = ratio
+                fig[fo[R.SUMSQ_E] + i] += e * e
+                if ratio >= 1.0 and fig[fo[R.FIRST_CROSSING] + i] < 0.0:
+                    fig[fo[R.FIRST_CROSSING] + i] = k
+                fig[fo[R.FINAL_E] + i] = e
+                if ratio >= NEAR_BOUND:
+                    fig[fo[R.NEAR] + i] += 1.0
+                    near_any = True
+                if out.kappa[i] > fig[fo[R.PEAK_KAPPA] + i]:
+                    fig[fo[R.PEAK_KAPPA] + i] = out.kappa[i]
+                if bound_ratio(obs.e[i], obs.upper[i], obs.lower[i]) >= 1.0:
+                    at_pole = True
+            if near_any:
+                fig[fo[R.NEAR_ANY]] += 1.0
+            if at_pole:
+                fig[fo[R.AT_POLE]] += 1.0
+            norm2 = 0.0
+            for j in range(n):
+                u = out.u[j]
+                if abs(u) > fig[fo[R.PEAK_U] + j]:
+                    fig[fo[R.PEAK_U] + j] = abs(u)
+                fig[fo[R.SUMSQ_U] + j] += u * u
+                norm2 += u * u
+            fig[fo[R.SUMSQ_U_NORM]] += norm2
+            for j in range(out.phi_used.shape[0]):
+                fig[fo[R.PHI_FINAL] + j] = out.phi_used[j]
+            if rows_before > 0.0 and v - fig[fo[R.V_LAST]] > fig[fo[R.V_RISE]]:
+                fig[fo[R.V_RISE]] = v - fig[fo[R.V_LAST]]
+            fig[fo[R.V_LAST]] = v
+            # 6. bound events on the true error: crossings first, then re-entries
+            changed = False
+            now_out = False
+            for i in range(m):
+                e = obs.e_true[i]
+                out_i = e >= obs.upper[i] or e <= -obs.lower[i]
+                scratch_m[i] = 1.0 if out_i else 0.0
+                now_out = now_out or out_i
+                if out_i and not progress.outside[b, i]:
+                    emit(ev, b, BOUND_CROSSED, k, i, abs(e), active_bound(e, obs.upper[i], obs.lower[i]))
+                    changed = True
+            for i in range(m):
+                e = obs.e_true[i]
+                if progress.outside[b, i] and scratch_m[i] == 0.0:
+                    emit(ev, b, BOUND_REENTERED, k, i, abs(e), active_bound(e, obs.upper[i], obs.lower[i]))
+                    changed = True
+                progress.outside[b, i] = scratch_m[i] != 0.0
+            if changed and now_out and progress.stop_on_violation[b]:
+                emit(ev, b, RUN_STOPPED, k, 0, 0.0, 0.0)
+                progress.status[b] = STOPPED
+                k += 1  # the step is recorded; u is not applied
+                break
+            # 7. the plant over the control period
+            if physics:
+                for j in range(n):
+                    data.ctrl[plant.actuator[j]] = out.u[j]
+                mj_step2(model, d)
+                if slot >= 0:
+                    row = record.rows[slot, r]
+                    for j in range(n):
+                        row[record.offsets[R.TAU] + j] = data.actuator_force[plant.actuator[j]]
+                for _ in range(plant.substeps[b] - 1):
+                    mj_step(model, d)
+                if _unstable(data):
+                    emit(ev, b, UNSTABLE, k, 0, 0.0, 0.0)
+                    progress.status[b] = STOPPED
+                    k += 1
+                    break
+            else:
+                for j in range(n):
+                    plant.q_ideal[b, j] = plant.q_ideal[b, j] + period * out.u[j]
+            k += 1
+        progress.k_next[b] = k
+        if progress.status[b] == RUNNING and k >= plant.steps[b]:
+            progress.status[b] = COMPLETED
+        get_state(model, d, plant.state[b], plant.state_spec)
+
+
+_COMPILED: dict[str, object] = {}
+
+
+def loop_function():
+    """``run_rows`` compiled (once per process; loaded from the cache when it can be).
+
+    It is compiled on first use, after the controllers of other packages are registered:
+    their steps are compiled into it, so their source files are part of its cache key
+    (``maths.jit.compiled_cache_dir``), and an edit of theirs takes effect too."""
+    if "run_rows" not in _COMPILED:
+        _COMPILED["run_rows"] = njit(run_rows, cache_dir=compiled_cache_dir(controller_files()))
+    return _COMPILED["run_rows"]

@@ -1,0 +1,117 @@
+"""MuJoCo's C functions for compiled code: ``mj_step1``, ``mj_step2``, ``mj_step``,
+``mj_kinematics``, ``mj_setState`` and ``mj_getState`` of the ``libmujoco`` that ships in
+the ``mujoco`` wheel, called on raw ``MjModel`` / ``MjData`` addresses (``_address``).
+
+In compiled code each is a direct call of the library's symbol (``ExternalFunction``,
+resolved by name when the code is linked, so the code can be cached across processes);
+called from Python (or with ``NUMBA_DISABLE_JIT=1``) the same functions go through
+``ctypes``. Both paths call the same C code on the same memory.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from pathlib import Path
+
+import llvmlite.binding as llvm
+import mujoco
+from numba import types
+from numba.extending import overload
+
+__all__ = ["LIBRARY", "mj_step1", "mj_step2", "mj_step", "mj_kinematics", "set_state", "get_state"]
+
+
+def _library() -> Path:
+    found = sorted(Path(mujoco.__file__).parent.glob("libmujoco.so*")) + sorted(Path(mujoco.__file__).parent.glob("libmujoco*.dylib"))
+    if not found:
+        raise ImportError(f"no libmujoco shared library next to {mujoco.__file__}")
+    return found[0]
+
+
+LIBRARY = _library()
+llvm.load_library_permanently(str(LIBRARY))
+_LIB = ctypes.CDLL(str(LIBRARY))
+
+
+def _ctypes(name: str, *args):
+    fn = getattr(_LIB, name)
+    fn.argtypes = list(args)
+    fn.restype = None
+    return fn
+
+
+_P = ctypes.c_void_p
+_c_step1 = _ctypes("mj_step1", _P, _P)
+_c_step2 = _ctypes("mj_step2", _P, _P)
+_c_step = _ctypes("mj_step", _P, _P)
+_c_kinematics = _ctypes("mj_kinematics", _P, _P)
+_c_set_state = _ctypes("mj_setState", _P, _P, _P, ctypes.c_int)
+_c_get_state = _ctypes("mj_getState", _P, _P, _P, ctypes.c_int)
+
+_two = types.void(types.intp, types.intp)
+_x_step1 = types.ExternalFunction("mj_step1", _two)
+_x_step2 = types.ExternalFunction("mj_step2", _two)
+_x_step = types.ExternalFunction("mj_step", _two)
+_x_kinematics = types.ExternalFunction("mj_kinematics", _two)
+_state_sig = types.void(types.intp, types.intp, types.intp, types.intc)
+_x_set_state = types.ExternalFunction("mj_setState", _state_sig)
+_x_get_state = types.ExternalFunction("mj_getState", _state_sig)
+
+
+def mj_step1(model: int, data: int) -> None:
+    """Positions and velocities at t (and their sensors) of the ``MjData`` at ``data``."""
+    _c_step1(int(model), int(data))
+
+
+def mj_step2(model: int, data: int) -> None:
+    """Actuation, acceleration and integration: the rest of ``mj_step``."""
+    _c_step2(int(model), int(data))
+
+
+def mj_step(model: int, data: int) -> None:
+    _c_step(int(model), int(data))
+
+
+def mj_kinematics(model: int, data: int) -> None:
+    """Body and site poses at the data's ``qpos``."""
+    _c_kinematics(int(model), int(data))
+
+
+def set_state(model: int, data: int, row, spec: int) -> None:
+    """Load the state ``row`` (float64, ``mj_stateSize(spec)``) into the data."""
+    _c_set_state(int(model), int(data), row.ctypes.data, int(spec))
+
+
+def get_state(model: int, data: int, row, spec: int) -> None:
+    """Save the data's state into ``row``."""
+    _c_get_state(int(model), int(data), row.ctypes.data, int(spec))
+
+
+@overload(mj_step1)
+def _ol_step1(model, data):
+    return lambda model, data: _x_step1(model, data)
+
+
+@overload(mj_step2)
+def _ol_step2(model, data):
+    return lambda model, data: _x_step2(model, data)
+
+
+@overload(mj_step)
+def _ol_step(model, data):
+    return lambda model, data: _x_step(model, data)
+
+
+@overload(mj_kinematics)
+def _ol_kinematics(model, data):
+    return lambda model, data: _x_kinematics(model, data)
+
+
+@overload(set_state)
+def _ol_set_state(model, data, row, spec):
+    return lambda model, data, row, spec: _x_set_state(model, data, row.ctypes.data, spec)
+
+
+@overload(get_state)
+def _ol_get_state(model, data, row, spec):
+    return lambda model, data, row, spec: _x_get_state(model, data, row.ctypes.data, spec)

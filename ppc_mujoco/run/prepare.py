@@ -1,0 +1,103 @@
+"""Everything about a run that is fixed before its first step: the compiled arm, the
+kinematic structure the estimate enters (with the model's true values), the controller's
+view of the arm (``Dims``), and the checks of the start. Any problem is a ``ScenarioError``
+naming the scenario file and the key.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from ..arm.chain import ChainExtraction, arm_kinematics
+from ..arm.model import Arm, load_arm
+from ..errors import ModelError, ScenarioError
+from ..kernels import Controller, Dims
+from ..maths.bounds import bound_ratio, upper_bound
+from ..spec.scenario import Scenario, check_controller
+
+__all__ = ["RunSetup", "prepare"]
+
+
+@dataclass(frozen=True)
+class RunSetup:
+    """A scenario made ready to run.
+
+    Attributes:
+      scenario, arm: the validated scenario and its compiled model.
+      controller: the registered controller class.
+      kinematics: the chain the estimate enters, the parameters' names and true values.
+      dims: what the controller knows of the arm.
+      x0: ``(m,)`` the true end-effector position at ``q0`` [m].
+    """
+
+    scenario: Scenario
+    arm: Arm
+    controller: type[Controller]
+    kinematics: ChainExtraction
+    dims: Dims
+    x0: np.ndarray
+
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        return self.kinematics.param_names
+
+    @property
+    def phi_true(self) -> np.ndarray:
+        return self.kinematics.phi
+
+    @property
+    def unidentifiable(self) -> tuple[str, ...]:
+        return self.kinematics.notes
+
+
+def _source(scenario: Scenario) -> Optional[str]:
+    return str(scenario.source_path) if scenario.source_path else None
+
+
+def prepare(scenario: Scenario, *, arm: Optional[Arm] = None) -> RunSetup:
+    """Compile the model (or use ``arm``, compiled for this scenario's model, joints, site
+    and physics), build the kinematics, check the controller against the arm and the start
+    (``|e_i(0)|`` inside its bound where the controller needs it, ``Ĵ`` invertible)."""
+    src = _source(scenario)
+    arm = load_arm(scenario) if arm is None else arm
+    cls = scenario.controller
+    params = scenario.controller_params
+    name = getattr(params, "kinematics", "mjcf")
+    try:
+        kin = arm_kinematics(name, arm, scenario.q0)
+    except ModelError as exc:
+        raise ScenarioError(f"{arm.path.name}: {exc}", path=src, key="controller.kinematics") from None
+    dims = Dims(n=len(scenario.joints), m=len(scenario.task_axes), p=len(kin.phi), period=scenario.control_period,
+                param_names=kin.param_names, chain=kin.chain, joint_range=arm.joint_range())
+    check_controller(cls, params, dims, src=src)
+    x0 = arm.x0(scenario.q0)
+    if cls.start_inside_bounds:
+        _check_start(scenario, x0, src)
+    try:
+        cls.initial_check(params, dims, scenario.q0)
+    except ScenarioError as exc:
+        raise ScenarioError(exc.message, path=src, key=exc.key or "q0") from None
+    return RunSetup(scenario, arm, cls, kin, dims, x0)
+
+
+def _check_start(scenario: Scenario, x0: np.ndarray, src: Optional[str]) -> None:
+    """``|e_i(0)|`` strictly inside the bound: the barrier is undefined on it and beyond."""
+    bounds = scenario.bounds
+    x_d0, _ = scenario.trajectory.evaluate(0.0)
+    e0 = np.asarray(x_d0) - x0
+    for i, e in enumerate(e0):
+        upper = upper_bound(0.0, bounds.rho0[i], bounds.rho_inf[i], bounds.rate[i])
+        lower = bounds.lower[i] * upper
+        if bound_ratio(e, upper, lower) >= 1.0:
+            bound = upper if e >= 0 else lower
+            side = (f"the bound bounds.Delta[{i}]" if not bounds.time_varying and bounds.symmetric
+                    else f"the upper bound [{i}]" if e >= 0 else f"the lower bound [{i}]")
+            raise ScenarioError(
+                f"|e_{i + 1}(0)| = {abs(e):.6g} m is not inside {side} = {bound:g} m "
+                f"(outside by {abs(e) - bound:.3g} m): the barrier gain of eq. 7 is undefined; "
+                "start closer to x_d(0) or widen the bound",
+                path=src, key="q0",
+            )

@@ -1,0 +1,2 @@
+"""Recording formats: MCAP (the data contract: write, read), Rerun (the paper's figures),
+comparison of recordings, and replay (re-run a recording's scenario, rebuild its ``.rrd``)."""

@@ -1,0 +1,158 @@
+"""Replaying a recording: re-run the scenario it carries (``check``), or rebuild its
+Rerun file from the recorded steps (``view``).
+
+A recording holds its scenario file and MJCF as attachments; ``scenario_from_recording``
+writes both into a directory, points the scenario's ``model`` at the copy and loads it
+with the current code (the engine is the one recorded in the metadata, since
+``ppc-mujoco run --engine`` may have overridden the file's).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+import yaml
+
+from ..errors import PpcError, RecordingError
+from ..run.engine import BLOCK, simulate
+from ..run.prepare import prepare
+from ..run.record import STEP_FIELDS, layout
+from ..spec.scenario import Scenario, load_scenario, loads_scenario
+from .compare import Comparison, Tolerances, compare_recordings
+from .mcap import RESULT_METADATA_NAME, McapSink, Recording, read_recording
+from .rerun import RerunSink
+
+__all__ = ["scenario_from_recording", "rerun_recording", "check_recording", "CheckResult", "write_rrd", "at_times"]
+
+
+def scenario_from_recording(rec: Recording, workdir: Path) -> Scenario:
+    """The recorded scenario, loaded by the current code, its model the attached MJCF
+    (written into ``workdir``). Raises ``RecordingError`` if it no longer loads."""
+    scen_name, scen_bytes = rec.attachment("scenario")
+    model_name, model_bytes = rec.attachment("model")
+    workdir = Path(workdir)
+    (workdir / model_name).write_bytes(model_bytes)
+    scen_path = workdir / scen_name
+    try:
+        text = scen_bytes.decode("utf-8")
+        data = yaml.safe_load(text)
+    except (UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise RecordingError(f"{rec.path}: the attached scenario {scen_name} cannot be parsed: {' '.join(str(exc).split())}") from None
+    if not isinstance(data, dict):
+        raise RecordingError(f"{rec.path}: the attached scenario {scen_name} is not a mapping of keys")
+    data["model"] = model_name
+    try:
+        scenario = loads_scenario(yaml.safe_dump(data, sort_keys=False), path=scen_path)
+        scenario = dataclasses.replace(scenario, source_text=text)  # the re-run attaches the same text
+        engine = rec.info.get("engine")
+        if engine and engine != scenario.engine:
+            scenario = scenario.with_engine(engine)
+    except PpcError as exc:
+        msg = str(exc).replace(str(scen_path), f"{scen_name} (attached)")
+        raise RecordingError(f"{rec.path}: the recorded scenario does not load with this code: {msg}") from None
+    return scenario
+
+
+def rerun_recording(scenario: Scenario, out: Path) -> Recording:
+    """Simulate ``scenario`` into the MCAP file ``out`` and read it back."""
+    simulate(scenario, sinks=[McapSink(out)], keep_log=False)
+    return read_recording(out)
+
+
+def at_times(rec: Recording, stamps: np.ndarray) -> Recording:
+    """The steps of ``rec`` logged at ``stamps`` [ns] (e.g. those a damaged recording
+    kept), the events up to the last of them, and no final result."""
+    keep = np.isin(rec.step_times, stamps)
+    t_end = float(rec.steps["t"][keep][-1]) if keep.any() and "t" in rec.steps else -np.inf
+    return dataclasses.replace(
+        rec,
+        steps={k: v[keep] for k, v in rec.steps.items()},
+        step_times=rec.step_times[keep],
+        events=tuple(e for e in rec.events if e.t <= t_end),
+        metadata={k: v for k, v in rec.metadata.items() if k != RESULT_METADATA_NAME},
+    )
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """``recording`` (the reference), ``rerun`` (what the code produces now), their
+    ``comparison``, and the scenario used (``source``: the attachment or ``--against``)."""
+
+    recording: Recording
+    rerun: Recording
+    comparison: Comparison
+    source: str
+
+
+def check_recording(path: str | Path, *, against: Optional[str | Path] = None,
+                    tolerances: Tolerances = Tolerances()) -> CheckResult:
+    """Re-run the recording's scenario (or ``against``, a scenario file) with the current
+    code and compare. A damaged recording is compared on the steps it still holds
+    (``recording.damage`` says so; the caller decides what that means)."""
+    rec = read_recording(path)
+    with tempfile.TemporaryDirectory(prefix="ppc-check-") as tmp_name:
+        tmp = Path(tmp_name)
+        if against is not None:
+            scenario = load_scenario(against)
+            engine = rec.info.get("engine")
+            if engine and engine != scenario.engine:
+                scenario = scenario.with_engine(engine)
+            source = f"{against} ({scenario.engine} engine)"
+        else:
+            scenario = scenario_from_recording(rec, tmp)
+            source = f"the recorded scenario {rec.info.get('scenario_attachment')} ({scenario.engine} engine)"
+        new = rerun_recording(scenario, tmp / "rerun.mcap")
+    new = dataclasses.replace(new, path=Path("re-run"))
+    reference = rec
+    if rec.damage:  # compare what is left
+        new = at_times(new, rec.step_times)
+        reference = at_times(rec, rec.step_times)
+    cmp = compare_recordings(reference, new, tolerances, reference_name=str(path), candidate_name=f"a re-run of {source}")
+    return CheckResult(rec, new, cmp, source)
+
+
+def recorded_columns(rec: Recording, setup) -> dict[str, np.ndarray]:
+    """The recorded steps as columns, their widths checked against the scenario's."""
+    if rec.n_steps == 0:
+        raise RecordingError(f"{rec.path}: the recording holds no steps")
+    lay = layout(setup.dims.n, setup.dims.m, len(setup.phi_true))
+    out = {}
+    for f, w in zip(STEP_FIELDS, lay.widths):
+        if f.name not in rec.steps:
+            raise RecordingError(f"{rec.path}: {f.name} is not in the step messages")
+        col = rec.steps[f.name]
+        if (col.ndim == 1) != (f.size == "1") or (col.ndim == 2 and col.shape[1] != w):
+            raise RecordingError(f"{rec.path}: step field {f.name} has width {col.shape[1:]}, the scenario needs {int(w)}")
+        out[f.name] = col
+    return out
+
+
+def write_rrd(rec: Recording, out: Path) -> Path:
+    """Rebuild the Rerun file of a recording with the sink ``run`` uses (same blueprint,
+    same blocks, events at the same points), from the recorded steps."""
+    with tempfile.TemporaryDirectory(prefix="ppc-view-") as tmp:
+        scenario = scenario_from_recording(rec, Path(tmp))
+        try:
+            setup = prepare(scenario)
+        except PpcError as exc:
+            raise RecordingError(f"{rec.path}: the recorded scenario cannot be prepared with this code: {exc}") from None
+        cols = recorded_columns(rec, setup)
+        sink = RerunSink(out)
+        sink.begin(setup)
+        events = list(rec.events)
+        n = rec.n_steps
+        for start in range(0, n, BLOCK):
+            stop = min(start + BLOCK, n)
+            t_last = cols["t"][stop - 1]
+            while events and (events[0].t <= t_last or stop == n):
+                sink.event(events.pop(0))
+            sink.write({k: v[start:stop] for k, v in cols.items()})
+        for ev in events:
+            sink.event(ev)
+        sink.finish()
+    return Path(out)

@@ -1,0 +1,100 @@
+"""The scenario's ``physics:`` block: servo and plant overrides of the MJCF (all optional,
+off by default; the MJCF's own servo and masses are the inherent physics). Per-joint values
+are given in the order of the scenario's ``joints`` (a single number applies to every joint):
+
+* ``kv`` [N m s/rad]: velocity-servo gain, force ``kv (ctrl − q̇)``;
+* ``forcerange`` [N m]: torque limit ``[lo, hi]`` (or one pair per joint); the servo
+  force is clamped to it (``forcelimited``);
+* ``ctrlrange`` [rad/s]: command limit, ``ctrl`` clamped to it (``ctrllimited``);
+* ``damping`` [N m s/rad] and ``frictionloss`` [N m] of each joint;
+* ``masses`` [kg]: ``{body: total mass}``; the body's geoms (or its explicit inertial)
+  are scaled so that the compiled body mass is this, keeping the shape of the inertia;
+* ``command_delay`` [s]: the servo applies the command ``command_delay`` late, through
+  MuJoCo's actuator history buffer (``nsample``, ``delay``); a whole multiple of the
+  physics timestep.
+
+``ppc_mujoco.arm.physics`` applies them to the model with ``MjSpec``. Only the ``mujoco``
+engine has servos, so these change nothing under ``--engine kinematic``.
+"""
+
+from __future__ import annotations
+
+from typing import Optional, Union
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+__all__ = ["PhysicsFile", "as_list", "as_pairs"]
+
+PerJoint = Union[float, list[float]]
+Range = Union[tuple[float, float], list[tuple[float, float]]]
+
+
+class PhysicsFile(BaseModel):
+    """The ``physics:`` block of a scenario (all keys optional)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    kv: Optional[PerJoint] = Field(None, description="velocity-servo gain per joint [N m s/rad]")
+    forcerange: Optional[Range] = Field(None, description="servo torque limit [lo, hi] [N m], or one pair per joint")
+    ctrlrange: Optional[Range] = Field(None, description="command limit [lo, hi] [rad/s], or one pair per joint")
+    damping: Optional[PerJoint] = Field(None, description="joint damping [N m s/rad]")
+    frictionloss: Optional[PerJoint] = Field(None, description="joint dry friction [N m]")
+    masses: Optional[dict[str, float]] = Field(None, description="{body name: mass [kg]}")
+    command_delay: float = Field(0.0, ge=0, description="servo command latency [s], a multiple of timestep")
+
+    @field_validator("kv")
+    @classmethod
+    def _positive(cls, v):
+        for x in as_list(v):
+            if not x > 0:
+                raise ValueError(f"must be positive, got {x}")
+        return v
+
+    @field_validator("damping", "frictionloss")
+    @classmethod
+    def _non_negative(cls, v):
+        for x in as_list(v):
+            if x < 0:
+                raise ValueError(f"must be >= 0, got {x}")
+        return v
+
+    @field_validator("forcerange", "ctrlrange")
+    @classmethod
+    def _ranges(cls, v):
+        for lo, hi in as_pairs(v):
+            if not lo < hi:
+                raise ValueError(f"needs lo < hi, got [{lo}, {hi}]")
+        return v
+
+    @field_validator("masses")
+    @classmethod
+    def _masses(cls, v):
+        for name, x in (v or {}).items():
+            if not x > 0:
+                raise ValueError(f"{name} must be positive, got {x}")
+        return v
+
+    @property
+    def active(self) -> bool:
+        """True when any override is set."""
+        return any(v not in (None, 0.0) for v in self.model_dump().values())
+
+    def metadata(self) -> dict:
+        """The overrides that are set, for the recording's metadata."""
+        return {k: v for k, v in self.model_dump().items() if v not in (None, 0.0)}
+
+
+def as_list(v) -> list[float]:
+    if v is None:
+        return []
+    return [float(x) for x in v] if isinstance(v, list) else [float(v)]
+
+
+def as_pairs(v) -> list[tuple[float, float]]:
+    if v is None:
+        return []
+    if len(v) and isinstance(v[0], (list, tuple)):
+        return [(float(p[0]), float(p[1])) for p in v]
+    return [(float(v[0]), float(v[1]))]
+
+

@@ -1,0 +1,41 @@
+"""The code's own rules, checked as part of the suite (so the README's test command checks
+them too): ruff's lint, mypy's types, and the direction of imports between the layers
+(maths ← kernels ← spec ← arm ← run ← sinks ← apps ← cli; import-linter, configured in
+pyproject.toml)."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from .conftest import ROOT
+
+
+def _run(*cmd: str) -> subprocess.CompletedProcess:
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=600)
+
+
+def _tool(name: str) -> str:
+    path = shutil.which(name, path=str(ROOT.parent)) or shutil.which(name)
+    if path is None:
+        pytest.fail(f"{name} is not installed (it is in the test extras: pip install -e '.[test]')")
+    return path
+
+
+def test_ruff_finds_nothing():
+    proc = _run(_tool("ruff"), "check", "ppc_mujoco", "benchmarks", "tests", "examples")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_mypy_finds_nothing():
+    proc = _run(sys.executable, "-m", "mypy")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_imports_point_one_way():
+    proc = _run(_tool("lint-imports"))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "0 broken" in proc.stdout
