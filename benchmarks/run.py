@@ -1,226 +1,239 @@
-"""Benchmarks: ratios against bare MuJoCo stepping measured in the same process.
+"""Benchmarks: ratios against bare MuJoCo stepping, measured in the same process (or, for
+whole processes, against a bare process on the same model).
 
-    python -m benchmarks.run [single|sweep|scaling|all] [--duration S] [--runs N] [--threads T]
+    python -m benchmarks.run [loop|full|process|sweep|startup|all] [--steps N] [--runs B] [--repeat R]
 
-(from the repository root; ``env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE`` in front if
-those are set on the machine). Prints markdown tables; see benchmarks/README.md.
+from the repository root (prefix ``env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE`` where
+those are set). Each part prints a markdown table; ``benchmarks/README.md`` holds the
+results and how they were taken. Nothing here is a test: no threshold is asserted.
+
+* ``loop``: every shipped scenario, the engine without sinks against a bare Python loop of
+  ``mj_step1`` / ``ctrl`` / ``mj_step2`` (+ the scenario's substeps) on the same compiled model.
+* ``full``: the same with the MCAP and Rerun sinks.
+* ``process``: ``ppc-mujoco run`` of the paper scenario for 200 s, the whole process,
+  against a bare process that imports MuJoCo and steps the same model as many times.
+* ``sweep``: a sweep of each kind (paper, constant gain, funnel, sensing, three_dof,
+  redundant, kinematic engine) on the batched engine against bare ``mujoco.batch.Batch``
+  stepping of the same model, runs, steps and threads.
+* ``startup``: ``ppc-mujoco run scenarios/paper.yaml`` with an empty compilation cache
+  (compilation included) and again with the cache filled, wall seconds.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import platform
-import resource
 import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 import mujoco
 import numpy as np
+from mujoco.batch import Batch
+
+from ppc_mujoco.run.engine import run_scenarios, simulate
+from ppc_mujoco.run.prepare import prepare
+from ppc_mujoco.sinks.mcap import McapSink
+from ppc_mujoco.sinks.rerun import RerunSink
+from ppc_mujoco.spec.scenario import Scenario
+from ppc_mujoco.spec.variants import variant
 
 ROOT = Path(__file__).resolve().parent.parent
-SCENARIO = ROOT / "scenarios" / "paper.yaml"
+SCENARIOS = ROOT / "scenarios"
+SHIPPED = ("paper", "paper_constant_gain", "funnel", "soft_servo", "three_dof", "three_link_redundant")
+SWEEP_KINDS: dict[str, tuple[str, dict]] = {
+    "paper": ("paper", {}),
+    "constant gain": ("paper_constant_gain", {}),
+    "funnel": ("funnel", {}),
+    "sensing": ("paper", {"sensing.seed": 1, "sensing.camera.noise": 0.0002, "sensing.camera.latency_steps": 2}),
+    "three_dof": ("three_dof", {}),
+    "redundant": ("three_link_redundant", {}),
+    "kinematic engine": ("paper", {"engine": "kinematic"}),
+}
 
 
-def _best(fn, repeat: int) -> float:
-    return min(_timed(fn) for _ in range(repeat))
+def _best(fn: Callable[[], object], repeat: int) -> float:
+    out = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t0)
+    return min(out)
 
 
-def _timed(fn) -> float:
-    t0 = time.perf_counter()
-    fn()
-    return time.perf_counter() - t0
+def _paired(bare: Callable[[], object], ours: Callable[[], object], repeat: int) -> tuple[float, float, float]:
+    """``(bare, ours, ratio)``: each timed ``repeat`` times, alternately, so that a slow spell
+    of the (shared) machine slows both; the median of each and of the per-round ratios."""
+    tb, to, ratio = [], [], []
+    for _ in range(repeat):
+        b = _best(bare, 1)
+        o = _best(ours, 1)
+        tb.append(b)
+        to.append(o)
+        ratio.append(o / b)
+    return float(np.median(tb)), float(np.median(to)), float(np.median(ratio))
 
 
-def bare_loop(model: mujoco.MjModel, q0, n_steps: int) -> None:
-    """The baseline: mj_step1 / ctrl / mj_step2 with nothing else, same model."""
+def _for_steps(name: str, steps: int, **overrides) -> Scenario:
+    """The shipped scenario ``name`` lengthened to ``steps`` control steps; it runs on past a
+    broken bound (``on_violation: continue``) so that every scenario runs every step."""
+    s = variant(SCENARIOS / f"{name}.yaml", {"on_violation": "continue", **overrides})
+    return dataclasses.replace(s, duration=steps * s.control_period)
+
+
+def bare_loop(model: mujoco.MjModel, qpos_adr, q0, n_steps: int, substeps: int) -> None:
+    """The baseline: ``mj_step1`` / ``ctrl`` / ``mj_step2`` (+ ``substeps - 1`` ``mj_step``) in Python."""
     data = mujoco.MjData(model)
-    data.qpos[:2] = q0
+    data.qpos[qpos_adr] = q0
     ctrl = data.ctrl
-    s1, s2 = mujoco.mj_step1, mujoco.mj_step2
+    s1, s2, step = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_step
     for _ in range(n_steps):
         s1(model, data)
-        ctrl[0] = 0.1
-        ctrl[1] = -0.1
+        ctrl[:] = 0.1
         s2(model, data)
+        for _ in range(substeps - 1):
+            step(model, data)
 
 
-def bench_single(duration: float, repeat: int = 3) -> dict:
-    from ppc_mujoco.engines import prepare, simulate
-    from ppc_mujoco.fused import SCALAR, step
-    from ppc_mujoco.recording.mcap import McapSink
-    from ppc_mujoco.recording.rerun import RerunSink
-    from ppc_mujoco.scenario import load_scenario
+def _run_with_sinks(s: Scenario, stem: Path | None) -> None:
+    """``simulate(s)``, with the MCAP and Rerun sinks writing ``stem.mcap`` and ``stem.rrd`` if ``stem``."""
+    sinks = [McapSink(stem.with_suffix(".mcap")), RerunSink(stem.with_suffix(".rrd"))] if stem is not None else []
+    simulate(s, sinks=sinks, keep_log=False)
 
-    s = dataclasses.replace(load_scenario(SCENARIO), duration=duration)
-    n = s.n_steps
-    ctx = prepare(s)
+
+def bench_loop(steps: int, repeat: int, sinks: bool) -> list[dict]:
+    rows = []
     tmp = Path(tempfile.mkdtemp())
-    bare = _best(lambda: bare_loop(ctx.arm.model, s.q0, n), repeat)
-    none = _best(lambda: simulate(s), repeat)
-    res = simulate(s)
-    log = res.log
-    law = ctx.controller.fused_law()
-    cols = [log.q[:, 0].tolist(), log.q[:, 1].tolist(), log.x[:, 0].tolist(), log.x[:, 1].tolist(),
-            log.x_d[:, 0].tolist(), log.x_d[:, 1].tolist(), log.xdot_d[:, 0].tolist(), log.xdot_d[:, 1].tolist(),
-            log.phi_hat[:, 0].tolist(), log.phi_hat[:, 1].tolist()]
-    t1, t2 = (float(v) for v in ctx.phi_true)
-
-    def controller_only():
-        for args in zip(*cols):
-            step(SCALAR, law, *args, t1, t2)
-
-    ctrl = _best(controller_only, repeat)
-    mcap = _best(lambda: simulate(s, sinks=[McapSink(tmp / "a.mcap")]), repeat)
-    rrd = _best(lambda: simulate(s, sinks=[RerunSink(tmp / "a.rrd")]), repeat)
-    full = _best(lambda: simulate(s, sinks=[McapSink(tmp / "b.mcap"), RerunSink(tmp / "b.rrd")]), repeat)
-    s_plain = dataclasses.replace(s, duration=min(duration, 20.0))
-    plain = _timed(lambda: simulate(s_plain, fused=False)) * n / s_plain.n_steps
-    us = lambda sec: sec / n * 1e6
-    return {
-        "steps": n, "bare_us": us(bare), "full_us": us(full), "ratio": full / bare,
-        "controller_us": us(ctrl), "bookkeeping_us": us(none - bare - ctrl),
-        "mcap_us": us(mcap - none), "rerun_us": us(rrd - none), "no_sinks_us": us(none),
-        "plain_loop_us": us(plain), "plain_ratio": plain / bare,
-        "mcap_MB": (tmp / "b.mcap").stat().st_size / 1e6, "rrd_MB": (tmp / "b.rrd").stat().st_size / 1e6,
-    }
+    for name in SHIPPED:
+        s = _for_steps(name, steps)
+        setup = prepare(s)
+        simulate(dataclasses.replace(s, duration=10 * s.control_period), keep_log=False)  # compile / load once
+        bare, ours, ratio = _paired(partial(bare_loop, setup.arm.model, setup.arm.qpos_adr, s.q0, steps, s.substeps),
+                                    partial(_run_with_sinks, s, tmp / name if sinks else None), repeat)
+        rows.append({"scenario": name, "steps": steps, "bare_us": bare / steps * 1e6, "ours_us": ours / steps * 1e6,
+                     "ratio": ratio})
+    return rows
 
 
-def bare_batch(model: mujoco.MjModel, q0, nsim: int, n_steps: int, threads: int) -> None:
-    """The baseline: mujoco.batch.Batch stepping nsim copies, ctrl written each step,
-    at the stage the sweep uses (mjSTAGE_VEL after each step)."""
-    from mujoco.batch import Batch
+def bench_process(repeat: int) -> dict:
+    tmp = Path(tempfile.mkdtemp())
+    text = (SCENARIOS / "paper.yaml").read_text().replace("duration: 20.0", "duration: 200.0")
+    text = text.replace("model: ../models/two_link.xml", f"model: {ROOT / 'models' / 'two_link.xml'}")
+    scen = tmp / "paper200.yaml"
+    scen.write_text(text)
+    ours_cmd = [sys.executable, "-m", "ppc_mujoco.cli", "run", str(scen), "--out", str(tmp), "-q"]
+    bare_src = (
+        "import mujoco\n"
+        f"m = mujoco.MjModel.from_xml_path({str(ROOT / 'models' / 'two_link.xml')!r})\n"
+        "d = mujoco.MjData(m); d.qpos[:] = [0.135, 1.82]\n"
+        "for _ in range(200000):\n"
+        "    mujoco.mj_step1(m, d); d.ctrl[:] = 0.1; mujoco.mj_step2(m, d)\n"
+    )
+    bare_cmd = [sys.executable, "-c", bare_src]
+    subprocess.run(ours_cmd, check=True, cwd=ROOT)  # the cache is filled
+    bare, ours, ratio = _paired(partial(subprocess.run, bare_cmd, check=True),
+                                partial(subprocess.run, ours_cmd, check=True, cwd=ROOT), repeat)
+    return {"ours_s": ours, "bare_s": bare, "ratio": ratio,
+            "mcap_MB": (tmp / "paper.mcap").stat().st_size / 1e6, "rrd_MB": (tmp / "paper.rrd").stat().st_size / 1e6}
 
+
+def bare_batch(model: mujoco.MjModel, qpos_adr, q0, nsim: int, n_steps: int, substeps: int, threads: int) -> None:
+    """The baseline: ``mujoco.batch.Batch`` stepping ``nsim`` copies, ``ctrl`` written each
+    control step, ``substeps`` physics steps per control step."""
     b = Batch(model, nsim, nthread=threads)
-    b.bind("qpos")[:, :2] = q0
+    b.bind("qpos")[:, qpos_adr] = q0
     ctrl = b.bind("ctrl")
-    u = np.tile([0.1, -0.1], (nsim, 1))
     stage = int(mujoco.mjtStage.mjSTAGE_VEL)
     b.forward(stage=stage)
     for _ in range(n_steps):
-        ctrl[:] = u
-        b.step(None, nstep=1, stage=stage)
+        ctrl[:] = 0.1
+        b.step(None, nstep=substeps, stage=stage)
 
 
-def _sweep_file(tmp: Path, runs: int, duration: float) -> Path:
-    path = tmp / "bench_sweep.yaml"
-    path.write_text(
-        f"name: bench\nbase: {SCENARIO}\nseed: 1\nn: {runs}\nbatch: {min(runs, 1000)}\n"
-        f"set: {{duration: {duration}}}\nvary:\n  controller.phi_hat0: uniform([0.1, 0.1], [1.0, 1.0])\n"
-    )
-    return path
+def _sweep(scenarios: list[Scenario], threads: int, batch: int) -> None:
+    for _ in run_scenarios(scenarios, threads=threads, batch=batch):
+        pass
 
 
-def bench_sweep(runs: int, duration: float, threads: int, repeat: int = 1) -> dict:
-    from ppc_mujoco.cli import main
-    from ppc_mujoco.engines import prepare
-    from ppc_mujoco.scenario import load_scenario
-
-    tmp = Path(tempfile.mkdtemp())
-    s = dataclasses.replace(load_scenario(SCENARIO), duration=duration)
-    ctx = prepare(s)
-    path = _sweep_file(tmp, runs, duration)
-    n = s.n_steps
-    chunk = min(runs, 1000)
-    bares, sweeps = [], []
-    for _ in range(repeat):  # interleaved, so that a busy machine slows both alike
-        bares.append(_timed(lambda: [bare_batch(ctx.arm.model, s.q0, min(chunk, runs - c), n, threads) for c in range(0, runs, chunk)]))
-        sweeps.append(_timed(lambda: main(["sweep", str(path), "--out", str(tmp), "--threads", str(threads), "-q"])))
-    t_bare, t_sweep = min(bares), min(sweeps)
-    return {
-        "runs": runs, "steps": n, "threads": threads, "bare_s": t_bare, "sweep_s": t_sweep,
-        "throughput_ratio": t_bare / t_sweep, "sweep_steps_per_s": runs * n / t_sweep,
-        "bare_steps_per_s": runs * n / t_bare, "peak_rss_MB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-    }
+def bench_sweep(runs: int, steps: int, threads: int, repeat: int) -> list[dict]:
+    rows = []
+    rng = np.random.default_rng(1)
+    for kind, (name, overrides) in SWEEP_KINDS.items():
+        base = _for_steps(name, steps, **overrides)
+        phi0 = np.asarray(base.controller_params.phi_hat0)  # type: ignore[attr-defined]
+        draws = phi0 * rng.uniform(0.9, 1.1, (runs, len(phi0)))
+        scenarios = [dataclasses.replace(base, controller_params=base.controller_params.model_copy(
+            update={"phi_hat0": d.tolist()})) for d in draws]
+        setup = prepare(base)
+        list(run_scenarios(scenarios[:2], threads=threads))  # compile / load once
+        bare, ours, ratio = _paired(
+            partial(bare_batch, setup.arm.model, setup.arm.qpos_adr, base.q0, runs, steps, base.substeps, threads),
+            partial(_sweep, scenarios, threads, runs), repeat)
+        rows.append({"kind": kind, "runs": runs, "steps": steps, "bare_s": bare, "ours_s": ours, "throughput_ratio": 1 / ratio,
+                     "ours_steps_per_s": runs * steps / ours})
+    return rows
 
 
-def _child(kind: str, value: float, threads: int) -> dict:
-    """One scaling point in a fresh process, so that peak memory is its own."""
-    if kind == "duration":
-        from ppc_mujoco.engines import simulate
-        from ppc_mujoco.recording.mcap import McapSink
-        from ppc_mujoco.recording.rerun import RerunSink
-        from ppc_mujoco.scenario import load_scenario
-
-        s = dataclasses.replace(load_scenario(SCENARIO), duration=value)
-        tmp = Path(tempfile.mkdtemp())
-        t = _timed(lambda: simulate(s, sinks=[McapSink(tmp / "a.mcap"), RerunSink(tmp / "a.rrd")]))
-    else:
-        from ppc_mujoco.cli import main
-
-        tmp = Path(tempfile.mkdtemp())
-        path = _sweep_file(tmp, int(value), 2.0)
-        t = _timed(lambda: main(["sweep", str(path), "--out", str(tmp), "--threads", str(threads), "-q"]))
-    return {"kind": kind, "value": value, "wall_s": t, "peak_rss_MB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
-
-
-def bench_scaling(threads: int) -> list[dict]:
-    points = [("duration", d) for d in (20.0, 50.0, 100.0, 200.0)] + [("runs", n) for n in (250, 500, 1000, 2000, 4000)]
-    out = []
-    for kind, value in points:
-        r = subprocess.run([sys.executable, "-m", "benchmarks.run", "_child", kind, str(value), "--threads", str(threads)],
-                           capture_output=True, text=True, cwd=ROOT, env=dict(os.environ, PYTHONPATH=str(ROOT)))
-        if r.returncode:
-            raise SystemExit(r.stderr)
-        out.append(json.loads(r.stdout.strip().splitlines()[-1]))
-    return out
+def bench_startup() -> dict:
+    cache = Path(tempfile.mkdtemp())
+    out = Path(tempfile.mkdtemp())
+    env = dict(os.environ, PPC_MUJOCO_CACHE_DIR=str(cache))
+    cmd = [sys.executable, "-m", "ppc_mujoco.cli", "run", str(SCENARIOS / "paper.yaml"), "--out", str(out), "-q"]
+    first = _best(partial(subprocess.run, cmd, check=True, env=env, cwd=ROOT), 1)
+    later = _best(partial(subprocess.run, cmd, check=True, env=env, cwd=ROOT), 3)
+    return {"first_s": first, "later_s": later}
 
 
 def machine() -> str:
-    cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), platform.processor())
-    return (f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, MuJoCo {mujoco.__version__}, "
-            f"NumPy {np.__version__}")
+    cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name")),
+               platform.processor())
+    load = os.getloadavg()[0]
+    return (f"{cpu}, {os.cpu_count()} cores (load {load:.2f}), Python {platform.python_version()}, "
+            f"MuJoCo {mujoco.__version__}, NumPy {np.__version__}")
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m benchmarks.run")
-    p.add_argument("what", nargs="?", default="all", choices=["single", "sweep", "scaling", "all", "_child"])
-    p.add_argument("kind", nargs="?")
-    p.add_argument("value", nargs="?", type=float)
-    p.add_argument("--duration", type=float, default=200.0, help="single: simulated seconds (default 200)")
-    p.add_argument("--runs", type=int, default=1000, help="sweep: number of runs (default 1000)")
-    p.add_argument("--sweep-duration", type=float, default=20.0, help="sweep: seconds per run (default 20)")
+    p.add_argument("what", nargs="?", default="all", choices=["loop", "full", "process", "sweep", "startup", "all"])
+    p.add_argument("--steps", type=int, default=100_000, help="loop/full: control steps per run (default 100000)")
+    p.add_argument("--runs", type=int, default=500, help="sweep: runs (default 500)")
+    p.add_argument("--sweep-steps", type=int, default=2000, help="sweep: control steps per run (default 2000)")
     p.add_argument("--threads", type=int, default=os.cpu_count() or 1)
-    p.add_argument("--repeat", type=int, default=1, help="sweep: interleaved repetitions, best of each (default 1)")
+    p.add_argument("--repeat", type=int, default=5, help="rounds of bare and ours, alternately; medians (default 5)")
     a = p.parse_args(argv)
-    if a.what == "_child":
-        print(json.dumps(_child(a.kind, a.value, a.threads)))
-        return 0
     print(f"machine: {machine()}\n")
-    if a.what in ("single", "all"):
-        r = bench_single(a.duration)
-        print(f"## single: paper.yaml, {a.duration:g} s = {r['steps']:,} control steps, MCAP + Rerun\n")
-        print("| | µs / step | × bare |\n| --- | --- | --- |")
-        print(f"| bare mj_step1/mj_step2 loop | {r['bare_us']:.2f} | 1.00 |")
-        for label, key in (("controller (fused law)", "controller_us"), ("engine bookkeeping", "bookkeeping_us"),
-                           ("MCAP sink", "mcap_us"), ("Rerun sink", "rerun_us")):
-            print(f"| + {label} | {r[key]:.2f} | {r[key] / r['bare_us']:.2f} |")
-        print(f"| **full run, both sinks** | **{r['full_us']:.2f}** | **{r['ratio']:.2f}** |")
-        print(f"| general (NumPy laws.py) loop, no sinks | {r['plain_loop_us']:.1f} | {r['plain_ratio']:.1f} |")
-        print(f"\nfiles: MCAP {r['mcap_MB']:.1f} MB, .rrd {r['rrd_MB']:.1f} MB\n")
+    for part, sinks in (("loop", False), ("full", True)):
+        if a.what in (part, "all"):
+            title = "engine, MCAP and .rrd sinks" if sinks else "engine, no sinks"
+            print(f"## {part}: {title}, {a.steps:,} control steps, against a bare mj_step1/mj_step2 Python loop\n")
+            print("| scenario | bare [µs/step] | ppc-mujoco [µs/step] | × bare (median of rounds) |\n| --- | --- | --- | --- |")
+            for r in bench_loop(a.steps, a.repeat, sinks):
+                print(f"| {r['scenario']} | {r['bare_us']:.2f} | {r['ours_us']:.2f} | {r['ratio']:.2f} |")
+            print()
+    if a.what in ("process", "all"):
+        r = bench_process(a.repeat)
+        print("## process: `ppc-mujoco run` of paper.yaml for 200 s (MCAP + .rrd), whole process\n")
+        print("| | wall [s] |\n| --- | --- |")
+        print(f"| bare process (import mujoco, 200,000 mj_step1/mj_step2) | {r['bare_s']:.2f} |")
+        print(f"| ppc-mujoco run | {r['ours_s']:.2f} |")
+        print(f"\nratio **{r['ratio']:.2f}**; files: MCAP {r['mcap_MB']:.1f} MB, .rrd {r['rrd_MB']:.1f} MB\n")
     if a.what in ("sweep", "all"):
-        r = bench_sweep(a.runs, a.sweep_duration, a.threads, a.repeat)
-        print(f"## sweep: {r['runs']} paper runs × {r['steps']:,} control steps, {r['threads']} threads\n")
-        print("| | wall [s] | control steps / s |\n| --- | --- | --- |")
-        print(f"| bare mujoco.batch.Batch | {r['bare_s']:.2f} | {r['bare_steps_per_s']:,.0f} |")
-        print(f"| ppc-mujoco sweep | {r['sweep_s']:.2f} | {r['sweep_steps_per_s']:,.0f} |")
-        print(f"\nthroughput ratio sweep / bare: **{r['throughput_ratio']:.2f}**; peak RSS of the process {r['peak_rss_MB']:.0f} MB\n")
-    if a.what in ("scaling", "all"):
-        rows = bench_scaling(a.threads)
-        print("## scaling (each point a fresh process)\n")
-        print("| single run, duration [s] | wall [s] | wall / duration | peak RSS [MB] |\n| --- | --- | --- | --- |")
-        for r in rows:
-            if r["kind"] == "duration":
-                print(f"| {r['value']:g} | {r['wall_s']:.2f} | {r['wall_s'] / r['value']:.4f} | {r['peak_rss_MB']:.0f} |")
-        print("\n| sweep, runs of 2 s (batch 1000) | wall [s] | wall / run [ms] | peak RSS [MB] |\n| --- | --- | --- | --- |")
-        for r in rows:
-            if r["kind"] == "runs":
-                print(f"| {r['value']:g} | {r['wall_s']:.2f} | {r['wall_s'] / r['value'] * 1e3:.2f} | {r['peak_rss_MB']:.0f} |")
+        print(f"## sweep: {a.runs} runs × {a.sweep_steps:,} control steps, {a.threads} threads, against bare mujoco.batch\n")
+        print("| kind | bare batch [s] | ppc-mujoco [s] | throughput / bare | control steps/s |\n| --- | --- | --- | --- | --- |")
+        for r in bench_sweep(a.runs, a.sweep_steps, a.threads, a.repeat):
+            print(f"| {r['kind']} | {r['bare_s']:.2f} | {r['ours_s']:.2f} | {r['throughput_ratio']:.2f} | "
+                  f"{r['ours_steps_per_s']:,.0f} |")
+        print()
+    if a.what in ("startup", "all"):
+        r = bench_startup()
+        print("## startup: `ppc-mujoco run scenarios/paper.yaml`, wall seconds\n")
+        print(f"| first run, empty cache (compilation included) | {r['first_s']:.1f} s |\n| later run | {r['later_s']:.2f} s |\n")
     return 0
 
 
