@@ -42,7 +42,7 @@ class OneRun:
         cls.check(params, self.dims)
         self.par, self.st = cls.pack([params], [self.dims])
         self.work = new_work(chain, n, m, p)
-        self.out = Output(np.zeros(n), np.zeros(m), np.zeros(p))
+        self.out = Output(np.zeros(n), np.zeros(m), np.zeros(p), np.zeros(n))
         self.events = new_event_buffer(1, 64)
 
     @property
@@ -56,5 +56,5 @@ class OneRun:
 
     def lyapunov(self, obs: Observation, phi_used, phi_true) -> float:
         """The controller's V at ``obs.e_true`` with the estimate ``phi_used``."""
-        out = Output(self.out.u.copy(), self.out.kappa.copy(), vec(phi_used))
+        out = Output(self.out.u.copy(), self.out.kappa.copy(), vec(phi_used), self.out.u_feedforward.copy())
         return float(self.cls.lyapunov(self.par, self.st, 0, obs, out, vec(phi_true)))

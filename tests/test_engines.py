@@ -104,6 +104,6 @@ def test_kinematic_engine_integrates_q_exactly(runs):
 
 @pytest.mark.parametrize("name", ["paper", "paper_constant_gain"])
 def test_tau_is_zero_under_the_kinematic_engine_and_the_servo_force_under_mujoco(runs, name):
-    assert np.all(runs[name, "kinematic"].log.column("tau") == 0.0)
-    tau = runs[name, "mujoco"].log.column("tau")
+    assert np.all(runs[name, "kinematic"].log.column("tau_servo") == 0.0)
+    tau = runs[name, "mujoco"].log.column("tau_servo")
     assert np.all(np.isfinite(tau)) and np.abs(tau).max() > 0

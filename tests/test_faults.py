@@ -105,7 +105,7 @@ def test_outside_the_envelope_the_command_is_finite_and_kappa_capped():
         obs = Observation(q=q.copy(), x=x.copy(), x_d=x + e, xdot_d=np.zeros(2), e=e.copy(), e_true=e.copy(),
                           upper=delta.copy(), lower=delta.copy(), rate=np.zeros(2), steady_upper=delta.copy(),
                           steady_lower=delta.copy())
-        out = Output(np.zeros(2), np.zeros(2), np.zeros(2))
+        out = Output(np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2))
         ev = new_event_buffer(1, 16)
         assert PPC.step(par, st, 0, 0, 0.0, obs, new_work(chain, 2, 2, 2), out, ev) == 0
         assert np.all(np.isfinite(out.u)) and np.all(np.isfinite(st.phi_hat))
@@ -124,7 +124,7 @@ def test_outside_the_envelope_in_a_run_kappa_sits_at_its_cap():
     assert outside.any()
     np.testing.assert_array_equal(kappa[outside], 1000.0)
     assert np.all(kappa <= 1000.0)
-    for f in ("u", "phi_hat", "lyapunov", "kappa", "tau"):
+    for f in ("u", "phi_hat", "lyapunov", "kappa", "tau_servo", "tau_acting"):
         assert np.all(np.isfinite(r.log.column(f))), f
 
 

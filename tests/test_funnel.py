@@ -108,7 +108,7 @@ def test_funnel_lyapunov_derivative():
         np.testing.assert_array_equal(run.out.kappa, kappa)
         e_dot = xdd - jacobian(CHAIN, q, PHI) @ u
         ph_dot = np.zeros(2)
-        adaptation_step(np.zeros(2), regressor(CHAIN, q, u), kappa_w, e, gamma, 1.0, ph_dot)
+        adaptation_step(np.zeros(2), regressor(CHAIN, q, u), kappa_w * e, gamma, 1.0, 1.0, 0.0, np.zeros(2), ph_dot)
 
         def v(e, ph, t, q=q, xdd=xdd):
             return barrier_lyapunov(k, gamma, funnel_obs(t, e, q, xdd), ph, PHI)

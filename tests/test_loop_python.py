@@ -23,7 +23,7 @@ from ppc_mujoco.spec.variants import variant
 
 from .conftest import ROOT, SCENARIOS
 
-COLUMNS = ("u", "phi_hat", "e_true", "lyapunov", "kappa", "q_true", "tau")
+COLUMNS = ("u", "phi_hat", "e_true", "lyapunov", "kappa", "q_true", "tau_servo", "tau_acting")
 
 #: (scenario file, overrides): short runs of each controller, both engines, a funnel, a stop.
 CASES = {
@@ -94,8 +94,8 @@ def test_a_step_whose_force_is_never_computed_is_kept_with_zero_force():
     assert log.t[last] == pytest.approx(r.events[0].t)
     e, delta = log.column("e_true"), log.column("delta")
     assert np.any(np.abs(e[last]) >= delta[last]) and np.all(np.abs(e[:last]) < delta[:last])
-    np.testing.assert_array_equal(log.column("tau")[last], [0.0, 0.0])
-    assert np.all(np.any(log.column("tau")[1:last] != 0.0, axis=1))
+    np.testing.assert_array_equal(log.column("tau_servo")[last], [0.0, 0.0])
+    assert np.all(np.any(log.column("tau_servo")[1:last] != 0.0, axis=1))
 
 
 def test_rerun_poses_equal_mj_kinematics_per_row(tmp_path):

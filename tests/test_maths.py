@@ -40,7 +40,7 @@ def command(q, phi_hat, xdot_d, kappa, e):
 def adaptation_rate(q, u, kappa, e, gamma):
     """Eq. 12: dφ̂/dt = −Γ Wᵀ(q, u) κ e (one Euler step of length 1 from 0)."""
     rate = np.zeros(len(gamma))
-    adaptation_step(np.zeros(len(gamma)), regressor(CHAIN, q, u), kappa, e, gamma, 1.0, rate)
+    adaptation_step(np.zeros(len(gamma)), regressor(CHAIN, q, u), kappa * e, gamma, 1.0, 1.0, 0.0, np.zeros(len(gamma)), rate)
     return rate
 
 
@@ -151,7 +151,7 @@ def test_adaptation_step_is_euler_on_eq_12():
         phi, w, gamma = rng.normal(size=p), rng.normal(size=(m, p)), rng.uniform(1, 40, p)
         kappa, e = rng.uniform(1, 3, m), rng.normal(size=m)
         out = np.zeros(p)
-        adaptation_step(phi, w, kappa, e, gamma, 1e-3, out)
+        adaptation_step(phi, w, kappa * e, gamma, 1e-3, 1.0, 0.0, phi, out)
         np.testing.assert_allclose(out, phi + 1e-3 * (-gamma * (w.T @ (kappa * e))), rtol=1e-14, atol=1e-16)
 
 
@@ -211,7 +211,7 @@ def test_a_batch_of_runs_equals_one_run_at_a_time():
               for _ in range(4)]
     dims = Dims(n=2, m=2, p=2, period=1e-3, param_names=("L1", "L2"), chain=CHAIN)
     par, st = PPC.pack(params, [dims] * 4)
-    work, out, ev = new_work(CHAIN, 2, 2, 2), Output(np.zeros(2), np.zeros(2), np.zeros(2)), new_event_buffer(4, 64)
+    work, out, ev = new_work(CHAIN, 2, 2, 2), Output(np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2)), new_event_buffer(4, 64)
     for b, p in enumerate(params):
         obs = observation(q=rng.uniform(0, 1, 2) + [0, 1], e=rng.uniform(-0.005, 0.005, 2), xdot_d=rng.normal(size=2), upper=[0.02, 0.01])
         assert PPC.step(par, st, b, 0, 0.0, obs, work, out, ev) == 0

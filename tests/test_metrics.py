@@ -134,8 +134,8 @@ def test_recording_has_tau_metrics_and_settings(tmp_path):
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         steps = [d for _, _, _, d in reader.iter_decoded_messages(topics=[STEP_TOPIC])]
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
-    tau = np.array([s.tau for s in steps])
-    np.testing.assert_array_equal(tau, r.log.column("tau"))
+    tau = np.array([s.tau_servo for s in steps])
+    np.testing.assert_array_equal(tau, r.log.column("tau_servo"))
     assert np.abs(tau).max() <= 5.0
     np.testing.assert_array_equal(np.array([s.e_true for s in steps]), r.log.column("e_true"))
     info = meta[METADATA_NAME]

@@ -103,10 +103,10 @@ def test_softer_servo_gives_a_larger_gap(ideal):
 
 
 def test_torque_limit_is_never_exceeded_in_the_logged_tau(ideal):
-    free = simulate(short()).log.column("tau")
+    free = simulate(short()).log.column("tau_servo")
     limit = 0.5 * np.abs(free).max()
     _, r = gap(ideal, forcerange=[-limit, limit])
-    tau = r.log.column("tau")
+    tau = r.log.column("tau_servo")
     assert np.all(np.isfinite(tau))
     assert np.abs(tau).max() <= limit
     assert np.isclose(np.abs(tau).max(), limit)  # the limit was reached: the test means something
@@ -117,9 +117,9 @@ def test_tau_is_the_velocity_servo_force_and_the_command_delay_is_exact():
     r = simulate(short(**{"physics.command_delay": d * 1e-3}))
     log = r.log
     kv = np.array([2000.0, 600.0])
-    u, qdot, tau = log.column("u"), log.column("qdot"), log.column("tau")
+    u, qdot, tau = log.column("u"), log.column("qdot"), log.column("tau_servo")
     # the servo applies the command of d steps before: tau = kv (u[k-d] - qdot[k])
     np.testing.assert_allclose(tau[d:], kv * (u[:-d] - qdot[d:]), rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(tau[:d], kv * (0.0 - qdot[:d]), atol=1e-9)  # nothing commanded before t = 0
     # the kinematic engine has no servo force
-    assert (simulate(short(engine="kinematic", duration=0.1)).log.column("tau") == 0).all()
+    assert (simulate(short(engine="kinematic", duration=0.1)).log.column("tau_servo") == 0).all()

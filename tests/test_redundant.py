@@ -153,7 +153,7 @@ def test_lyapunov_derivative_with_a_null_space_task():
         u, kappa = ctl.out.u.copy(), ctl.out.kappa.copy()
         e_dot = xdd - jacobian(KIN, q, PHI) @ u
         ph_dot = np.zeros(3)
-        adaptation_step(np.zeros(3), regressor(KIN, q, u), kappa, e, gamma, 1.0, ph_dot)
+        adaptation_step(np.zeros(3), regressor(KIN, q, u), kappa * e, gamma, 1.0, 1.0, 0.0, np.zeros(3), ph_dot)
         # the step advanced φ̂ by one period of this rate (eq. 12)
         np.testing.assert_allclose(ctl.phi_hat, phi_hat + 1e-3 * ph_dot, rtol=1e-14)
         # V of the controller (eq. 14) at the perturbed states

@@ -1,9 +1,26 @@
 """What the adaptive Jacobian controllers share: ``u = Ĵ⁻¹(ẋ_d + κ_u e)`` (eq. 6; a damped
 pseudo-inverse for a redundant arm) with ``Ĵ = J(q; φ̂)`` (eq. 8) and the adaptive law
-``dφ̂/dt = −Γ Wᵀ(q, u) κ_w e`` (eq. 12) over one control period; a guard for a singular
-``Ĵ`` (stop, or hold the last command) and the projection of ``φ̂`` onto a box (paper
-footnote 1). The controllers differ only in how they choose κ (``ppc``, ``constant_gain``)
-and in the inverse (``ppc_redundant``); each composes these pieces in its own step.
+``dφ̂/dt = −Γ Wᵀ(q, u) s`` (eq. 12, with the drive ``s = κ_w e``; a law's own weighting
+otherwise) over one control period; a guard for a singular ``Ĵ`` (stop, or hold the last
+command) and the projection of ``φ̂`` onto a box (paper footnote 1). The controllers differ
+in how they choose κ and the drive (``ppc``, ``constant_gain``, ``bechlioulis_rovithakis``,
+``funnel_controller``) and in the inverse (``ppc_redundant``); each composes these pieces.
+
+The robust modifications of adaptive control are options of every one of them (all off by
+default, when the law is the paper's exactly):
+
+* ``sigma`` (σ-modification): ``− σ Γ (φ̂ − φ_c)`` added to the law, a leak towards
+  ``sigma_centre`` (default ``phi_hat0``);
+* ``dead_zone``: axis i drives the adaptation only while ``|e_i| ≥ dead_zone · b_i``;
+* ``normalise``: ``Γ / (1 + ‖W(q, u)‖²)`` in place of ``Γ``;
+* ``phi_bounds``: the projection;
+* ``freeze_near``: no adaptation at a step where some ``|e_i| ≥ freeze_near · b_i`` (near
+  the barrier's pole, where one explicit-Euler step with a large κ can throw φ̂ far);
+* ``adaptation_gain_max``: the drive limited to ``|s_i| ≤ adaptation_gain_max · |e_i|``
+  (slowing the adaptation near the pole instead of stopping it);
+* ``error_filter``: the law uses a first-order low-pass of the measured error (time
+  constant τ, ``e_f ← e_f + (1 − e^(−T/τ)) (e − e_f)``, ``e_f = e`` at t = 0); the record's
+  ``e`` stays the measured one.
 """
 
 from __future__ import annotations
@@ -16,7 +33,8 @@ import numpy as np
 from pydantic import Field
 
 from ..errors import ScenarioError
-from ..maths.adaptation import adaptation_step, clip
+from ..maths.adaptation import adaptation_step, clip, regressor_norm2
+from ..maths.bounds import active_bound
 from ..maths.jit import njit
 from ..maths.kinematics import chain_pose, jacobian, pose_jacobian, pose_regressor
 from ..maths.linalg import damped_least_squares, determinant, gram, solve
@@ -26,8 +44,8 @@ from .events import PHI_PROJECTED, PHI_RELEASED, SINGULAR_HOLD, SINGULAR_RELEASE
 
 __all__ = [
     "KINEMATICS", "AdaptiveParams", "AdaptiveArrays", "AdaptiveState", "check_adaptive", "pack_adaptive",
-    "check_invertible_start", "square_command", "redundant_command", "singular_guard", "adapt", "parameter_error",
-    "LAW", "HOLD", "STOP",
+    "check_invertible_start", "estimate_potential", "law_error", "square_command", "redundant_command", "singular_guard", "adapt",
+    "parameter_error", "LAW", "HOLD", "STOP",
 ]
 
 #: Kinematic structures the estimate enters: the paper's arm (eqs. 23–26) or the chain read from the MJCF.
@@ -48,11 +66,27 @@ class AdaptiveParams(ControllerParams):
         1e-9, description="|det Ĵ| (sqrt det ĴĴᵀ if redundant) at or below this counts as singular [m²]")
     singular: Literal["stop", "hold"] = Field(
         "stop", description="when Ĵ is singular: stop the run, or hold the last finite command until it is invertible again")
+    sigma: NonNegativeReal = Field(
+        0.0, description="σ-modification: the law gains -sigma Γ (φ̂ - sigma_centre), a leak of rate sigma Γ [1/(s Γ)]; 0: off")
+    sigma_centre: Optional[list[Real]] = Field(
+        None, min_length=1, description="where the σ-modification leaks φ̂ to [m]; default phi_hat0")
+    dead_zone: NonNegativeReal = Field(
+        0.0, lt=1, description="axis i drives the adaptation only while |e_i| >= dead_zone b_i (a fraction of its bound); 0: off")
+    normalise: bool = Field(False, description="normalised gradient: Γ / (1 + |W(q, u)|²) in place of Γ")
+    freeze_near: Optional[float] = Field(
+        None, gt=0, le=1,
+        description="no adaptation at a step where some |e_i| >= freeze_near b_i (a fraction of its bound); default: never")
+    adaptation_gain_max: Optional[PositiveReal] = Field(
+        None, description="the adaptation's drive limited to |s_i| <= adaptation_gain_max |e_i| [1/s]; default: no limit")
+    error_filter: NonNegativeReal = Field(
+        0.0, description="time constant [s] of a first-order low-pass of the measured error the law uses; 0: off")
 
 
 class AdaptiveArrays(NamedTuple):
-    """Per run (leading axis B): ``gamma phi_lo phi_hi (B, p)``, ``project hold (B,)`` bool,
-    ``min_det period (B,)``; ``chain`` the structure Ĵ is built from (shared)."""
+    """Per run (leading axis B): ``gamma phi_lo phi_hi sigma_centre (B, p)``, ``project hold
+    normalise filtered (B,)`` bool, ``min_det period sigma dead_zone freeze_near gain_max
+    filter_alpha (B,)`` (``freeze_near gain_max`` inf when off); ``chain`` the structure Ĵ is
+    built from (shared)."""
 
     chain: object
     gamma: np.ndarray
@@ -62,16 +96,26 @@ class AdaptiveArrays(NamedTuple):
     min_det: np.ndarray
     hold: np.ndarray
     period: np.ndarray
+    sigma: np.ndarray
+    sigma_centre: np.ndarray
+    dead_zone: np.ndarray
+    normalise: np.ndarray
+    freeze_near: np.ndarray
+    gain_max: np.ndarray
+    filtered: np.ndarray
+    filter_alpha: np.ndarray
 
 
 class AdaptiveState(NamedTuple):
     """Per run: ``phi_hat (B, p)`` the estimate for the next step, ``u_last (B, n)`` the last
-    command, ``holding (B,)`` (Ĵ singular, command held), ``clipped (B, p)`` (held at a face)."""
+    command, ``holding (B,)`` (Ĵ singular, command held), ``clipped (B, p)`` (held at a face),
+    ``e_filtered (B, m)`` the filtered error (``error_filter``)."""
 
     phi_hat: np.ndarray
     u_last: np.ndarray
     holding: np.ndarray
     clipped: np.ndarray
+    e_filtered: np.ndarray
 
 
 def parameter_error(message: str, key: str) -> ScenarioError:
@@ -84,7 +128,8 @@ def check_adaptive(params: AdaptiveParams, dims: Dims) -> None:
         return
     names = f" ({', '.join(dims.param_names)})" if dims.param_names else ""
     wanted = f"{dims.p} values{names}"
-    for key in ("Gamma", "phi_hat0"):
+    keys = ("Gamma", "phi_hat0", "sigma_centre") if params.sigma_centre is not None else ("Gamma", "phi_hat0")
+    for key in keys:
         if len(getattr(params, key)) != dims.p:
             raise parameter_error(f"expected {wanted}, got {len(getattr(params, key))}", key)
     if params.phi_bounds is not None:
@@ -102,7 +147,7 @@ def check_adaptive(params: AdaptiveParams, dims: Dims) -> None:
 
 def pack_adaptive(params: Sequence[AdaptiveParams], dims: Sequence[Dims]) -> tuple[AdaptiveArrays, AdaptiveState]:
     d0 = dims[0]
-    B, n, p = len(params), d0.n, int(d0.p or 0)
+    B, n, m, p = len(params), d0.n, d0.m, int(d0.p or 0)
     lo = np.full((B, p), -np.inf)
     hi = np.full((B, p), np.inf)
     project = np.zeros(B, dtype=np.bool_)
@@ -117,12 +162,24 @@ def pack_adaptive(params: Sequence[AdaptiveParams], dims: Sequence[Dims]) -> tup
         min_det=np.array([par.min_det for par in params], dtype=float),
         hold=np.array([par.singular == "hold" for par in params], dtype=np.bool_),
         period=np.array([d.period for d in dims], dtype=float),
+        sigma=np.array([par.sigma for par in params], dtype=float),
+        sigma_centre=np.array([par.sigma_centre if par.sigma_centre is not None else par.phi_hat0 for par in params],
+                              dtype=float).reshape(B, p),
+        dead_zone=np.array([par.dead_zone for par in params], dtype=float),
+        normalise=np.array([par.normalise for par in params], dtype=np.bool_),
+        freeze_near=np.array([par.freeze_near if par.freeze_near is not None else np.inf for par in params], dtype=float),
+        gain_max=np.array([par.adaptation_gain_max if par.adaptation_gain_max is not None else np.inf for par in params],
+                          dtype=float),
+        filtered=np.array([par.error_filter > 0 for par in params], dtype=np.bool_),
+        filter_alpha=np.array([-math.expm1(-d.period / par.error_filter) if par.error_filter > 0 else 1.0
+                               for par, d in zip(params, dims)], dtype=float),
     )
     state = AdaptiveState(
         phi_hat=np.array([par.phi_hat0 for par in params], dtype=float).reshape(B, p),
         u_last=np.zeros((B, n)),
         holding=np.zeros(B, dtype=np.bool_),
         clipped=np.zeros((B, p), dtype=np.bool_),
+        e_filtered=np.zeros((B, m)),
     )
     return arrays, state
 
@@ -151,26 +208,65 @@ LAW, HOLD, STOP = 0, 1, 2
 
 
 @njit(inline=True)
-def square_command(ad, st, b, obs, work, kappa_u, u):
-    """``u = Ĵ⁻¹(ẋ_d + κ_u e)`` (eq. 6) with ``Ĵ = J(q; φ̂)``; returns ``|det Ĵ|``."""
-    chain_pose(ad.chain, obs.q, work.pose)
-    pose_jacobian(ad.chain, work.pose, st.phi_hat[b], work.jac)
-    for i in range(obs.e.shape[0]):
-        work.v[i] = obs.xdot_d[i] + kappa_u[i] * obs.e[i]
-    return abs(solve(work.jac, work.v, work.lu_n, u))
+def estimate_potential(gamma, phi_used, phi_true):
+    """``½ φ̃ᵀ Γ⁻¹ φ̃`` with ``φ̃ = φ − φ̂`` (the estimate's term of V) [m²/s]."""
+    a = 0.0
+    for j in range(phi_used.shape[0]):
+        f = phi_true[j] - phi_used[j]
+        a += f * f / gamma[j]
+    return 0.5 * a
 
 
 @njit(inline=True)
-def redundant_command(ad, st, b, obs, work, kappa_u, z, sigma_min, damping, u):
-    """``u = Ĵ⁺(ẋ_d + κ_u e) + (I − Ĵ⁺Ĵ) z`` with the damped pseudo-inverse; returns
-    ``sqrt(det ĴĴᵀ)``. ``z (n,)``: the null-space task (zeros for none)."""
+def law_error(ad, st, b, k, obs, e):
+    """The error the law uses, into ``e (m,)``: the measured ``obs.e``, or with
+    ``error_filter`` its first-order low-pass (started at the measured value at step 0)."""
+    if not ad.filtered[b]:
+        for i in range(e.shape[0]):
+            e[i] = obs.e[i]
+        return e
+    f = st.e_filtered[b]
+    alpha = ad.filter_alpha[b]
+    for i in range(e.shape[0]):
+        if k == 0:
+            f[i] = obs.e[i]
+        else:
+            f[i] = f[i] + alpha * (obs.e[i] - f[i])
+        e[i] = f[i]
+    return e
+
+
+@njit(inline=True)
+def square_command(ad, st, b, obs, e, work, kappa_u, out):
+    """``u = Ĵ⁻¹(ẋ_d + κ_u e)`` (eq. 6) with ``Ĵ = J(q; φ̂)`` into ``out.u``, and its
+    feedforward part ``Ĵ⁻¹ẋ_d`` into ``out.u_feedforward``; returns ``|det Ĵ|``."""
+    chain_pose(ad.chain, obs.q, work.pose)
+    pose_jacobian(ad.chain, work.pose, st.phi_hat[b], work.jac)
+    for i in range(e.shape[0]):
+        work.v[i] = obs.xdot_d[i] + kappa_u[i] * e[i]
+    det = abs(solve(work.jac, work.v, work.lu_n, out.u))
+    for i in range(e.shape[0]):
+        work.v[i] = obs.xdot_d[i]
+    solve(work.jac, work.v, work.lu_n, out.u_feedforward)
+    return det
+
+
+@njit(inline=True)
+def redundant_command(ad, st, b, obs, e, work, kappa_u, z, sigma_min, damping, out):
+    """``u = Ĵ⁺(ẋ_d + κ_u e) + (I − Ĵ⁺Ĵ) z`` with the damped pseudo-inverse into ``out.u``
+    (and the same with ``e = 0`` into ``out.u_feedforward``); returns ``sqrt(det ĴĴᵀ)``.
+    ``z (n,)``: the null-space task (zeros for none)."""
     chain_pose(ad.chain, obs.q, work.pose)
     pose_jacobian(ad.chain, work.pose, st.phi_hat[b], work.jac)
     gram(work.jac, work.a_m)
     det = determinant(work.a_m, work.lu_m)
-    for i in range(obs.e.shape[0]):
-        work.v[i] = obs.xdot_d[i] + kappa_u[i] * obs.e[i]
-    damped_least_squares(work.jac, work.v, z, sigma_min, damping, work.a_m, work.w_m, work.lu_m, work.rhs, work.y, u)
+    for i in range(e.shape[0]):
+        work.v[i] = obs.xdot_d[i] + kappa_u[i] * e[i]
+    damped_least_squares(work.jac, work.v, z, sigma_min, damping, work.a_m, work.w_m, work.lu_m, work.rhs, work.y, out.u)
+    for i in range(e.shape[0]):
+        work.v[i] = obs.xdot_d[i]
+    damped_least_squares(work.jac, work.v, z, sigma_min, damping, work.a_m, work.w_m, work.lu_m, work.rhs, work.y,
+                         out.u_feedforward)
     return math.sqrt(det) if det > 0.0 else 0.0
 
 
@@ -196,15 +292,33 @@ def singular_guard(ad, st, b, k, conditioning, u, ev):
 
 
 @njit(inline=True)
-def adapt(ad, st, b, k, obs, work, kappa_w, out, ev):
+def adapt(ad, st, b, k, obs, e, work, drive, out, ev):
     """After the command ``out.u``: log the estimate used, advance ``φ̂`` by eq. 12 with
-    ``W(q, u)`` (at the pose of this step), project it onto the box (events when a component
-    starts or stops being held at a face), keep ``u`` as the last command."""
+    ``W(q, u)`` (at the pose of this step) and the drive ``drive (m,)`` (``κ_w e``), after the
+    options (freeze near the pole, dead zone, limit on the adaptation gain, normalisation,
+    σ-modification; ``e (m,)`` the error the law used); project it onto the box (events when a
+    component starts or stops being held at a face); keep ``u`` as the last command."""
     phi = st.phi_hat[b]
     for j in range(phi.shape[0]):
         out.phi_used[j] = phi[j]
     pose_regressor(ad.chain, work.pose, out.u, work.w)
-    adaptation_step(phi, work.w, kappa_w, obs.e, ad.gamma[b], ad.period[b], work.phi_next)
+    freeze = ad.freeze_near[b]
+    dead = ad.dead_zone[b]
+    cap = ad.gain_max[b]
+    frozen = False
+    if freeze <= 1.0:
+        for i in range(e.shape[0]):
+            if abs(e[i]) >= freeze * active_bound(e[i], obs.upper[i], obs.lower[i]):
+                frozen = True
+    for i in range(e.shape[0]):
+        if frozen:
+            drive[i] = 0.0
+        elif dead > 0.0 and abs(e[i]) < dead * active_bound(e[i], obs.upper[i], obs.lower[i]):
+            drive[i] = 0.0
+        elif abs(drive[i]) > cap * abs(e[i]):
+            drive[i] = cap * e[i]
+    scale = 1.0 / (1.0 + regressor_norm2(work.w)) if ad.normalise[b] else 1.0
+    adaptation_step(phi, work.w, drive, ad.gamma[b], ad.period[b], scale, ad.sigma[b], ad.sigma_centre[b], work.phi_next)
     for j in range(phi.shape[0]):
         wanted = work.phi_next[j]
         if ad.project[b]:

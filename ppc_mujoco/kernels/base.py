@@ -100,17 +100,22 @@ class Observation(NamedTuple):
 
 class Output(NamedTuple):
     """A step's result: ``u (n,)`` the command [rad/s]; ``kappa (m,)`` the gain [1/s] and
-    ``phi_used (p,)`` the estimate [m] it was computed with (logged)."""
+    ``phi_used (p,)`` the estimate [m] it was computed with (logged); ``u_feedforward (n,)``
+    the part of ``u`` that does not depend on the error (``Ĵ⁻¹ẋ_d`` for the adaptive laws
+    here; a law without one leaves it NaN, as the loop sets it before each step), from which
+    the feedback effort ``∫‖u − u_feedforward‖² dt`` is kept."""
 
     u: np.ndarray
     kappa: np.ndarray
     phi_used: np.ndarray
+    u_feedforward: np.ndarray
 
 
 class Work(NamedTuple):
     """Scratch of one thread, sized for a run: the pose, ``jac (m, n)``, ``w (m, p)``,
-    ``lu_n (n, n)``, ``a_m w_m lu_m (m, m)``, vectors ``v y rhs kappa_u kappa_w (m,)``,
-    ``z (n,)``, ``phi_next (p,)``."""
+    ``lu_n (n, n)``, ``a_m w_m lu_m (m, m)``, vectors ``v y rhs kappa_u drive e_law (m,)``
+    (``drive``: what the adaptive law integrates, ``κ e`` for eq. 12; ``e_law``: the error
+    the law uses, the measured one or its filtered value), ``z (n,)``, ``phi_next (p,)``."""
 
     pose: Pose
     jac: np.ndarray
@@ -123,7 +128,8 @@ class Work(NamedTuple):
     y: np.ndarray
     rhs: np.ndarray
     kappa_u: np.ndarray
-    kappa_w: np.ndarray
+    drive: np.ndarray
+    e_law: np.ndarray
     z: np.ndarray
     phi_next: np.ndarray
 
@@ -133,7 +139,7 @@ def new_work(chain, n, m, p):
     """Scratch for a thread stepping runs of these sizes (allocates)."""
     return Work(new_pose(chain), np.zeros((m, n)), np.zeros((m, p)), np.zeros((n, n)), np.zeros((m, m)),
                 np.zeros((m, m)), np.zeros((m, m)), np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m),
-                np.zeros(m), np.zeros(n), np.zeros(p))
+                np.zeros(m), np.zeros(m), np.zeros(n), np.zeros(p))
 
 
 class Controller:

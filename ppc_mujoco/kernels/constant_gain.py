@@ -22,6 +22,7 @@ from .adaptive import (
     adapt,
     check_adaptive,
     check_invertible_start,
+    law_error,
     pack_adaptive,
     singular_guard,
     square_command,
@@ -45,12 +46,14 @@ class ConstantGainArrays(NamedTuple):
 
 @njit(inline=True)
 def constant_gain_step(par, st, b, k, t, obs, work, out, ev):
-    for i in range(obs.e.shape[0]):
+    e = law_error(par.adapt, st, b, k, obs, work.e_law)
+    for i in range(e.shape[0]):
         out.kappa[i] = par.kappa[b, i]
-    conditioning = square_command(par.adapt, st, b, obs, work, out.kappa, out.u)
+        work.drive[i] = par.kappa[b, i] * e[i]
+    conditioning = square_command(par.adapt, st, b, obs, e, work, out.kappa, out)
     if singular_guard(par.adapt, st, b, k, conditioning, out.u, ev) == STOP:
         return 1
-    adapt(par.adapt, st, b, k, obs, work, out.kappa, out, ev)
+    adapt(par.adapt, st, b, k, obs, e, work, work.drive, out, ev)
     return 0
 
 

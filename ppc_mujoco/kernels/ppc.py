@@ -32,13 +32,16 @@ from .adaptive import (
     adapt,
     check_adaptive,
     check_invertible_start,
+    estimate_potential,
+    law_error,
     pack_adaptive,
     singular_guard,
     square_command,
 )
 from .base import Controller, Dims, register_controller
 
-__all__ = ["PPCParams", "PPCArrays", "PPC", "barrier_gains", "barrier_lyapunov"]
+__all__ = ["PPCParams", "PPCArrays", "PPC", "barrier_gains", "barrier_gains_of", "barrier_lyapunov", "check_gains",
+           "pack_barrier"]
 
 
 class PPCParams(AdaptiveParams):
@@ -72,20 +75,32 @@ def pack_barrier(params: Sequence[PPCParams], dims: Sequence[Dims]) -> tuple[np.
 
 
 @njit(inline=True)
-def barrier_gains(k, kappa_max, obs, kappa, kappa_u, kappa_w):
-    """The gains of eq. 7 per axis: ``kappa`` (logged), ``kappa_u = κ − ρ̇/ρ`` (command) and
-    ``kappa_w = (β/b)² κ`` (adaptation)."""
-    for i in range(obs.e.shape[0]):
-        e = obs.e[i]
-        bound = active_bound(e, obs.upper[i], obs.lower[i])
-        steady = active_bound(e, obs.steady_upper[i], obs.steady_lower[i])
-        gain = barrier_gain(e, k[i], bound)
+def barrier_gains_of(k, kappa_max, obs, e, kappa, kappa_u, drive):
+    """The gains of eq. 7 per axis for the error ``e (m,)``: ``kappa`` (logged), ``kappa_u =
+    κ − ρ̇/ρ`` (command) and the adaptation's drive ``(β/b)² κ e``."""
+    for i in range(e.shape[0]):
+        ei = e[i]
+        bound = active_bound(ei, obs.upper[i], obs.lower[i])
+        steady = active_bound(ei, obs.steady_upper[i], obs.steady_lower[i])
+        gain = barrier_gain(ei, k[i], bound)
         if gain > kappa_max:
             gain = kappa_max
         kappa[i] = gain
         kappa_u[i] = gain - obs.rate[i]
         weight = steady / bound
-        kappa_w[i] = weight * weight * gain
+        drive[i] = (weight * weight * gain) * ei
+
+
+@njit(inline=True)
+def barrier_gains(k, kappa_max, obs, kappa, kappa_u, kappa_w):
+    """The gains of eq. 7 per axis at the measured error: ``kappa`` (logged), ``kappa_u =
+    κ − ρ̇/ρ`` (command) and ``kappa_w = (β/b)² κ`` (adaptation: its drive is ``kappa_w e``)."""
+    barrier_gains_of(k, kappa_max, obs, obs.e, kappa, kappa_u, kappa_w)
+    for i in range(obs.e.shape[0]):
+        e = obs.e[i]
+        bound = active_bound(e, obs.upper[i], obs.lower[i])
+        weight = active_bound(e, obs.steady_upper[i], obs.steady_lower[i]) / bound
+        kappa_w[i] = weight * weight * kappa[i]
 
 
 @njit(inline=True)
@@ -96,20 +111,17 @@ def barrier_lyapunov(k, gamma, obs, phi_used, phi_true):
         e = obs.e_true[i]
         v += barrier_potential(e, k[i], active_bound(e, obs.upper[i], obs.lower[i]),
                                active_bound(e, obs.steady_upper[i], obs.steady_lower[i]))
-    a = 0.0
-    for j in range(phi_used.shape[0]):
-        f = phi_true[j] - phi_used[j]
-        a += f * f / gamma[j]
-    return v + 0.5 * a
+    return v + estimate_potential(gamma, phi_used, phi_true)
 
 
 @njit(inline=True)
 def ppc_step(par, st, b, k, t, obs, work, out, ev):
-    barrier_gains(par.k[b], par.kappa_max[b], obs, out.kappa, work.kappa_u, work.kappa_w)
-    conditioning = square_command(par.adapt, st, b, obs, work, work.kappa_u, out.u)
+    e = law_error(par.adapt, st, b, k, obs, work.e_law)
+    barrier_gains_of(par.k[b], par.kappa_max[b], obs, e, out.kappa, work.kappa_u, work.drive)
+    conditioning = square_command(par.adapt, st, b, obs, e, work, work.kappa_u, out)
     if singular_guard(par.adapt, st, b, k, conditioning, out.u, ev) == STOP:
         return 1
-    adapt(par.adapt, st, b, k, obs, work, work.kappa_w, out, ev)
+    adapt(par.adapt, st, b, k, obs, e, work, work.drive, out, ev)
     return 0
 
 

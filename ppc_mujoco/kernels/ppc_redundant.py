@@ -26,12 +26,13 @@ from .adaptive import (
     adapt,
     check_adaptive,
     check_invertible_start,
+    law_error,
     pack_adaptive,
     redundant_command,
     singular_guard,
 )
 from .base import Controller, register_controller
-from .ppc import PPCParams, barrier_gains, barrier_lyapunov, check_gains, pack_barrier
+from .ppc import PPCParams, barrier_gains_of, barrier_lyapunov, check_gains, pack_barrier
 
 __all__ = ["RedundantPPCParams", "RedundantPPCArrays", "RedundantPPC"]
 
@@ -71,7 +72,8 @@ class RedundantPPCArrays(NamedTuple):
 
 @njit(inline=True)
 def redundant_step(par, st, b, k, t, obs, work, out, ev):
-    barrier_gains(par.k[b], par.kappa_max[b], obs, out.kappa, work.kappa_u, work.kappa_w)
+    e = law_error(par.adapt, st, b, k, obs, work.e_law)
+    barrier_gains_of(par.k[b], par.kappa_max[b], obs, e, out.kappa, work.kappa_u, work.drive)
     mode = par.null_space[b]
     for j in range(obs.q.shape[0]):
         if mode == 1:
@@ -80,11 +82,11 @@ def redundant_step(par, st, b, k, t, obs, work, out, ev):
             work.z[j] = -par.null_gain[b] * posture_gradient(obs.q[j], par.q_rest[b, j])
         else:
             work.z[j] = 0.0
-    conditioning = redundant_command(par.adapt, st, b, obs, work, work.kappa_u, work.z, par.sigma_min[b],
-                                     par.damping[b], out.u)
+    conditioning = redundant_command(par.adapt, st, b, obs, e, work, work.kappa_u, work.z, par.sigma_min[b],
+                                     par.damping[b], out)
     if singular_guard(par.adapt, st, b, k, conditioning, out.u, ev) == STOP:
         return 1
-    adapt(par.adapt, st, b, k, obs, work, work.kappa_w, out, ev)
+    adapt(par.adapt, st, b, k, obs, e, work, work.drive, out, ev)
     return 0
 
 

@@ -140,7 +140,9 @@ def group_key(setup: RunSetup) -> tuple:
 
 
 def _thread_data(data: mujoco.MjData) -> ThreadData:
-    return ThreadData(data._address, data.qpos, data.qvel, data.qacc, data.ctrl, data.actuator_force, data.site_xpos)
+    nv = len(data.qvel)
+    return ThreadData(data._address, data.qpos, data.qvel, data.qacc, data.ctrl, data.actuator_force, data.site_xpos,
+                      data.qfrc_bias, data.qfrc_passive, np.zeros(nv), np.zeros(nv), np.zeros(nv))
 
 
 class Batch:
@@ -196,6 +198,7 @@ class Batch:
             dof_adr=np.ascontiguousarray(arm0.dof_adr, dtype=np.int64),
             actuator=np.ascontiguousarray(arm0.actuator_ids, dtype=np.int64),
             site=int(arm0.site_id), task_axes=np.ascontiguousarray(arm0.task_axes, dtype=np.int64),
+            timestep=np.array([mdl.opt.timestep for mdl in self._models], dtype=float),
         )
         # The law.
         self.par, self.st = s0.controller.pack([s.scenario.controller_params for s in setups], [s.dims for s in setups])

@@ -16,8 +16,12 @@ thread, as ``mujoco.batch`` does). Per control step ``k`` at ``t = k T``:
    step is recorded, as does a non-finite command;
 5. the record of the step (runs that are recorded), V, the running figures (on ``e_true``);
 6. bound events on ``e_true`` (crossing, re-entry); ``on_violation: stop`` stops after the row;
-7. the plant over the control period: ``ctrl = u``, ``mj_step2``, the servo force,
-   ``substeps − 1`` further ``mj_step`` (unstable physics stops the run), or ``q ← q + T u``.
+7. the plant over the control period: ``ctrl = u``, ``mj_step2`` (the servo force at the
+   start of the step, ``tau_servo``), then ``substeps − 1`` further ``mj_step1`` /
+   ``mj_step2`` (unstable physics stops the run), or ``q ← q + T u``; over every physics
+   step the force that acted, ``M Δq̇/h + bias − passive`` (``M``, bias and passive forces
+   at the start of that step, which ``mj_step2`` leaves in the data), averaged over the
+   control period (``tau_acting``), and their running figures.
 
 A run whose event buffer could not take another step's events pauses; the engine drains
 the buffer and calls again. The loop is written once; ``NUMBA_DISABLE_JIT=1`` runs it as
@@ -36,7 +40,7 @@ from ..kernels.events import BOUND_CROSSED, BOUND_REENTERED, NON_FINITE_COMMAND,
 from ..maths.bounds import active_bound, bound_rate, bound_ratio, steady_bound, upper_bound
 from ..maths.jit import compiled_cache_dir, njit
 from . import record as R
-from .natives import get_state, mj_kinematics, mj_step, mj_step1, mj_step2, set_state
+from .natives import get_state, mj_kinematics, mj_step1, mj_step2, mul_inertia, set_state
 
 __all__ = ["Plant", "ThreadData", "DesiredPath", "BoundArrays", "Sensing", "Record", "Progress", "run_rows",
            "RUNNING", "COMPLETED", "STOPPED", "NEAR_BOUND", "MAX_VALUE", "Scratch", "new_scratch",
@@ -57,7 +61,7 @@ class Plant(NamedTuple):
     ``substeps steps (B,)`` physics steps per control step and planned control steps;
     ``period (B,)`` T [s]; ``state (B, S)`` MuJoCo integration states (``state_spec``);
     ``q_ideal (B, n)`` the kinematic engine's joints; ``qpos_adr dof_adr actuator (n,)``,
-    ``site`` and ``task_axes (m,)`` (shared by the batch)."""
+    ``site`` and ``task_axes (m,)`` (shared by the batch); ``timestep (B,)`` h [s]."""
 
     model: np.ndarray
     physics: np.ndarray
@@ -72,11 +76,13 @@ class Plant(NamedTuple):
     actuator: np.ndarray
     site: int
     task_axes: np.ndarray
+    timestep: np.ndarray
 
 
 class ThreadData(NamedTuple):
-    """One thread's ``MjData``: its ``address`` and views of ``qpos qvel qacc ctrl actuator_force``
-    and ``site_xpos (nsite, 3)``."""
+    """One thread's ``MjData``: its ``address`` and views of ``qpos qvel qacc ctrl actuator_force``,
+    ``qfrc_bias qfrc_passive (nv,)`` and ``site_xpos (nsite, 3)``; scratch ``qvel_start
+    dqdot force (nv,)`` for the force that acts over a physics step."""
 
     address: int
     qpos: np.ndarray
@@ -85,6 +91,11 @@ class ThreadData(NamedTuple):
     ctrl: np.ndarray
     actuator_force: np.ndarray
     site_xpos: np.ndarray
+    qfrc_bias: np.ndarray
+    qfrc_passive: np.ndarray
+    qvel_start: np.ndarray
+    dqdot: np.ndarray
+    force: np.ndarray
 
 
 class DesiredPath(NamedTuple):
@@ -202,7 +213,8 @@ def _measure(sensing, b, k, k0, x_true, q_true, x, q):
 
 class Scratch(NamedTuple):
     """A thread's arrays for one step: the observation, the controller's output, the true
-    ``q qdot (n,)`` and ``x (m,)``, the bounds' new state ``outside (m,)``."""
+    ``q qdot (n,)`` and ``x (m,)``, the bounds' new state ``outside (m,)``, the joint forces
+    ``tau_servo tau_acting (n,)``."""
 
     obs: Observation
     out: Output
@@ -210,11 +222,28 @@ class Scratch(NamedTuple):
     qdot: np.ndarray
     x_true: np.ndarray
     outside: np.ndarray
+    tau_servo: np.ndarray
+    tau_acting: np.ndarray
 
 
 def new_scratch(n: int, m: int, p: int) -> Scratch:
     return Scratch(Observation(*(np.zeros(n if i == 0 else m) for i in range(len(Observation._fields)))),
-                   Output(np.zeros(n), np.zeros(m), np.zeros(p)), np.zeros(n), np.zeros(n), np.zeros(m), np.zeros(m))
+                   Output(np.zeros(n), np.zeros(m), np.zeros(p), np.zeros(n)), np.zeros(n), np.zeros(n), np.zeros(m),
+                   np.zeros(m), np.zeros(n), np.zeros(n))
+
+
+@njit
+def _acting_force(model, d, data, plant, h, weight, tau_acting):
+    """Add ``weight (M Δq̇/h + bias − passive)`` of the physics step just taken to ``tau_acting
+    (n,)``: ``data.qvel_start`` holds q̇ before the step; ``M``, bias and passive forces are
+    still those of its start (``mj_step2`` integrates without recomputing them)."""
+    nv = data.qvel.shape[0]
+    for v in range(nv):
+        data.dqdot[v] = (data.qvel[v] - data.qvel_start[v]) / h
+    mul_inertia(model, d, data.force, data.dqdot)
+    for j in range(tau_acting.shape[0]):
+        v = plant.dof_adr[j]
+        tau_acting[j] += weight * (data.force[v] + data.qfrc_bias[v] - data.qfrc_passive[v])
 
 
 def run_rows(rows, k0, k1, plant, data, path, bounds, sensing, par, st, record, progress, work, scratch, ev):
@@ -224,6 +253,7 @@ def run_rows(rows, k0, k1, plant, data, path, bounds, sensing, par, st, record, 
     Call it through ``loop_function()``, which compiles it."""
     obs, out = scratch.obs, scratch.out
     q_true, qdot, x_true, scratch_m = scratch.q_true, scratch.qdot, scratch.x_true, scratch.outside
+    tau_servo, tau_acting = scratch.tau_servo, scratch.tau_acting
     for index in range(rows.shape[0]):
         b = rows[index]
         if progress.status[b] != RUNNING:
@@ -276,7 +306,9 @@ def run_rows(rows, k0, k1, plant, data, path, bounds, sensing, par, st, record, 
                 obs.xdot_d[i] = path.xdot_d[g, r, i]
                 obs.e[i] = obs.x_d[i] - obs.x[i]
                 obs.e_true[i] = obs.x_d[i] - x_true[i]
-            # 4. the law
+            # 4. the law (a law that gives no feedforward part leaves it NaN)
+            for j in range(n):
+                out.u_feedforward[j] = math.nan
             if controller_step(par, st, b, k, t, obs, work, out, ev) != 0:
                 progress.status[b] = STOPPED
                 break
@@ -310,7 +342,8 @@ def run_rows(rows, k0, k1, plant, data, path, bounds, sensing, par, st, record, 
                 _put(row, o, R.PHI_HAT, out.phi_used)
                 row[o[R.LYAPUNOV]] = v
                 for j in range(n):
-                    row[o[R.TAU] + j] = 0.0
+                    row[o[R.TAU_SERVO] + j] = 0.0
+                    row[o[R.TAU_ACTING] + j] = 0.0
                 _put(row, o, R.Q_TRUE, q_true)
                 _put(row, o, R.X_TRUE, x_true)
                 _put(row, o, R.E_TRUE, obs.e_true)
@@ -334,6 +367,9 @@ def run_rows(rows, k0, k1, plant, data, path, bounds, sensing, par, st, record, 
                     near_any = True
                 if out.kappa[i] > fig[fo[R.PEAK_KAPPA] + i]:
                     fig[fo[R.PEAK_KAPPA] + i] = out.kappa[i]
+                kappa_e = abs(out.kappa[i] * obs.e[i])
+                if kappa_e > fig[fo[R.PEAK_KAPPA_E] + i]:
+                    fig[fo[R.PEAK_KAPPA_E] + i] = kappa_e
                 if bound_ratio(obs.e[i], obs.upper[i], obs.lower[i]) >= 1.0:
                     at_pole = True
             if near_any:
@@ -341,13 +377,23 @@ def run_rows(rows, k0, k1, plant, data, path, bounds, sensing, par, st, record, 
             if at_pole:
                 fig[fo[R.AT_POLE]] += 1.0
             norm2 = 0.0
+            feedback2 = 0.0
+            change2 = 0.0
             for j in range(n):
                 u = out.u[j]
                 if abs(u) > fig[fo[R.PEAK_U] + j]:
                     fig[fo[R.PEAK_U] + j] = abs(u)
                 fig[fo[R.SUMSQ_U] + j] += u * u
                 norm2 += u * u
+                fb = u - out.u_feedforward[j]
+                feedback2 += fb * fb
+                du = u - fig[fo[R.U_LAST] + j]
+                change2 += du * du
+                fig[fo[R.U_LAST] + j] = u
             fig[fo[R.SUMSQ_U_NORM]] += norm2
+            fig[fo[R.SUMSQ_U_FEEDBACK]] += feedback2
+            if rows_before > 0.0:
+                fig[fo[R.SUMSQ_DU]] += change2
             for j in range(out.phi_used.shape[0]):
                 fig[fo[R.PHI_FINAL] + j] = out.phi_used[j]
             if rows_before > 0.0 and v - fig[fo[R.V_LAST]] > fig[fo[R.V_RISE]]:
@@ -379,13 +425,33 @@ def run_rows(rows, k0, k1, plant, data, path, bounds, sensing, par, st, record, 
             if physics:
                 for j in range(n):
                     data.ctrl[plant.actuator[j]] = out.u[j]
-                mj_step2(model, d)
+                    tau_acting[j] = 0.0
+                substeps = plant.substeps[b]
+                h = plant.timestep[b]
+                for sub in range(substeps):
+                    if sub > 0:
+                        mj_step1(model, d)
+                    for v_ in range(data.qvel.shape[0]):
+                        data.qvel_start[v_] = data.qvel[v_]
+                    mj_step2(model, d)
+                    if sub == 0:
+                        for j in range(n):
+                            tau_servo[j] = data.actuator_force[plant.actuator[j]]
+                    _acting_force(model, d, data, plant, h, 1.0 / substeps, tau_acting)
+                for j in range(n):
+                    a = abs(tau_servo[j])
+                    if a > fig[fo[R.PEAK_TAU_SERVO] + j]:
+                        fig[fo[R.PEAK_TAU_SERVO] + j] = a
+                    fig[fo[R.SUMSQ_TAU_SERVO] + j] += tau_servo[j] * tau_servo[j]
+                    a = abs(tau_acting[j])
+                    if a > fig[fo[R.PEAK_TAU_ACTING] + j]:
+                        fig[fo[R.PEAK_TAU_ACTING] + j] = a
+                    fig[fo[R.SUMSQ_TAU_ACTING] + j] += tau_acting[j] * tau_acting[j]
                 if slot >= 0:
                     row = record.rows[slot, r]
                     for j in range(n):
-                        row[record.offsets[R.TAU] + j] = data.actuator_force[plant.actuator[j]]
-                for _ in range(plant.substeps[b] - 1):
-                    mj_step(model, d)
+                        row[record.offsets[R.TAU_SERVO] + j] = tau_servo[j]
+                        row[record.offsets[R.TAU_ACTING] + j] = tau_acting[j]
                 if _unstable(data):
                     emit(ev, b, UNSTABLE, k, 0, 0.0, 0.0)
                     progress.status[b] = STOPPED

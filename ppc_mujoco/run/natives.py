@@ -1,5 +1,5 @@
 """MuJoCo's C functions for compiled code: ``mj_step1``, ``mj_step2``, ``mj_step``,
-``mj_kinematics``, ``mj_setState`` and ``mj_getState`` of the ``libmujoco`` that ships in
+``mj_kinematics``, ``mj_mulM``, ``mj_setState`` and ``mj_getState`` of the ``libmujoco`` that ships in
 the ``mujoco`` wheel, called on raw ``MjModel`` / ``MjData`` addresses (``_address``).
 
 In compiled code each is a direct call of the library's symbol (``ExternalFunction``,
@@ -18,7 +18,7 @@ import mujoco
 from numba import types
 from numba.extending import overload
 
-__all__ = ["LIBRARY", "mj_step1", "mj_step2", "mj_step", "mj_kinematics", "set_state", "get_state"]
+__all__ = ["LIBRARY", "mj_step1", "mj_step2", "mj_step", "mj_kinematics", "mul_inertia", "set_state", "get_state"]
 
 
 def _library() -> Path:
@@ -47,6 +47,7 @@ _c_step = _ctypes("mj_step", _P, _P)
 _c_kinematics = _ctypes("mj_kinematics", _P, _P)
 _c_set_state = _ctypes("mj_setState", _P, _P, _P, ctypes.c_int)
 _c_get_state = _ctypes("mj_getState", _P, _P, _P, ctypes.c_int)
+_c_mul_m = _ctypes("mj_mulM", _P, _P, _P, _P)
 
 _two = types.void(types.intp, types.intp)
 _x_step1 = types.ExternalFunction("mj_step1", _two)
@@ -56,6 +57,7 @@ _x_kinematics = types.ExternalFunction("mj_kinematics", _two)
 _state_sig = types.void(types.intp, types.intp, types.intp, types.intc)
 _x_set_state = types.ExternalFunction("mj_setState", _state_sig)
 _x_get_state = types.ExternalFunction("mj_getState", _state_sig)
+_x_mul_m = types.ExternalFunction("mj_mulM", types.void(types.intp, types.intp, types.intp, types.intp))
 
 
 def mj_step1(model: int, data: int) -> None:
@@ -75,6 +77,12 @@ def mj_step(model: int, data: int) -> None:
 def mj_kinematics(model: int, data: int) -> None:
     """Body and site poses at the data's ``qpos``."""
     _c_kinematics(int(model), int(data))
+
+
+def mul_inertia(model: int, data: int, res, vec) -> None:
+    """``res (nv,) = M vec`` with the joint-space inertia ``M`` the data holds (``mj_mulM``;
+    after ``mj_step1``: ``M`` at the step's positions, which ``mj_step2`` leaves unchanged)."""
+    _c_mul_m(int(model), int(data), res.ctypes.data, vec.ctypes.data)
 
 
 def set_state(model: int, data: int, row, spec: int) -> None:
@@ -105,6 +113,11 @@ def _ol_step(model, data):
 @overload(mj_kinematics)
 def _ol_kinematics(model, data):
     return lambda model, data: _x_kinematics(model, data)
+
+
+@overload(mul_inertia)
+def _ol_mul_inertia(model, data, res, vec):
+    return lambda model, data, res, vec: _x_mul_m(model, data, res.ctypes.data, vec.ctypes.data)
 
 
 @overload(set_state)

@@ -46,7 +46,10 @@ STEP_FIELDS: tuple[Field, ...] = (
     Field("u", "n", "rad/s", "joint-velocity command"),
     Field("phi_hat", "p", "m", "kinematic parameter estimates used for u"),
     Field("lyapunov", "1", "", "V of the controller, with the true parameters and e_true"),
-    Field("tau", "n", "N m", "servo force per joint after mj_step2 (0: kinematic engine, or u not applied)"),
+    Field("tau_servo", "n", "N m", "servo force kv (u - qdot) at the start of the step, after any forcerange clamp "
+          "(0: kinematic engine, or u not applied)"),
+    Field("tau_acting", "n", "N m", "joint force that acts over the step, M dqdot/h + bias - passive, mean over the "
+          "control period (0: kinematic engine, or u not applied)"),
     Field("q_true", "n", "rad", "true joint angles"),
     Field("x_true", "m", "m", "true end-effector site position"),
     Field("e_true", "m", "m", "true tracking error x_d - x_true; the bounds are judged on it"),
@@ -54,9 +57,10 @@ STEP_FIELDS: tuple[Field, ...] = (
 STEP_NAMES = tuple(f.name for f in STEP_FIELDS)
 
 # Field indices for compiled code (numba reads module-level integers as constants).
-T, Q, QDOT, X, X_D, XDOT_D, E, DELTA, KAPPA, U, PHI_HAT, LYAPUNOV, TAU, Q_TRUE, X_TRUE, E_TRUE = range(16)
+(T, Q, QDOT, X, X_D, XDOT_D, E, DELTA, KAPPA, U, PHI_HAT, LYAPUNOV, TAU_SERVO, TAU_ACTING, Q_TRUE, X_TRUE,
+ E_TRUE) = range(17)
 assert STEP_NAMES == ("t", "q", "qdot", "x", "x_d", "xdot_d", "e", "delta", "kappa", "u", "phi_hat", "lyapunov",
-                      "tau", "q_true", "x_true", "e_true")
+                      "tau_servo", "tau_acting", "q_true", "x_true", "e_true")
 
 #: What a run keeps while it goes (reset at t = 0; a first crossing is a step index, -1 for none).
 FIGURE_FIELDS: tuple[Field, ...] = (
@@ -76,11 +80,20 @@ FIGURE_FIELDS: tuple[Field, ...] = (
     Field("phi_final", "p", "m", "the estimate used at the last step"),
     Field("v_rise", "1", "", "largest increase of V from one step to the next"),
     Field("v_last", "1", "", "V at the last step"),
+    Field("sumsq_u_feedback", "1", "rad^2/s^2", "sum of |u - u_feedforward|^2 (NaN if the law gives no feedforward)"),
+    Field("peak_kappa_e", "m", "m/s", "largest |kappa_i e_i| (measured e)"),
+    Field("sumsq_du", "1", "rad^2/s^2", "sum of |u_k - u_(k-1)|^2 from the second step on"),
+    Field("u_last", "n", "rad/s", "the command of the last step"),
+    Field("peak_tau_servo", "n", "N m", "largest |tau_servo|"),
+    Field("sumsq_tau_servo", "n", "N^2 m^2", "sum of tau_servo^2"),
+    Field("peak_tau_acting", "n", "N m", "largest |tau_acting|"),
+    Field("sumsq_tau_acting", "n", "N^2 m^2", "sum of tau_acting^2"),
 )
 
 (ROWS, MAX_ABS_E, MAX_RATIO, SUMSQ_E, FIRST_CROSSING, FINAL_E, PEAK_U, SUMSQ_U, SUMSQ_U_NORM, PEAK_KAPPA, NEAR,
- NEAR_ANY, AT_POLE, PHI_FINAL, V_RISE, V_LAST) = range(16)
-assert len(FIGURE_FIELDS) == 16 and FIGURE_FIELDS[V_LAST].name == "v_last"
+ NEAR_ANY, AT_POLE, PHI_FINAL, V_RISE, V_LAST, SUMSQ_U_FEEDBACK, PEAK_KAPPA_E, SUMSQ_DU, U_LAST, PEAK_TAU_SERVO,
+ SUMSQ_TAU_SERVO, PEAK_TAU_ACTING, SUMSQ_TAU_ACTING) = range(24)
+assert len(FIGURE_FIELDS) == 24 and FIGURE_FIELDS[SUMSQ_TAU_ACTING].name == "sumsq_tau_acting"
 
 
 @dataclass(frozen=True)

@@ -56,6 +56,14 @@ class Metrics:
       phi_final: the estimate used at the last step [m].
       v_max_rise: the largest increase of the logged V from one step to the next (NaN with
         fewer than two steps); under the ideal engine it stays at integration error.
+      feedback_effort: ``∫ ‖u − u_ff‖² dt`` [rad²/s], the effort of the error feedback alone
+        (``u_ff = Ĵ⁻¹ẋ_d``; NaN for a law that gives no feedforward).
+      kappa_e_peak: ``max |κ_i e_i|`` on the measured error [m/s].
+      chatter: RMS change of the command from one step to the next, ``sqrt(mean ‖u_k − u_(k−1)‖²)``
+        [rad/s] (noise amplification).
+      tau_servo_peak, tau_servo_rms: of the servo's start-of-step force ``tau_servo`` [N m];
+      tau_acting_peak, tau_acting_rms: of the force that acts over the step ``tau_acting`` [N m]
+        (0 under the kinematic engine).
     """
 
     steps: int
@@ -75,6 +83,13 @@ class Metrics:
     time_measured_at_pole: float
     phi_final: np.ndarray
     v_max_rise: float
+    feedback_effort: float
+    kappa_e_peak: np.ndarray
+    chatter: float
+    tau_servo_peak: np.ndarray
+    tau_servo_rms: np.ndarray
+    tau_acting_peak: np.ndarray
+    tau_acting_rms: np.ndarray
 
     @property
     def margin_min(self) -> float:
@@ -87,7 +102,8 @@ class Metrics:
         return np.isnan(self.first_crossing)
 
     ROW_FIELDS = ("u_peak", "u_rms", "effort", "kappa_peak", "margin", "time_near_bound", "time_near_any",
-                  "time_measured_at_pole")
+                  "time_measured_at_pole", "feedback_effort", "kappa_e_peak", "chatter", "tau_servo_peak", "tau_servo_rms",
+                  "tau_acting_peak", "tau_acting_rms")
 
     def row(self) -> dict[str, float]:
         """Flat ``{name: value}``: scalars, and ``name_1, name_2, ...`` per axis or joint
@@ -98,7 +114,7 @@ class Metrics:
             if v.ndim == 0:
                 out[name] = float(v)
             else:
-                if name in ("u_peak", "kappa_peak"):
+                if name in ("u_peak", "kappa_peak", "kappa_e_peak", "tau_servo_peak", "tau_acting_peak"):
                     out[name] = float(v.max()) if v.size else 0.0
                 for i, x in enumerate(v.ravel()):
                     out[f"{name}_{i + 1}"] = float(x)
@@ -126,6 +142,11 @@ def metrics_of(figures: np.ndarray, lay: R.Layout, period: float) -> Metrics:
         time_measured_at_pole=float(period * get("at_pole")[0]),
         phi_final=get("phi_final"),
         v_max_rise=float(get("v_rise")[0]) if rows >= 2 else float("nan"),
+        feedback_effort=float(period * get("sumsq_u_feedback")[0]),
+        kappa_e_peak=get("peak_kappa_e"),
+        chatter=float(np.sqrt(get("sumsq_du")[0] / max(rows - 1, 1))),
+        tau_servo_peak=get("peak_tau_servo"), tau_servo_rms=np.sqrt(get("sumsq_tau_servo") / div),
+        tau_acting_peak=get("peak_tau_acting"), tau_acting_rms=np.sqrt(get("sumsq_tau_acting") / div),
     )
 
 

@@ -4,7 +4,7 @@ Topics (ROS 2 message definitions, CDR encoding, LZ4-compressed chunks):
 
 * ``/ppc/step`` (``ppc_mujoco/msg/Step``): one message per control step, log time =
   simulation time [ns]; fields ``t q qdot x x_d xdot_d e delta kappa u phi_hat
-  lyapunov tau q_true x_true e_true`` (scalars float64, vectors float64[]); ``q x e``
+  lyapunov tau_servo tau_acting q_true x_true e_true`` (scalars float64, vectors float64[]); ``q x e``
   are what the controller saw, ``*_true`` the plant's.
 * ``/ppc/events`` (``ppc_mujoco/msg/Event``): ``t kind message``.
 
@@ -61,10 +61,13 @@ METADATA_NAME = "ppc_mujoco"
 RESULT_METADATA_NAME = "ppc_mujoco.result"
 PROFILE = "ros2"
 LIBRARY = f"ppc-mujoco/{__version__}"
+#: 4: ``tau`` renamed ``tau_servo`` (the servo's force at the start of the step, as before) and
+#: ``tau_acting`` added (the force that acts over the step, ``M Δq̇/h + bias − passive``); the
+#: result metadata gains the metrics of the feedback effort, peak |κe|, chatter and the forces.
 #: 3: the step schema generated from one field table (tau is 0, not NaN, under the kinematic
 #: engine, as it always was); margins and near-bound times judged against the bound active at
 #: each step (a funnel's value at t, not at 0). 2: q_true, x_true, e_true, tau added.
-CONTRACT_VERSION = "3"
+CONTRACT_VERSION = "4"
 
 #: Chunk compression. float64 data compress poorly: zstd (level 3) makes chunks 46 % of their
 #: size at 1.4 µs a step, LZ4 56 % at 0.45 µs (measured on the paper run), and LZ4 keeps the

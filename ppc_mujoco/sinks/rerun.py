@@ -44,6 +44,8 @@ PHI_HAT = "/phi_hat/estimate"
 PHI_TRUE = "/phi_hat/true"
 COMMAND = "/u"
 TAU = "/tau"
+TAU_ACTING = "/tau/acting"
+TAU_SERVO = "/tau/servo"
 KAPPA = "/kappa"
 LYAPUNOV = "/lyapunov"
 EVENTS = "/events"
@@ -84,7 +86,7 @@ def blueprint(n_task: int, lyapunov_title: str = "V (eq. 14)") -> rrb.Blueprint:
                                                    plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.RightBottom))),
             rrb.Vertical(
                 rrb.TimeSeriesView(origin=COMMAND, name="Fig. 5: u [rad/s]"),
-                rrb.TimeSeriesView(origin=TAU, name="Servo force tau [N m]"),
+                rrb.TimeSeriesView(origin=TAU, name="Joint force acting, servo at step start [N m]"),
                 rrb.TimeSeriesView(origin=KAPPA, name="Barrier gain kappa [1/s]"),
                 rrb.TimeSeriesView(origin=LYAPUNOV, name=lyapunov_title),
                 rrb.TextLogView(origin=EVENTS, name="Events"),
@@ -200,7 +202,9 @@ class RerunSink:
             rec.send_columns(PHI_TRUE, indexes=idx, columns=rr.Scalars.columns(scalars=np.tile(ctx.phi_true, (2, 1))))
         n, m = len(s.joints), len(s.task_axes)
         rec.log(COMMAND, rr.SeriesLines(colors=SERIES[:n], names=[f"u{j + 1}" for j in range(n)]), static=True)
-        rec.log(TAU, rr.SeriesLines(colors=SERIES[:n], names=[f"τ{j + 1}" for j in range(n)]), static=True)
+        rec.log(TAU_ACTING, rr.SeriesLines(colors=SERIES[:n], names=[f"τ{j + 1} acting" for j in range(n)]), static=True)
+        rec.log(TAU_SERVO, rr.SeriesLines(colors=SERIES[:n], names=[f"τ{j + 1} servo, start of step" for j in range(n)],
+                                          widths=[0.5] * n), static=True)
         rec.log(KAPPA, rr.SeriesLines(colors=SERIES[:m], names=[f"κ{j + 1}" for j in range(m)]), static=True)
         rec.log(LYAPUNOV, rr.SeriesLines(colors=[GREEN], names=["V"]), static=True)
         # The desired path is known before the run.
@@ -265,9 +269,9 @@ class RerunSink:
         if block["phi_hat"].shape[1]:
             rec.send_columns(PHI_HAT, indexes=idx, columns=rr.Scalars.columns(scalars=block["phi_hat"]))
         rec.send_columns(COMMAND, indexes=idx, columns=rr.Scalars.columns(scalars=block["u"]))
-        tau = block["tau"]
         if self.ctx.scenario.engine == "mujoco":  # the kinematic engine has no servo force
-            rec.send_columns(TAU, indexes=idx, columns=rr.Scalars.columns(scalars=tau))
+            rec.send_columns(TAU_ACTING, indexes=idx, columns=rr.Scalars.columns(scalars=block["tau_acting"]))
+            rec.send_columns(TAU_SERVO, indexes=idx, columns=rr.Scalars.columns(scalars=block["tau_servo"]))
         rec.send_columns(KAPPA, indexes=idx, columns=rr.Scalars.columns(scalars=block["kappa"]))
         rec.send_columns(LYAPUNOV, indexes=idx, columns=rr.Scalars.columns(scalars=block["lyapunov"]))
 
