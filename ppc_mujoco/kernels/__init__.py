@@ -17,12 +17,14 @@ from .base import (
     register_controller,
     registered_controllers,
 )
+from .bechlioulis_rovithakis import BechlioulisRovithakis
 from .constant_gain import ConstantGain
+from .funnel_controller import FunnelController
 from .ppc import PPC
 from .ppc_redundant import RedundantPPC
 
 __all__ = [
     "ENTRY_POINT_GROUP", "Controller", "ControllerParams", "Dims", "Observation", "Output", "Work", "new_work",
     "controller_step", "controller_lyapunov", "controller_files", "get_controller_class", "register_controller", "registered_controllers",
-    "PPC", "ConstantGain", "RedundantPPC",
+    "PPC", "ConstantGain", "RedundantPPC", "BechlioulisRovithakis", "FunnelController",
 ]
