@@ -71,7 +71,7 @@ CASES = [
     ("engine", edit("engine: mujoco", "engine: bullet"), "engine", "expected one of 'mujoco' or 'kinematic', got 'bullet'"),
     ("on_violation", edit("on_violation: continue", "on_violation: abort"), "on_violation", "expected one of 'continue' or 'stop', got 'abort'"),
     ("singular_mode", edit("  k: [1.0, 1.0]", "  k: [1.0, 1.0]\n  singular: ignore"), "controller.singular", "expected one of 'stop' or 'hold', got 'ignore'"),
-    ("controller", edit("  name: ppc ", "  name: pcc "), "controller.name", "unknown controller 'pcc'; did you mean 'ppc'? (registered: constant_gain, ppc, ppc_redundant)"),
+    ("controller", edit("  name: ppc ", "  name: pcc "), "controller.name", "unknown controller 'pcc'; did you mean 'ppc'? (registered: bechlioulis_rovithakis, constant_gain, funnel_controller, ppc, ppc_redundant)"),
     ("controller_missing_name", edit("  name: ppc ", "  #"), "controller.name", "required key is missing (registered controllers: constant_gain, ppc, ppc_redundant)"),
     ("trajectory", edit("  name: paper_circle", "  name: spiral"), "trajectory.name", "unknown trajectory 'spiral' (registered: circle, circle3d, paper_circle, point)"),
     ("kinematics", edit("  kinematics: planar_two_link", "  kinematics: planar_2link"), "controller.kinematics",
