@@ -72,7 +72,7 @@ CASES = [
     ("on_violation", edit("on_violation: continue", "on_violation: abort"), "on_violation", "expected one of 'continue' or 'stop', got 'abort'"),
     ("singular_mode", edit("  k: [1.0, 1.0]", "  k: [1.0, 1.0]\n  singular: ignore"), "controller.singular", "expected one of 'stop' or 'hold', got 'ignore'"),
     ("controller", edit("  name: ppc ", "  name: pcc "), "controller.name", "unknown controller 'pcc'; did you mean 'ppc'? (registered: bechlioulis_rovithakis, constant_gain, funnel_controller, ppc, ppc_redundant)"),
-    ("controller_missing_name", edit("  name: ppc ", "  #"), "controller.name", "required key is missing (registered controllers: constant_gain, ppc, ppc_redundant)"),
+    ("controller_missing_name", edit("  name: ppc ", "  #"), "controller.name", "required key is missing (registered controllers: bechlioulis_rovithakis, constant_gain, funnel_controller, ppc, ppc_redundant)"),
     ("trajectory", edit("  name: paper_circle", "  name: spiral"), "trajectory.name", "unknown trajectory 'spiral' (registered: circle, circle3d, paper_circle, point)"),
     ("kinematics", edit("  kinematics: planar_two_link", "  kinematics: planar_2link"), "controller.kinematics",
      "expected one of 'planar_two_link' or 'mjcf', got 'planar_2link'"),
@@ -221,7 +221,7 @@ def test_schema_rejects_what_the_loader_rejects(validator, name):
 
 def test_schema_offers_each_controllers_parameters_by_name(validator):
     ctrl = scenario_schema()["properties"]["controller"]
-    assert ctrl["properties"]["name"]["enum"] == ["constant_gain", "ppc", "ppc_redundant"]
+    assert ctrl["properties"]["name"]["enum"] == ["bechlioulis_rovithakis", "constant_gain", "funnel_controller", "ppc", "ppc_redundant"]
     defs = scenario_schema()["$defs"]
     assert "kappa" in defs["controller_constant_gain"]["properties"] and "k" in defs["controller_ppc"]["properties"]
     data = yaml.safe_load((SCENARIOS / "paper.yaml").read_text())
