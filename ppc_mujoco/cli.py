@@ -22,12 +22,12 @@ from pathlib import Path
 from tqdm import tqdm
 
 from . import __version__
-from .apps.baseline import format_comparison, match_baseline, write_matched
+from .apps.baseline import MATCHES, format_comparison, match_baseline, write_matched
 from .apps.plots import plot_recordings
-from .apps.studies import STUDIES, run_study
+from .apps.studies import FIGURE_DIR, TABLE_DIR, load_study, read_tables, run_study, study_names, summarise
 from .apps.summary import format_summary
 from .apps.sweep import format_aggregate, load_sweep, run_sweep, scenarios
-from .errors import PpcError, RecordingError
+from .errors import PpcError, RecordingError, ScenarioError
 from .run.engine import Sink, simulate
 from .run.prepare import prepare
 from .sinks.compare import DEFAULT_ATOL, DEFAULT_RTOL, Tolerance, ToleranceError, Tolerances, compare_recordings, parse_tolerance
@@ -343,11 +343,24 @@ def _fmt(v) -> str:
 
 def cmd_study(args: argparse.Namespace) -> int:
     say = (lambda s: None) if args.quiet else (lambda s: print(s, file=sys.stderr))
-    res = run_study(args.name, figure=args.figure, table=args.table, say=say)
-    print(f"study {res.name}: {len(res.rows)} runs")
-    for k, v in res.findings.items():
-        print(f"  {k}: {_fmt(v)}")
-    print(f"  wrote {res.figure}, {res.table}")
+    if args.tables_from:
+        sf, path = load_study(args.name)
+        print("\n".join(summarise(sf, read_tables(sf, path.stem, Path(args.tables_from)))))
+        return EXIT_OK
+    if not args.out and not args.update:
+        raise ScenarioError("give --out DIR (or --update to rewrite the committed tables and figure)", key="--out")
+    draws = [int(v) for v in args.draws.split(",")] if args.draws else None
+    out = Path(args.out) if args.out else TABLE_DIR
+    res = run_study(args.name, out, draws=draws, threads=args.threads, figure=not args.no_figure, say=say)
+    if args.update and not args.out:  # the figure beside the other figures of the docs
+        for f in res.files:
+            if f.suffix == ".png":
+                target = FIGURE_DIR / f.name
+                target.parent.mkdir(parents=True, exist_ok=True)
+                os.replace(f, target)
+                res.files[res.files.index(f)] = target
+    print("\n".join(res.summary))
+    print(f"  wrote {', '.join(str(f) for f in res.files)}")
     return EXIT_OK
 
 
@@ -393,8 +406,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     b = sub.add_parser("baseline", help="constant-gain baseline matched to a reference run (same peak kappa or same effort)")
     b.add_argument("scenario", help="reference scenario YAML file (normally a ppc scenario)")
-    b.add_argument("--match", choices=["peak_kappa", "effort"], default="effort",
-                   help="peak_kappa: kappa_i = max_t kappa_i of the reference; effort: same int |u|^2 dt (bisection)")
+    b.add_argument("--match", choices=list(MATCHES), default="effort",
+                   help="peak_kappa: kappa_i = max_t kappa_i of the reference; effort: same int |u|^2 dt; feedback_effort: "
+                   "same int |u - J^-1 xdot_d|^2 dt; peak_kappa_e: same max |kappa_i e_i| (the last three by bisection)")
     b.add_argument("--engine", choices=["mujoco", "kinematic"], help="override the scenario's engine")
     b.add_argument("--out", metavar="DIR", help="output directory (default: the scenario's output.dir)")
     b.add_argument("--write", metavar="FILE", help="where to write the matched scenario (default: DIR/<name>_matched_<match>.yaml)")
@@ -403,10 +417,15 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("-q", "--quiet", action="store_true", help="no output")
     b.set_defaults(func=cmd_baseline)
 
-    st = sub.add_parser("study", help="run a study (scenarios/studies/NAME.yaml): a loop of runs, a table and a figure")
-    st.add_argument("name", help="study name (" + ", ".join(STUDIES) + ") or a study file")
-    st.add_argument("--figure", metavar="PNG", help="figure path (default: docs/figures/NAME.png)")
-    st.add_argument("--table", metavar="CSV", help="rows path (default: recordings/studies/NAME.csv)")
+    st = sub.add_parser("study", help="run a study (scenarios/studies/NAME.yaml) on the batched engine: tables, a figure, a summary")
+    st.add_argument("name", help="study name (" + ", ".join(study_names()) + ") or a study file")
+    st.add_argument("--out", metavar="DIR", help="write NAME_BLOCK.csv and NAME.png into DIR")
+    st.add_argument("--update", action="store_true",
+                    help="without --out: rewrite the committed tables (recordings/studies) and figure (docs/figures)")
+    st.add_argument("--from", dest="tables_from", metavar="DIR", help="run nothing: print the summary of the tables in DIR")
+    st.add_argument("--draws", metavar="I,J,...", help="only these draws of the population (their rows are the full study's)")
+    st.add_argument("--threads", type=int, default=2, help="threads stepping the runs (default 2)")
+    st.add_argument("--no-figure", action="store_true", help="tables and summary only")
     st.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     st.set_defaults(func=cmd_study)
     return p

@@ -8,7 +8,10 @@ adaptation (``constant_gain``) that matches one figure of the reference:
 * ``effort``: ``κ = c k`` (the reference's ``k``, or ones) with ``c`` such that
   ``∫‖u‖² dt`` equals the reference's; a geometric scan brackets ``c`` and bisection on
   ``log c`` refines it (effort is not monotone in ``c`` over all scales: for large ``c``
-  the sampled loop goes unstable; the first bracket from below is taken).
+  the sampled loop goes unstable; the first bracket from below is taken);
+* ``feedback_effort``: the same with ``∫‖u − Ĵ⁻¹ẋ_d‖² dt``, the effort of the error feedback
+  alone (about 97 % of ``∫‖u‖² dt`` is the feedforward ``Ĵ⁻¹ẋ_d``, which every gain pays);
+* ``peak_kappa_e``: the same with ``max_i max_t |κ_i e_i|``, the largest feedback velocity.
 
 ``ppc-mujoco baseline SCENARIO --match peak_kappa|effort`` runs both, writes the matched
 scenario file and prints the comparison.
@@ -32,9 +35,16 @@ from ..run.results import Metrics, RunResult
 from ..spec.scenario import Scenario, parse_scenario
 from ..spec.variants import variant, variant_text
 
-__all__ = ["MATCHES", "Baseline", "constant_gain_overrides", "match_baseline", "format_comparison"]
+__all__ = ["MATCHES", "MATCH_FIGURES", "Baseline", "constant_gain_overrides", "match_baseline", "format_comparison"]
 
-MATCHES = ("peak_kappa", "effort")
+MATCHES = ("peak_kappa", "effort", "feedback_effort", "peak_kappa_e")
+
+#: The figure each scalar match equalises.
+MATCH_FIGURES: dict[str, Callable[[Metrics], float]] = {
+    "effort": lambda m: float(m.effort),
+    "feedback_effort": lambda m: float(m.feedback_effort),
+    "peak_kappa_e": lambda m: float(np.max(m.kappa_e_peak)),
+}
 
 
 @dataclass(frozen=True)
@@ -114,13 +124,14 @@ def match_baseline(base: str | Path, match: str, *, engine: Optional[str] = None
         kappa = ref_m.kappa_peak
         matched = run(kappa)
     else:
-        target = float(ref_m.effort)
+        figure = MATCH_FIGURES[match]
+        target = figure(ref_m)
         cache: dict[float, RunResult] = {}
 
         def f(c: float) -> float:
             cache[c] = run(c * k)
-            value = float(cache[c].metrics.effort)
-            log(f"  c = {c:.5g}: effort {value:.6g} (target {target:.6g})")
+            value = figure(cache[c].metrics)
+            log(f"  c = {c:.5g}: {match} {value:.6g} (target {target:.6g})")
             return value / target - 1.0
 
         lo, hi, factor = scan
@@ -139,7 +150,7 @@ def match_baseline(base: str | Path, match: str, *, engine: Optional[str] = None
             c_prev, f_prev, c = c, fc, c * factor
         if bracket is None:
             raise ScenarioError(
-                f"no constant gain c k with c in [{lo:g}, {hi:g}] matches the reference effort {target:.6g}", key="--match")
+                f"no constant gain c k with c in [{lo:g}, {hi:g}] matches the reference {match} {target:.6g}", key="--match")
         if bracket[0] == bracket[1]:
             c_star = bracket[0]
         else:

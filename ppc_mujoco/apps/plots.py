@@ -9,7 +9,8 @@ sit side by side:
 * ``fig4_phi_hat``: the estimates ``φ̂`` against the true lengths;
 * ``fig5_command``: the joint-velocity command ``u``.
 
-Sized for a journal column (3.5 in per recording), serif type at 8 pt.
+Sized for a journal column (3.5 in per recording), in the package's one figure style
+(``apps.style``, shared with the studies' figures).
 """
 
 from __future__ import annotations
@@ -18,36 +19,14 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ..sinks.mcap import Recording
+from .style import BLUE, COLUMN_WIDTH, GREY, RED, SERIES, styled
+from .style import figure as styled_figure
+from .style import subscript as _sub
 
 __all__ = ["plot_recordings", "FIGURES", "COLUMN_WIDTH"]
 
-#: Width of one panel column [in] (a journal column).
-COLUMN_WIDTH = 3.5
 FIGURES = ("fig1-2_tracking_error", "fig3_xy_path", "fig4_phi_hat", "fig5_command")
 
-STYLE = {
-    "font.family": "serif",
-    "font.serif": ["DejaVu Serif"],
-    "mathtext.fontset": "dejavuserif",
-    "font.size": 8,
-    "axes.titlesize": 8,
-    "axes.labelsize": 8,
-    "legend.fontsize": 7,
-    "xtick.labelsize": 7,
-    "ytick.labelsize": 7,
-    "lines.linewidth": 0.9,
-    "axes.linewidth": 0.6,
-    "axes.grid": True,
-    "grid.linewidth": 0.3,
-    "grid.alpha": 0.5,
-    "legend.frameon": False,
-    "savefig.dpi": 300,
-    "savefig.bbox": "tight",
-    "savefig.pad_inches": 0.02,
-}
-
-BLUE, RED, ORANGE, GREY = "#1f5fbf", "#c82828", "#e08a00", "#777777"
-SERIES = [BLUE, ORANGE, "#2a9d5a", "#8a4fc2"]
 CONTROLLER_TITLES = {"ppc": "PPC, κ from eq. 7", "constant_gain": "constant gain κ"}
 
 
@@ -65,16 +44,8 @@ def _param_names(rec: Recording, p: int) -> list[str]:
     return names if len(names) == p else [f"φ{j + 1}" for j in range(p)]
 
 
-def _sub(i: int) -> str:
-    return "".join("₀₁₂₃₄₅₆₇₈₉"[int(c)] for c in str(i))
-
-
 def _figure(n_rows: int, n_cols: int, row_height: float, **kw):
-    from matplotlib.figure import Figure  # noqa: PLC0415 (matplotlib costs 0.3 s of start-up: imported to draw)
-
-    fig = Figure(figsize=(COLUMN_WIDTH * n_cols, row_height * n_rows), layout="constrained")
-    axes = fig.subplots(n_rows, n_cols, squeeze=False, **kw)
-    return fig, axes
+    return styled_figure(n_rows, n_cols, width=COLUMN_WIDTH * n_cols, row_height=row_height, **kw)
 
 
 def _tracking_error(recs: Sequence[Recording]):
@@ -91,7 +62,7 @@ def _tracking_error(recs: Sequence[Recording]):
                 ax.set_ylabel(f"e{_sub(i + 1)} [mm]")
             if i == 0:
                 ax.set_title(_title(rec))
-                ax.legend(loc="upper right", ncols=2)
+            ax.legend(loc="upper right", ncols=2)
         axes[-1, c].set_xlabel("time t [s]")
         axes[-1, c].set_xlim(t[0], t[-1])
     return fig
@@ -147,12 +118,10 @@ def _command(recs: Sequence[Recording]):
 
 def plot_recordings(recs: Sequence[Recording], out: Path, *, formats: Sequence[str] = ("png", "pdf")) -> list[Path]:
     """Write the figures of ``recs`` (one column each) into ``out``; returns the files."""
-    import matplotlib  # noqa: PLC0415 (matplotlib costs 0.3 s of start-up: imported to draw)
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     written = []
-    with matplotlib.rc_context(dict(STYLE)):  # type: ignore[arg-type]  # mpl types its keys as a Literal
+    with styled():
         for name, make in zip(FIGURES, (_tracking_error, _xy_path, _phi_hat, _command)):
             fig = make(recs)
             for fmt in formats:

@@ -1,471 +1,562 @@
-"""Studies: what physics, sensing and sampling do to the paper's guarantee.
+"""Studies: what physics, sensing and sampling do to the paper's guarantee, as distributions.
 
-``ppc-mujoco study NAME`` reads the study file
-``scenarios/studies/NAME.yaml`` (a base scenario, common overrides, the values to try),
-runs the variants one after another with ``ppc_mujoco.variants`` and the ordinary engine,
-prints a table and the threshold found, and writes a CSV of one row per run and a
-matplotlib figure (``docs/figures/NAME.png``). ``docs/studies.md`` reports the results.
+``ppc-mujoco study NAME --out DIR`` reads ``scenarios/studies/NAME.yaml``: a base scenario,
+a population of draws (initial estimate φ̂(0), joint angles q0, sensing seed), and blocks
+of analysis, each run on the batched engine (``run.engine.run_scenarios``, all runs of a
+round in one batch):
 
-Studies: ``control_period``, ``servo``, ``camera``, ``baseline``, ``monte_carlo``. The
-loop over runs is ``run_rows``: one place to hand over to a batched sweep engine.
+* ``threshold``: per draw, the threshold of a knob (control period, servo gain, torque
+  limit, camera noise, latency) over integer levels, by integer bisection of all draws at
+  once (``apps.bisection``), for each condition (gains, engine, a latency under noise);
+* ``rate``: P(break) of each law of ``laws.yaml`` (the paper's law, the constant gain, the
+  rivals, the robust modifications, the mitigations) at fixed levels, on the same draws;
+* ``pareto``: the constant gain over a grid of gains, and the laws, on the same draws
+  (P(break) against noise amplification: chatter, peak |u|, feedback effort);
+* ``points``: single runs of the paper's start (tables of steady error, drift, forces);
+* ``match``: constant gains matched to the paper run by a figure (``apps.baseline``).
+
+Each block writes ``DIR/NAME_BLOCK.csv`` (one row per run or per draw; ``run.results``
+metrics rounded to 6 significant digits), the study a figure ``DIR/NAME.png`` and a summary
+(``summarise``: per condition n, P(break) with its Wilson interval, the thresholds'
+median and 5–95 % quantiles, first-crossing times and margins) computed from the rows
+alone, so ``--from DIR`` prints it again from committed tables. A run is a pure function of
+its scenario: a subset of draws (``draws=``) gives the very rows of the full study.
 """
 
 from __future__ import annotations
 
+import copy
 import csv
+import io
 import math
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Optional
+from typing import Annotated, Any, Literal, Optional, Union
 
 import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field
 
+from ..arm.model import load_arm
 from ..errors import ScenarioError
-from ..maths.stats import wilson_interval
-from ..run.engine import simulate
+from ..run.engine import Batch, group_key, run_scenarios
 from ..run.prepare import prepare
 from ..run.results import RunResult
-from ..spec.scenario import Scenario
-from ..spec.variants import variant
+from ..spec.scenario import Scenario, parse_scenario
+from ..spec.variants import load_document, set_key
 from .baseline import constant_gain_overrides, match_baseline
+from .bisection import ABOVE, BELOW, INSIDE, bisect_levels
+from .study_data import (
+    COLUMNS,
+    KEY_COLUMNS,
+    KNOBS,
+    Knob,
+    estimate_mismatch,
+    parse_cell,
+    quantiles,
+    rate_of,
+    regressor_norm2,
+    sampled_data_bound,
+    table_text,
+)
+from .study_figures import draw_study
 
-__all__ = ["STUDIES", "StudyFile", "StudyResult", "run_study", "run_row", "load_study"]
+__all__ = ["STUDY_DIR", "TABLE_DIR", "FIGURE_DIR", "StudyFile", "StudyResult", "Runner", "COLUMNS", "KEY_COLUMNS",
+           "load_study", "run_study", "summarise", "read_tables", "study_names"]
 
-#: Defaults, relative to the working directory (the repository's root).
+#: Defaults, relative to the working directory (the repository's root): the study files, and
+#: where ``--update`` writes the committed tables and figures.
 STUDY_DIR = Path("scenarios") / "studies"
-FIGURE_DIR = Path("docs") / "figures"
 TABLE_DIR = Path("recordings") / "studies"
+FIGURE_DIR = Path("docs") / "figures"
 
 
-class StudyFile(BaseModel):
-    """A study file: which scenario, what to change, which values to try."""
-
+class _Strict(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
-    study: str = Field(..., description="which analysis: " + ", ".join(["control_period", "servo", "camera", "baseline", "monte_carlo"]))
+
+
+# -- study files -------------------------------------------------------------------------
+
+class PopulationFile(_Strict):
+    """The draws: ``φ̂(0)`` uniform in a box, ``q0`` the base's plus a uniform offset, the
+    sensing seed = the draw's index; draw ``i`` uses its own generator ``(seed, i)``."""
+
+    n: int = Field(..., ge=1, description="draws")
+    seed: int = 0
+    phi_hat0: Optional[list[list[float]]] = Field(None, description="[lower, upper] of φ̂(0) [m]; default: the base's")
+    q0_spread: Optional[list[float]] = Field(None, description="± offset of q0 per joint [rad]; default: none")
+    start_within: float = Field(0.9, gt=0, le=1, description="starts with |e_i(0)| >= start_within b_i are redrawn")
+
+
+class Condition(_Strict):
+    label: str
+    law: str = Field("ppc", description="a law of laws.yaml")
+    set: dict[str, Any] = Field(default_factory=dict, description="scenario keys")
+    start: Literal["draws", "paper", "paper_seeds"] = Field(
+        "draws", description="the population's draws; the base scenario's start alone (draw -1); or the base's start "
+        "with each draw's sensing seed")
+
+
+class LongCheck(_Strict):
+    """The first ``draws`` draws run again at their last held level for ``duration``: does a
+    longer run break after all (a threshold that the run's length censored)?"""
+
+    draws: int = Field(..., ge=1)
+    duration: float = Field(..., gt=0)
+
+
+class ThresholdBlock(_Strict):
+    kind: Literal["threshold"]
+    name: str
+    knob: str
+    levels: tuple[int, int] = Field(..., description="[lo, hi]: integer levels, lo expected to hold, hi to break")
+    conditions: list[Condition]
+    duration: Optional[float] = None
+    bound: bool = Field(False, description="compute the sampled-data bound of docs/sampled_data.md per draw")
+    long_check: Optional[LongCheck] = None
+
+
+class RateBlock(_Strict):
+    kind: Literal["rate"]
+    name: str
+    laws: list[str]
+    at: list[tuple[str, int]] = Field(default_factory=list, description="[knob, level] pairs; none: the nominal scenario")
+    set: dict[str, Any] = Field(default_factory=dict)
+    duration: Optional[float] = None
+
+
+class ParetoBlock(_Strict):
+    kind: Literal["pareto"]
+    name: str
+    gains: list[float] = Field(..., description="constant gains κ = c k, the values of c")
+    laws: list[str]
+    set: dict[str, Any] = Field(default_factory=dict)
+    duration: Optional[float] = None
+
+
+class PointsBlock(_Strict):
+    kind: Literal["points"]
+    name: str
+    runs: list[Condition]
+    duration: Optional[float] = None
+
+
+class MatchBlock(_Strict):
+    kind: Literal["match"]
+    name: str
+    matches: list[str]
+    duration: Optional[float] = None
+
+
+Block = Annotated[Union[ThresholdBlock, RateBlock, ParetoBlock, PointsBlock, MatchBlock], Field(discriminator="kind")]
+
+
+class StudyFile(_Strict):
+    """A study file (``scenarios/studies/NAME.yaml``)."""
+
+    study: str = Field(..., description="which figure to draw: control_period, servo, camera, baseline, monte_carlo")
     description: str = ""
     base: str = Field(..., description="scenario file, relative to this file")
-    overrides: dict[str, Any] = Field(default_factory=dict, description="variant keys applied to every run")
-    values: dict[str, list[Any]] = Field(default_factory=dict, description="per knob, the values to try")
-    engines: list[str] = ["mujoco"]
-    samples: int = Field(0, ge=0, description="Monte Carlo samples")
-    seed: int = 0
-    refine: int = Field(0, ge=0, description="bisection steps to locate a threshold between grid values")
+    laws: str = Field("laws.yaml", description="the laws file, relative to this file")
+    duration: float = Field(..., gt=0, description="of every run unless a block says otherwise [s]")
+    set: dict[str, Any] = Field(default_factory=dict, description="scenario keys applied to every run")
+    population: PopulationFile
+    blocks: list[Block]
 
 
 @dataclass
 class StudyResult:
     name: str
-    rows: list[dict]
-    findings: dict[str, Any]
-    figure: Optional[Path] = None
-    table: Optional[Path] = None
-    lines: list[str] = field(default_factory=list)
+    tables: dict[str, list[dict]]
+    summary: list[str]
+    files: list[Path] = field(default_factory=list)
 
 
-# -- runs -------------------------------------------------------------------------
+# -- the runs ------------------------------------------------------------------------------
 
-def run_row(result: RunResult, **labels) -> dict:
-    """One flat row of a run: ``labels``, status, metrics, per-axis max |e|/Δ and tail RMS
-    (last quarter of the run), estimate errors. The step log itself is not kept."""
-    s = result.scenario
-    log = result.kept_log()
+def _figures(result: RunResult) -> dict[str, Any]:
+    """The figures of a run kept in a row (all judged on the true error)."""
     m = result.metrics
-    row = {**labels, "status": result.status, "steps": log.count, **m.row()}
-    e = log.column("e_true")
-    tail = e[int(0.75 * len(e)):] if len(e) else e
-    for i in range(len(s.bounds.rho0)):
-        row[f"ratio_{i + 1}"] = 1.0 - float(m.margin[i])
-        row[f"rms_tail_{i + 1}"] = float(np.sqrt(np.mean(tail[:, i] ** 2))) if len(tail) else float("nan")
-    crossings = [ev.t for ev in result.events if ev.kind == "bound_crossed"]
-    row["first_crossing"] = min(crossings) if crossings else float("nan")
-    row["held"] = bool(log.count and np.all(m.margin > 0) and result.status == "completed")
-    phi = log.column("phi_hat")
-    for j, name in enumerate(result.setup.param_names):
-        row[f"phi_err_{name}"] = float(phi[-1, j] - result.setup.phi_true[j]) if len(phi) else float("nan")
+    held = bool(result.status == "completed" and np.all(m.held))
+    crossing = float(np.nanmin(m.first_crossing)) if np.any(~np.isnan(m.first_crossing)) else math.nan
+    row: dict[str, Any] = {"held": int(held), "status": result.status, "reason": result.reason,
+                           "first_crossing": crossing, "margin_min": m.margin_min}
+    for i, v in enumerate(m.margin):
+        row[f"margin_{i + 1}"] = float(v)
+    for i, v in enumerate(m.kappa_peak):
+        row[f"kappa_peak_{i + 1}"] = float(v)
+    row["kappa_e_peak"] = float(np.max(m.kappa_e_peak))
+    for j, v in enumerate(m.u_peak):
+        row[f"u_peak_{j + 1}"] = float(v)
+    row.update(effort=m.effort, feedback_effort=m.feedback_effort, chatter=m.chatter)
+    for j, v in enumerate(m.tau_acting_peak):
+        row[f"tau_acting_peak_{j + 1}"] = float(v)
+    for j, v in enumerate(m.tau_servo_peak):
+        row[f"tau_servo_peak_{j + 1}"] = float(v)
+    for j, v in enumerate(m.tau_acting_rms):
+        row[f"tau_acting_rms_{j + 1}"] = float(v)
+    for i, v in enumerate(m.rms_e):
+        row[f"rms_e_{i + 1}"] = float(v)
+    for j, v in enumerate(m.phi_final - result.setup.phi_true):
+        row[f"phi_err_{j + 1}"] = float(v)
     return row
 
 
-def run_rows(scenarios: list[tuple[dict, Scenario]], say: Callable[[str], None]) -> list[dict]:
-    """Simulate each ``(labels, scenario)``; return their rows (in order)."""
+class Runner:
+    """Builds the scenarios of a study (parsed from the base document with the overrides,
+    no YAML round trip) and runs them in batches."""
+
+    def __init__(self, sf: StudyFile, path: Path, *, threads: int, say: Callable[[str], None]):
+        self.sf = sf
+        self.base_path = (path.parent / sf.base).resolve()
+        self.base = load_document(self.base_path)
+        self.anchor = self.base_path.parent / f"{self.base_path.stem}-study.yaml"
+        laws_path = (path.parent / sf.laws).resolve()
+        try:
+            laws = yaml.safe_load(laws_path.read_text())
+        except (OSError, yaml.YAMLError) as exc:
+            raise ScenarioError(f"cannot read the laws file: {exc}", path=str(laws_path)) from None
+        if not isinstance(laws, dict) or not all(isinstance(v, dict) for v in laws.values()):
+            raise ScenarioError("expected a mapping of law labels to scenario keys", path=str(laws_path))
+        self.laws: dict[str, dict] = laws
+        self.threads = threads
+        self.say = say
+        nominal = self.scenario({})
+        arm = load_arm(nominal)
+        self.nominal = nominal
+        self.values = {"timestep": nominal.timestep, "control_period": nominal.control_period,
+                       "kv": arm.model.actuator_gainprm[:, 0].tolist()}
+        self.runs = 0
+        self.wall = 0.0
+
+    def law(self, label: str) -> dict:
+        if label not in self.laws:
+            raise ScenarioError(f"unknown law {label!r}; laws: {', '.join(self.laws)}", key="laws")
+        return self.laws[label]
+
+    def scenario(self, overrides: dict, *, duration: Optional[float] = None) -> Scenario:
+        doc = copy.deepcopy(self.base)
+        for key, value in {**self.sf.set, **overrides, "duration": duration or self.sf.duration}.items():
+            set_key(doc, key, value)
+        return parse_scenario(doc, path=self.anchor)
+
+    def run(self, overrides: Sequence[dict], *, duration: Optional[float] = None, label: str = "") -> list[RunResult]:
+        scenarios = [self.scenario(o, duration=duration) for o in overrides]
+        out: list[Optional[RunResult]] = [None] * len(scenarios)
+        t0 = time.perf_counter()
+        for i, r in run_scenarios(scenarios, threads=self.threads, batch=max(1, len(scenarios))):
+            out[i] = r
+        dt = time.perf_counter() - t0
+        self.runs += len(scenarios)
+        self.wall += dt
+        self.say(f"  {label}: {len(scenarios)} runs in {dt:.1f} s")
+        return [r for r in out if r is not None]
+
+    def logged(self, overrides: Sequence[dict], *, duration: Optional[float] = None) -> list[RunResult]:
+        """Runs with their step logs (one batch; keep it to a few hundred runs)."""
+        scenarios = [self.scenario(o, duration=duration) for o in overrides]
+        arms: dict[str, Any] = {}
+        setups = []
+        for sc in scenarios:
+            key = sc.physics.model_dump_json() + sc.engine
+            if key not in arms:
+                arms[key] = load_arm(sc)
+            setups.append(prepare(sc, arm=arms[key]))
+        t0 = time.perf_counter()
+        out = []
+        for group in _groups(setups):
+            batch = Batch([setups[i] for i in group], threads=self.threads, recorded=range(len(group)), keep_events=False)
+            out += list(zip(group, batch.run(keep_log=range(len(group)))))
+        self.runs += len(setups)
+        self.wall += time.perf_counter() - t0
+        return [r for _, r in sorted(out, key=lambda p: p[0])]
+
+    def starts(self, start: str, draws: dict[int, dict]) -> dict[int, dict]:
+        """The runs of a condition: ``draws``; the base's start alone (``paper``: draw -1); or
+        the base's start with each draw's sensing seed (``paper_seeds``)."""
+        if start == "paper":
+            return {-1: {}}
+        if start == "paper_seeds":
+            return {i: {"sensing.seed": i} for i in draws}
+        return draws
+
+    def draw_columns(self, i: int, draw: dict) -> dict:
+        phi = draw.get("controller.phi_hat0", self.base["controller"]["phi_hat0"])
+        q = draw.get("q0", self.base["q0"])
+        return {"draw": i, **{f"phi_hat0_{j + 1}": float(v) for j, v in enumerate(phi)},
+                **{f"q0_{j + 1}": float(v) for j, v in enumerate(q)}}
+
+    def draws(self, indices: Sequence[int]) -> dict[int, dict]:
+        """The draws ``indices`` of the population: ``{i: overrides}``."""
+        pop = self.sf.population
+        q0 = np.asarray(self.base["q0"], dtype=float)
+        phi0 = np.asarray(self.base["controller"]["phi_hat0"], dtype=float)
+        arm = load_arm(self.nominal)
+        x_d0 = np.asarray(self.nominal.trajectory.evaluate(0.0)[0])
+        bounds = self.nominal.bounds
+        out = {}
+        for i in indices:
+            rng = np.random.default_rng([pop.seed, i])
+            for _ in range(1000):
+                phi = rng.uniform(np.asarray(pop.phi_hat0[0]), np.asarray(pop.phi_hat0[1])) if pop.phi_hat0 is not None else phi0
+                q = q0 + (rng.uniform(-np.asarray(pop.q0_spread), pop.q0_spread) if pop.q0_spread is not None else 0.0)
+                e0 = x_d0 - arm.x0(q)
+                bound = np.where(e0 >= 0, bounds.rho0, bounds.rho0 * bounds.lower)
+                if np.all(np.abs(e0) < pop.start_within * bound):
+                    draw = {"controller.phi_hat0": [float(v) for v in phi], "q0": [float(v) for v in q], "sensing.seed": i}
+                    try:
+                        prepare(self.scenario(draw), arm=arm)
+                    except ScenarioError:
+                        continue
+                    out[i] = draw
+                    break
+            else:
+                raise ScenarioError(f"draw {i}: no start inside {pop.start_within:g} of the bounds in 1000 tries",
+                                    key="population")
+        return out
+
+
+def _groups(setups: Sequence[Any]) -> list[list[int]]:
+    """Indices of the runs that can share a batch (``run.engine.group_key``)."""
+    groups: dict[tuple, list[int]] = {}
+    for i, s in enumerate(setups):
+        groups.setdefault(group_key(s), []).append(i)
+    return list(groups.values())
+
+
+# -- the blocks ---------------------------------------------------------------------------
+
+def _threshold(runner: Runner, block: ThresholdBlock, draws: dict[int, dict]) -> list[dict]:
+    knob = KNOBS[block.knob]
+    nv = runner.values
+    lo, hi = block.levels
     rows = []
-    for labels, sc in scenarios:
-        r = simulate(sc)
-        rows.append(run_row(r, **labels))
-        say("  " + ", ".join(f"{k}={v}" for k, v in labels.items()) + f": max|e|/Delta "
-            f"{max(rows[-1]['ratio_1'], rows[-1]['ratio_2']):.3f} ({r.status})")
+    for cond in block.conditions:
+        fixed = {**runner.law(cond.law), **cond.set}
+        mine = runner.starts(cond.start, draws)
+
+        def evaluate(pairs, fixed=fixed, cond=cond, mine=mine):
+            res = runner.run([{**fixed, **knob.keys(level, nv), **mine[d]} for d, level in pairs],
+                             duration=block.duration, label=f"{block.name} / {cond.label}")
+            return [(bool(f["held"]), f) for f in map(_figures, res)]
+
+        found = bisect_levels(evaluate, list(mine), lo, hi)
+        for d, th in found.items():
+            base = th.results[lo]
+            row = {"condition": cond.label, **runner.draw_columns(d, mine[d]), "where": th.where,
+                   "held_level": th.held, "broken_level": th.broken,
+                   "held_value": knob.value(th.held, nv) if th.where != BELOW else math.nan,
+                   "broken_value": knob.value(th.broken, nv) if th.where != ABOVE else math.nan,
+                   "evaluations": th.evaluations,
+                   "base_margin_1": base["margin_1"], "base_margin_2": base["margin_2"],
+                   "base_u_peak_1": base["u_peak_1"], "base_u_peak_2": base["u_peak_2"],
+                   "base_tau_acting_peak_1": base["tau_acting_peak_1"], "base_tau_acting_peak_2": base["tau_acting_peak_2"],
+                   "base_tau_acting_rms_1": base["tau_acting_rms_1"], "base_tau_acting_rms_2": base["tau_acting_rms_2"]}
+            if th.where != BELOW:
+                at = th.results[th.held]
+                row.update(held_margin_min=at["margin_min"], held_kappa_peak_1=at["kappa_peak_1"],
+                           held_kappa_peak_2=at["kappa_peak_2"])
+            if th.where != ABOVE:
+                row["broken_first_crossing"] = th.results[th.broken]["first_crossing"]
+            rows.append(row)
+        own = [r for r in rows if r["condition"] == cond.label]
+        if block.long_check is not None:
+            checked = [r for r in own if r["draw"] < block.long_check.draws and r["where"] != BELOW]
+            res = runner.run([{**fixed, **knob.keys(r["held_level"], nv), **mine[r["draw"]]} for r in checked],
+                             duration=block.long_check.duration, label=f"{block.name} / {cond.label}: long check")
+            for r, result in zip(checked, res):
+                r["held_long"] = _figures(result)["held"]
+        if block.bound:
+            _bound(runner, fixed, {**knob.keys(lo, nv)}, mine, own, duration=block.duration)
     return rows
 
 
-def _ratio(row: dict) -> float:
-    return max(v for k, v in row.items() if k.startswith("ratio_"))
+def _bound(runner: Runner, fixed: dict, keys: dict, draws: dict[int, dict], rows: list[dict], *,
+           duration: Optional[float]) -> None:
+    """The sampled-data bound of each draw from its run at the finest level, made again with
+    its log (in chunks: a log is ~0.5 MB a run): the largest estimate mismatch ρ and
+    regressor ``‖W‖²`` over the run, its margins, the gains."""
+    chunk = 100
+    for start in range(0, len(rows), chunk):
+        part = rows[start:start + chunk]
+        logs = runner.logged([{**fixed, **keys, **draws[r["draw"]]} for r in part], duration=duration)
+        for r, res in zip(part, logs):
+            log = res.kept_log()
+            rho = float(np.max(estimate_mismatch(log.column("q_true"), log.column("phi_hat"), res.setup.phi_true)))
+            w2 = float(np.max(regressor_norm2(log.column("u"))))
+            params: Any = res.scenario.controller_params
+            m = res.metrics.margin
+            t_b, t_a = sampled_data_bound([float(v) for v in m], params.k, params.Gamma, rho, w2)
+            r.update(rho_max=rho, w2_max=w2, t_barrier=t_b, t_adaptation=t_a)
 
 
-def _threshold(base: Path, make: Callable[[float], dict], held_at: float, broken_at: float, steps: int, *,
-               geometric: bool, integer: Optional[float], say) -> tuple[float, float, list[dict]]:
-    """Bisect between a value where the bound held and one where it broke; returns
-    ``(last held, first broken, rows)``. ``integer``: snap to multiples of it."""
+def _rate(runner: Runner, block: RateBlock, draws: dict[int, dict]) -> list[dict]:
     rows = []
-    lo, hi = held_at, broken_at
-    for _ in range(steps):
-        mid = float(f"{math.sqrt(lo * hi) if geometric else 0.5 * (lo + hi):.6g}")
-        if integer:
-            mid = float(f"{round(mid / integer) * integer:.9g}")
-            if min(abs(mid - lo), abs(mid - hi)) < 0.5 * integer:
-                break
-        overrides, labels = make(mid)
-        row = run_rows([(labels, variant(base, overrides))], say)[0]
-        rows.append(row)
-        if row["held"]:
-            lo = mid
+    levels: list[Optional[tuple[str, int]]] = list(block.at) or [None]
+    for at in levels:
+        keys = KNOBS[at[0]].keys(at[1], runner.values) if at else {}
+        for law in block.laws:
+            fixed = {**runner.law(law), **block.set, **keys}
+            res = runner.run([{**fixed, **draws[d]} for d in draws], duration=block.duration,
+                             label=f"{block.name} / {law}" + (f" at {at[0]} {at[1]}" if at else ""))
+            for d, r in zip(draws, res):
+                rows.append({"law": law, "knob": at[0] if at else "", "level": at[1] if at else "",
+                             "value": KNOBS[at[0]].value(at[1], runner.values) if at else "", "draw": d,
+                             **_figures(r)})
+    return rows
+
+
+def _pareto(runner: Runner, block: ParetoBlock, draws: dict[int, dict]) -> list[dict]:
+    rows = []
+    params: Any = runner.nominal.controller_params
+    k = np.asarray(params.k, dtype=float)
+    runs: list[tuple[str, float, dict]] = [("constant_gain", c, constant_gain_overrides(c * k)) for c in block.gains]
+    runs += [(law, math.nan, runner.law(law)) for law in block.laws]
+    for label, c, keys in runs:
+        fixed = {**keys, **block.set}
+        res = runner.run([{**fixed, **draws[d]} for d in draws], duration=block.duration,
+                         label=f"{block.name} / {label}" + (f" c = {c:g}" if not math.isnan(c) else ""))
+        for d, r in zip(draws, res):
+            rows.append({"law": label, "gain_scale": c, "draw": d, **_figures(r)})
+    return rows
+
+
+def _points(runner: Runner, block: PointsBlock) -> list[dict]:
+    res = runner.run([{**runner.law(c.law), **c.set} for c in block.runs], duration=block.duration, label=block.name)
+    return [{"run": c.label, **_figures(r)} for c, r in zip(block.runs, res)]
+
+
+def _match(runner: Runner, block: MatchBlock) -> list[dict]:
+    rows = []
+    overrides = {**runner.sf.set, "duration": block.duration or runner.sf.duration}
+    ref = None
+    for match in block.matches:
+        b = match_baseline(runner.base_path, match, overrides=overrides)
+        if ref is None:
+            ref = b.reference
+            rows.append({"run": "ppc", "match": "", "kappa_1": math.nan, "kappa_2": math.nan, **_figures(ref)})
+        rows.append({"run": f"constant_gain matched {match}", "match": match, "kappa_1": float(b.kappa[0]),
+                     "kappa_2": float(b.kappa[1]), "evaluations": b.evaluations, **_figures(b.matched)})
+        runner.say(f"  {block.name}: {match}: kappa {np.round(b.kappa, 4).tolist()} ({b.evaluations} runs)")
+    return rows
+
+
+# -- tables -------------------------------------------------------------------------------
+
+def read_tables(sf: StudyFile, name: str, folder: Path) -> dict[str, list[dict]]:
+    """A study's tables read back from ``folder`` (``NAME_BLOCK.csv``), values parsed."""
+    out = {}
+    for block in sf.blocks:
+        path = Path(folder) / f"{name}_{block.name}.csv"
+        try:
+            with open(path, newline="") as f:
+                out[block.name] = [{k: parse_cell(v) for k, v in r.items()} for r in csv.DictReader(f)]
+        except OSError as exc:
+            raise ScenarioError(f"cannot read the table: {exc.strerror or exc}", path=str(path)) from None
+    return out
+
+
+# -- the summary ----------------------------------------------------------------------------
+
+def _fmt_q(q: tuple[float, float, float], factor: float = 1.0, digits: str = ".3g") -> str:
+    if math.isnan(q[1]):
+        return "-"
+    return f"{q[1] * factor:{digits}} [{q[0] * factor:{digits}}, {q[2] * factor:{digits}}]"
+
+
+def _fmt_rate(s: dict) -> str:
+    return (f"{s['broken']}/{s['n']} = {100 * s['p']:.1f} % [{100 * s['ci'][0]:.1f}, {100 * s['ci'][1]:.1f}] %; "
+            f"first crossing {_fmt_q(s['crossing'])} s; margin of the held {_fmt_q(s['margin'])}")
+
+
+def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
+    """The study's numbers, from its rows alone: per condition n, P(break) and Wilson 95 %
+    interval, quantiles (median [5 %, 95 %]) of thresholds, first crossings and margins."""
+    lines = [f"{sf.study}: n = {sf.population.n} draws (seed {sf.population.seed}), runs of {sf.duration:g} s "
+             "unless stated; median [5 %, 95 %]; P(break) with its 95 % Wilson interval"]
+    for block in sf.blocks:
+        rows = tables.get(block.name, [])
+        dur = getattr(block, "duration", None) or sf.duration
+        if isinstance(block, ThresholdBlock):
+            knob = KNOBS[block.knob]
+            lines.append(f"{block.name}: threshold of {knob.name} per draw (first level that breaks; levels "
+                         f"{block.levels[0]}..{block.levels[1]}, {dur:g} s runs)")
+            for cond in block.conditions:
+                rs = [r for r in rows if r["condition"] == cond.label]
+                inside = [r for r in rs if r["where"] == INSIDE]
+                below = sum(r["where"] == BELOW for r in rs)
+                above = sum(r["where"] == ABOVE for r in rs)
+                # the first level that breaks; a draw that holds at the highest level counts as above
+                # it (inf), one broken at the lowest level at the lowest
+                q = quantiles([r["broken_value"] if r["where"] != ABOVE else math.inf for r in rs])
+                lines.append(f"  {cond.label}: n = {len(rs)}; breaks from {knob.name} = {_show_q(knob, q)}; "
+                             f"{below} break at the lowest level, {above} hold at the highest; "
+                             "first crossing at the first broken level "
+                             f"{_fmt_q(quantiles([r['broken_first_crossing'] for r in inside]))} s")
+                longs = [r.get("held_long", math.nan) for r in rs]
+                longs = [v for v in longs if not math.isnan(v)]
+                if longs:
+                    lines.append(f"    long check: {sum(v == 0 for v in longs)} of {len(longs)} draws break at their last held "
+                                 f"level in {block.long_check.duration if block.long_check else '?'} s runs")
+                if block.bound and rs:
+                    ratio = [r["broken_value"] / min(r["t_barrier"], r["t_adaptation"]) for r in inside]
+                    t_b = [min(r["t_barrier"], r["t_adaptation"]) for r in rs]
+                    lines.append(f"    sampled-data bound min(T_barrier, T_adaptation) = {_fmt_q(quantiles(t_b), 1e3)} ms; "
+                                 f"T*/bound = {_fmt_q(quantiles(ratio))}; draws with T* <= bound: "
+                                 f"{sum(v <= 1.0 for v in ratio)} of {len(ratio)}")
+                    tk = [r["held_value"] * max(r["held_kappa_peak_1"], r["held_kappa_peak_2"]) for r in inside]
+                    lines.append(f"    T kappa_peak at the last held T: {_fmt_q(quantiles(tk))}")
+        elif isinstance(block, RateBlock):
+            lines.append(f"{block.name}: P(break) per law ({dur:g} s runs)")
+            levels: list[Optional[tuple[str, int]]] = [*block.at] if block.at else [None]
+            for at in levels:
+                here = [r for r in rows if not at or (r["knob"] == at[0] and r["level"] == at[1])]
+                if at and here:
+                    lines.append(f"  at {KNOBS[at[0]].name} = {KNOBS[at[0]].show(here[0]['value'])} (level {at[1]}):")
+                else:
+                    lines.append("  nominal:" if not at else f"  at {at[0]} level {at[1]}: no rows")
+                for law in block.laws:
+                    rs = [r for r in here if r["law"] == law]
+                    if rs:
+                        lines.append(f"    {law}: {_fmt_rate(rate_of(rs))}")
+        elif isinstance(block, ParetoBlock):
+            lines.append(f"{block.name}: constant gain κ = c k and the laws ({dur:g} s runs, {block.set})")
+            labels = [("constant_gain", c) for c in block.gains] + [(law, math.nan) for law in block.laws]
+            for law, c in labels:
+                rs = [r for r in rows if r["law"] == law and (math.isnan(c) or r["gain_scale"] == c)]
+                if rs:
+                    s = rate_of(rs)
+                    lines.append(f"  {law}{'' if math.isnan(c) else f' c = {c:g}'}: P(break) {s['broken']}/{s['n']} "
+                                 f"[{100 * s['ci'][0]:.1f}, {100 * s['ci'][1]:.1f}] %; chatter "
+                                 f"{_fmt_q(quantiles([r['chatter'] for r in rs]))} rad/s; peak |u| "
+                                 f"{_fmt_q(quantiles([max(r['u_peak_1'], r['u_peak_2']) for r in rs]))} rad/s; feedback effort "
+                                 f"{_fmt_q(quantiles([r['feedback_effort'] for r in rs]))} rad^2/s")
         else:
-            hi = mid
-    return lo, hi, rows
+            lines.append(f"{block.name}: the paper's start ({dur:g} s runs)")
+            for r in rows:
+                kap = f"kappa ({r['kappa_1']:.4g}, {r['kappa_2']:.4g}); " if "kappa_1" in r and not math.isnan(r["kappa_1"]) else ""
+                lines.append(f"  {r['run']}: {kap}held {r['held']}, margin {r['margin_min']:+.3f} ({r['margin_1']:.3f}, "
+                             f"{r['margin_2']:.3f}), first crossing {r['first_crossing']:.4g} s, effort {r['effort']:.4g}, "
+                             f"feedback effort {r['feedback_effort']:.4g} rad^2/s, peak |kappa e| {r['kappa_e_peak']:.4g} m/s, "
+                             f"chatter {r['chatter']:.3g} rad/s, RMS e ({1e3 * r['rms_e_1']:.3g}, {1e3 * r['rms_e_2']:.3g}) mm, "
+                             f"phi_hat - phi ({1e3 * r['phi_err_1']:.3g}, {1e3 * r['phi_err_2']:.3g}) mm, peak tau acting "
+                             f"({r['tau_acting_peak_1']:.3g}, {r['tau_acting_peak_2']:.3g}) / servo "
+                             f"({r['tau_servo_peak_1']:.3g}, {r['tau_servo_peak_2']:.3g}) N m")
+    return lines
 
 
-# -- figures ---------------------------------------------------------------------------
-
-def _plt():
-    import matplotlib  # noqa: PLC0415 (matplotlib costs 0.3 s of start-up: imported to draw)
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # noqa: PLC0415
-
-    plt.rcParams.update({"figure.dpi": 110, "font.size": 9, "axes.grid": True, "grid.alpha": 0.3})
-    return plt
+def _show_q(knob: Knob, q: tuple[float, float, float]) -> str:
+    if math.isnan(q[1]):
+        return "-"
+    return f"{knob.show(q[1])} [{knob.show(q[0])}, {knob.show(q[2])}]"
 
 
-def _save(fig, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path)
-    return path
+# -- running a study ----------------------------------------------------------------------
 
-
-def _rows_where(rows, **kw):
-    return [r for r in rows if all(r.get(k) == v for k, v in kw.items())]
-
-
-# -- the studies -------------------------------------------------------------------------
-
-def study_control_period(sf: StudyFile, base: Path, say) -> tuple[list[dict], dict, Callable]:
-    periods = sorted(float(v) for v in sf.values["control_period"])
-    rows = []
-    findings: dict[str, Any] = {}
-    for engine in sf.engines:
-        grid = [({"engine": engine, "control_period": T}, variant(base, {**sf.overrides, "engine": engine, "control_period": T}))
-                for T in periods]
-        got = run_rows(grid, say)
-        rows += got
-        held = [r["control_period"] for r in got if r["held"]]
-        broken = [r["control_period"] for r in got if not r["held"]]
-        if broken and held and min(broken) > max(p for p in held if p < min(broken)):
-            lo = max(p for p in held if p < min(broken))
-            dt = variant(base, sf.overrides).timestep
-
-            def make(T, engine=engine):
-                return {**sf.overrides, "engine": engine, "control_period": T}, {"engine": engine, "control_period": T}
-
-            lo, hi, extra = _threshold(base, make, lo, min(broken), sf.refine, geometric=False, integer=dt, say=say)
-            rows += extra
-            findings[engine] = {"last_held": lo, "first_broken": hi}
-        else:
-            findings[engine] = {"last_held": max(held) if held else None, "first_broken": min(broken) if broken else None}
-
-    def figure(path):
-        plt = _plt()
-        fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
-        for engine, style in zip(sf.engines, ("-o", "--s")):
-            rs = sorted(_rows_where(rows, engine=engine), key=lambda r: r["control_period"])
-            T = np.array([r["control_period"] for r in rs]) * 1e3
-            for i in (1, 2):
-                axes[0].plot(T, [r[f"ratio_{i}"] for r in rs], style, ms=3, label=f"{engine}: max|e{i}|/Δ{i}")
-            axes[1].plot(T, [r["effort"] for r in rs], style, ms=3, label=f"{engine}")
-            f = findings[engine]
-            if f["first_broken"]:
-                axes[0].axvline(f["first_broken"] * 1e3, color="grey", lw=0.8, ls=style[:-1])
-        axes[0].axhline(1.0, color="red", lw=1)
-        axes[0].set(xscale="log", yscale="log", xlabel="control period T [ms]", ylabel="max |e_i| / Δ_i",
-                    title="bound held below 1 (red)")
-        axes[1].set(xscale="log", yscale="log", xlabel="control period T [ms]", ylabel="∫‖u‖² dt [rad²/s]", title="effort")
-        axes[0].legend(fontsize=7)
-        axes[1].legend(fontsize=7)
-        return _save(fig, path)
-
-    return rows, findings, figure
-
-
-def study_servo(sf: StudyFile, base: Path, say) -> tuple[list[dict], dict, Callable]:
-    kv0 = np.array(sf.values.get("kv_nominal", [2000.0, 600.0]), dtype=float)
-    scales = sorted((float(s) for s in sf.values["kv_scale"]), reverse=True)
-    limits = [float(v) for v in sf.values.get("torque_limit", [])]
-    runs = [({"knob": "kv", "kv_scale": s}, variant(base, {**sf.overrides, "physics.kv": (kv0 * s).tolist()})) for s in scales]
-    runs += [({"knob": "torque", "torque_limit": lim}, variant(base, {**sf.overrides, "physics.forcerange": [-lim, lim]}))
-             for lim in limits]
-    runs.append(({"knob": "ideal"}, variant(base, {**sf.overrides, "engine": "kinematic"})))
-    rows = run_rows(runs, say)
-    findings: dict[str, Any] = {}
-    kv_rows = _rows_where(rows, knob="kv")
-    held = [r["kv_scale"] for r in kv_rows if r["held"]]
-    broken = [r["kv_scale"] for r in kv_rows if not r["held"]]
-    if held and broken:
-        def make(s):
-            return {**sf.overrides, "physics.kv": (kv0 * s).tolist()}, {"knob": "kv", "kv_scale": s}
-
-        lo, hi, extra = _threshold(base, make, min(held), max(broken), sf.refine, geometric=True, integer=None, say=say)
-        rows += extra
-        findings["kv_scale_last_held"], findings["kv_scale_first_broken"] = lo, hi
-        findings["kv_last_held"] = (kv0 * lo).tolist()
-    t_rows = _rows_where(rows, knob="torque")
-    t_broken = [r["torque_limit"] for r in t_rows if not r["held"]]
-    t_held = [r["torque_limit"] for r in t_rows if r["held"]]
-    findings["torque_limit_lowest_held"] = min(t_held) if t_held else None
-    findings["torque_limit_highest_broken"] = max(t_broken) if t_broken else None
-
-    def figure(path):
-        plt = _plt()
-        fig, axes = plt.subplots(1, 4, figsize=(15, 3.6))
-        ideal = _rows_where(rows, knob="ideal")[0]
-        rs = sorted(_rows_where(rows, knob="kv"), key=lambda r: r["kv_scale"])
-        s = np.array([r["kv_scale"] for r in rs])
-        for i in (1, 2):
-            axes[0].plot(s, [r[f"ratio_{i}"] for r in rs], "-o", ms=3, label=f"max|e{i}|/Δ{i}")
-            axes[1].plot(s, [r[f"rms_tail_{i}"] * 1e3 for r in rs], "-o", ms=3, label=f"e{i}, kv scaled")
-            axes[1].axhline(ideal[f"rms_tail_{i}"] * 1e3, ls=":", color=f"C{i - 1}", lw=1, label=f"e{i}, ideal")
-        for name in ("L1", "L2"):
-            axes[2].plot(s, [abs(r[f"phi_err_{name}"]) * 1e3 for r in rs], "-o", ms=3, label=f"|φ̂ − φ| {name}")
-        axes[0].axhline(1.0, color="red", lw=1)
-        axes[0].set(xscale="log", yscale="log", xlabel="kv / kv_nominal (2000, 600 N m s/rad)", ylabel="max |e_i| / Δ_i", title="bound")
-        axes[1].set(xscale="log", yscale="log", xlabel="kv / kv_nominal", ylabel="RMS e, last quarter [mm]", title="steady error")
-        axes[2].set(xscale="log", yscale="log", xlabel="kv / kv_nominal", ylabel="final estimate error [mm]", title="estimate drift")
-        tr = sorted(t_rows, key=lambda r: r["torque_limit"])
-        for i in (1, 2):
-            axes[3].plot([r["torque_limit"] for r in tr], [r[f"ratio_{i}"] for r in tr], "-o", ms=3, label=f"max|e{i}|/Δ{i}")
-        axes[3].axhline(1.0, color="red", lw=1)
-        axes[3].set(xscale="log", yscale="log", xlabel="servo torque limit ±τ_max [N m] (nominal kv)",
-                    ylabel="max |e_i| / Δ_i", title="torque limit")
-        for a in axes:
-            a.legend(fontsize=7)
-        return _save(fig, path)
-
-    return rows, findings, figure
-
-
-def study_camera(sf: StudyFile, base: Path, say) -> tuple[list[dict], dict, Callable]:
-    noises = [float(v) for v in sf.values.get("noise", [])]
-    latencies = [float(v) for v in sf.values.get("latency", [])]
-    runs = [({"knob": "noise", "noise": s}, variant(base, {**sf.overrides, "sensing.camera.noise": s})) for s in noises]
-    runs += [({"knob": "latency", "latency": d}, variant(base, {**sf.overrides, "sensing.camera.latency": d})) for d in latencies]
-    rows = run_rows(runs, say)
-    findings: dict[str, Any] = {}
-    nr = _rows_where(rows, knob="noise")
-    broken = [r["noise"] for r in nr if not r["held"]]
-    held = [r["noise"] for r in nr if r["held"] and (not broken or r["noise"] < min(broken))]
-    findings["noise_first_broken"] = min(broken) if broken else None
-    if held and broken:
-        def make_noise(sig):
-            return {**sf.overrides, "sensing.camera.noise": sig}, {"knob": "noise", "noise": sig}
-
-        lo, hi, extra = _threshold(base, make_noise, max(held), min(broken), sf.refine, geometric=False,
-                                   integer=1e-6, say=say)  # to the micrometre
-        rows += extra
-        findings["noise_last_held"], findings["noise_first_broken"] = lo, hi
-    at_pole = [r["noise"] for r in _rows_where(rows, knob="noise") if r["time_measured_at_pole"] > 0]
-    findings["noise_first_at_pole"] = min(at_pole) if at_pole else None
-    lr = _rows_where(rows, knob="latency")
-    broken = [r["latency"] for r in lr if not r["held"]]
-    findings["latency_first_broken"] = min(broken) if broken else None
-    held = [r["latency"] for r in lr if r["held"] and (not broken or r["latency"] < min(broken))]
-    if held and broken:
-        T = variant(base, sf.overrides).control_period
-
-        def make(d):
-            return {**sf.overrides, "sensing.camera.latency": d}, {"knob": "latency", "latency": d}
-
-        lo, hi, extra = _threshold(base, make, max(held), min(broken), sf.refine, geometric=False, integer=T, say=say)
-        rows += extra
-        findings["latency_last_held"], findings["latency_first_broken"] = lo, hi
-    pole = [r["latency"] for r in _rows_where(rows, knob="latency") if r["time_measured_at_pole"] > 0]
-    findings["latency_first_at_pole"] = min(pole) if pole else None
-    # One run at the first noise level whose measurement reaches the pole, kept in full for the figure.
-    trace = None
-    show = findings["noise_first_at_pole"]
-    if show is not None:
-        trace = simulate(variant(base, {**sf.overrides, "sensing.camera.noise": show}))
-        log, delta = trace.kept_log(), trace.scenario.bounds.rho0
-        hit = np.flatnonzero(np.any(np.abs(log.column("e")) >= delta, axis=1))
-        if hit.size:  # what the controller did when the measurement first reached the pole
-            k = int(hit[0])
-            later = min(k + int(round(0.05 / trace.scenario.control_period)), log.count - 1)
-            findings["at_pole"] = {
-                "noise": show, "t": float(log.t[k]),
-                "true_ratio": (np.abs(log.e_true[k]) / delta).round(3).tolist(),
-                "kappa_before": log.kappa[max(k - 1, 0)].round(2).tolist(), "kappa": log.kappa[k].round(2).tolist(),
-                "phi_hat_50ms_later": log.phi_hat[later].round(3).tolist(),
-                "true_ratio_50ms_later": (np.abs(log.e_true[later]) / delta).round(3).tolist(),
-            }
-
-    def figure(path):
-        plt = _plt()
-        fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
-        rs = sorted(_rows_where(rows, knob="noise"), key=lambda r: r["noise"])
-        x = np.array([r["noise"] for r in rs]) * 1e3
-        axes[0].plot(x, [_ratio(r) for r in rs], "-o", ms=3, label="true max|e|/Δ")
-        axes[0].plot(x, [r["time_measured_at_pole"] for r in rs], "-s", ms=3, label="time measured |e| ≥ Δ [s]")
-        axes[0].plot(x, [r["kappa_peak"] / 1e3 for r in rs], "-^", ms=3, label="peak κ / 1000")
-        axes[0].axhline(1.0, color="red", lw=1)
-        axes[0].set(xlabel="camera noise σ [mm]", yscale="log", title="noise (seed 0, σ on both axes)")
-        rs = sorted(_rows_where(rows, knob="latency"), key=lambda r: r["latency"])
-        x = np.array([r["latency"] for r in rs]) * 1e3
-        axes[1].plot(x, [_ratio(r) for r in rs], "-o", ms=3, label="true max|e|/Δ")
-        axes[1].plot(x, [r["time_measured_at_pole"] for r in rs], "-s", ms=3, label="time measured |e| ≥ Δ [s]")
-        axes[1].plot(x, [r["u_peak"] for r in rs], "-^", ms=3, label="peak |u| [rad/s]")
-        axes[1].axhline(1.0, color="red", lw=1)
-        axes[1].set(xlabel="camera latency [ms]", yscale="log", title="latency")
-        for a in axes[:2]:
-            a.legend(fontsize=7)
-        if trace is not None and show is not None:
-            log = trace.kept_log()
-            t = log.column("t")
-            k = np.flatnonzero(np.abs(log.column("e")[:, 1]) >= trace.scenario.bounds.rho0[1])
-            centre = t[k[0]] if len(k) else 1.0
-            w = (t > centre - 0.15) & (t < centre + 0.01)
-            d2 = trace.scenario.bounds.rho0[1] * 1e3
-            axes[2].set_ylim(-1.6 * d2, 1.6 * d2)
-            axes[2].plot(t[w], log.column("e")[w, 1] * 1e3, lw=0.8, label="measured e2 (controller)")
-            axes[2].plot(t[w], log.column("e_true")[w, 1] * 1e3, lw=1.2, label="true e2")
-            axes[2].axhline(d2, color="red", lw=1)
-            axes[2].axhline(-d2, color="red", lw=1)
-            ax2 = axes[2].twinx()
-            ax2.plot(t[w], log.column("kappa")[w, 1], color="k", lw=0.6, alpha=0.6, label="κ2")
-            ax2.set_ylabel("κ2 [1/s]")
-            ax2.set_yscale("log")
-            axes[2].set(xlabel="t [s]", ylabel="e2 [mm]", title=f"σ = {show * 1e3:g} mm: e2 and κ2 (right axis)")
-            axes[2].legend(fontsize=7, loc="lower left")
-        return _save(fig, path)
-
-    return rows, findings, figure
-
-
-def study_baseline(sf: StudyFile, base: Path, say) -> tuple[list[dict], dict, Callable]:
-    kept: dict[str, RunResult] = {}
-    rows = []
-    ref = simulate(variant(base, sf.overrides))
-    kept["ppc"] = ref
-    rows.append(run_row(ref, run="ppc", kappa="barrier"))
-    paper_kappa = [float(v) for v in sf.values.get("paper_kappa", [0.825, 0.825])]
-    cg = simulate(variant(base, {**sf.overrides, **constant_gain_overrides(paper_kappa)}))
-    kept["paper constant gain"] = cg
-    rows.append(run_row(cg, run="paper constant gain", kappa=str(paper_kappa)))
-    findings: dict[str, Any] = {}
-    for match in ("peak_kappa", "effort"):
-        b = match_baseline(base, match, overrides=sf.overrides, log=say)
-        kept[f"matched {match}"] = b.matched
-        rows.append(run_row(b.matched, run=f"matched {match}", kappa=str([round(float(v), 4) for v in b.kappa])))
-        findings[f"kappa_matched_{match}"] = [float(v) for v in b.kappa]
-    for r in rows:
-        say(f"  {r['run']}: kappa {r['kappa']}, margin {r['margin_min']:+.3f}, effort {r['effort']:.4g}, "
-            f"peak |u| {r['u_peak']:.4g}, held {r['held']}")
-
-    def figure(path):
-        plt = _plt()
-        fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
-        for i, (label, r) in enumerate(kept.items()):
-            t = r.kept_log().column("t")
-            e = r.kept_log().column("e_true")
-            axes[0].plot(t, np.abs(e[:, 1]) / r.scenario.bounds.rho0[1], lw=0.9, label=label, color=f"C{i}")
-            axes[1].plot(t, np.abs(e[:, 0]) / r.scenario.bounds.rho0[0], lw=0.9, label=label, color=f"C{i}")
-        for a, i in ((axes[0], 2), (axes[1], 1)):
-            a.axhline(1.0, color="red", lw=1)
-            a.set(xlim=(0, 4), xlabel="t [s]", ylabel=f"|e{i}| / Δ{i}", title=f"axis {i}, first 4 s")
-            a.legend(fontsize=7)
-        labels = [r["run"] for r in rows]
-        xs = np.arange(len(rows))
-        axes[2].bar(xs - 0.2, [r["margin_min"] for r in rows], 0.4, label="margin 1 − max|e|/Δ")
-        axes[2].bar(xs + 0.2, [r["effort"] / 10 for r in rows], 0.4, label="effort / 10 [rad²/s]")
-        axes[2].axhline(0, color="k", lw=0.8)
-        axes[2].set_xticks(xs, labels, rotation=20, fontsize=7)
-        axes[2].legend(fontsize=7)
-        axes[2].set_title("margin and effort")
-        return _save(fig, path)
-
-    return rows, findings, figure
-
-
-def study_monte_carlo(sf: StudyFile, base: Path, say) -> tuple[list[dict], dict, Callable]:
-    rng = np.random.default_rng(sf.seed)
-    lo, hi = (np.asarray(v, dtype=float) for v in sf.values["phi_hat0_box"])
-    spread = np.asarray(sf.values["q0_spread"], dtype=float)
-    controllers = sf.values.get("controllers", [{}])
-    nominal = variant(base, sf.overrides)
-    q0 = nominal.q0
-    samples: list[tuple[np.ndarray, np.ndarray]] = []
-    rejected = 0
-    while len(samples) < sf.samples:
-        phi0 = rng.uniform(lo, hi)
-        q = q0 + rng.uniform(-spread, spread)
-        try:  # the theorem assumes the start inside the envelope; refused starts are redrawn
-            prepare(variant(base, {**sf.overrides, "controller.phi_hat0": phi0.tolist(), "q0": q.tolist()}))
-        except ScenarioError:
-            rejected += 1
-            continue
-        samples.append((phi0, q))
-    rows = []
-    findings: dict[str, Any] = {"samples": len(samples), "rejected_starts": rejected}
-    for ctrl in controllers:
-        label = ctrl.get("label", "ppc")
-        extra = {k: v for k, v in ctrl.items() if k != "label"}
-        runs = [({"controller": label, "sample": i, "phi_hat0_1": float(p[0]), "phi_hat0_2": float(p[1]),
-                  "q0_1": float(q[0]), "q0_2": float(q[1])},
-                 variant(base, {**sf.overrides, **extra, "controller.phi_hat0": p.tolist(), "q0": q.tolist()}))
-                for i, (p, q) in enumerate(samples)]
-        got = run_rows(runs, say)
-        rows += got
-        broken = sum(not r["held"] for r in got)
-        faults = sum(r["status"] != "completed" for r in got)
-        ci = wilson_interval(broken, len(got))
-        findings[label] = {"violations": broken, "runs": len(got), "rate": broken / len(got) if got else float("nan"),
-                           "wilson95": ci, "stopped_by_fault": faults,
-                           "worst_margin": min(r["margin_min"] for r in got) if got else float("nan")}
-
-    def figure(path):
-        plt = _plt()
-        fig, axes = plt.subplots(1, 2, figsize=(9, 3.8))
-        for i, ctrl in enumerate(controllers):
-            label = ctrl.get("label", "ppc")
-            rs = _rows_where(rows, controller=label)
-            ok = [r for r in rs if r["held"]]
-            bad = [r for r in rs if not r["held"]]
-            marker = "o" if i == 0 else "x"
-            axes[0].scatter([r["phi_hat0_1"] for r in ok], [r["phi_hat0_2"] for r in ok], s=14, marker=marker,
-                            facecolors="none" if marker == "o" else None, edgecolors="C2" if marker == "o" else None,
-                            c=None if marker == "o" else "C2", label=f"{label}: held")
-            axes[0].scatter([r["phi_hat0_1"] for r in bad], [r["phi_hat0_2"] for r in bad], s=14, marker=marker,
-                            facecolors="none" if marker == "o" else None, edgecolors="C3" if marker == "o" else None,
-                            c=None if marker == "o" else "C3", label=f"{label}: left the bound")
-            f = findings[label]
-            axes[1].errorbar([i], [f["rate"]], yerr=[[f["rate"] - f["wilson95"][0]], [f["wilson95"][1] - f["rate"]]],
-                             fmt="o", capsize=6, label=f"{label}: {f['violations']}/{f['runs']}")
-        axes[0].set(xlabel="φ̂1(0) [m]", ylabel="φ̂2(0) [m]", title="initial estimates (true 0.6, 0.4)")
-        axes[0].legend(fontsize=7)
-        axes[1].set(xlim=(-0.5, len(controllers) - 0.5), ylim=(-0.02, 1.02), ylabel="violation rate",
-                    title="rate with 95 % Wilson interval")
-        axes[1].set_xticks(range(len(controllers)), [c.get("label", "ppc") for c in controllers])
-        axes[1].legend(fontsize=7)
-        return _save(fig, path)
-
-    return rows, findings, figure
-
-
-STUDIES: dict[str, Callable] = {
-    "control_period": study_control_period,
-    "servo": study_servo,
-    "camera": study_camera,
-    "baseline": study_baseline,
-    "monte_carlo": study_monte_carlo,
-}
+def study_names() -> list[str]:
+    return sorted(p.stem for p in STUDY_DIR.glob("*.yaml") if p.stem != "laws")
 
 
 def load_study(name_or_path: str | Path) -> tuple[StudyFile, Path]:
@@ -473,30 +564,53 @@ def load_study(name_or_path: str | Path) -> tuple[StudyFile, Path]:
     if not path.suffix:
         path = STUDY_DIR / f"{name_or_path}.yaml"
     if not path.is_file():
-        known = ", ".join(sorted(p.stem for p in STUDY_DIR.glob("*.yaml")))
-        raise ScenarioError(f"no study file (known studies: {known})", path=str(path))
+        raise ScenarioError(f"no study file (known studies: {', '.join(study_names())})", path=str(path))
     try:
         sf = StudyFile.model_validate(yaml.safe_load(path.read_text()))
     except Exception as exc:  # pydantic ValidationError or YAML error: one line
         raise ScenarioError(" ".join(str(exc).split())[:300], path=str(path)) from None
-    if sf.study not in STUDIES:
-        raise ScenarioError(f"unknown study {sf.study!r}; known: {', '.join(STUDIES)}", path=str(path), key="study")
+    for block in sf.blocks:
+        knobs = [block.knob] if isinstance(block, ThresholdBlock) else [k for k, _ in block.at] if isinstance(block, RateBlock) else []
+        for knob in knobs:
+            if knob not in KNOBS:
+                raise ScenarioError(f"unknown knob {knob!r}; knobs: {', '.join(KNOBS)}", path=str(path), key=f"blocks.{block.name}")
     return sf, path
 
 
-def run_study(name_or_path: str | Path, *, figure: Optional[Path] = None, table: Optional[Path] = None,
-              say: Callable[[str], None] = print) -> StudyResult:
+def run_study(name_or_path: str | Path, out: Path, *, draws: Optional[Sequence[int]] = None, threads: int = 2,
+              figure: bool = True, say: Callable[[str], None] = print) -> StudyResult:
+    """Run a study; write its tables (and figure) into ``out``. ``draws``: only these draws
+    of the population (their rows are those of the full study), and the single runs."""
     sf, path = load_study(name_or_path)
-    base = (path.parent / sf.base).resolve()
-    rows, findings, draw = STUDIES[sf.study](sf, base, say)
     name = path.stem
-    figure = Path(figure) if figure else FIGURE_DIR / f"{name}.png"
-    table = Path(table) if table else TABLE_DIR / f"{name}.csv"
-    draw(figure)
-    table.parent.mkdir(parents=True, exist_ok=True)
-    keys = list(dict.fromkeys(k for r in rows for k in r))
-    with open(table, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=keys)
-        w.writeheader()
-        w.writerows(rows)
-    return StudyResult(name, rows, findings, figure, table)
+    runner = Runner(sf, path, threads=threads, say=say)
+    indices = list(range(sf.population.n)) if draws is None else sorted(set(draws))
+    population = runner.draws(indices)
+    tables: dict[str, list[dict]] = {}
+    for block in sf.blocks:
+        say(f"{name}: {block.name} ({block.kind})")
+        if isinstance(block, ThresholdBlock):
+            tables[block.name] = _threshold(runner, block, population)
+        elif isinstance(block, RateBlock):
+            tables[block.name] = _rate(runner, block, population)
+        elif isinstance(block, ParetoBlock):
+            tables[block.name] = _pareto(runner, block, population)
+        elif isinstance(block, PointsBlock):
+            tables[block.name] = _points(runner, block)
+        else:
+            tables[block.name] = _match(runner, block)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    files = []
+    for block in sf.blocks:
+        target = out / f"{name}_{block.name}.csv"
+        target.write_text(table_text(block.kind, tables[block.name]))
+        files.append(target)
+    say(f"{name}: {runner.runs} runs, {runner.wall:.0f} s in the engine")
+    # the summary from the tables as written (rounded), so that --from DIR prints the same
+    written = {block.name: [{k: parse_cell(v) for k, v in r.items()} for r in csv.DictReader(io.StringIO(
+        table_text(block.kind, tables[block.name])))] for block in sf.blocks}
+    result = StudyResult(name, tables, summarise(sf, written), files)
+    if figure:
+        result.files.append(draw_study(sf, runner, tables, out / f"{name}.png"))
+    return result

@@ -1,9 +1,40 @@
-# Study 4: the fair baseline. The PPC run of the paper against three constant gains of the
-# same law and adaptation: the paper's kappa = 0.825, kappa matched to the PPC run's peak
-# kappa (per axis), and kappa matched to its effort int |u|^2 dt (bisection).
-# Run: ppc-mujoco study baseline      (one matched run: ppc-mujoco baseline scenarios/paper.yaml --match effort)
+# Study 4: fair baselines. On the paper's start (20 s): constant gains kappa = c k matched
+# to PPC by peak kappa, by effort int |u|^2 dt, by the feedback effort int |u - J^-1 xdot_d|^2 dt
+# and by the peak feedback velocity max |kappa_i e_i|. Over the draws, with camera noise
+# 0.1 mm: the constant gain over a grid of c (P(break) against chatter and feedback effort,
+# a Pareto front) and the laws as points.
+# Run: ppc-mujoco study baseline --out DIR
 study: baseline
-description: does the barrier buy anything over a constant gain of equal effort?
+description: constant gains matched to PPC by feedback measures, and the front of break rate against noise amplification
 base: ../paper.yaml
-values:
-  paper_kappa: [0.825, 0.825]
+duration: 2.0
+population:                     # draws: phi_hat(0) uniform in the box, q0 = the paper's + a uniform offset, sensing seed = index
+  n: 1000
+  seed: 1
+  phi_hat0: [[0.1, 0.1], [1.0, 1.0]]   # [m] (true 0.6, 0.4)
+  q0_spread: [0.02, 0.02]             # [rad]
+  start_within: 0.9                   # starts with |e_i(0)| >= 0.9 Delta_i are redrawn
+blocks:
+  - kind: match
+    name: match
+    duration: 20.0
+    matches: [peak_kappa, effort, feedback_effort, peak_kappa_e]
+  - kind: points                # the same figures for every constant gain of the scan (no noise)
+    name: gain_scan
+    duration: 20.0
+    runs:
+      - {label: "constant gain 0.125", set: {controller.name: constant_gain, controller.kappa: [0.125, 0.125], controller.k: null}}
+      - {label: "constant gain 0.25", set: {controller.name: constant_gain, controller.kappa: [0.25, 0.25], controller.k: null}}
+      - {label: "constant gain 0.5", set: {controller.name: constant_gain, controller.kappa: [0.5, 0.5], controller.k: null}}
+      - {label: "constant gain 1", set: {controller.name: constant_gain, controller.kappa: [1.0, 1.0], controller.k: null}}
+      - {label: "constant gain 2", set: {controller.name: constant_gain, controller.kappa: [2.0, 2.0], controller.k: null}}
+      - {label: "constant gain 4", set: {controller.name: constant_gain, controller.kappa: [4.0, 4.0], controller.k: null}}
+      - {label: "constant gain 8", set: {controller.name: constant_gain, controller.kappa: [8.0, 8.0], controller.k: null}}
+      - {label: "constant gain 16", set: {controller.name: constant_gain, controller.kappa: [16.0, 16.0], controller.k: null}}
+      - {label: "constant gain 32", set: {controller.name: constant_gain, controller.kappa: [32.0, 32.0], controller.k: null}}
+      - {label: "constant gain 64", set: {controller.name: constant_gain, controller.kappa: [64.0, 64.0], controller.k: null}}
+  - kind: pareto
+    name: pareto
+    gains: [0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0]
+    laws: [ppc, funnel_controller, bechlioulis_rovithakis_k2, ppc_error_filter]
+    set: {sensing.camera.noise: 0.0001}

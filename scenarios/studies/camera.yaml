@@ -1,14 +1,39 @@
-# Study 3: the camera measuring x. Gaussian noise (seed 0, the same sigma on both axes)
-# alone, then a latency alone (whole control steps of 1 ms). The controller sees
-# x_measured; the bound is judged on the true error. 20 s runs. One seed per noise level:
-# the noise threshold is that of seed 0 (another seed moves it a little).
-# Run: ppc-mujoco study camera
+# Study 3: the camera measuring x. Per draw (start and noise seed) the noise threshold
+# sigma* (10 um 2^(j/8), both axes) with 0, 2 and 4 ms of latency (latency combined with
+# noise), and the latency threshold (whole 1 ms steps, no noise); every law, robust
+# modification and mitigation at one sigma and one latency. The bound is judged on the true
+# error; the controller sees x measured.
+# Run: ppc-mujoco study camera --out DIR
 study: camera
-description: camera noise and latency; when the measured error reaches the barrier's pole
+description: camera noise and latency, alone and together, as distributions over starts and seeds
 base: ../paper.yaml
-overrides:
-  sensing.seed: 0
-values:
-  noise: [0.0, 0.0001, 0.0002, 0.0005, 0.001, 0.002]     # [m]
-  latency: [0.0, 0.002, 0.005, 0.01, 0.02, 0.05]         # [s]
-refine: 5          # bisection steps on the noise (1 um) and on the latency (whole control steps)
+duration: 2.0
+population:                     # draws: phi_hat(0) uniform in the box, q0 = the paper's + a uniform offset, sensing seed = index
+  n: 1000
+  seed: 1
+  phi_hat0: [[0.1, 0.1], [1.0, 1.0]]   # [m] (true 0.6, 0.4)
+  q0_spread: [0.02, 0.02]             # [rad]
+  start_within: 0.9                   # starts with |e_i(0)| >= 0.9 Delta_i are redrawn
+blocks:
+  - kind: threshold
+    name: noise
+    knob: noise
+    levels: [0, 64]               # sigma = 10 um .. 2.56 mm
+    long_check: {draws: 100, duration: 10.0}   # the first 100 draws again at their last held level for 10 s
+    conditions:
+      - {label: "no latency"}
+      - {label: "paper start, seeds", start: paper_seeds}
+      - {label: "latency 2 ms", set: {sensing.camera.latency: 0.002}}
+      - {label: "latency 4 ms", set: {sensing.camera.latency: 0.004}}
+  - kind: threshold
+    name: latency
+    knob: latency
+    levels: [0, 40]               # 0 .. 40 ms
+    long_check: {draws: 100, duration: 10.0}   # the first 100 draws again at their last held level for 10 s
+    conditions:
+      - {label: ppc}
+      - {label: paper start, start: paper}
+  - kind: rate
+    name: camera_rates
+    laws: [ppc, constant_gain_peak_kappa, bechlioulis_rovithakis, bechlioulis_rovithakis_k2, funnel_controller, ppc_sigma_modification, ppc_dead_zone, ppc_normalised, ppc_projection, ppc_error_filter, ppc_freeze_near_pole, ppc_slow_near_pole]
+    at: [[noise, 39], [latency, 6]]   # sigma = 0.294 mm and 6 ms, near the old single-seed thresholds

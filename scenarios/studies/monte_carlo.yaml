@@ -1,18 +1,17 @@
-# Study 5: Monte Carlo over the initial estimate phi_hat(0) (uniform in the box) and q(0)
-# (the paper's q0 plus a uniform offset per joint; starts outside the envelope, which the
-# theorem excludes, are redrawn). 10 s runs (the transient is in the first seconds), MuJoCo.
-# The same samples for PPC and for the constant gain matched to PPC's peak kappa (study 4).
-# Run: ppc-mujoco study monte_carlo
+# Study 5: Monte Carlo over the start (phi_hat(0), q0) for every law, the nominal scenario
+# (MuJoCo, 1 ms, no sensing): P(break) with its Wilson interval, first crossings, margins.
+# Run: ppc-mujoco study monte_carlo --out DIR
 study: monte_carlo
-description: violation rate over initial estimates and joint angles, with a Wilson interval
+description: break rate over initial estimates and joint angles for every law
 base: ../paper.yaml
-overrides:
-  duration: 10.0
-samples: 30
-seed: 1
-values:
-  phi_hat0_box: [[0.1, 0.1], [1.0, 1.0]]     # [m] lower, upper
-  q0_spread: [0.02, 0.02]                    # [rad] +- offset on q0
-  controllers:
-    - {label: ppc}
-    - {label: constant_gain_peak_kappa, controller.name: constant_gain, controller.kappa: [4.109, 7.92], controller.k: null}
+duration: 3.0                     # every constant-gain break of the exploratory 10 s runs came before 1 s
+population:                     # draws: phi_hat(0) uniform in the box, q0 = the paper's + a uniform offset, sensing seed = index
+  n: 1000
+  seed: 1
+  phi_hat0: [[0.1, 0.1], [1.0, 1.0]]   # [m] (true 0.6, 0.4)
+  q0_spread: [0.02, 0.02]             # [rad]
+  start_within: 0.9                   # starts with |e_i(0)| >= 0.9 Delta_i are redrawn
+blocks:
+  - kind: rate
+    name: nominal
+    laws: [ppc, constant_gain_peak_kappa, bechlioulis_rovithakis, bechlioulis_rovithakis_k2, funnel_controller, ppc_sigma_modification, ppc_dead_zone, ppc_normalised, ppc_projection, ppc_error_filter, ppc_freeze_near_pole, ppc_slow_near_pole]

@@ -1,11 +1,58 @@
-# Study 2: the velocity servo. kv of both joints scaled from the MJCF's (2000, 600) N m s/rad,
-# then torque limits (forcerange +-limit on both servos) at the nominal kv. 20 s, 1 ms.
-# Run: ppc-mujoco study servo
+# Study 2: the velocity servo. Per draw the servo-gain threshold kv* (both gains scaled by
+# 2^(-j/8) from the MJCF's (2000, 600) N m s/rad) and the torque-limit threshold tau*
+# (forcerange +-10 N m 2^(-(j-1)/4), none at j = 0), against the peak of the force that
+# acts (tau_acting) without a limit; the paper's start at a few kv (20 s: steady error,
+# drift, forces); the laws at one kv and at one limit.
+# Run: ppc-mujoco study servo --out DIR
 study: servo
-description: servo stiffness kv and torque limits against steady error, estimate drift and the bound
+description: servo stiffness and torque limits, judged on the force that acts over a step
 base: ../paper.yaml
-values:
-  kv_nominal: [2000.0, 600.0]
-  kv_scale: [1.0, 0.1, 0.01, 0.003, 0.001, 0.0003]
-  torque_limit: [10.0, 3.0, 1.0, 0.3, 0.1]   # [N m]
-refine: 4          # bisection steps (geometric) on the kv scale between held and broken
+duration: 2.0
+population:                     # draws: phi_hat(0) uniform in the box, q0 = the paper's + a uniform offset, sensing seed = index
+  n: 1000
+  seed: 1
+  phi_hat0: [[0.1, 0.1], [1.0, 1.0]]   # [m] (true 0.6, 0.4)
+  q0_spread: [0.02, 0.02]             # [rad]
+  start_within: 0.9                   # starts with |e_i(0)| >= 0.9 Delta_i are redrawn
+blocks:
+  - kind: threshold
+    name: kv
+    knob: kv
+    levels: [0, 128]              # kv scale 1 .. 2^-16
+    duration: 4.0                 # soft servos break later (exploratory runs: up to 3.5 s)
+    long_check: {draws: 100, duration: 10.0}   # the first 100 draws again at their last held level for 10 s
+    conditions:
+      - {label: ppc}
+      - {label: paper start, start: paper}
+  - kind: threshold
+    name: torque
+    knob: torque
+    levels: [0, 24]               # no limit, 10 N m .. 0.19 N m
+    duration: 8.0                 # a torque limit bites once the circle reaches full speed: breaks at 3.7-7.8 s seen
+    long_check: {draws: 100, duration: 20.0}   # the first 100 draws again at their last held level for 20 s
+    conditions:
+      - {label: ppc}
+      - {label: paper start, start: paper}
+  - kind: points
+    name: kv_points
+    duration: 20.0
+    runs:
+      - {label: "kv 1", set: {physics.kv: [2000.0, 600.0]}}
+      - {label: "kv 0.1", set: {physics.kv: [200.0, 60.0]}}
+      - {label: "kv 0.01", set: {physics.kv: [20.0, 6.0]}}
+      - {label: "kv 0.003", set: {physics.kv: [6.0, 1.8]}}
+      - {label: "kv 0.0025", set: {physics.kv: [5.0, 1.5]}}
+      - {label: "ideal engine", set: {engine: kinematic}}
+      - {label: "tau_max 1", set: {physics.forcerange: [-1.0, 1.0]}}
+      - {label: "tau_max 0.3", set: {physics.forcerange: [-0.3, 0.3]}}
+  - kind: rate
+    name: kv_rates
+    laws: [ppc, constant_gain_peak_kappa, bechlioulis_rovithakis_k2, funnel_controller, ppc_normalised, ppc_projection,
+           ppc_error_filter, ppc_freeze_near_pole, ppc_slow_near_pole]
+    duration: 4.0
+    at: [[kv, 70]]                # kv scale 0.0023, the old single-start threshold
+  - kind: rate
+    name: torque_rates
+    laws: [ppc, constant_gain_peak_kappa, bechlioulis_rovithakis_k2, funnel_controller]
+    duration: 8.0
+    at: [[torque, 17]]            # +-0.625 N m

@@ -1,0 +1,193 @@
+"""The data of the studies, shared by ``apps.studies`` (which runs them) and
+``apps.study_figures`` (which draws them): the knobs and their integer levels, the tables'
+columns and their CSV text, the statistics of a set of rows, and the sampled-data bound of
+``docs/sampled_data.md``."""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..maths.stats import wilson_interval
+
+__all__ = ["Knob", "KNOBS", "GRID", "TORQUE_GRID", "COLUMNS", "KEY_COLUMNS", "table_text", "parse_cell", "quantiles",
+           "rate_of", "incremental_gain", "planar_jacobians", "estimate_mismatch", "regressor_norm2", "sampled_data_bound"]
+
+
+# -- knobs: integer levels, harsher as they rise ------------------------------------------
+
+@dataclass(frozen=True)
+class Knob:
+    """A departure from the ideal over integer levels ``j``: ``values(j, nominal)`` is the
+    physical value [SI], ``overrides(j, nominal)`` the scenario keys, ``show`` the value in
+    the unit of ``unit``."""
+
+    name: str
+    unit: str
+    factor: float
+    value: Callable[[int, dict], float]
+    keys: Callable[[int, dict], dict]
+
+    def show(self, v: float) -> str:
+        return "none" if math.isinf(v) else f"{v * self.factor:.4g} {self.unit}"
+
+
+GRID = 2 ** (1 / 8)  # geometric knobs: 9 % a level
+TORQUE_GRID = 2 ** (1 / 4)
+
+
+def _kv(j: int, nominal: dict) -> float:
+    return GRID ** (-j)
+
+
+def _torque(j: int, nominal: dict) -> float:
+    return math.inf if j == 0 else 10.0 * TORQUE_GRID ** (-(j - 1))
+
+
+KNOBS: dict[str, Knob] = {
+    # T = j h, h the physics timestep
+    "control_period": Knob("control period T", "ms", 1e3, lambda j, n: j * n["timestep"],
+                           lambda j, n: {"control_period": round(j * n["timestep"], 12)}),
+    # camera latency of j control steps
+    "latency": Knob("camera latency", "ms", 1e3, lambda j, n: j * n["control_period"],
+                    lambda j, n: {"sensing.camera.latency": round(j * n["control_period"], 12)}),
+    # camera noise 10 µm · 2^(j/8)
+    "noise": Knob("camera noise σ", "mm", 1e3, lambda j, n: 1e-5 * GRID**j,
+                  lambda j, n: {"sensing.camera.noise": 1e-5 * GRID**j}),
+    # both servo gains scaled by 2^(-j/8)
+    "kv": Knob("servo gain kv / nominal", "", 1.0, _kv,
+               lambda j, n: {"physics.kv": [float(v) * _kv(j, n) for v in n["kv"]]}),
+    # servo torque limit 10 N m · 2^(-(j-1)/4); none at j = 0
+    "torque": Knob("torque limit ±τ_max", "N m", 1.0, _torque,
+                   lambda j, n: {} if j == 0 else {"physics.forcerange": [-_torque(j, n), _torque(j, n)]}),
+}
+
+
+#: Columns of each kind of table, in order (a row leaves out what does not apply).
+FIGURE_COLUMNS = ["held", "status", "reason", "first_crossing", "margin_min", "margin_1", "margin_2", "kappa_peak_1",
+                  "kappa_peak_2", "kappa_e_peak", "u_peak_1", "u_peak_2", "effort", "feedback_effort", "chatter",
+                  "tau_acting_peak_1", "tau_acting_peak_2", "tau_servo_peak_1", "tau_servo_peak_2", "tau_acting_rms_1",
+                  "tau_acting_rms_2", "rms_e_1", "rms_e_2",
+                  "phi_err_1", "phi_err_2"]
+DRAW_COLUMNS = ["draw", "phi_hat0_1", "phi_hat0_2", "q0_1", "q0_2"]
+COLUMNS: dict[str, list[str]] = {
+    "threshold": ["condition", *DRAW_COLUMNS, "where", "held_level", "broken_level", "held_value", "broken_value",
+                  "evaluations", "base_margin_1", "base_margin_2", "base_u_peak_1", "base_u_peak_2",
+                  "base_tau_acting_peak_1", "base_tau_acting_peak_2", "base_tau_acting_rms_1", "base_tau_acting_rms_2",
+                  "held_margin_min", "held_kappa_peak_1",
+                  "held_kappa_peak_2", "broken_first_crossing", "held_long", "rho_max", "w2_max", "t_barrier",
+                  "t_adaptation"],
+    "rate": ["law", "knob", "level", "value", "draw", "held", "first_crossing", "margin_min", "kappa_e_peak", "u_peak_1",
+             "u_peak_2", "feedback_effort", "chatter", "tau_acting_peak_1", "tau_acting_peak_2"],
+    "pareto": ["law", "gain_scale", "draw", "held", "first_crossing", "margin_min", "kappa_e_peak", "u_peak_1", "u_peak_2",
+               "effort", "feedback_effort", "chatter"],
+    "points": ["run", *FIGURE_COLUMNS],
+    "match": ["run", "match", "kappa_1", "kappa_2", "evaluations", *FIGURE_COLUMNS],
+}
+KEY_COLUMNS = {"threshold": ("condition", "draw"), "rate": ("law", "knob", "level", "draw"),
+               "pareto": ("law", "gain_scale", "draw"), "points": ("run",), "match": ("run",)}
+
+
+def _cell(v: Any) -> str:
+    if isinstance(v, (bool, np.bool_)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        return "" if math.isnan(v) else ("inf" if math.isinf(v) else f"{float(v):.6g}")
+    return str(v)
+
+
+def table_text(kind: str, rows: Sequence[dict]) -> str:
+    """The CSV text of a block's rows (fixed columns, numbers to 6 significant digits)."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    cols = COLUMNS[kind]
+    w.writerow(cols)
+    for r in rows:
+        w.writerow([_cell(r.get(c, "")) for c in cols])
+    return buf.getvalue()
+
+
+def parse_cell(text: str) -> Any:
+    if text == "":
+        return math.nan
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+
+def quantiles(values: Sequence[float]) -> tuple[float, float, float]:
+    """``(5 %, median, 95 %)`` of ``values`` (values themselves: ``inverted_cdf``); NaN if empty."""
+    v = np.asarray([x for x in values if not math.isnan(x)], dtype=float)
+    if v.size == 0:
+        return (math.nan, math.nan, math.nan)
+    q = np.quantile(v, [0.05, 0.5, 0.95], method="inverted_cdf")
+    return float(q[0]), float(q[1]), float(q[2])
+
+
+def rate_of(rows: Sequence[dict]) -> dict[str, Any]:
+    """P(break) of ``rows`` (runs) with its Wilson interval, first crossings of the broken,
+    margins of the held."""
+    n = len(rows)
+    broken = [r for r in rows if not r["held"]]
+    lo, hi = wilson_interval(len(broken), n)
+    return {"n": n, "broken": len(broken), "p": len(broken) / n if n else math.nan, "ci": (lo, hi),
+            "crossing": quantiles([r["first_crossing"] for r in broken]),
+            "margin": quantiles([r["margin_min"] for r in rows if r["held"]])}
+
+
+# -- the sampled-data bound (docs/sampled_data.md) -------------------------------------------
+
+def incremental_gain(xi: float, k: float) -> float:
+    """``g = d(κ e)/de`` of eq. 7 at ``ξ = e/Δ`` [1/s]: ``κ (1 + 2π ξ² tan(π ξ²/2))``."""
+    theta = 0.5 * math.pi * xi * xi
+    tan = math.tan(theta)
+    return k * (1.0 + tan * tan) * (1.0 + 2.0 * math.pi * xi * xi * tan)
+
+
+def planar_jacobians(q: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    """``J(q; φ) (N, 2, 2)`` of the paper's arm (eq. 25) for ``q (N, 2)`` and ``φ (N, 2)`` or ``(2,)``."""
+    q, phi = np.asarray(q, dtype=float), np.broadcast_to(np.asarray(phi, dtype=float), np.shape(q))
+    s1, c1 = np.sin(q[:, 0]), np.cos(q[:, 0])
+    s12, c12 = np.sin(q[:, 0] + q[:, 1]), np.cos(q[:, 0] + q[:, 1])
+    l1, l2 = phi[:, 0], phi[:, 1]
+    return np.stack([np.stack([-l1 * s1 - l2 * s12, -l2 * s12], axis=1), np.stack([l1 * c1 + l2 * c12, l2 * c12], axis=1)],
+                    axis=1)
+
+
+def estimate_mismatch(q: np.ndarray, phi_hat: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    """``ρ = ‖J(q; φ) Ĵ(q; φ̂)⁻¹‖₂ (N,)``: how much faster than commanded the true arm moves
+    (1 when φ̂ = φ); the sampled loop's feedback gain is ``J Ĵ⁻¹ κ``, not ``κ``."""
+    m = planar_jacobians(q, phi) @ np.linalg.inv(planar_jacobians(q, phi_hat))
+    return np.linalg.norm(m, ord=2, axis=(1, 2))
+
+
+def regressor_norm2(u: np.ndarray) -> np.ndarray:
+    """``‖W(q, u)‖²_F = u1² + (u1 + u2)² (N,)`` of the paper's arm (eq. 26; independent of q)."""
+    u = np.asarray(u, dtype=float)
+    return u[:, 0] ** 2 + (u[:, 0] + u[:, 1]) ** 2
+
+
+def sampled_data_bound(margin: Sequence[float], k: Sequence[float], gamma: Sequence[float], rho: float,
+                       w2: float) -> tuple[float, float]:
+    """The two limits of the sufficient condition on T (``docs/sampled_data.md``):
+    ``(T_barrier, T_adaptation)`` [s] with
+
+        T_barrier    = min_i 1 / (ρ g_i((1 − μ_i) Δ_i))    (the sampled barrier map stays monotone)
+        T_adaptation = 1 / (max Γ · W̄²)                     (the sampled adaptation loop is damped)
+
+    from the margins ``μ_i``, gains ``k_i`` and ``Γ``, and the largest estimate mismatch ``ρ``
+    and regressor ``W̄² = max ‖W(q, u)‖²`` of the run at the finest control period."""
+    t_barrier = min(1.0 / (rho * incremental_gain(1.0 - mu, kk)) for mu, kk in zip(margin, k))
+    return t_barrier, 1.0 / (max(gamma) * w2)
