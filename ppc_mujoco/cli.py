@@ -24,7 +24,7 @@ from tqdm import tqdm
 from . import __version__
 from .apps.baseline import MATCHES, format_comparison, match_baseline, write_matched
 from .apps.plots import plot_recordings
-from .apps.studies import FIGURE_DIR, TABLE_DIR, load_study, read_tables, run_study, study_names, summarise
+from .apps.studies import FIGURE_DIR, TABLE_DIR, draw_figure, load_study, read_tables, run_study, study_names, summarise
 from .apps.summary import format_summary
 from .apps.sweep import format_aggregate, load_sweep, run_sweep, scenarios
 from .errors import PpcError, RecordingError, ScenarioError
@@ -345,7 +345,10 @@ def cmd_study(args: argparse.Namespace) -> int:
     say = (lambda s: None) if args.quiet else (lambda s: print(s, file=sys.stderr))
     if args.tables_from:
         sf, path = load_study(args.name)
-        print("\n".join(summarise(sf, read_tables(sf, path.stem, Path(args.tables_from)))))
+        tables = read_tables(sf, path.stem, Path(args.tables_from))
+        print("\n".join(summarise(sf, tables)))
+        if args.figure:
+            print(f"  wrote {draw_figure(sf, path, tables, Path(args.figure), threads=args.threads, say=say)}")
         return EXIT_OK
     if not args.out and not args.update:
         raise ScenarioError("give --out DIR (or --update to rewrite the committed tables and figure)", key="--out")
@@ -423,6 +426,7 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--update", action="store_true",
                     help="without --out: rewrite the committed tables (recordings/studies) and figure (docs/figures)")
     st.add_argument("--from", dest="tables_from", metavar="DIR", help="run nothing: print the summary of the tables in DIR")
+    st.add_argument("--figure", metavar="PNG", help="with --from: draw the study's figure from those tables")
     st.add_argument("--draws", metavar="I,J,...", help="only these draws of the population (their rows are the full study's)")
     st.add_argument("--threads", type=int, default=2, help="threads stepping the runs (default 2)")
     st.add_argument("--no-figure", action="store_true", help="tables and summary only")

@@ -55,6 +55,7 @@ from .study_data import (
     Knob,
     estimate_mismatch,
     parse_cell,
+    planar_curvature,
     quantiles,
     rate_of,
     regressor_norm2,
@@ -64,7 +65,7 @@ from .study_data import (
 from .study_figures import draw_study
 
 __all__ = ["STUDY_DIR", "TABLE_DIR", "FIGURE_DIR", "StudyFile", "StudyResult", "Runner", "COLUMNS", "KEY_COLUMNS",
-           "load_study", "run_study", "summarise", "read_tables", "study_names"]
+           "load_study", "run_study", "draw_figure", "summarise", "read_tables", "study_names"]
 
 #: Defaults, relative to the working directory (the repository's root): the study files, and
 #: where ``--update`` writes the committed tables and figures.
@@ -97,6 +98,7 @@ class Condition(_Strict):
     start: Literal["draws", "paper", "paper_seeds"] = Field(
         "draws", description="the population's draws; the base scenario's start alone (draw -1); or the base's start "
         "with each draw's sensing seed")
+    first: Optional[int] = Field(None, ge=1, description="only the first draws of the population (a paired subset)")
 
 
 class LongCheck(_Strict):
@@ -116,6 +118,8 @@ class ThresholdBlock(_Strict):
     duration: Optional[float] = None
     bound: bool = Field(False, description="compute the sampled-data bound of docs/sampled_data.md per draw")
     long_check: Optional[LongCheck] = None
+    paired: list[tuple[str, str]] = Field(
+        default_factory=list, description="[condition a, condition b]: the difference of their thresholds on the draws both ran")
 
 
 class RateBlock(_Strict):
@@ -125,6 +129,8 @@ class RateBlock(_Strict):
     at: list[tuple[str, int]] = Field(default_factory=list, description="[knob, level] pairs; none: the nominal scenario")
     set: dict[str, Any] = Field(default_factory=dict)
     duration: Optional[float] = None
+    long_check: Optional[LongCheck] = Field(None, description="the first draws that held, again for longer")
+    first: Optional[int] = Field(None, ge=1, description="only the first draws of the population")
 
 
 class ParetoBlock(_Strict):
@@ -273,14 +279,16 @@ class Runner:
         self.wall += time.perf_counter() - t0
         return [r for _, r in sorted(out, key=lambda p: p[0])]
 
-    def starts(self, start: str, draws: dict[int, dict]) -> dict[int, dict]:
-        """The runs of a condition: ``draws``; the base's start alone (``paper``: draw -1); or
-        the base's start with each draw's sensing seed (``paper_seeds``)."""
+    def starts(self, start: str, draws: dict[int, dict], first: Optional[int] = None) -> dict[int, dict]:
+        """The runs of a condition: ``draws`` (those with index below ``first``, if given); the
+        base's start alone (``paper``: draw -1); or the base's start with each draw's sensing
+        seed (``paper_seeds``)."""
         if start == "paper":
             return {-1: {}}
+        chosen = {i: d for i, d in draws.items() if first is None or i < first}
         if start == "paper_seeds":
-            return {i: {"sensing.seed": i} for i in draws}
-        return draws
+            return {i: {"sensing.seed": i} for i in chosen}
+        return chosen
 
     def draw_columns(self, i: int, draw: dict) -> dict:
         phi = draw.get("controller.phi_hat0", self.base["controller"]["phi_hat0"])
@@ -335,7 +343,7 @@ def _threshold(runner: Runner, block: ThresholdBlock, draws: dict[int, dict]) ->
     rows = []
     for cond in block.conditions:
         fixed = {**runner.law(cond.law), **cond.set}
-        mine = runner.starts(cond.start, draws)
+        mine = runner.starts(cond.start, draws, cond.first)
 
         def evaluate(pairs, fixed=fixed, cond=cond, mine=mine):
             res = runner.run([{**fixed, **knob.keys(level, nv), **mine[d]} for d, level in pairs],
@@ -378,33 +386,43 @@ def _bound(runner: Runner, fixed: dict, keys: dict, draws: dict[int, dict], rows
     """The sampled-data bound of each draw from its run at the finest level, made again with
     its log (in chunks: a log is ~0.5 MB a run): the largest estimate mismatch ρ and
     regressor ``‖W‖²`` over the run, its margins, the gains."""
-    chunk = 100
+    chunk = 20
     for start in range(0, len(rows), chunk):
         part = rows[start:start + chunk]
         logs = runner.logged([{**fixed, **keys, **draws[r["draw"]]} for r in part], duration=duration)
         for r, res in zip(part, logs):
             log = res.kept_log()
-            rho = float(np.max(estimate_mismatch(log.column("q_true"), log.column("phi_hat"), res.setup.phi_true)))
-            w2 = float(np.max(regressor_norm2(log.column("u"))))
+            q, u, phi = log.column("q_true"), log.column("u"), res.setup.phi_true
+            rho = float(np.max(estimate_mismatch(q, log.column("phi_hat"), phi)))
+            w2 = float(np.max(regressor_norm2(u)))
+            xddot_d = np.gradient(log.column("xdot_d"), res.scenario.control_period, axis=0)
+            remainder = 0.5 * float(np.max(np.linalg.norm(xddot_d - planar_curvature(q, u, phi), axis=1)))
             params: Any = res.scenario.controller_params
-            m = res.metrics.margin
-            t_b, t_a = sampled_data_bound([float(v) for v in m], params.k, params.Gamma, rho, w2)
-            r.update(rho_max=rho, w2_max=w2, t_barrier=t_b, t_adaptation=t_a)
+            peak = np.max(np.abs(log.column("e_true")), axis=0)
+            t_b, t_a = sampled_data_bound(peak, res.scenario.bounds.rho0, params.k, params.Gamma, rho, w2, remainder)
+            r.update(rho_max=rho, w2_max=w2, remainder=remainder, t_barrier=t_b, t_adaptation=t_a)
 
 
 def _rate(runner: Runner, block: RateBlock, draws: dict[int, dict]) -> list[dict]:
     rows = []
     levels: list[Optional[tuple[str, int]]] = list(block.at) or [None]
+    draws = runner.starts("draws", draws, block.first)
     for at in levels:
         keys = KNOBS[at[0]].keys(at[1], runner.values) if at else {}
         for law in block.laws:
             fixed = {**runner.law(law), **block.set, **keys}
             res = runner.run([{**fixed, **draws[d]} for d in draws], duration=block.duration,
                              label=f"{block.name} / {law}" + (f" at {at[0]} {at[1]}" if at else ""))
-            for d, r in zip(draws, res):
-                rows.append({"law": law, "knob": at[0] if at else "", "level": at[1] if at else "",
-                             "value": KNOBS[at[0]].value(at[1], runner.values) if at else "", "draw": d,
-                             **_figures(r)})
+            mine = [{"law": law, "knob": at[0] if at else "", "level": at[1] if at else "",
+                     "value": KNOBS[at[0]].value(at[1], runner.values) if at else "", "draw": d, **_figures(r)}
+                    for d, r in zip(draws, res)]
+            if block.long_check is not None:
+                checked = [r for r in mine if r["draw"] < block.long_check.draws and r["held"]]
+                longer = runner.run([{**fixed, **draws[r["draw"]]} for r in checked], duration=block.long_check.duration,
+                                    label=f"{block.name} / {law}: long check")
+                for r, result in zip(checked, longer):
+                    r["held_long"] = _figures(result)["held"]
+            rows += mine
     return rows
 
 
@@ -508,6 +526,8 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                                  f"{sum(v <= 1.0 for v in ratio)} of {len(ratio)}")
                     tk = [r["held_value"] * max(r["held_kappa_peak_1"], r["held_kappa_peak_2"]) for r in inside]
                     lines.append(f"    T kappa_peak at the last held T: {_fmt_q(quantiles(tk))}")
+            for a, b in block.paired:
+                lines.append(f"  paired: {_paired(knob, rows, a, b)}")
         elif isinstance(block, RateBlock):
             lines.append(f"{block.name}: P(break) per law ({dur:g} s runs)")
             levels: list[Optional[tuple[str, int]]] = [*block.at] if block.at else [None]
@@ -520,7 +540,10 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                 for law in block.laws:
                     rs = [r for r in here if r["law"] == law]
                     if rs:
-                        lines.append(f"    {law}: {_fmt_rate(rate_of(rs))}")
+                        longs = [v for v in (r.get("held_long", math.nan) for r in rs) if not math.isnan(v)]
+                        late = (f"; long check: {sum(v == 0 for v in longs)} of {len(longs)} held draws break in "
+                                f"{block.long_check.duration:g} s runs") if longs and block.long_check else ""
+                        lines.append(f"    {law}: {_fmt_rate(rate_of(rs))}{late}")
         elif isinstance(block, ParetoBlock):
             lines.append(f"{block.name}: constant gain κ = c k and the laws ({dur:g} s runs, {block.set})")
             labels = [("constant_gain", c) for c in block.gains] + [(law, math.nan) for law in block.laws]
@@ -545,6 +568,24 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                              f"({r['tau_acting_peak_1']:.3g}, {r['tau_acting_peak_2']:.3g}) / servo "
                              f"({r['tau_servo_peak_1']:.3g}, {r['tau_servo_peak_2']:.3g}) N m")
     return lines
+
+
+def _paired(knob: Knob, rows: Sequence[dict], a: str, b: str) -> str:
+    """The first broken levels of conditions ``a`` and ``b`` on the draws both ran: the
+    distribution of ``level_a − level_b`` and a two-sided sign test."""
+    la = {r["draw"]: r["broken_level"] for r in rows if r["condition"] == a}
+    lb = {r["draw"]: r["broken_level"] for r in rows if r["condition"] == b}
+    common = sorted(set(la) & set(lb))
+    diff = [int(la[d] - lb[d]) for d in common]
+    if not diff:
+        return f"{a} against {b}: no common draws"
+    counts = {v: diff.count(v) for v in sorted(set(diff))}
+    up, down = sum(v > 0 for v in diff), sum(v < 0 for v in diff)
+    n = up + down
+    p = min(1.0, 2 * sum(math.comb(n, i) for i in range(min(up, down) + 1)) / 2**n) if n else 1.0
+    shown = ", ".join(f"{v:+d}: {c}" for v, c in counts.items())
+    return (f"{a} minus {b}, first broken level, on {len(common)} common draws: {shown}; higher in {up}, lower in "
+            f"{down}, equal in {len(diff) - n} (sign test p = {p:.2g})")
 
 
 def _show_q(knob: Knob, q: tuple[float, float, float]) -> str:
@@ -575,6 +616,12 @@ def load_study(name_or_path: str | Path) -> tuple[StudyFile, Path]:
             if knob not in KNOBS:
                 raise ScenarioError(f"unknown knob {knob!r}; knobs: {', '.join(KNOBS)}", path=str(path), key=f"blocks.{block.name}")
     return sf, path
+
+
+def draw_figure(sf: StudyFile, path: Path, tables: dict[str, list[dict]], target: Path, *, threads: int = 2,
+                say: Callable[[str], None] = print) -> Path:
+    """The figure of a study from its tables (a few single runs are made again for time traces)."""
+    return draw_study(sf, Runner(sf, path, threads=threads, say=say), tables, target)
 
 
 def run_study(name_or_path: str | Path, out: Path, *, draws: Optional[Sequence[int]] = None, threads: int = 2,

@@ -10,6 +10,7 @@ import io
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -17,7 +18,8 @@ import numpy as np
 from ..maths.stats import wilson_interval
 
 __all__ = ["Knob", "KNOBS", "GRID", "TORQUE_GRID", "COLUMNS", "KEY_COLUMNS", "table_text", "parse_cell", "quantiles",
-           "rate_of", "incremental_gain", "planar_jacobians", "estimate_mismatch", "regressor_norm2", "sampled_data_bound"]
+           "rate_of", "incremental_gain", "barrier_feedback", "planar_jacobians", "planar_curvature", "estimate_mismatch",
+           "regressor_norm2", "sampled_data_bound"]
 
 
 # -- knobs: integer levels, harsher as they rise ------------------------------------------
@@ -81,10 +83,10 @@ COLUMNS: dict[str, list[str]] = {
                   "evaluations", "base_margin_1", "base_margin_2", "base_u_peak_1", "base_u_peak_2",
                   "base_tau_acting_peak_1", "base_tau_acting_peak_2", "base_tau_acting_rms_1", "base_tau_acting_rms_2",
                   "held_margin_min", "held_kappa_peak_1",
-                  "held_kappa_peak_2", "broken_first_crossing", "held_long", "rho_max", "w2_max", "t_barrier",
-                  "t_adaptation"],
+                  "held_kappa_peak_2", "broken_first_crossing", "held_long", "rho_max", "w2_max", "remainder",
+                  "t_barrier", "t_adaptation"],
     "rate": ["law", "knob", "level", "value", "draw", "held", "first_crossing", "margin_min", "kappa_e_peak", "u_peak_1",
-             "u_peak_2", "feedback_effort", "chatter", "tau_acting_peak_1", "tau_acting_peak_2"],
+             "u_peak_2", "feedback_effort", "chatter", "tau_acting_peak_1", "tau_acting_peak_2", "held_long"],
     "pareto": ["law", "gain_scale", "draw", "held", "first_crossing", "margin_min", "kappa_e_peak", "u_peak_1", "u_peak_2",
                "effort", "feedback_effort", "chatter"],
     "points": ["run", *FIGURE_COLUMNS],
@@ -179,15 +181,68 @@ def regressor_norm2(u: np.ndarray) -> np.ndarray:
     return u[:, 0] ** 2 + (u[:, 0] + u[:, 1]) ** 2
 
 
-def sampled_data_bound(margin: Sequence[float], k: Sequence[float], gamma: Sequence[float], rho: float,
-                       w2: float) -> tuple[float, float]:
-    """The two limits of the sufficient condition on T (``docs/sampled_data.md``):
-    ``(T_barrier, T_adaptation)`` [s] with
+def barrier_feedback(xi: float, k: float) -> float:
+    """``κ(e) e / Δ = k (1 + tan²(π ξ²/2)) ξ`` of eq. 7 at ``ξ = e/Δ`` [1/s]."""
+    tan = math.tan(0.5 * math.pi * xi * xi)
+    return k * (1.0 + tan * tan) * xi
 
-        T_barrier    = min_i 1 / (ρ g_i((1 − μ_i) Δ_i))    (the sampled barrier map stays monotone)
-        T_adaptation = 1 / (max Γ · W̄²)                     (the sampled adaptation loop is damped)
 
-    from the margins ``μ_i``, gains ``k_i`` and ``Γ``, and the largest estimate mismatch ``ρ``
-    and regressor ``W̄² = max ‖W(q, u)‖²`` of the run at the finest control period."""
-    t_barrier = min(1.0 / (rho * incremental_gain(1.0 - mu, kk)) for mu, kk in zip(margin, k))
+def _feedback_of(k: float, xi: float) -> float:
+    return barrier_feedback(xi, k)
+
+
+def _solve_increasing(f: Callable[[float], float], target: float, lo: float, hi: float, steps: int = 60) -> float:
+    """``x`` in ``[lo, hi]`` with ``f(x) = target`` for an increasing ``f`` (bisection; ``hi`` if above)."""
+    if f(hi) <= target:
+        return hi
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        if f(mid) < target:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def planar_curvature(q: np.ndarray, u: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    """``D²f(q)[u, u] (N, 2)`` of the paper's arm: ``−L1 u1² (c1, s1) − L2 (u1 + u2)² (c12, s12)`` [m/s²]."""
+    q, u = np.asarray(q, dtype=float), np.asarray(u, dtype=float)
+    a, b = phi[0] * u[:, 0] ** 2, phi[1] * (u[:, 0] + u[:, 1]) ** 2
+    q12 = q[:, 0] + q[:, 1]
+    return -np.stack([a * np.cos(q[:, 0]) + b * np.cos(q12), a * np.sin(q[:, 0]) + b * np.sin(q12)], axis=1)
+
+
+def sampled_data_bound(peak: Sequence[float], delta: Sequence[float], k: Sequence[float], gamma: Sequence[float],
+                       rho: float, w2: float, remainder: float, *, t_max: float = 1.0) -> tuple[float, float]:
+    """The sufficient condition on the control period T of ``docs/sampled_data.md``, from a
+    run at the finest period: ``(T_barrier, T_adaptation)`` [s].
+
+    ``T_barrier`` is the largest T with ``T ρ g_i(ē_i(T)) ≤ 1`` on every axis, where ``g`` is the
+    incremental gain ``d(κe)/de`` of eq. 7 and ``ē_i(T)`` the error level at which the barrier's
+    feedback absorbs the run's own peak demand plus the second-order remainder of one step:
+    ``κ(ē) ē = κ(e_peak) e_peak + T r̄``. ``T_adaptation = 1 / (max Γ · W̄²)``.
+
+    Args:
+      peak, delta, k: ``(m,)`` the run's ``max |e_i|``, the bounds ``Δ_i`` [m], the gains.
+      gamma: ``(p,)`` adaptation gains.
+      rho: ``max_t ‖J Ĵ⁻¹‖₂`` [-]; w2: ``max_t ‖W(q, u)‖²`` [1/s²];
+      remainder: ``r̄ = ½ max_t ‖ẍ_d − D²f[u, u]‖`` [m/s²].
+    """
+    def holds(T: float) -> bool:
+        for e0, d, kk in zip(peak, delta, k):
+            x0 = min(e0 / d, 1.0 - 1e-12)
+            demand = barrier_feedback(x0, kk) + T * remainder / d
+            x = _solve_increasing(partial(_feedback_of, kk), demand, x0, 1.0 - 1e-12)
+            if T * rho * incremental_gain(x, kk) > 1.0:
+                return False
+        return True
+
+    lo, hi = 0.0, t_max
+    if holds(hi):
+        t_barrier = hi
+    else:
+        for _ in range(50):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if holds(mid) else (lo, mid)
+        t_barrier = lo
     return t_barrier, 1.0 / (max(gamma) * w2)

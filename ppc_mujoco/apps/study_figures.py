@@ -24,7 +24,7 @@ __all__ = ["draw_study", "FIGURES"]
 
 # -- pieces -------------------------------------------------------------------------------
 
-def ecdf(ax, values: Sequence[float], *, label: str, colour: str, ls: str = "-", factor: float = 1.0,
+def ecdf(ax, values: Sequence[float], *, label: str, colour: str, ls: Any = "-", factor: float = 1.0,
          falling: bool = False) -> None:
     """The fraction of draws that break at each level: the empirical distribution of the
     thresholds ``values`` (a knob that breaks as it rises: ``P(x* ≤ x)``), or its complement
@@ -94,19 +94,22 @@ def _control_period(sf, runner, tables, path: Path) -> Path:
     th = tables["period"]
     fig, axes = figure(2, 2, width=PAGE_WIDTH, row_height=2.5)
     block = next(b for b in sf.blocks if b.name == "period")
-    styles = {"ppc, MuJoCo": (BLUE, "-"), "ppc, kinematic engine": (RED, "--")}
+    styles = {"ppc, kinematic engine": (RED, "-"), "ppc, MuJoCo (first 200 draws)": (BLUE, "--")}
     ax = axes[0, 0]
     for label, (colour, ls) in styles.items():
         ecdf(ax, _threshold_values(th, label), label=label, colour=colour, ls=ls, factor=1e3)
+    paired = {r["draw"] for r in th if r["condition"] == "ppc, MuJoCo (first 200 draws)"}
+    ecdf(ax, _threshold_values([r for r in th if r["draw"] in paired], "ppc, kinematic engine"),
+         label="kinematic, the same 200 draws", colour=RED, ls=":", factor=1e3)
     _paper_line(ax, th, "paper start, MuJoCo", label="paper start, MuJoCo [ms]", colour=BLUE)
     _paper_line(ax, th, "paper start, kinematic", label="paper start, kinematic [ms]", colour=RED, ls="-.")
     ax.set(xlabel="control period T [ms]", ylabel="fraction of draws broken at T (T* ≤ T)",
            title="(a) T* over starts, paper gains, both engines")
-    ax.legend(loc="lower right")
+    ax.legend(loc="upper left", fontsize=6)
     ax = axes[0, 1]
-    others = [c.label for c in block.conditions if c.label not in styles and c.start == "draws"]
+    others = [c.label for c in block.conditions if c.label not in styles and c.start == "draws" and c.first is None]
     colours = [SERIES[0], ORANGE, SERIES[2], SERIES[3], GREY, RED]
-    ecdf(ax, _threshold_values(th, "ppc, kinematic engine"), label="Γ = 30, k = 1 (paper)", colour="k", factor=1e3)
+    ecdf(ax, _threshold_values(th, "ppc, kinematic engine"), label="Γ = 30, k = 1 (the paper's)", colour="k", factor=1e3)
     for i, label in enumerate(others):
         ecdf(ax, _threshold_values(th, label), label=label, colour=colours[i % len(colours)], ls=["-", "--", ":", "-."][i % 4],
              factor=1e3)
@@ -214,19 +217,24 @@ def _camera(sf, runner, tables, path: Path) -> Path:
     fig, axes = figure(2, 2, width=PAGE_WIDTH, row_height=2.5)
     ax = axes[0, 0]
     block = next(b for b in sf.blocks if b.name == "noise")
+    colours = [RED, BLUE, "k", ORANGE, SERIES[2]]
     for i, cond in enumerate(block.conditions):
-        ecdf(ax, _threshold_values(tables["noise"], cond.label), label=cond.label, colour=SERIES[i % 4],
-             ls=["-", "--", ":", "-."][i % 4], factor=1e3)
+        ecdf(ax, _threshold_values(tables["noise"], cond.label), label=cond.label, colour=colours[i % 5],
+             ls=["-", "--", ":", "-.", (0, (3, 1, 1, 1))][i % 5], factor=1e3)
     ax.set(xscale="log", xlabel="camera noise σ [mm] (both axes)", ylabel="fraction of draws broken at σ (σ* ≤ σ)",
            title="(a) noise threshold σ*, with and without latency")
     plain_log(ax)
     ax.legend(loc="lower right", fontsize=6)
     ax = axes[0, 1]
-    ecdf(ax, _threshold_values(tables["latency"], "ppc"), label="ppc, over starts", colour=BLUE, factor=1e3)
-    _paper_line(ax, tables["latency"], "paper start", label="paper start [ms]", colour=RED, factor=1e3)
+    ecdf(ax, _threshold_values(tables["latency"], "ppc"), label="ppc, kinematic engine", colour=RED, factor=1e3)
+    ecdf(ax, _threshold_values(tables["latency"], "ppc, MuJoCo (first 200 draws)"), label="ppc, MuJoCo (first 200 draws)",
+         colour=BLUE, ls="--", factor=1e3)
+    _paper_line(ax, tables["latency"], "paper start", label="paper start, kinematic [ms]", colour=RED, factor=1e3)
+    _paper_line(ax, tables["latency"], "paper start, MuJoCo", label="paper start, MuJoCo [ms]", colour=BLUE, factor=1e3,
+                ls="-.")
     ax.set(xlabel="camera latency [ms]", ylabel="fraction of draws broken at the latency",
            title="(b) latency threshold (no noise)")
-    ax.legend(loc="lower right")
+    ax.legend(loc="lower right", fontsize=6)
     rate_block = next(b for b in sf.blocks if b.name == "camera_rates")
     _grouped_bars(axes[1, 0], [(tables["camera_rates"], rate_block)], runner, title="(c) every law at one σ and one latency")
     _pole_trace(axes[1, 1], sf, runner, rate_block)
@@ -300,7 +308,7 @@ def _baseline(sf, runner, tables, path: Path) -> Path:
                     ms=5, mfc="none" if law != "ppc" else law_colour(law), label=law)
         ax.set(xscale="log", xlabel=xlabel, ylabel="P(break) over starts [%]")
         plain_log(ax)
-        ax.legend(loc="upper right", fontsize=5.5)
+        ax.legend(loc="upper right" if x == "chatter" else "center left", fontsize=5.5)
     axes[0, 0].set_title(f"(a) break rate against noise amplification ({_noise_note(block)})")
     axes[0, 1].set_title("(b) break rate against feedback effort")
     match = tables["match"]
@@ -331,37 +339,45 @@ def _noise_note(block) -> str:
 
 
 def _monte_carlo(sf, runner, tables, path: Path) -> Path:
-    fig, axes = figure(1, 3, width=PAGE_WIDTH, row_height=2.9)
+    fig, axes = figure(2, 2, width=PAGE_WIDTH, row_height=2.6)
     block = next(b for b in sf.blocks if b.name == "nominal")
     rows = tables["nominal"]
-    rate_bars(axes[0, 0], _rate_entries(rows, block.laws), title="(a) P(break), nominal scenario")
+    rate_bars(axes[0, 0], _rate_entries(rows, block.laws), title="(a) P(break) over starts, nominal scenario")
     ax = axes[0, 1]
     draws = runner.draws(sorted({r["draw"] for r in rows}))
     phi = {d: draws[d]["controller.phi_hat0"] for d in draws}
     ax.scatter([p[0] for p in phi.values()], [p[1] for p in phi.values()], s=2, color=GREY, alpha=0.35, label="every start")
-    for law, marker, size in (("ppc", "o", 22), ("constant_gain_peak_kappa", "x", 14), ("funnel_controller", "D", 10),
-                              ("bechlioulis_rovithakis", "^", 8)):
+    for law, marker, size in (("bechlioulis_rovithakis", "^", 9), ("constant_gain_peak_kappa", "x", 12), ("ppc", "o", 22)):
         bad = [r["draw"] for r in rows if r["law"] == law and not r["held"]]
         if law in block.laws:
+            style = {"color": law_colour(law)} if marker == "x" else {"facecolors": "none", "edgecolors": law_colour(law)}
             ax.scatter([phi[d][0] for d in bad], [phi[d][1] for d in bad], s=size, marker=marker, linewidths=0.7,
-                       **({"color": law_colour(law)} if marker == "x" else {"facecolors": "none", "edgecolors": law_colour(law)}),
-                       label=f"{law}: broke ({len(bad)})")
+                       label=f"{law}: broke ({len(bad)})", **style)
     box = sf.population.phi_hat0
     if box is not None:
-        ax.set(xlim=(box[0][0] - 0.02, box[1][0] + 0.02), ylim=(box[0][1] - 0.02, box[1][1] + 0.25))
+        ax.set(xlim=(box[0][0] - 0.02, box[1][0] + 0.02), ylim=(box[0][1] - 0.02, box[1][1] + 0.42))
     ax.set(xlabel="φ̂1(0) [m] (true 0.6)", ylabel="φ̂2(0) [m] (true 0.4)", title="(b) the starts that broke")
-    ax.legend(loc="upper left", fontsize=5.5, ncols=2)
-    ax = axes[0, 2]
+    ax.legend(loc="upper center", fontsize=5.5)
     shown = [law for law in ("ppc", "constant_gain_peak_kappa", "bechlioulis_rovithakis", "bechlioulis_rovithakis_k2",
                              "funnel_controller") if law in block.laws]
+    ax = axes[1, 0]
     for j, law in enumerate(shown):
         rs = [r for r in rows if r["law"] == law]
         ecdf(ax, [max(r["margin_min"], -0.5) for r in rs], label=law, colour=law_colour(law),
              ls=["-", "--", ":", "-.", "--"][j])
     ax.axvline(0.0, color="k", lw=0.6)
     ax.set(xlabel="margin 1 − max|e|/Δ (< 0: broke; clipped at −0.5)", ylabel="fraction of draws ≤ margin",
-           title="(c) margin over starts (the rivals)")
+           title="(c) margin over starts")
     ax.legend(loc="upper left", fontsize=5.5)
+    ax = axes[1, 1]
+    for j, law in enumerate(shown):
+        times = [r["first_crossing"] for r in rows if r["law"] == law and not r["held"]]
+        if times:
+            ax.hist(times, bins=np.linspace(0, sf.duration, 31), histtype="step", color=law_colour(law),
+                    ls=["-", "--", ":", "-.", "--"][j], label=f"{law} ({len(times)})")
+    ax.set(xlabel="first crossing of the bound t [s]", ylabel="broken draws per 0.1 s",
+           title=f"(d) when the broken draws left the bound ({sf.duration:g} s runs)")
+    ax.legend(loc="upper right", fontsize=5.5)
     return _finish(fig, path)
 
 

@@ -1,8 +1,9 @@
-# Study 4: fair baselines. On the paper's start (20 s): constant gains kappa = c k matched
-# to PPC by peak kappa, by effort int |u|^2 dt, by the feedback effort int |u - J^-1 xdot_d|^2 dt
-# and by the peak feedback velocity max |kappa_i e_i|. Over the draws, with camera noise
-# 0.1 mm: the constant gain over a grid of c (P(break) against chatter and feedback effort,
-# a Pareto front) and the laws as points.
+# Study 4: fair baselines. On the paper's start (20 s, MuJoCo): constant gains kappa = c k
+# matched to PPC by peak kappa, by effort int |u|^2 dt, by the feedback effort
+# int |u - J^-1 xdot_d|^2 dt and by the peak feedback velocity max |kappa_i e_i|, and a scan
+# of c. Over the draws, with camera noise 0.1 mm (kinematic engine, 10 s): the constant gain
+# over a grid of c (P(break) against chatter and feedback effort, a Pareto front) and the
+# laws as points.
 # Run: ppc-mujoco study baseline --out DIR
 study: baseline
 description: constant gains matched to PPC by feedback measures, and the front of break rate against noise amplification
@@ -37,4 +38,5 @@ blocks:
     name: pareto
     gains: [0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0]
     laws: [ppc, funnel_controller, bechlioulis_rovithakis_k2, ppc_error_filter]
-    set: {sensing.camera.noise: 0.0001}
+    duration: 10.0
+    set: {engine: kinematic, sensing.camera.noise: 0.0001}

@@ -1,13 +1,16 @@
 # Study 3: the camera measuring x. Per draw (start and noise seed) the noise threshold
 # sigma* (10 um 2^(j/8), both axes) with 0, 2 and 4 ms of latency (latency combined with
-# noise), and the latency threshold (whole 1 ms steps, no noise); every law, robust
-# modification and mitigation at one sigma and one latency. The bound is judged on the true
-# error; the controller sees x measured.
+# noise), over the seeds of the paper's own start, and the latency threshold (whole 1 ms
+# steps, no noise); every law, robust modification and mitigation at one sigma and one
+# latency. The bound is judged on the true error; the controller sees x measured. Under the
+# ideal kinematic engine (sensing acts the same under both engines), paired with MuJoCo on
+# the first 200 draws.
 # Run: ppc-mujoco study camera --out DIR
 study: camera
 description: camera noise and latency, alone and together, as distributions over starts and seeds
 base: ../paper.yaml
-duration: 2.0
+duration: 10.0                    # [s]: with 2 s runs 42 of 100 latency thresholds broke later
+set: {engine: kinematic}
 population:                     # draws: phi_hat(0) uniform in the box, q0 = the paper's + a uniform offset, sensing seed = index
   n: 1000
   seed: 1
@@ -19,21 +22,29 @@ blocks:
     name: noise
     knob: noise
     levels: [0, 64]               # sigma = 10 um .. 2.56 mm
-    long_check: {draws: 100, duration: 10.0}   # the first 100 draws again at their last held level for 10 s
+    long_check: {draws: 100, duration: 20.0}   # the first 100 draws again at their last held level for 20 s
     conditions:
       - {label: "no latency"}
+      - {label: "no latency, MuJoCo (first 200 draws)", first: 200, set: {engine: mujoco}}
       - {label: "paper start, seeds", start: paper_seeds}
       - {label: "latency 2 ms", set: {sensing.camera.latency: 0.002}}
       - {label: "latency 4 ms", set: {sensing.camera.latency: 0.004}}
+    paired:
+      - ["no latency, MuJoCo (first 200 draws)", "no latency"]
   - kind: threshold
     name: latency
     knob: latency
     levels: [0, 40]               # 0 .. 40 ms
-    long_check: {draws: 100, duration: 10.0}   # the first 100 draws again at their last held level for 10 s
+    long_check: {draws: 100, duration: 20.0}
     conditions:
       - {label: ppc}
+      - {label: "ppc, MuJoCo (first 200 draws)", first: 200, set: {engine: mujoco}}
       - {label: paper start, start: paper}
+      - {label: "paper start, MuJoCo", start: paper, set: {engine: mujoco}}
+    paired:
+      - ["ppc, MuJoCo (first 200 draws)", "ppc"]
   - kind: rate
     name: camera_rates
     laws: [ppc, constant_gain_peak_kappa, bechlioulis_rovithakis, bechlioulis_rovithakis_k2, funnel_controller, ppc_sigma_modification, ppc_dead_zone, ppc_normalised, ppc_projection, ppc_error_filter, ppc_freeze_near_pole, ppc_slow_near_pole]
     at: [[noise, 39], [latency, 6]]   # sigma = 0.294 mm and 6 ms, near the old single-seed thresholds
+    long_check: {draws: 100, duration: 20.0}

@@ -14,4 +14,5 @@ population:                     # draws: phi_hat(0) uniform in the box, q0 = the
 blocks:
   - kind: rate
     name: nominal
+    long_check: {draws: 100, duration: 20.0}   # the first 100 draws that held, again for the paper's 20 s
     laws: [ppc, constant_gain_peak_kappa, bechlioulis_rovithakis, bechlioulis_rovithakis_k2, funnel_controller, ppc_sigma_modification, ppc_dead_zone, ppc_normalised, ppc_projection, ppc_error_filter, ppc_freeze_near_pole, ppc_slow_near_pole]

@@ -19,8 +19,8 @@ blocks:
     name: kv
     knob: kv
     levels: [0, 128]              # kv scale 1 .. 2^-16
-    duration: 4.0                 # soft servos break later (exploratory runs: up to 3.5 s)
-    long_check: {draws: 100, duration: 10.0}   # the first 100 draws again at their last held level for 10 s
+    duration: 10.0                # soft servos break late: with 4 s runs 24 of 100 thresholds broke later
+    long_check: {draws: 100, duration: 20.0}   # the first 100 draws again at their last held level for 20 s
     conditions:
       - {label: ppc}
       - {label: paper start, start: paper}
@@ -49,10 +49,12 @@ blocks:
     name: kv_rates
     laws: [ppc, constant_gain_peak_kappa, bechlioulis_rovithakis_k2, funnel_controller, ppc_normalised, ppc_projection,
            ppc_error_filter, ppc_freeze_near_pole, ppc_slow_near_pole]
-    duration: 4.0
+    duration: 10.0
+    first: 500                    # 500 draws: MuJoCo runs of 10 s are the costliest of the studies
     at: [[kv, 70]]                # kv scale 0.0023, the old single-start threshold
   - kind: rate
     name: torque_rates
     laws: [ppc, constant_gain_peak_kappa, bechlioulis_rovithakis_k2, funnel_controller]
     duration: 8.0
+    first: 500
     at: [[torque, 17]]            # +-0.625 N m
