@@ -1,23 +1,76 @@
-"""The committed study tables reproduce: re-running a study (into a temporary folder, never
-over the committed files) writes its CSV byte for byte. A run takes the same path in a
-study, a sweep or ``ppc-mujoco run``, so even the chaotic broken runs reproduce."""
+"""The committed study tables reproduce. A run is a pure function of its scenario, and a
+draw's rows depend on that draw alone (its own bisection, its own runs), so re-running a
+few draws of every study (into a temporary folder, never over the committed files) must
+give their committed rows byte for byte; the single runs of the paper's start (``points``,
+``match``, the ``paper`` conditions) are re-run in full. The whole tables reproduce too,
+behind an explicit switch (about half an hour on two cores):
+
+    PPC_MUJOCO_FULL_STUDIES=1 python -m pytest tests/test_studies.py -k full
+
+The figures are drawn again from the committed tables."""
 
 from __future__ import annotations
 
+import csv
+import os
+
 import pytest
 
-from ppc_mujoco.apps.studies import STUDIES, run_study
+from ppc_mujoco.apps.studies import Runner, load_study, read_tables, run_study, study_names
+from ppc_mujoco.apps.study_data import KEY_COLUMNS
+from ppc_mujoco.apps.study_figures import draw_study
 
 from .conftest import ROOT
 
 TABLES = ROOT / "recordings" / "studies"
+#: The draws re-run by default: the first and one from the middle of the population.
+SUBSET = (0, 517)
 
 
-@pytest.mark.parametrize("name", sorted(STUDIES))
-def test_a_study_rewrites_its_committed_table_byte_for_byte(name, tmp_path, monkeypatch):
+def _lines(path):
+    text = path.read_text()
+    header, *rows = text.splitlines()
+    return header, rows
+
+
+def _keyed(header: str, rows: list[str], kind: str) -> dict[tuple, str]:
+    """Each row's text by its key columns (the text itself is compared)."""
+    cols = next(csv.reader([header]))
+    where = [cols.index(k) for k in KEY_COLUMNS[kind]]
+    return {tuple(cells[i] for i in where): row for row, cells in zip(rows, csv.reader(rows))}
+
+
+@pytest.mark.parametrize("name", ["control_period", "servo", "camera", "baseline", "monte_carlo"])
+def test_a_subset_of_draws_rewrites_its_committed_rows_byte_for_byte(name, tmp_path, monkeypatch):
     monkeypatch.chdir(ROOT)  # study files name their scenarios relative to the repository
-    committed = (TABLES / f"{name}.csv").read_bytes()
-    res = run_study(name, figure=tmp_path / f"{name}.png", table=tmp_path / f"{name}.csv", say=lambda line: None)
-    assert res.table == tmp_path / f"{name}.csv" and res.figure == tmp_path / f"{name}.png"
-    assert res.table.read_bytes() == committed, f"recordings/studies/{name}.csv no longer reproduces"
-    assert (tmp_path / f"{name}.png").stat().st_size > 10_000
+    sf, _ = load_study(name)
+    res = run_study(name, tmp_path, draws=SUBSET, figure=False, say=lambda line: None)
+    assert {f.parent for f in res.files} == {tmp_path}
+    for block in sf.blocks:
+        new_header, new_rows = _lines(tmp_path / f"{name}_{block.name}.csv")
+        old_header, old_rows = _lines(TABLES / f"{name}_{block.name}.csv")
+        assert new_header == old_header, f"{name}_{block.name}.csv: columns changed"
+        old = _keyed(old_header, old_rows, block.kind)
+        assert new_rows, f"{name}_{block.name}: no rows re-run"
+        for key, row in _keyed(new_header, new_rows, block.kind).items():
+            assert key in old, f"{name}_{block.name}.csv has no row {key}"
+            assert row == old[key], f"recordings/studies/{name}_{block.name}.csv row {key} no longer reproduces"
+
+
+def test_the_figures_draw_from_the_committed_tables(tmp_path, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    for name in study_names():
+        sf, path = load_study(name)
+        tables = read_tables(sf, name, TABLES)
+        png = draw_study(sf, Runner(sf, path, threads=2, say=lambda line: None), tables, tmp_path / f"{name}.png")
+        assert png.stat().st_size > 50_000
+
+
+@pytest.mark.skipif(os.environ.get("PPC_MUJOCO_FULL_STUDIES") != "1", reason="the full tables: set PPC_MUJOCO_FULL_STUDIES=1")
+@pytest.mark.parametrize("name", ["control_period", "servo", "camera", "baseline", "monte_carlo"])
+def test_full_study_rewrites_its_committed_tables_byte_for_byte(name, tmp_path, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    sf, _ = load_study(name)
+    run_study(name, tmp_path, figure=False, say=lambda line: None)
+    for block in sf.blocks:
+        assert (tmp_path / f"{name}_{block.name}.csv").read_bytes() == (TABLES / f"{name}_{block.name}.csv").read_bytes()
