@@ -145,10 +145,49 @@ DEPENDENT_ARM = """
 """
 
 
-def test_parameters_that_cannot_be_told_apart_are_refused():
-    model = mujoco.MjModel.from_xml_string(DEPENDENT_ARM)
-    with pytest.raises(ModelError, match="cannot be told apart from L1"):
-        chain_of(model, task_axes=(0, 1))
+SUM_ARM = """
+<mujoco>
+  <worldbody>
+    <body>
+      <joint name="shoulder" axis="0 0 1"/>
+      <geom size="0.02"/>
+      <body pos="0.3 0 0">
+        <joint name="elbow" axis="0 0 1"/>
+        <geom size="0.02"/>
+        <body pos="0.2 0 0">
+          <joint name="extend" type="slide" axis="1 0 0"/>
+          <geom size="0.02"/>
+          <site name="end_effector" pos="0.1 0 0"/>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+@pytest.mark.parametrize("xml, names, phi", [(DEPENDENT_ARM, ("L1+h2",), [0.8]), (SUM_ARM, ("L1", "L2+h3"), [0.3, 0.3])],
+                         ids=["L1+h2", "L2+h3"])
+def test_offsets_that_cannot_be_told_apart_are_estimated_as_their_sum(xml, names, phi):
+    """Only the sum of an offset and the next one along the same direction enters J (was refused)."""
+    model = mujoco.MjModel.from_xml_string(xml)
+    ex, sid = chain_of(model, task_axes=(0, 1))
+    assert ex.param_names == names and ex.merged == (names[-1],)
+    np.testing.assert_allclose(ex.phi, phi, atol=1e-15)
+    assert "enter J only through their sum" in ex.merged_notes[0]
+    rng = np.random.default_rng(3)
+    data = mujoco.MjData(model)
+    for _ in range(8):
+        q = rng.uniform(-1.5, 1.5, model.nq)
+        zeta = rng.normal(size=model.nq)
+        phis = ex.phi * rng.uniform(0.5, 1.5, len(phi))
+        np.testing.assert_allclose(jacobian(ex.chain, q, phis), numeric_jacobian(ex.chain, q, phis), atol=1e-8)
+        # with a slide joint, J(φa) ζ − J(φb) ζ = W(q, ζ)(φa − φb)
+        dj = (jacobian(ex.chain, q, phis) - jacobian(ex.chain, q, ex.phi)) @ zeta
+        np.testing.assert_allclose(dj, regressor(ex.chain, q, zeta) @ (phis - ex.phi), atol=1e-12)
+        data.qpos[:] = q
+        mujoco.mj_kinematics(model, data)
+        np.testing.assert_allclose(forward(ex.chain, q, ex.phi), data.site_xpos[sid, :2], atol=1e-12)
 
 
 SLIDE_ARM = """

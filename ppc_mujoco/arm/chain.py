@@ -16,11 +16,15 @@ parameter, its length unknown and its direction known:
 
 * ``L{k}``: the part of ``d_k`` across ``ω_k``; ``h{k}``: the part along ``ω_k``.
 
-A candidate whose regressor column (projected on the task axes) vanishes for every
-``q`` and ``ζ`` cannot affect ``J``: it only shifts ``x`` by a constant, like the base
-position. It is reported as unidentifiable and kept at the model's value in ``f``
-(which the controller never uses), never estimated. Two candidates whose columns are
-linearly dependent cannot be told apart: that model is refused.
+The parameters are ordered by k, ``L{k}`` before ``h{k}``. A candidate whose regressor
+column (projected on the task axes) vanishes for every ``q`` and ``ζ`` cannot affect ``J``:
+it only shifts ``x`` by a constant, like the base position. It is reported as
+unidentifiable and kept at the model's value in ``f`` (which the controller never uses),
+never estimated. A candidate whose column is a multiple ``c`` of an earlier parameter's
+(the same world direction for every ``q``: e.g. ``h3`` along a joint axis that is parallel to
+``L2``) cannot be told apart from it: only ``φ_k + c φ_i`` enters ``J``, so that sum is
+estimated as one parameter named ``L2+h3`` (``L2-h3`` for ``c = −1``, ``L2+0.5*h3`` otherwise),
+in the place of the first. A column that is a combination of several others is refused.
 """
 
 from __future__ import annotations
@@ -53,12 +57,20 @@ class ChainExtraction:
       param_names: ``(p,)`` names of the estimated parameters (``L{k}`` before ``h{k}``, by k).
       phi: ``(p,)`` the model's values of the estimated parameters [m].
       unidentifiable: names and values [m] of the pieces not estimated.
+      merged: names of the parameters that are sums of offsets that cannot be told apart.
     """
 
     chain: Chain
     param_names: tuple[str, ...]
     phi: np.ndarray
     unidentifiable: tuple[tuple[str, float], ...]
+    merged: tuple[str, ...] = ()
+
+    @property
+    def merged_notes(self) -> tuple[str, ...]:
+        """One sentence per parameter that is a sum of offsets."""
+        return tuple(f"{name}: these offsets enter J only through their sum, estimated as one parameter"
+                     for name in self.merged)
 
     @property
     def notes(self) -> tuple[str, ...]:
@@ -149,22 +161,37 @@ def extract_chain(model: mujoco.MjModel, site_id: int, joint_ids, task_axes) -> 
     scale = max(float(np.abs(cols).max()) if cols.size else 0.0, 1e-300)
     kept: list[int] = []
     unident: list[tuple[str, float]] = [(c[0], float(np.linalg.norm(c[1]))) for c in consts]
+    names = [c[0] for c in cands]
+    values = [c[3] for c in cands]
+    merged: set[int] = set()
     for i, (name, direction, level, length) in enumerate(cands):
-        if np.linalg.norm(cols[:, i]) <= ZERO_TOL * scale * np.sqrt(len(cols)):
+        col = cols[:, i]
+        if np.linalg.norm(col) <= ZERO_TOL * scale * np.sqrt(len(cols)):
             consts.append((name, direction * length, level))
             unident.append((name, length))
             continue
         trial = cols[:, kept + [i]]
         sv = np.linalg.svd(trial, compute_uv=False)
-        if sv[-1] <= 1e-7 * sv[0]:
-            others = ", ".join(cands[k][0] for k in kept)
+        if sv[-1] > 1e-7 * sv[0]:
+            kept.append(i)
+            continue
+        # dependent: a multiple of one earlier parameter's column is a sum; anything else is refused
+        for k in kept:
+            c = float(cols[:, k] @ col) / float(cols[:, k] @ cols[:, k])
+            if np.linalg.norm(col - c * cols[:, k]) <= 1e-9 * np.linalg.norm(col):
+                c = round(c) if abs(c - round(c)) < 1e-9 else c
+                names[k] += (f"+{name}" if c == 1 else f"-{name}" if c == -1 else f"{c:+.6g}*{name}")
+                values[k] += c * length
+                merged.add(k)
+                break
+        else:
+            others = ", ".join(names[k] for k in kept)
             raise ModelError(
                 f"offset {name} ({length:g} m) of the chain to {site!r} cannot be told apart from {others}: "
-                "their regressor columns are linearly dependent"
+                "its regressor column is a combination of theirs"
             )
-        kept.append(i)
-    return ChainExtraction(chain_of(kept, consts), tuple(cands[i][0] for i in kept), np.array([cands[i][3] for i in kept]),
-                           tuple(unident))
+    return ChainExtraction(chain_of(kept, consts), tuple(names[i] for i in kept), np.array([values[i] for i in kept]),
+                           tuple(unident), tuple(names[i] for i in kept if i in merged))
 
 
 def planar_lengths(arm: Arm) -> np.ndarray:
