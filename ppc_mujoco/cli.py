@@ -18,6 +18,7 @@ import sys
 import tempfile
 import threading
 from pathlib import Path
+from typing import Optional
 
 from tqdm import tqdm
 
@@ -61,7 +62,7 @@ def _exit_of(result) -> int:
     return EXIT_OK if result.success else EXIT_RUN_FAILED
 
 
-def _bar(total: int, desc: str, quiet: bool, force: bool = False):
+def _bar(total: Optional[int], desc: str, quiet: bool, force: bool = False):
     """A tqdm bar on a terminal (or when forced), else None."""
     if (sys.stderr.isatty() and not quiet) or force:
         return tqdm(total=total, unit="step", unit_scale=True, desc=desc, leave=False, smoothing=0.1)
@@ -82,6 +83,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if scenario.output.rrd and not args.no_rrd:
         paths.append(out / f"{stem}.rrd")
         sinks.append(RerunSink(paths[-1]))
+    scenario = prepare(scenario).scenario  # what comes from the model (timestep, q0, ...) filled in; bad input before any file
     bar = _bar(scenario.n_steps, scenario.name, args.quiet)
     try:
         result = simulate(scenario, sinks=sinks, progress=bar.update if bar is not None else None, keep_log=False)
@@ -108,10 +110,13 @@ def cmd_validate(args: argparse.Namespace) -> int:
             print(f"ppc-mujoco: error: {exc}", file=sys.stderr)
             continue
         if not args.quiet:
+            scenario = setup.scenario
             print(
                 f"{name}: ok ({scenario.name}: {scenario.controller_name} controller, {scenario.engine} engine, "
                 f"{scenario.n_steps} steps of {scenario.control_period:g} s, model {setup.arm.path.name})"
             )
+            for note in setup.notes:
+                print(f"  {note}")
     return EXIT_BAD_INPUT if failed else EXIT_OK
 
 
@@ -135,7 +140,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     sweep = load_sweep(args.sweep)
     out = Path(args.out) if args.out else Path(sweep.out_dir)
     rows_path = Path(args.rows) if args.rows else out / f"{sweep.name}.csv"
-    total = sum(s.n_steps for _, _, s in scenarios(sweep))
+    planned = [s.n_steps if s.timing is not None else None for _, _, s in scenarios(sweep)]  # None: the model's timestep
+    total = None if None in planned else sum(n for n in planned if n is not None)
     bar = _bar(total, sweep.name, args.quiet, force=args.progress)
     try:
         res = run_sweep(sweep, rows_path=rows_path, out=out, threads=args.threads, batch=args.batch, record=args.record,

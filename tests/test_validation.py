@@ -47,7 +47,7 @@ CASES = [
     ("unknown_key", edit("duration: 2.0", "durration: 2.0"), "durration", "unknown key; did you mean 'duration'?"),
     ("unknown_nested_key", edit("  Delta:", "  delta:"), "bounds.delta", "unknown key; did you mean 'Delta'? (valid here: Delta, rho0, rho_inf, l, lower)"),
     ("unknown_param", edit("  Gamma:", "  Gama:"), "controller.Gama", "did you mean 'Gamma'?"),
-    ("missing_key", edit("q0: [0.135, 1.82]", "#"), "q0", "required key is missing"),
+    ("missing_key", edit("duration: 2.0", "#"), "duration", "required key is missing"),
     ("string_for_number", edit("q0: [0.135, 1.82]", "q0: [0.135, abc]"), "q0[1]", "expected a number, got 'abc'"),
     ("bool_for_number", edit("duration: 2.0", "duration: yes"), "duration", "expected a number, got true"),
     ("scalar_for_list", edit("  k: [1.0, 1.0]", "  k: 1.0"), "controller.k", "expected a list, got 1.0"),

@@ -44,6 +44,8 @@ def format_summary(result: RunResult, outputs: Sequence[str] = ()) -> str:
             lines.append(f"  {name:<7} {start} {m.phi_final[j]:>9.4f} {true:>9.4f} {m.phi_final[j] - true:>+9.4f}")
     if result.setup.unidentifiable:
         lines += ["", "  not estimated:"] + [f"    {note}" for note in result.setup.unidentifiable]
+    if result.setup.notes:
+        lines += ["", "  model (as run):"] + [f"    {note}" for note in result.setup.notes]
     lines += ["", *format_metrics(m, sensing=sc.sensing is not None)]
     if result.events:
         counts = result.event_counts

@@ -1,12 +1,13 @@
-"""Servo and plant overrides (the scenario's ``physics:`` block, ``ppc_mujoco.spec.physics``)
-applied to the MJCF through MuJoCo's model editing API: ``MjSpec.from_file`` → edit →
-``compile``. The MJCF file is never copied or rewritten as text.
+"""Servo, plant and option overrides (the scenario's ``physics:`` block and ``timestep``,
+``ppc_mujoco.spec.physics``) applied to the MJCF through MuJoCo's model editing API
+(``MjSpec``): ``apply_physics`` edits the servos and joints, ``apply_options`` the model's
+``<option>``s and reports each one in force, the model's or overridden. The MJCF file is
+never copied or rewritten as text.
 """
 
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import Optional
 
 import mujoco
@@ -15,7 +16,11 @@ import numpy as np
 from ..errors import ScenarioError
 from ..spec.physics import PhysicsFile, as_list, as_pairs
 
-__all__ = ["apply_physics", "compile_with_physics"]
+__all__ = ["apply_physics", "apply_options", "INTEGRATORS"]
+
+#: ``physics.integrator`` names and MuJoCo's.
+INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+               "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT, "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
 
 
 def _per_joint(value, n: int, key: str, src) -> list:
@@ -29,19 +34,18 @@ def _per_joint(value, n: int, key: str, src) -> list:
     return items
 
 
-def apply_physics(spec: mujoco.MjSpec, physics: PhysicsFile, *, joints: list[str], actuators: list[str],
+def apply_physics(spec: mujoco.MjSpec, physics: PhysicsFile, *, joints: list[str], actuators: list,
                   timestep: float, base: mujoco.MjModel, src: Optional[str] = None) -> None:
     """Edit ``spec`` in place.
 
     Args:
-      joints, actuators: ``(n,)`` names of the controlled joints and their velocity servos.
+      joints: ``(n,)`` names of the controlled joints; actuators: ``(n,)`` their velocity
+        servos (``MjsActuator`` elements of ``spec``).
       timestep: physics timestep [s] (for ``command_delay``).
       base: the model compiled without overrides (current body masses).
     """
     n = len(joints)
-    if any(a is None for a in actuators):
-        raise ScenarioError("servo overrides need named actuators in the MJCF", path=src, key="physics")
-    acts = [spec.actuator(a) for a in actuators]
+    acts = list(actuators)
     jnts = [spec.joint(j) for j in joints]
     if physics.kv is not None:
         for a, kv in zip(acts, _per_joint(physics.kv, n, "kv", src)):
@@ -93,16 +97,27 @@ def apply_physics(spec: mujoco.MjSpec, physics: PhysicsFile, *, joints: list[str
             a.delay = physics.command_delay
 
 
-def compile_with_physics(path: Path, physics: PhysicsFile, *, joints: list[str], actuators: list[str],
-                         timestep: float, base: mujoco.MjModel, src: Optional[str] = None) -> mujoco.MjModel:
-    """``MjSpec.from_file(path)`` → ``apply_physics`` → ``compile``; the timestep set."""
-    spec = mujoco.MjSpec.from_file(str(path))
-    spec.option.timestep = timestep
-    apply_physics(spec, physics, joints=joints, actuators=actuators, timestep=timestep, base=base, src=src)
-    try:
-        model = spec.compile()
-    except ValueError as exc:
-        raise ScenarioError(f"the model does not compile with these overrides: {' '.join(str(exc).split())}",
-                            path=src, key="physics") from None
-    model.opt.timestep = timestep
-    return model
+def apply_options(spec: mujoco.MjSpec, physics: PhysicsFile, *, timestep: Optional[float]) -> dict[str, dict]:
+    """Set the overridden options on ``spec``; ``{option: {"value": in force, "model": the
+    model's, "overridden": bool}}`` for timestep, integrator, gravity and contacts."""
+    opt = spec.option
+    contact_bit = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    names = {int(v): k for k, v in INTEGRATORS.items()}
+    model = {
+        "timestep": float(opt.timestep),
+        "integrator": names.get(int(opt.integrator), str(opt.integrator)),
+        "gravity": [float(g) for g in opt.gravity],
+        "contacts": not (int(opt.disableflags) & contact_bit),
+    }
+    if timestep is not None:
+        opt.timestep = timestep
+    if physics.integrator is not None:
+        opt.integrator = INTEGRATORS[physics.integrator]
+    if physics.gravity is not None:
+        opt.gravity = list(physics.gravity)
+    if physics.contacts is not None:
+        opt.disableflags = (int(opt.disableflags) & ~contact_bit) | (0 if physics.contacts else contact_bit)
+    used = {"timestep": timestep, "integrator": physics.integrator,
+            "gravity": list(physics.gravity) if physics.gravity is not None else None, "contacts": physics.contacts}
+    return {k: {"value": used[k] if used[k] is not None else v, "model": v,
+                "overridden": used[k] is not None and used[k] != v} for k, v in model.items()}

@@ -135,7 +135,7 @@ def group_key(setup: RunSetup) -> tuple:
     """Runs with equal keys can share a batch: one controller and chain, one model structure."""
     s = setup.scenario
     model = setup.arm.model
-    return (setup.controller.name, str(s.model_path), s.joints, s.site, s.task_axes, setup.kinematics.param_names,
+    return (setup.controller.name, str(s.model_path), s.joints, s.end_effector, s.task_axes, setup.kinematics.param_names,
             mujoco.mj_stateSize(model, STATE_SPEC), model.nq, model.nv, model.nu, model.nsite)
 
 
@@ -179,8 +179,7 @@ class Batch:
         for b, s in enumerate(setups):
             model = s.arm.model
             data = templates.setdefault(id(model), mujoco.MjData(model))
-            mujoco.mj_resetData(model, data)
-            data.qpos[s.arm.qpos_adr] = s.scenario.q0
+            s.arm.reset(data, s.scenario.q0)
             mujoco.mj_getState(model, data, state[b], STATE_SPEC)
         self._data = [mujoco.MjData(arm0.model) for _ in range(self.threads)]
         self._views = [_thread_data(d) for d in self._data]
@@ -195,6 +194,8 @@ class Batch:
             qpos_adr=np.ascontiguousarray(arm0.qpos_adr, dtype=np.int64),
             dof_adr=np.ascontiguousarray(arm0.dof_adr, dtype=np.int64),
             actuator=np.ascontiguousarray(arm0.actuator_ids, dtype=np.int64),
+            ctrl_per_u=np.array([s.arm.ctrl_per_u for s in setups], dtype=float).reshape(B, n),
+            gear=np.array([s.arm.gear for s in setups], dtype=float).reshape(B, n),
             site=int(arm0.site_id), task_axes=np.ascontiguousarray(arm0.task_axes, dtype=np.int64),
         )
         # The law.
@@ -435,7 +436,7 @@ class _ArmCache:
     arms: dict
 
     def get(self, s: Scenario) -> Arm:
-        key = (str(s.model_path), s.joints, s.actuators, s.site, s.task_axes, s.timestep, s.physics.model_dump_json())
+        key = s.arm_key
         if key not in self.arms:
             self.arms[key] = load_arm(s)
         return self.arms[key]

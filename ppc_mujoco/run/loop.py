@@ -16,7 +16,7 @@ thread, as ``mujoco.batch`` does). Per control step ``k`` at ``t = k T``:
    step is recorded, as does a non-finite command;
 5. the record of the step (runs that are recorded), V, the running figures (on ``e_true``);
 6. bound events on ``e_true`` (crossing, re-entry); ``on_violation: stop`` stops after the row;
-7. the plant over the control period: ``ctrl = u``, ``mj_step2``, the servo force,
+7. the plant over the control period: ``ctrl = u`` (times the servo's gear), ``mj_step2``, the servo force,
    ``substeps − 1`` further ``mj_step`` (unstable physics stops the run), or ``q ← q + T u``.
 
 A run whose event buffer could not take another step's events pauses; the engine drains
@@ -57,7 +57,9 @@ class Plant(NamedTuple):
     ``substeps steps (B,)`` physics steps per control step and planned control steps;
     ``period (B,)`` T [s]; ``state (B, S)`` MuJoCo integration states (``state_spec``);
     ``q_ideal (B, n)`` the kinematic engine's joints; ``qpos_adr dof_adr actuator (n,)``,
-    ``site`` and ``task_axes (m,)`` (shared by the batch)."""
+    ``site`` and ``task_axes (m,)`` (shared by the batch); ``ctrl_per_u (B, n)`` the servo
+    command per unit of u (``ctrl = ctrl_per_u u``: the gear of a ``<velocity>`` servo) and
+    ``gear (B, n)`` (the joint's servo force is ``gear · actuator_force``), ``arm.servo``."""
 
     model: np.ndarray
     physics: np.ndarray
@@ -72,6 +74,8 @@ class Plant(NamedTuple):
     actuator: np.ndarray
     site: int
     task_axes: np.ndarray
+    ctrl_per_u: np.ndarray
+    gear: np.ndarray
 
 
 class ThreadData(NamedTuple):
@@ -378,12 +382,12 @@ def run_rows(rows, k0, k1, plant, data, path, bounds, sensing, par, st, record, 
             # 7. the plant over the control period
             if physics:
                 for j in range(n):
-                    data.ctrl[plant.actuator[j]] = out.u[j]
+                    data.ctrl[plant.actuator[j]] = plant.ctrl_per_u[b, j] * out.u[j]
                 mj_step2(model, d)
                 if slot >= 0:
                     row = record.rows[slot, r]
                     for j in range(n):
-                        row[record.offsets[R.TAU] + j] = data.actuator_force[plant.actuator[j]]
+                        row[record.offsets[R.TAU] + j] = plant.gear[b, j] * data.actuator_force[plant.actuator[j]]
                 for _ in range(plant.substeps[b] - 1):
                     mj_step(model, d)
                 if _unstable(data):

@@ -13,15 +13,25 @@ are given in the order of the scenario's ``joints`` (a single number applies to 
   MuJoCo's actuator history buffer (``nsample``, ``delay``); a whole multiple of the
   physics timestep.
 
+The model's own options are used unless overridden here (the top-level ``timestep`` key
+overrides ``<option timestep>``); every override is logged (summary, MCAP metadata
+``model_options``):
+
+* ``integrator``: ``euler``, ``implicit``, ``implicitfast`` or ``rk4``;
+* ``gravity`` [m/s²]: ``[gx, gy, gz]``;
+* ``contacts``: ``true`` / ``false`` (MuJoCo's contact disable flag).
+
 ``ppc_mujoco.arm.physics`` applies them to the model with ``MjSpec``. Only the ``mujoco``
 engine has servos, so these change nothing under ``--engine kinematic``.
 """
 
 from __future__ import annotations
 
-from typing import Optional, Union
+from typing import Literal, Optional, Union
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from ..numbers import Real
 
 __all__ = ["PhysicsFile", "as_list", "as_pairs"]
 
@@ -41,6 +51,10 @@ class PhysicsFile(BaseModel):
     frictionloss: Optional[PerJoint] = Field(None, description="joint dry friction [N m]")
     masses: Optional[dict[str, float]] = Field(None, description="{body name: mass [kg]}")
     command_delay: float = Field(0.0, ge=0, description="servo command latency [s], a multiple of timestep")
+    integrator: Optional[Literal["euler", "implicit", "implicitfast", "rk4"]] = Field(
+        None, description="override of the model's <option integrator>")
+    gravity: Optional[tuple[Real, Real, Real]] = Field(None, description="override of the model's gravity [m/s^2]")
+    contacts: Optional[bool] = Field(None, description="override: contacts on (true) or off (false)")
 
     @field_validator("kv")
     @classmethod
@@ -77,11 +91,12 @@ class PhysicsFile(BaseModel):
     @property
     def active(self) -> bool:
         """True when any override is set."""
-        return any(v not in (None, 0.0) for v in self.model_dump().values())
+        return bool(self.metadata())
 
     def metadata(self) -> dict:
         """The overrides that are set, for the recording's metadata."""
-        return {k: v for k, v in self.model_dump().items() if v not in (None, 0.0)}
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.model_dump().items()
+                if v is not None and not (k == "command_delay" and v == 0.0)}
 
 
 def as_list(v) -> list[float]:

@@ -8,18 +8,20 @@ package checks types again.
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Literal, Optional
+from typing import Any, Literal, Optional, Union
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from ..errors import RegistryError, ScenarioError
+from ..errors import PendingError, RegistryError, ScenarioError
 from ..kernels import Controller, ControllerParams, Dims, get_controller_class, registered_controllers
 from ..numbers import NonNegativeReal, PositiveReal, Real
+from .model_keys import DEFAULT_SITE, HOLD_ALL, EndEffector, EndEffectorFile, ServoFile, parse_hold, parse_start_offset
 from .physics import PhysicsFile
 from .sensing import SensingFile, SensingSpec, resolve_sensing
 from .trajectories import Trajectory, get_trajectory_class, registered_trajectories
@@ -155,36 +157,53 @@ class ScenarioFile(_Strict):
 
     name: Optional[str] = Field(None, pattern=NAME_PATTERN, description="defaults to the file's stem; names the outputs")
     description: str = ""
-    model: str = Field(..., description="MJCF file, relative to the scenario file")
-    site: str = Field("end_effector", description="end-effector site whose position is x")
+    model: str = Field(..., description="MJCF file, relative to the scenario file (or package:NAME/path inside an installed package)")
+    site: Optional[str] = Field(None, description=f"end-effector site whose position is x (default {DEFAULT_SITE!r}; "
+                                                  "or end_effector:)")
+    end_effector: Optional[EndEffectorFile] = Field(None, description="x is this site, or this point of a body")
     joints: list[str] = Field(..., min_length=1, description="the controlled joints, in the order of q")
     actuators: Optional[list[str]] = Field(None, description="velocity actuators, one per joint; default: the one on each joint")
+    servo: Optional[ServoFile] = Field(None, description="install a velocity servo on each controlled joint (replaces the model's)")
+    hold: Any = Field((), description="joints welded where the run starts: a list of names, or all (every joint not in joints)",
+                      json_schema_extra={"anyOf": [{"type": "array", "items": {"type": "string"}}, {"const": HOLD_ALL}]})
     task_axes: list[Literal["x", "y", "z"]] = Field(["x", "y"], min_length=1, description="site coordinates that form x")
-    q0: list[Real] = Field(..., description="initial joint angles [rad], one per joint")
+    # a list of numbers, or (not typed here, so that a bad list names the bad element) a keyframe's name
+    q0: Optional[list[Real]] = Field(
+        None, description="initial joint positions [rad or m], one per joint; or the name of a keyframe of the model (q0: home); "
+                          "default: the model's first keyframe, else its reference pose",
+        json_schema_extra={"anyOf": [{"type": "array", "items": {"type": "number"}}, {"type": "string"}, {"type": "null"}]})
     duration: PositiveReal = Field(..., description="[s]")
-    timestep: PositiveReal = Field(0.001, description="physics timestep [s]")
-    control_period: PositiveReal = Field(0.001, description="[s], a multiple of timestep; u is held over it")
+    timestep: Optional[PositiveReal] = Field(None, description="physics timestep [s]; default: the model's <option timestep>")
+    control_period: Optional[PositiveReal] = Field(None, description="[s], a whole multiple of timestep (default: one timestep); "
+                                                                     "u is held over it")
     engine: Literal["mujoco", "kinematic"] = "mujoco"
     trajectory: NamedBlock
     controller: NamedBlock
     bounds: BoundsFile
     on_violation: Literal["continue", "stop"] = Field("continue", description="what a run does when |e_i| >= Δ_i")
     output: OutputFile = OutputFile()
-    physics: PhysicsFile = Field(PhysicsFile(), description="servo and plant overrides of the MJCF (ppc_mujoco.physics)")
+    physics: PhysicsFile = Field(PhysicsFile(), description="servo, plant and option overrides of the MJCF (ppc_mujoco.physics)")
     sensing: SensingFile = Field(SensingFile(), description="camera and encoder model (ppc_mujoco.sensing)")
+
+    @field_validator("q0", mode="wrap")
+    @classmethod
+    def _keyframe(cls, value, handler):
+        return value if isinstance(value, str) else handler(value)
+
+    @field_validator("hold", mode="before")
+    @classmethod
+    def _hold(cls, value):
+        return parse_hold(value)
 
 
 def _cross_checks(raw: ScenarioFile) -> list[Problem]:
     """Problems between fields that are each valid alone."""
     out: list[Problem] = []
-    ratio = raw.control_period / raw.timestep
-    if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
-        out.append((
-            "control_period",
-            f"expected a whole multiple of timestep ({raw.timestep:g} s), got {raw.control_period:g} s ({ratio:.4g} x timestep)",
-        ))
-    elif raw.duration < raw.control_period * (1 - 1e-9):
-        out.append(("duration", f"expected at least one control period ({raw.control_period:g} s), got {raw.duration:g} s"))
+    if raw.timestep is not None:
+        period = raw.control_period if raw.control_period is not None else raw.timestep
+        problem = timing_problem(raw.timestep, period, raw.duration)
+        if problem is not None:
+            out.append(problem)
     n = len(raw.joints)
     named: tuple[tuple[str, list[str]], ...] = (("joints", raw.joints), ("task_axes", list(raw.task_axes)),
                                                ("actuators", raw.actuators or []))
@@ -192,10 +211,20 @@ def _cross_checks(raw: ScenarioFile) -> list[Problem]:
         for i, name in enumerate(names):
             if name in names[:i]:
                 out.append((f"{key}[{i}]", f"expected each name once, got {name!r} again (also {key}[{names.index(name)}])"))
-    if len(raw.q0) != n:
+    if isinstance(raw.q0, list) and len(raw.q0) != n:
         out.append(("q0", f"expected {n} values (one per joint in joints), got {len(raw.q0)}: {show(raw.q0)}"))
+    if isinstance(raw.q0, str) and not raw.q0:
+        out.append(("q0", "expected a list of joint positions or the name of a keyframe, got an empty string"))
     if raw.actuators is not None and len(raw.actuators) != n:
         out.append(("actuators", f"expected {n} names (one per joint in joints), got {len(raw.actuators)}"))
+    if raw.actuators is not None and raw.servo is not None:
+        out.append(("actuators", "expected actuators or servo, not both (servo: installs the actuator of each joint)"))
+    if raw.site is not None and raw.end_effector is not None:
+        out.append(("site", "expected site or end_effector, not both (end_effector: {site: ...} is the same as site:)"))
+    if isinstance(raw.hold, tuple):
+        for i, name in enumerate(raw.hold):
+            if name in raw.joints:
+                out.append((f"hold[{i}]", f"expected a joint that is not controlled, got {name!r}, which is in joints"))
     m = len(raw.task_axes)
     if raw.bounds.size != m:
         key = "Delta" if raw.bounds.Delta is not None else "rho0"
@@ -203,21 +232,51 @@ def _cross_checks(raw: ScenarioFile) -> list[Problem]:
     return out
 
 
+def timing_problem(timestep: float, period: float, duration: float, model: Optional[str] = None) -> Optional[Problem]:
+    """``control_period`` against the physics ``timestep`` (the scenario's, or when ``model``
+    names the MJCF file, that model's own ``<option timestep>``) and ``duration``:
+    ``(key, message)`` or None."""
+    ratio = period / timestep
+    if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
+        whole = max(1, math.floor(ratio))
+        source = "timestep" if model is None else f"the model's timestep (<option timestep> of {model})"
+        fix = "" if model is None else " (or give timestep: to override the model's)"
+        return ("control_period",
+                f"expected a whole multiple of {source} ({timestep:g} s), got {period:g} s ({ratio:.4g} x timestep): "
+                f"u is held over whole physics steps; use e.g. {whole * timestep:g} or {(whole + 1) * timestep:g} s{fix}")
+    if duration < period * (1 - 1e-9):
+        return ("duration", f"expected at least one control period ({period:g} s), got {duration:g} s")
+    return None
+
+
 @dataclass(frozen=True)
 class Scenario:
-    """A validated scenario. Build with ``load_scenario``; change with ``with_engine``."""
+    """A validated scenario. Build with ``load_scenario``; change with ``with_engine``.
+
+    What only the model can give (its timestep when the file gives none, a start from its
+    keyframe, a trajectory placed relative to the end effector's start) is ``pending``
+    until ``run.prepare`` resolves it (``with_timing``, ``with_q0``, ``with_start``); the
+    scenario of a ``RunSetup`` has nothing pending. ``timestep``, ``control_period`` and
+    ``q0`` raise ``PendingError`` while pending.
+
+    Attributes (besides the file's keys):
+      end_effector: the site or body point whose position is x.
+      start_q0: ``(n,)`` the given ``q0`` [rad or m], or None (from the model).
+      keyframe: the keyframe the start state comes from (every joint's position): its name,
+        ``""`` for the model's first keyframe (its reference pose if it has none), None for
+        the reference pose (``q0`` given as numbers).
+      timestep_given: the file's ``timestep`` (None: the model's).
+      timing: ``(timestep, control_period)`` [s] in force, once known.
+      trajectory_from_start: ``(key, offset)`` of trajectory points given as ``start + offset``.
+    """
 
     name: str
     description: str
     model_path: Path
-    site: str
     joints: tuple[str, ...]
     actuators: Optional[tuple[str, ...]]
     task_axes: tuple[int, ...]
-    q0: np.ndarray
     duration: float
-    timestep: float
-    control_period: float
     engine: str
     trajectory: Trajectory
     controller_name: str
@@ -229,11 +288,51 @@ class Scenario:
     source_text: str = field(default="", repr=False)
     physics: PhysicsFile = PhysicsFile()
     sensing: Optional[SensingSpec] = None  # None: the controller sees the true x and q
+    sensing_file: SensingFile = SensingFile()  # the block as given (resolved into sensing once T is known)
+    end_effector: EndEffector = EndEffector("site", DEFAULT_SITE)
+    servo: Optional[ServoFile] = None
+    hold: Union[str, tuple[str, ...]] = ()
+    start_q0: Optional[np.ndarray] = None
+    keyframe: Optional[str] = None
+    timestep_given: Optional[float] = None
+    control_period_given: Optional[float] = None
+    timing: Optional[tuple[float, float]] = None
+    trajectory_from_start: tuple[tuple[str, tuple[float, ...]], ...] = ()
 
     @property
     def controller(self) -> type[Controller]:
         """The registered controller class named by ``controller.name``."""
         return get_controller_class(self.controller_name)
+
+    @property
+    def pending(self) -> tuple[str, ...]:
+        """The keys whose values come from the model and are not known yet."""
+        out = [key for key, unknown in (("timestep", self.timing is None), ("q0", self.start_q0 is None)) if unknown]
+        return tuple(out + [f"trajectory.{key}" for key, _ in self.trajectory_from_start])
+
+    def _known(self, key: str):
+        if key in ("timestep", "control_period"):
+            if self.timing is None:
+                raise PendingError(f"{self.name}: {key} comes from the model {self.model_path.name}; prepare the scenario first")
+            return self.timing[0 if key == "timestep" else 1]
+        if self.start_q0 is None:
+            raise PendingError(f"{self.name}: q0 comes from the model {self.model_path.name}; prepare the scenario first")
+        return self.start_q0
+
+    @property
+    def timestep(self) -> float:
+        """Physics timestep [s]."""
+        return float(self._known("timestep"))
+
+    @property
+    def control_period(self) -> float:
+        """Control period T [s]: u is held over it."""
+        return float(self._known("control_period"))
+
+    @property
+    def q0(self) -> np.ndarray:
+        """``(n,)`` initial positions of the controlled joints [rad or m]."""
+        return self._known("q0")
 
     @property
     def substeps(self) -> int:
@@ -250,10 +349,72 @@ class Scenario:
         """sha256 of the scenario text, for recording ids."""
         return hashlib.sha256(self.source_text.encode()).hexdigest()
 
+    @property
+    def arm_key(self) -> tuple:
+        """Everything the compiled arm depends on (runs with equal keys can share one)."""
+        return (str(self.model_path), self.joints, self.actuators, self.end_effector, self.task_axes, self.timestep_given,
+                self.physics.model_dump_json(), self.servo.model_dump_json() if self.servo else "", self.hold, self.keyframe)
+
     def with_engine(self, engine: str) -> Scenario:
         if engine not in ENGINES:
             raise ScenarioError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}", key="engine")
         return replace(self, engine=engine)
+
+    def _source(self) -> Optional[str]:
+        return str(self.source_path) if self.source_path else None
+
+    def with_timing(self, model_timestep: float) -> Scenario:
+        """The model's timestep in force (the file gave none); the control period checked against it."""
+        period = self.control_period_given if self.control_period_given is not None else model_timestep
+        problem = timing_problem(model_timestep, period, self.duration, model=self.model_path.name)
+        if problem is not None:
+            raise ScenarioError(problem[1], path=self._source(), key=problem[0])
+        sensing = _sensing(self.sensing_file, period, len(self.task_axes), len(self.joints), self._source())
+        return replace(self, timing=(model_timestep, period), sensing=sensing)
+
+    def with_q0(self, q0: np.ndarray) -> Scenario:
+        """The start of the controlled joints read from the model (keyframe or reference pose)."""
+        return replace(self, start_q0=np.asarray(q0, dtype=float).copy())
+
+    def with_start(self, x0: np.ndarray) -> Scenario:
+        """The trajectory's points given as ``start + offset`` placed at ``x0 + offset``
+        (``x0 (m,)`` the end effector's position at the start [m])."""
+        if not self.trajectory_from_start:
+            return self
+        values = self.trajectory.model_dump()
+        for key, offset in self.trajectory_from_start:
+            values[key] = [float(v) for v in np.asarray(x0, dtype=float) + (np.asarray(offset) if offset else 0.0)]
+        trajectory = type(self.trajectory).model_validate(values)
+        return replace(self, trajectory=trajectory, trajectory_from_start=())
+
+
+def _from_start(block: dict, cls: Any, m: int) -> tuple[dict, tuple[tuple[str, tuple[float, ...]], ...], list[Problem]]:
+    """A trajectory block whose points are given as ``start [+-] [...]``: the block with
+    zeros in their place (so the rest validates), the offsets, and the problems."""
+    found: list[tuple[str, tuple[float, ...]]] = []
+    problems: list[Problem] = []
+    out = dict(block)
+    for key, value in block.items():
+        if not isinstance(value, str) or not value.strip().startswith("start"):
+            continue
+        if key not in getattr(cls, "points", ()):
+            where = ", ".join(cls.points) if getattr(cls, "points", ()) else "none here"
+            problems.append((f"trajectory.{key}", f"only a point can be relative to the start ({where}), got {value!r}"))
+            continue
+        try:
+            offset = parse_start_offset(value)
+        except ValueError as exc:
+            problems.append((f"trajectory.{key}", str(exc)))
+            continue
+        if offset is None:
+            problems.append((f"trajectory.{key}", f"expected a list of numbers, start, or start + [...], got {value!r}"))
+            continue
+        if offset and len(offset) != m:
+            problems.append((f"trajectory.{key}", f"expected {m} offsets (one per task axis), got {len(offset)} in {value!r}"))
+            continue
+        found.append((key, offset))
+        out[key] = [0.0] * m
+    return out, tuple(found), problems
 
 
 def _named(kind: str, block: Any, registered: list[str], lookup, validate) -> tuple[Any, Any, list[Problem]]:
@@ -316,8 +477,14 @@ def parse_scenario(data: Any, *, path: str | Path = "<scenario>", text: str = ""
     if raw is not None:
         errors += _cross_checks(raw)
 
+    from_start: tuple[tuple[str, tuple[float, ...]], ...] = ()
+    block = data.get("trajectory")
+    if isinstance(block, dict) and isinstance(block.get("name"), str) and block["name"] in registered_trajectories():
+        axes = data.get("task_axes", ["x", "y"])
+        block, from_start, found = _from_start(block, get_trajectory_class(block["name"]), len(axes) if isinstance(axes, list) else 2)
+        errors += found
     _, trajectory, found = _named(
-        "trajectory", data.get("trajectory"), registered_trajectories(), get_trajectory_class,
+        "trajectory", block, registered_trajectories(), get_trajectory_class,
         lambda cls, d: cls.model_validate(d),
     )
     errors += found
@@ -335,19 +502,23 @@ def parse_scenario(data: Any, *, path: str | Path = "<scenario>", text: str = ""
     _raise(errors, shown)
     assert raw is not None and trajectory is not None and params is not None and ccls is not None  # else _raise
 
-    model = Path(raw.model).expanduser()
+    if raw.end_effector is not None:
+        ee = raw.end_effector
+        offset = ee.offset or (0.0, 0.0, 0.0)
+        end_effector = (EndEffector("site", ee.site, key="end_effector.site") if ee.site is not None else
+                        EndEffector("body", str(ee.body), (float(offset[0]), float(offset[1]), float(offset[2])), key="end_effector.body"))
+    else:
+        end_effector = EndEffector("site", raw.site or DEFAULT_SITE)
+    q0: Any = raw.q0
+    period = raw.control_period if raw.control_period is not None else raw.timestep
     scenario = Scenario(
         name=raw.name or path.stem,
         description=raw.description,
-        model_path=model if model.is_absolute() else (path.parent / model).resolve(),
-        site=raw.site,
+        model_path=model_location(raw.model, path),
         joints=tuple(raw.joints),
         actuators=tuple(raw.actuators) if raw.actuators is not None else None,
         task_axes=tuple(AXES[a] for a in raw.task_axes),
-        q0=np.asarray(raw.q0, dtype=float),
         duration=raw.duration,
-        timestep=raw.timestep,
-        control_period=raw.control_period,
         engine=raw.engine,
         trajectory=trajectory,
         controller_name=raw.controller.name,
@@ -358,18 +529,52 @@ def parse_scenario(data: Any, *, path: str | Path = "<scenario>", text: str = ""
         source_path=path,
         source_text=text,
         physics=raw.physics,
-        sensing=_sensing(raw, shown),
+        sensing=_sensing(raw.sensing, period if raw.timestep is not None else None, len(raw.task_axes), len(raw.joints), shown),
+        sensing_file=raw.sensing,
+        end_effector=end_effector,
+        servo=raw.servo,
+        hold=raw.hold,
+        start_q0=np.asarray(q0, dtype=float) if isinstance(q0, list) else None,
+        keyframe=None if isinstance(q0, list) else (q0 or ""),
+        timestep_given=raw.timestep,
+        control_period_given=raw.control_period,
+        timing=(raw.timestep, period) if raw.timestep is not None and period is not None else None,
+        trajectory_from_start=from_start,
     )
     check_controller(ccls, params, parse_dims(scenario), src=shown)
     return scenario
+
+
+#: ``model: package:NAME/path``: a file inside an installed Python package.
+PACKAGE_PREFIX = "package:"
+
+
+def model_location(text: str, scenario_path: Path) -> Path:
+    """Where ``model:`` points: relative to the scenario file, absolute, or
+    ``package:NAME/path/in/it.xml`` inside the installed package ``NAME`` (found without
+    importing it; a package that is not installed leaves a path that does not exist, which
+    the model's loading reports)."""
+    if text.startswith(PACKAGE_PREFIX):
+        package, _, inner = text[len(PACKAGE_PREFIX):].partition("/")
+        try:
+            found = importlib.util.find_spec(package) if package and "." not in package else None
+        except (ImportError, ValueError):
+            found = None
+        roots = list(found.submodule_search_locations or []) if found is not None else []
+        if not roots:
+            return Path(f"<package {package!r} is not installed>") / inner
+        return Path(roots[0]) / inner
+    model = Path(text).expanduser()
+    return model if model.is_absolute() else (scenario_path.parent / model).resolve()
 
 
 def parse_dims(scenario: Scenario) -> Dims:
     """What is known of the arm before its model is compiled: sizes, and ``p = 2`` (L1, L2)
     for the paper's planar arm (``None`` for kinematics read from the model)."""
     planar = getattr(scenario.controller_params, "kinematics", None) == "planar_two_link"
+    period = scenario.timing[1] if scenario.timing is not None else math.nan  # NaN: the model's timestep, not read yet
     return Dims(n=len(scenario.joints), m=len(scenario.task_axes), p=2 if planar else None,
-                period=scenario.control_period, param_names=("L1", "L2") if planar else ())
+                period=period, param_names=("L1", "L2") if planar else ())
 
 
 def check_controller(cls: type[Controller], params: ControllerParams, dims: Dims, *, src: Optional[str]) -> None:
@@ -402,8 +607,11 @@ def _raise(errors: list[Problem], path: str) -> None:
         raise ScenarioError(msg, path=path, key=key, more=more)
 
 
-def _sensing(raw: ScenarioFile, shown: str) -> Optional[SensingSpec]:
-    spec = resolve_sensing(raw.sensing, control_period=raw.control_period, m=len(raw.task_axes), n=len(raw.joints), src=shown)
+def _sensing(f: SensingFile, period: Optional[float], m: int, n: int, shown: Optional[str]) -> Optional[SensingSpec]:
+    """The measurement model (None: ideal, or the control period not known yet)."""
+    if period is None:
+        return None
+    spec = resolve_sensing(f, control_period=period, m=m, n=n, src=shown)
     return None if spec.ideal else spec
 
 

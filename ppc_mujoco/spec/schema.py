@@ -16,6 +16,7 @@ from typing import Any
 from pydantic import BaseModel
 
 from ..kernels import get_controller_class, registered_controllers
+from .model_keys import START_PATTERN
 from .scenario import ScenarioFile
 from .trajectories import get_trajectory_class, registered_trajectories
 
@@ -37,11 +38,24 @@ def _variant(name: str, model: type[BaseModel], defs: dict[str, Any], title: str
     return schema
 
 
+def _from_start(schema: dict[str, Any], points) -> dict[str, Any]:
+    """A trajectory's points may also be written ``start + [dx, dy]`` (``spec.model_keys``)."""
+    for key in points:
+        prop = schema["properties"].get(key)
+        if prop is not None:
+            relative = {"type": "string", "pattern": START_PATTERN.pattern,
+                        "description": "relative to the end effector's start: start, start + [dx, dy, ...] or start - [...]"}
+            described = {k: prop.pop(k) for k in ("description", "default", "title") if k in prop}
+            schema["properties"][key] = {**described, "anyOf": [prop, relative]}
+    return schema
+
+
 def _one_of(kind: str, names: list[str], lookup, params_of, defs: dict[str, Any]) -> dict[str, Any]:
     variants = []
     for name in names:
         key = f"{kind}_{name}"
-        defs[key] = _variant(name, params_of(lookup(name)), defs, kind)
+        cls = lookup(name)
+        defs[key] = _from_start(_variant(name, params_of(cls), defs, kind), getattr(cls, "points", ()))
         variants.append({"$ref": f"#/$defs/{key}"})
     return {
         "description": f"a registered {kind}, chosen by name: {', '.join(names)}",

@@ -2,7 +2,8 @@
 
 A trajectory is a frozen, validated parameter object with ``evaluate(t)``; ``t`` may be
 a scalar or an array ``(N,)`` [s], the results are ``(n,)`` or ``(N, n)`` [m], [m/s].
-Register a new one with ``@register_trajectory``.
+Register a new one with ``@register_trajectory``; the parameters listed in its ``points``
+may be written relative to the end effector's start in a scenario (``center: start + [dx, dy]``).
 """
 
 from __future__ import annotations
@@ -33,6 +34,9 @@ class Trajectory(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
     name: ClassVar[str]
+    #: Parameters that are points of the task space [m]: a scenario may give them relative
+    #: to the end effector's start (``center: start + [dx, dy]``).
+    points: ClassVar[tuple[str, ...]] = ()
 
     @property
     def dim(self) -> int:
@@ -81,6 +85,7 @@ class PaperCircle(Trajectory):
     """
 
     name: ClassVar[str] = "paper_circle"
+    points: ClassVar[tuple[str, ...]] = ("center",)
     center: Vec2 = Field([0.45, 0.45], description="[m]")
     radius: PositiveReal = Field(0.1, description="final radius [m]")
     rate: PositiveReal = Field(1.0, description="growth rate of the radius [1/s]")
@@ -109,6 +114,7 @@ class Circle(Trajectory):
     """A circle of constant radius: ``center + radius (cos(ωt + phase), sin(ωt + phase))``."""
 
     name: ClassVar[str] = "circle"
+    points: ClassVar[tuple[str, ...]] = ("center",)
     center: Vec2 = Field([0.45, 0.45], description="[m]")
     radius: PositiveReal = Field(0.1, description="[m]")
     omega: Real = Field(math.pi, description="angular rate [rad/s]")
@@ -132,6 +138,7 @@ class Point(Trajectory):
     """Regulation to a fixed point: ``x_d = position``, ``ẋ_d = 0``."""
 
     name: ClassVar[str] = "point"
+    points: ClassVar[tuple[str, ...]] = ("position",)
     position: list[Real] = Field(..., min_length=1, description="[m]")
 
     @property
@@ -157,6 +164,7 @@ class Circle3D(Trajectory):
     """
 
     name: ClassVar[str] = "circle3d"
+    points: ClassVar[tuple[str, ...]] = ("center",)
     center: Vec3
     normal: Vec3 = (0.0, 0.0, 1.0)
     start: Vec3 = Field((1.0, 0.0, 0.0), description="direction of x_d at ωt = 0 (its part across normal)")
