@@ -1,5 +1,7 @@
 """The MCAP data contract, read back with the standard decoder (mcap-ros2-support)."""
 
+import json
+
 import numpy as np
 import pytest
 from mcap.reader import make_reader
@@ -103,8 +105,12 @@ def test_events_metadata_and_attachments(recorded):
     import mujoco
 
     assert info["mujoco_version"] == mujoco.__version__
-    assert info["contract_version"] == "3"
+    assert info["contract_version"] == "4"
     assert info["engine"] == "mujoco" and info["scenario_name"] == "paper_constant_gain"
+    # contract 4: the model's options in force (none overridden here: no options_overridden, no model_notes)
+    assert json.loads(info["model_options"]) == {"timestep": 0.001, "integrator": "implicitfast", "gravity": [0.0, 0.0, -9.81],
+                                                 "contacts": False}
+    assert "options_overridden" not in info and "model_notes" not in info
     assert info["scenario_attachment"] in attachments and info["model_attachment"] in attachments
     assert attachments[info["model_attachment"]].data.startswith(b"<!--") or b"<mujoco" in attachments[info["model_attachment"]].data
     assert b"constant_gain" in attachments[info["scenario_attachment"]].data

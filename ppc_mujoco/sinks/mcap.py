@@ -64,7 +64,7 @@ LIBRARY = f"ppc-mujoco/{__version__}"
 #: 3: the step schema generated from one field table (tau is 0, not NaN, under the kinematic
 #: engine, as it always was); margins and near-bound times judged against the bound active at
 #: each step (a funnel's value at t, not at 0). 2: q_true, x_true, e_true, tau added.
-CONTRACT_VERSION = "3"
+CONTRACT_VERSION = "4"
 
 #: Chunk compression. float64 data compress poorly: zstd (level 3) makes chunks 46 % of their
 #: size at 1.4 µs a step, LZ4 56 % at 0.45 µs (measured on the paper run), and LZ4 keeps the
@@ -296,6 +296,13 @@ def run_metadata(ctx: RunSetup) -> dict[str, str]:
         meta["delta_lower_factor"] = ",".join(repr(float(v)) for v in bounds.lower)
     if ctx.unidentifiable:
         meta["unidentifiable"] = " | ".join(ctx.unidentifiable)
+    if ctx.arm.options:
+        meta["model_options"] = json.dumps({k: o["value"] for k, o in ctx.arm.options.items()}, sort_keys=True)
+        overridden = [k for k, o in ctx.arm.options.items() if o["overridden"]]
+        if overridden:
+            meta["options_overridden"] = ",".join(overridden)
+    if ctx.notes:
+        meta["model_notes"] = " | ".join(ctx.notes)
     return meta
 
 
