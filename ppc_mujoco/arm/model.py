@@ -244,7 +244,7 @@ def load_arm(scenario: Scenario) -> Arm:
         servo_elems = plan.actuators
         notes += plan.notes
     else:
-        servo_elems = [actuators[a] for a in _model_servos(scenario, base, jnt_ids, on_chain, path, src)]
+        servo_elems = [actuators[a] for a in _model_servos(scenario, base, jnt_ids, start_qpos, on_chain, path, src)]
     physics = scenario.physics
     apply_physics(spec, physics, joints=list(scenario.joints), actuators=servo_elems, timestep=_timestep(scenario, base),
                   base=base, src=src)
@@ -270,7 +270,7 @@ def load_arm(scenario: Scenario) -> Arm:
         ctrl_per_u.append(factor[0])
         gear.append(factor[1])
         if scenario.servo is None and (factor[0] != 1.0 or factor[1] != 1.0):
-            notes.append(f"joint {scenario.joints[i]!r}: {actuator_label(model, a)} has gear {factor[1]:g}"
+            notes.append(f"joint {scenario.joints[i]!r}: servo {actuator_label(model, a)} has gear {factor[1]:g}"
                          f"{'' if factor[0] == factor[1] else f' and gain/bias ratio {factor[1] / factor[0]:g}'}: "
                          f"ctrl = {factor[0]:g} u, so that u is the joint velocity")
     model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
@@ -338,8 +338,8 @@ def _held(scenario: Scenario, base: mujoco.MjModel, jnt_ids: list[int], path: Pa
     return out
 
 
-def _model_servos(scenario: Scenario, base: mujoco.MjModel, jnt_ids: list[int], on_chain: np.ndarray, path: Path,
-                  src: Optional[str]) -> list[int]:
+def _model_servos(scenario: Scenario, base: mujoco.MjModel, jnt_ids: list[int], start_qpos: np.ndarray, on_chain: np.ndarray,
+                  path: Path, src: Optional[str]) -> list[int]:
     """The model's own velocity servo of each controlled joint (ids in ``base``); anything
     that cannot carry ``u`` exactly is refused, pointing at ``servo:``."""
     fix = "; a servo: block (servo: {kv: ...}) installs a velocity servo instead"
@@ -359,7 +359,7 @@ def _model_servos(scenario: Scenario, base: mujoco.MjModel, jnt_ids: list[int], 
                                     path=src, key=f"actuators[{i}]")
             key = f"actuators[{i}]"
         else:
-            own = joint_actuators(base, jid)
+            own = joint_actuators(base, jid) or [int(a) for a in np.flatnonzero(chain_moments(base, start_qpos, [base.jnt_dofadr[jid]]))]
             if not own:
                 raise ScenarioError(f"joint {joint!r} has no actuator in {path.name}{fix}", path=src, key=f"joints[{i}]")
             aid, key = own[0], f"joints[{i}]"

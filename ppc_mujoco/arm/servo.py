@@ -37,9 +37,9 @@ _JOINT_TRN = (int(mujoco.mjtTrn.mjTRN_JOINT), int(mujoco.mjtTrn.mjTRN_JOINTINPAR
 
 
 def actuator_label(model: mujoco.MjModel, a: int) -> str:
-    """``'elbow_servo'``, or ``actuator #3`` for an unnamed one."""
+    """``'elbow_servo'``, or ``#3`` for an unnamed one."""
     name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a)
-    return repr(name) if name else f"actuator #{a}"
+    return repr(name) if name else f"#{a}"
 
 
 def actuator_kind(model: mujoco.MjModel, a: int) -> str:

@@ -100,7 +100,7 @@ def prepare(scenario: Scenario, *, arm: Optional[Arm] = None) -> RunSetup:
     try:
         cls.initial_check(params, dims, scenario.q0)
     except ScenarioError as exc:
-        raise ScenarioError(exc.message, path=src, key=exc.key or "q0") from None
+        raise ScenarioError(exc.message + _start_source(scenario, arm), path=src, key=exc.key or "q0") from None
     return RunSetup(scenario, arm, cls, kin, dims, x0)
 
 
