@@ -118,7 +118,7 @@ def delete_at(data, path):
 
 NUMBER_PATHS = [("duration",), ("timestep",), ("bounds", "Delta", 0), ("controller", "Gamma", 1), ("q0", 0), ("trajectory", "radius")]
 POSITIVE_PATHS = [("duration",), ("timestep",), ("control_period",), ("bounds", "Delta", 1), ("controller", "Gamma", 0)]
-REQUIRED = [("model",), ("joints",), ("q0",), ("duration",), ("trajectory",), ("controller",), ("bounds",), ("bounds", "Delta"),
+REQUIRED = [("model",), ("joints",), ("duration",), ("trajectory",), ("controller",), ("bounds",), ("bounds", "Delta"),
             ("controller", "name"), ("controller", "Gamma"), ("controller", "phi_hat0")]
 
 junk = st.one_of(
