@@ -17,16 +17,18 @@ import subprocess
 import sys
 import tempfile
 import threading
+import time
 from pathlib import Path
 
 from tqdm import tqdm
 
 from . import __version__
 from .apps.baseline import format_comparison, match_baseline, write_matched
+from .apps.executors import Executor, LocalExecutor, RayExecutor
 from .apps.plots import plot_recordings
 from .apps.studies import STUDIES, run_study
 from .apps.summary import format_summary
-from .apps.sweep import format_aggregate, load_sweep, run_sweep, scenarios
+from .apps.sweep import format_aggregate, load_sweep, run_sweep
 from .errors import PpcError, RecordingError
 from .run.engine import Sink, simulate
 from .run.prepare import prepare
@@ -61,10 +63,11 @@ def _exit_of(result) -> int:
     return EXIT_OK if result.success else EXIT_RUN_FAILED
 
 
-def _bar(total: int, desc: str, quiet: bool, force: bool = False):
-    """A tqdm bar on a terminal (or when forced), else None."""
+def _bar(total: int, desc: str, quiet: bool, force: bool = False, unit: str = "step"):
+    """A tqdm bar on a terminal (or when forced), else None; control steps in SI units (1.2M),
+    runs counted one by one."""
     if (sys.stderr.isatty() and not quiet) or force:
-        return tqdm(total=total, unit="step", unit_scale=True, desc=desc, leave=False, smoothing=0.1)
+        return tqdm(total=total, unit=unit, unit_scale=unit == "step", desc=desc, leave=False, smoothing=0.1)
     return None
 
 
@@ -129,28 +132,52 @@ def cmd_schema(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _sweep_executor(args: argparse.Namespace) -> Executor:
+    if args.executor == "ray":
+        return RayExecutor(address=args.address, threads=args.threads or 1)
+    if args.address:
+        raise PpcError("--address joins a Ray cluster: it needs --executor ray")
+    return LocalExecutor(threads=args.threads)
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     if args.record and not (args.record.startswith("worst") or all(v.strip().isdigit() for v in args.record.split(","))):
         raise PpcError(f"--record: expected worst, worst:K or run numbers like 0,5, got {args.record!r}")
     sweep = load_sweep(args.sweep)
-    out = Path(args.out) if args.out else Path(sweep.out_dir)
-    rows_path = Path(args.rows) if args.rows else out / f"{sweep.name}.csv"
-    total = sum(s.n_steps for _, _, s in scenarios(sweep))
-    bar = _bar(total, sweep.name, args.quiet, force=args.progress)
-    try:
-        res = run_sweep(sweep, rows_path=rows_path, out=out, threads=args.threads, batch=args.batch, record=args.record,
-                        progress=bar.update if bar is not None else None)
-    finally:
-        if bar is not None:
-            bar.close()
+    if args.resume:
+        resume = Path(args.resume)
+        rows_path = resume / f"{sweep.name}.csv" if resume.is_dir() else resume
+        if args.rows and Path(args.rows) != rows_path:
+            raise PpcError(f"--rows {args.rows} and --resume {args.resume}: the rows go to the file resumed; give one of them")
+        out = Path(args.out) if args.out else rows_path.parent
+    else:
+        out = Path(args.out) if args.out else Path(sweep.out_dir)
+        rows_path = Path(args.rows) if args.rows else out / f"{sweep.name}.csv"
+    executor = _sweep_executor(args)
+    t0 = time.perf_counter()
+    with executor:  # connected (a Ray cluster joined or started) before the bar's clock starts
+        startup = time.perf_counter() - t0
+        bar = _bar(sweep.n_runs, sweep.name, args.quiet, force=args.progress, unit="run")
+        try:
+            res = run_sweep(sweep, rows_path=rows_path, out=out, executor=executor, batch=args.batch, record=args.record,
+                            progress=bar.update if bar is not None else None, resume=bool(args.resume))
+        finally:
+            if bar is not None:
+                bar.close()
     if not args.quiet:
-        steps = sum(r["steps"] for r in res.rows)
         print(format_aggregate(sweep, res.aggregate, res.rows))
-        print(f"\n  {res.wall:.1f} s wall, {steps / res.wall if res.wall > 0 else 0:,.0f} control steps/s; rows: {rows_path}")
+        speed = f"{res.computed / res.wall if res.wall > 0 else 0:,.1f} runs/s"
+        if not res.resumed:
+            speed += f", {sum(r['steps'] for r in res.rows) / res.wall if res.wall > 0 else 0:,.0f} control steps/s"
+        print(f"\n  {res.computed} runs in {res.wall:.1f} s wall ({speed})"
+              + (f", {res.resumed} rows resumed from the file" if res.resumed else "")
+              + (f"; Ray connected in {startup:.1f} s" if args.executor == "ray" else ""))
+        print(f"  rows: {rows_path}" + (f", {res.parquet_path}" if res.parquet_path else ""))
         for path in res.recorded:
             print(f"  recorded {_size(path)}")
     if res.interrupted:
-        print(f"ppc-mujoco: sweep interrupted: {len(res.rows)} finished rows kept in {rows_path}", file=sys.stderr)
+        print(f"ppc-mujoco: sweep interrupted: {len(res.rows)} of {sweep.n_runs} rows kept in {rows_path} "
+              f"(ppc-mujoco sweep {args.sweep} --resume {rows_path} computes the rest)", file=sys.stderr)
         return EXIT_SIGTERM if res.signum == signal.SIGTERM or _SIGNALLED else EXIT_SIGINT
     return EXIT_OK
 
@@ -383,8 +410,19 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("sweep", help="sweep YAML file (base scenario + what varies)")
     w.add_argument("--out", metavar="DIR", help="output directory (default: the sweep's output.dir)")
     w.add_argument("--rows", metavar="FILE", help="the per-run table (default: <out>/<name>.csv)")
-    w.add_argument("--threads", type=int, default=0, help="threads for mujoco.batch (default 0: all CPUs)")
-    w.add_argument("--batch", type=int, help="runs in flight at once (default: the sweep's batch, 1000)")
+    w.add_argument("--threads", type=int, default=0,
+                   help="threads stepping a batch (default 0: all CPUs; with --executor ray: per task, default 1)")
+    w.add_argument("--batch", type=int,
+                   help="runs in flight at once, and the unit of saving rows (default: the sweep's batch, 1000; "
+                        "on Ray the runs of one task, cut smaller so that every CPU has work)")
+    w.add_argument("--executor", choices=["local", "ray"], default="local",
+                   help="local: this process; ray: batches as Ray tasks (pip install 'ppc-mujoco[ray]')")
+    w.add_argument("--address", metavar="ADDR",
+                   help="Ray cluster to join: auto, HOST:PORT or ray://HOST:PORT (default: $RAY_ADDRESS, else a "
+                        "private Ray instance on this machine)")
+    w.add_argument("--resume", metavar="OUT",
+                   help="continue the sweep whose rows are in OUT (its CSV, or the directory holding <name>.csv): "
+                        "only the missing runs are computed; refused if the sweep's files changed since")
     w.add_argument("--record", metavar="WHICH", help="also write the full MCAP of runs: worst, worst:K, or I,J,...")
     w.add_argument("--progress", action="store_true", help="show the progress bar even when stderr is not a terminal")
     w.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no table")

@@ -205,18 +205,17 @@ def test_signal_in_the_last_block_of_a_batch_still_ends_the_sweep(tmp_path):
     # in that block, and the sweep must still end there, keeping their rows.
     path = write_sweep(tmp_path, "seed: 1\nn: 20\nbatch: 2\nset: {duration: 2.0}\nvary:\n  controller.phi_hat0: uniform([0.2, 0.2], [0.8, 0.8])\n")
     sweep = load_sweep(path)
-    per_batch = 2 * 2000
     seen = []
 
-    def progress(steps):
-        seen.append(steps)
-        if sum(seen) == per_batch:  # the first batch's last block has just been stepped
+    def progress(runs):  # whole runs done: after each of the batch's two blocks of 1000 steps, one more run's worth
+        seen.append(runs)
+        if sum(seen) == 2:  # the first batch's last block has just been stepped
             signal.raise_signal(signal.SIGINT)
 
     try:
         res = run_sweep(sweep, rows_path=tmp_path / "rows.csv", out=tmp_path / "out", threads=1, progress=progress)
     except KeyboardInterrupt:  # reported as this test's failure, not as the end of the session
         pytest.fail("SIGINT escaped run_sweep as KeyboardInterrupt")
-    assert sum(seen[:2]) == per_batch  # the signal was sent after the first batch's second (last) block
+    assert seen == [1, 1]  # the signal was sent after the first batch's second (last) block, and nothing ran after it
     assert res.interrupted and res.signum == signal.SIGINT, (res.interrupted, len(res.rows))
     assert [r["run"] for r in res.rows] == [0, 1]  # the batch's finished runs, and no other

@@ -21,34 +21,48 @@ then ``[1, 1]``). A draw is ``uniform(lo, hi)`` or ``normal(mean, std)`` with sc
 or lists. The runs are the product of the grids, ``n`` draws at each point, in that
 order; run ``i`` is an ordinary scenario (``scenario_of(sweep, i)``), and its row equals
 the figures of ``ppc-mujoco run`` on it, bit for bit.
+
+``run_sweep`` cuts the runs into batches, has an executor run them (``apps.executors``: in
+this process, or as Ray tasks on a cluster; either way each batch is one call of the batched
+engine, ``run.engine.run_scenarios``, in ``run_batch``) and appends each finished batch's
+rows to the rows file (``apps.sweep_files``: CSV, then Parquet, and the provenance a resume
+checks). Rows do not depend on how runs are batched nor where: a resumed or a Ray sweep
+ends with the rows of an uninterrupted local one, bit for bit, in run order.
 """
 
 from __future__ import annotations
 
 import copy
-import csv
+import functools
+import hashlib
 import itertools
 import math
+import platform
 import re
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional
 
+import mujoco
 import numpy as np
 import yaml
 
-from ..errors import ScenarioError
+from .. import __version__
+from ..errors import PpcError, ScenarioError
+from ..maths.jit import source_digest
 from ..maths.stats import wilson_interval
 from ..run.engine import run_scenarios, simulate
 from ..run.results import RunResult
-from ..run.signals import interruptions
+from ..run.signals import Interruption, interruptions
 from ..sinks.mcap import McapSink
 from ..spec.scenario import Scenario, parse_scenario
+from .executors import Executor, ExecutorError, LocalExecutor
+from .sweep_files import RowsJournal, SweepPaths, cell, read_journal, read_provenance, write_final
 
 __all__ = ["Sweep", "SweepResult", "load_sweep", "scenario_of", "scenarios", "row_of", "aggregate", "format_aggregate",
-           "run_sweep", "record_choice"]
+           "run_sweep", "run_batch", "record_choice", "provenance", "versions", "ResumeError"]
 
 SWEEP_KEYS = ("name", "description", "base", "seed", "n", "set", "vary", "batch", "output")
 _DRAW = re.compile(r"^\s*(uniform|normal)\s*\((.*)\)\s*$")
@@ -84,6 +98,8 @@ class Sweep:
     seed: int
     batch: int
     out_dir: str
+    text: str = ""  # the sweep file as read
+    base_text: str = ""  # the base scenario file as read
 
     @property
     def n_runs(self) -> int:
@@ -115,7 +131,8 @@ def load_sweep(path: str | Path) -> Sweep:
     """Read and check a sweep file; its base scenario is validated too."""
     path = Path(path)
     try:
-        doc = yaml.safe_load(path.read_text())
+        text = path.read_text()
+        doc = yaml.safe_load(text)
     except FileNotFoundError:
         raise _err(path, None, "no such file") from None
     except yaml.YAMLError as exc:
@@ -179,7 +196,7 @@ def load_sweep(path: str | Path) -> Sweep:
     sweep = Sweep(
         name=str(doc.get("name") or path.stem), description=str(doc.get("description", "")), path=path,
         base_path=base_path, base=base, fixed=fixed, grid=grid, draws=draws, n=n, seed=seed, batch=batch,
-        out_dir=str(output.get("dir", "recordings")),
+        out_dir=str(output.get("dir", "recordings")), text=text, base_text=base_text,
     )
     scenario_of(sweep, 0)  # the first run must be a valid scenario
     return sweep
@@ -265,27 +282,6 @@ def row_of(index: int, values: dict, result: RunResult) -> dict:
     return row
 
 
-class RowWriter:
-    """CSV, one row per finished run, flushed as it goes (an interrupt keeps them)."""
-
-    def __init__(self, path: Path):
-        self.path = path
-        path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = open(path, "w", newline="")
-        self._writer: Optional[csv.DictWriter] = None
-
-    def write(self, rows: list[dict]) -> None:
-        for row in rows:
-            if self._writer is None:
-                self._writer = csv.DictWriter(self._file, fieldnames=list(row))
-                self._writer.writeheader()
-            self._writer.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()})
-        self._file.flush()
-
-    def close(self) -> None:
-        self._file.close()
-
-
 # -- aggregate --------------------------------------------------------------------------
 
 def aggregate(rows: list[dict]) -> dict:
@@ -326,12 +322,210 @@ def format_aggregate(sweep: Sweep, agg: dict, rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+# -- provenance: what made the rows --------------------------------------------------------
+
+@functools.lru_cache(maxsize=1)
+def versions() -> dict[str, str]:
+    """What decides a row's bits besides the sweep's files: this package's version and the
+    digest of its compiled sources (with numba's version), MuJoCo's and NumPy's versions."""
+    return {"ppc_mujoco": __version__, "compiled_sources": source_digest(), "mujoco": mujoco.__version__,
+            "numpy": np.__version__}
+
+
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def input_digests(sweep: Sweep) -> dict[str, str]:
+    """sha256 of the files the runs are made from, by role: the sweep file, its base
+    scenario, the model (``model[k]`` for each value of a grid over ``model``)."""
+    def model_bytes(path: Path) -> bytes:
+        try:
+            return path.read_bytes()
+        except OSError:
+            return b"<unreadable>"
+
+    out = {"sweep file": _sha256(sweep.text.encode()), "base scenario": _sha256(sweep.base_text.encode()),
+           "model": _sha256(model_bytes(scenario_of(sweep, 0).model_path))}
+    for k, value in enumerate(sweep.grid.get("model", [])):
+        m = Path(str(value)).expanduser()
+        out[f"model[{k}]"] = _sha256(model_bytes(m if m.is_absolute() else (sweep.base_path.parent / m).resolve()))
+    return out
+
+
+def provenance(sweep: Sweep) -> dict[str, Any]:
+    """What the rows file's provenance and the Parquet file's metadata hold: the sweep (path,
+    name, runs, text, base scenario's text), the digests of its files (``sha256``, and one
+    over them all, ``sweep_sha256``) and ``versions()``."""
+    digests = input_digests(sweep)
+    return {"sweep": str(sweep.path.resolve()), "name": sweep.name, "runs": sweep.n_runs,
+            "sweep_sha256": _sha256("\n".join(f"{k} {v}" for k, v in digests.items()).encode()), "sha256": digests,
+            **versions(), "sweep_file": sweep.text, "base_scenario": sweep.base_text}
+
+
+def _describe(v: dict[str, Any]) -> str:
+    return (f"ppc-mujoco {v.get('ppc_mujoco')} (compiled sources {v.get('compiled_sources')}), MuJoCo {v.get('mujoco')}, "
+            f"NumPy {v.get('numpy')}")
+
+
+# -- one batch: the task an executor runs ----------------------------------------------------
+
+def run_batch(shared: tuple[Sweep, dict[str, str]], runs: list[tuple[int, dict]], *, threads: int = 0,
+              progress: Optional[Callable[[float], None]] = None, interruption: Optional[Interruption] = None
+              ) -> list[dict]:
+    """The rows of ``runs`` (``(index, varied values)``) of the sweep ``shared[0]``, in run
+    order: one call of the batched engine (``run_scenarios``) on ``threads`` threads.
+    ``progress(runs)``: the runs done so far (a float: control steps done over the batch's).
+    Runs a signal ended (``interruption``) have no row. ``shared[1]``: ``versions()`` where
+    the sweep was started; a process unlike it refuses (its rows could differ)."""
+    sweep, expected = shared
+    here = versions()
+    if here != expected:
+        raise ExecutorError(f"worker {platform.node()} runs {_describe(here)}, the sweep's driver {_describe(expected)}: "
+                            "every node needs the same (pip install the same ppc-mujoco and MuJoCo)")
+    batch = [_scenario(sweep, i, values) for i, values in runs]
+    total = sum(s.n_steps for s in batch) or 1
+    advanced = 0
+
+    def steps(k: int) -> None:
+        nonlocal advanced
+        advanced += k
+        if progress is not None:
+            progress(len(runs) * advanced / total)
+
+    rows = [row_of(runs[j][0], runs[j][1], result)
+            for j, result in run_scenarios(batch, threads=threads, batch=len(batch), progress=steps, interruption=interruption)
+            if result.status != "interrupted"]
+    rows.sort(key=lambda r: r["run"])
+    return rows
+
+
+# -- resuming ------------------------------------------------------------------------------------
+
+class ResumeError(PpcError):
+    """A resume refused: the rows were made by another sweep, or by other versions."""
+
+
+def _figure(column: str, text: str) -> Any:
+    """A figure's value from its CSV cell (the inverse of ``sweep_files.cell`` on ``row_of``'s
+    figures)."""
+    if column in ("status", "reason"):
+        return text
+    if column in ("run", "steps"):
+        return int(text)
+    if column == "bound_held":
+        return {"True": True, "False": False}[text]
+    if column == "first_crossing" and text == "":
+        return ""
+    return float(text)
+
+
+def _resume(sweep: Sweep, paths: SweepPaths, prov: dict[str, Any]) -> Optional[tuple[dict[int, dict], RowsJournal, bool]]:
+    """The rows an interrupted run of ``sweep`` left in ``paths`` (by run), its rows file
+    open to append the rest, and whether the file's rows are in run order; None if it left
+    nothing (no rows file, no provenance). Rows made
+    by another sweep file (or base scenario, or model) or by other ``versions()`` are refused
+    with ``ResumeError``; a torn last line is dropped."""
+    old = read_provenance(paths)
+    columns, cells, complete = read_journal(paths)
+    where = paths.csv
+    if old is None:
+        if cells or complete:
+            raise ResumeError(f"{where}: no {paths.provenance.name} beside it, so nothing says which sweep made these rows: "
+                              "run the sweep afresh (without --resume)")
+        return None
+    then, now = old.get("sha256") or {}, prov["sha256"]
+    changed = [k for k in {**then, **now} if then.get(k) != now.get(k)]
+    if changed:
+        raise ResumeError(f"{where}: made from other files than {sweep.path} names now ({', '.join(changed)} changed since: "
+                          f"sha256 {str(old.get('sweep_sha256'))[:12]}… then, {prov['sweep_sha256'][:12]}… now); "
+                          "resume with the files the rows were made from, or run the sweep afresh without --resume")
+    then_v = {k: old.get(k) for k in versions()}
+    if then_v != versions():
+        raise ResumeError(f"{where}: rows made with {_describe(then_v)}; this is {_describe(versions())}: "
+                          "resuming would mix rows of two versions (run the sweep afresh without --resume)")
+    if cells and (not columns or columns[0] != "run"):
+        raise ResumeError(f"{where}: the header does not start with 'run': not rows a sweep wrote")
+    by_run: dict[int, list[str]] = {}
+    for line in cells:
+        try:
+            i = int(line[0])
+        except ValueError:
+            raise ResumeError(f"{where}: run {line[0]!r} is not a run number") from None
+        if i in by_run or not 0 <= i < sweep.n_runs:
+            raise ResumeError(f"{where}: run {i} " + ("appears twice" if i in by_run else f"is not one of the sweep's {sweep.n_runs}"))
+        by_run[i] = line
+    done: dict[int, dict] = {}
+    if by_run:
+        last = max(by_run)
+        for i, values in enumerate(_parameters(sweep)):
+            if i in by_run:
+                params = {"run": i}
+                for key, value in values.items():
+                    params.update(_flat(key, value))
+                row, line = {}, by_run[i]
+                for c, text in zip(columns, line):
+                    row[c] = params[c] if c in params else _figure(c, text)
+                    if cell(row[c]) != text:
+                        raise ResumeError(f"{where}: run {i}, column {c}: {text!r} where this sweep gives {cell(row[c])!r}")
+                if set(params) - set(row):
+                    raise ResumeError(f"{where}: columns {sorted(set(params) - set(row))} of the sweep are missing")
+                done[i] = row
+            if i >= last:
+                break
+    return done, RowsJournal.reopen(paths, columns, complete), list(by_run) == sorted(by_run)
+
+
+# -- running a sweep -------------------------------------------------------------------------
+
+class _Tally:
+    """Runs done, for one progress bar: the finished batches' runs plus what the batches in
+    flight report; ``progress(n)`` is given whole-run increments."""
+
+    def __init__(self, progress: Optional[Callable[[int], None]], done: int):
+        self.progress = progress
+        self.done = done
+        self.shown = done
+        self.partial: dict[Any, float] = {}
+
+    def report(self, key: Any, runs: float) -> None:
+        self.partial[key] = runs
+        self._show()
+
+    def finish(self, key: Any, runs: int) -> None:
+        self.partial.pop(key, None)
+        self.done += runs
+        self._show()
+
+    def _show(self) -> None:
+        n = int(self.done + sum(self.partial.values()))
+        if n > self.shown and self.progress is not None:
+            self.progress(n - self.shown)
+            self.shown = n
+
+
+def _batches(sweep: Sweep, done: Iterable[int], size: int) -> Iterator[list[tuple[int, dict]]]:
+    """The runs not ``done``, ``(index, values)`` in run order, ``size`` at a time."""
+    skip = set(done)
+    chunk: list[tuple[int, dict]] = []
+    for i, values in enumerate(_parameters(sweep)):
+        if i in skip:
+            continue
+        chunk.append((i, values))
+        if len(chunk) == size:
+            yield chunk
+            chunk = []
+    if chunk:
+        yield chunk
 # -- running a sweep -------------------------------------------------------------------------
 
 @dataclass
 class SweepResult:
-    """Rows of the finished runs (in run order), their aggregate, the wall time, whether a
-    signal ended the sweep (``signum``), and the recordings made (``--record``)."""
+    """Rows of the finished runs (in run order; those a resume took from the rows file
+    included), their aggregate, the wall time of the runs (``startup``: of connecting the
+    executor, a Ray cluster's start-up), whether a signal ended the sweep (``signum``), the
+    rows taken from the file (``resumed``), the files written, and the recordings made
+    (``--record``)."""
 
     rows: list[dict]
     aggregate: dict
@@ -340,6 +534,14 @@ class SweepResult:
     interrupted: bool = False
     signum: Optional[int] = None
     recorded: list[Path] = field(default_factory=list)
+    resumed: int = 0
+    startup: float = 0.0
+    parquet_path: Optional[Path] = None
+
+    @property
+    def computed(self) -> int:
+        """Rows computed by this call (not taken from the file)."""
+        return len(self.rows) - self.resumed
 
 
 def record_choice(text: str, rows: list[dict]) -> list[int]:
@@ -350,36 +552,69 @@ def record_choice(text: str, rows: list[dict]) -> list[int]:
     return [int(v) for v in text.split(",") if v.strip()]
 
 
-def run_sweep(sweep: Sweep, *, rows_path: Path, out: Path, threads: int = 0, batch: Optional[int] = None,
-              record: Optional[str] = None, progress=None) -> SweepResult:
-    """Run every run of ``sweep`` on the batched engine; write one CSV row per finished run
-    to ``rows_path`` as batches finish (an interrupted sweep keeps them); then record the
+def run_sweep(sweep: Sweep, *, rows_path: Path, out: Path, executor: Optional[Executor] = None, threads: int = 0,
+              batch: Optional[int] = None, record: Optional[str] = None, progress: Optional[Callable[[int], None]] = None,
+              resume: bool = False) -> SweepResult:
+    """Run every run of ``sweep`` (with ``resume``: every run the rows file lacks) in batches
+    of ``batch`` runs (default the sweep's), on ``executor`` (default ``LocalExecutor`` on
+    ``threads`` threads); append each finished batch's rows to ``rows_path`` (CSV, flushed:
+    a killed sweep keeps them); when every run has its row, rewrite the CSV in run order if
+    it is not, and write the Parquet file beside it (``apps.sweep_files``). Then record the
     runs ``record`` names (each re-run alone into ``out``, hence the very run of the sweep).
-    ``progress(steps)`` is called with the control steps advanced."""
-    values: dict[int, dict] = {}
 
-    def each() -> Iterator[Scenario]:
-        for i, vals, scenario in scenarios(sweep):
-            values[i] = vals
-            yield scenario
-
-    writer = RowWriter(rows_path)
-    rows: list[dict] = []
-    wall0 = time.perf_counter()
+    ``progress(runs)`` is called with whole-run increments of the runs done. SIGINT or
+    SIGTERM ends the sweep after the block it arrives in (locally; on Ray the batches in
+    flight are cancelled): the finished rows stay in the CSV, and ``resume=True`` computes
+    the rest. A resume refuses (``ResumeError``) rows made from other sweep, scenario or
+    model files, or by other versions."""
+    paths = SweepPaths.of(rows_path)
+    prov = provenance(sweep)
+    found = _resume(sweep, paths, prov) if resume else None
+    done, journal, in_order = found if found is not None else ({}, RowsJournal.start(paths, prov), True)
+    resumed = len(done)
+    last = max(done, default=-1)
+    executor = executor if executor is not None else LocalExecutor(threads=threads)
+    tally = _Tally(progress, resumed)
+    flag = Interruption()
+    startup = 0.0
+    t0 = time.perf_counter()
+    wall0 = t0
     try:
-        with interruptions() as flag:  # a signal ends the sweep after the block it arrives in, rows kept
-            for i, result in run_scenarios(each(), threads=threads, batch=batch or sweep.batch, progress=progress,
-                                           interruption=flag):
-                if result.status == "interrupted":
-                    continue
-                row = row_of(i, values.pop(i), result)
-                writer.write([row])
-                rows.append(row)
+        with executor:
+            startup = time.perf_counter() - t0
+            wall0 = time.perf_counter()
+            size = executor.batch_size(batch or sweep.batch, sweep.n_runs - resumed)
+            sizes: dict[int, int] = {}
+
+            def payloads() -> Iterator[tuple[int, list[tuple[int, dict]]]]:
+                for key, runs in enumerate(_batches(sweep, done, size)):
+                    sizes[key] = len(runs)
+                    yield key, runs
+
+            with interruptions() as flag:  # a signal ends the sweep after the block it arrives in, rows kept
+                batches = executor.run(run_batch, (sweep, versions()), payloads(), on_progress=tally.report,
+                                       interruption=flag)
+                try:
+                    for key, rows in batches:
+                        journal.append(rows)
+                        if rows:
+                            in_order = in_order and rows[0]["run"] > last
+                            last = max(last, rows[-1]["run"])
+                        done.update((r["run"], r) for r in rows)
+                        tally.finish(key, sizes.pop(key))
+                finally:
+                    batches.close()
     finally:
-        writer.close()
+        journal.close()
+    wall = time.perf_counter() - wall0
     interrupted, signum = bool(flag), flag.signum
-    rows.sort(key=lambda r: r["run"])
-    res = SweepResult(rows, aggregate(rows), time.perf_counter() - wall0, rows_path, interrupted, signum)
+    rows = [done[i] for i in sorted(done)]
+    res = SweepResult(rows, aggregate(rows), wall, paths.csv, interrupted, signum, resumed=resumed, startup=startup)
+    if not interrupted:
+        if len(rows) != sweep.n_runs:  # every batch returned and no signal: every run has its row
+            raise PpcError(f"{paths.csv}: {sweep.n_runs - len(rows)} runs have no row although no signal came (a bug)")
+        write_final(paths, rows, prov, rewrite_csv=not in_order)
+        res.parquet_path = paths.parquet
     if record and rows and not interrupted:
         for i in record_choice(record, rows):
             s = scenario_of(sweep, i)

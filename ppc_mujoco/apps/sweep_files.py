@@ -1,0 +1,191 @@
+"""A sweep's files, and every write of them (kept in this one module, so that how files are
+written is decided in one place).
+
+Beside the rows file ``<stem>.csv`` (``--rows``, default ``<out>/<name>.csv``):
+
+* ``<stem>.csv``: one row per finished run, appended a batch at a time (one ``write``, then
+  flushed and ``fsync``-ed), so a kill (SIGKILL, a lost node) keeps every batch written
+  before it and tears at most the last line; batches come in the order they finish (each
+  in run order); when every run has its row the file is rewritten in run order.
+* ``<stem>.sweep.json``: written before the first row: the sha256 of the sweep file and of
+  the files it names (base scenario, model), the versions that make the rows, the sweep
+  file's text. A resume checks the sweep against it.
+* ``<stem>.parquet``: the rows in run order (pyarrow), with the same provenance in the
+  file's key-value metadata; written when every run has its row (none while the sweep is
+  incomplete, so a Parquet file always holds a whole sweep).
+
+Rows are dicts of ``str``, ``int``, ``float`` and ``bool``; in the CSV a float is written
+as its ``repr`` (exact: reading it back gives the same bits), ``""`` stands for "none"
+(``first_crossing`` of a run that held its bound; null in Parquet).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import secrets
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Any, Optional
+
+from ..errors import PpcError
+
+__all__ = ["SweepPaths", "RowsJournal", "cell", "read_journal", "read_provenance", "write_provenance", "write_final",
+           "PROVENANCE_FORMAT"]
+
+#: What ``<stem>.sweep.json`` says it is (a later change of its layout changes this).
+PROVENANCE_FORMAT = "ppc-mujoco sweep rows 1"
+
+
+@dataclass(frozen=True)
+class SweepPaths:
+    """The files of one sweep's rows: ``csv`` (the journal), ``provenance`` (json), ``parquet``."""
+
+    csv: Path
+    provenance: Path
+    parquet: Path
+
+    @classmethod
+    def of(cls, rows_path: str | Path) -> SweepPaths:
+        p = Path(rows_path)
+        stem = p.name.removesuffix(".csv")
+        return cls(p, p.with_name(f"{stem}.sweep.json"), p.with_name(f"{stem}.parquet"))
+
+
+def cell(value: Any) -> str:
+    """How ``value`` is written in the CSV: a float as its ``repr`` (round-trips exactly)."""
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def _csv_text(rows: Iterable[dict], columns: list[str], header: bool) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    if header:
+        w.writerow(columns)
+    for row in rows:
+        w.writerow([cell(row[c]) for c in columns])
+    return buf.getvalue()
+
+
+def _replace(path: Path, write: Callable[[IO[bytes]], object]) -> None:
+    """Write ``path`` through a temporary file beside it (a name of its own, the mode a new
+    file gets), renamed over it when complete."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def write_provenance(paths: SweepPaths, provenance: dict[str, Any]) -> None:
+    """Write ``<stem>.sweep.json`` (``provenance`` and the format tag)."""
+    text = json.dumps({"format": PROVENANCE_FORMAT, **provenance}, indent=1) + "\n"
+    _replace(paths.provenance, lambda f: f.write(text.encode()))
+
+
+def read_provenance(paths: SweepPaths) -> Optional[dict[str, Any]]:
+    """The provenance beside the rows, or None if there is no such file; a file that is not
+    one raises ``PpcError``."""
+    try:
+        doc = json.loads(paths.provenance.read_text())
+    except FileNotFoundError:
+        return None
+    except (OSError, ValueError) as exc:
+        raise PpcError(f"{paths.provenance}: cannot read it ({exc}); resume needs the file the sweep wrote") from None
+    if not isinstance(doc, dict) or doc.get("format") != PROVENANCE_FORMAT:
+        raise PpcError(f"{paths.provenance}: not the provenance of a sweep's rows (expected format {PROVENANCE_FORMAT!r})")
+    return doc
+
+
+def read_journal(paths: SweepPaths) -> tuple[list[str], list[list[str]], int]:
+    """``(columns, rows as lists of cells, bytes of complete lines)`` of the rows file; a last
+    line without its line end (a write torn by a kill) is left out. No file: ``([], [], 0)``."""
+    try:
+        data = paths.csv.read_bytes()
+    except FileNotFoundError:
+        return [], [], 0
+    except OSError as exc:
+        raise PpcError(f"{paths.csv}: cannot read it: {exc.strerror or exc}") from None
+    complete = data.rfind(b"\n") + 1
+    lines = list(csv.reader(io.StringIO(data[:complete].decode(errors="replace"), newline="")))
+    if not lines:
+        return [], [], 0
+    columns, rows = lines[0], lines[1:]
+    for k, row in enumerate(rows):
+        if len(row) != len(columns):
+            raise PpcError(f"{paths.csv}: line {k + 2} has {len(row)} cells, the header {len(columns)}: not rows this sweep wrote")
+    return columns, rows, complete
+
+
+class RowsJournal:
+    """The rows file, open for appending whole batches of rows.
+
+    ``start`` begins a new sweep (provenance written, any rows file and Parquet file of an
+    earlier sweep at that place replaced); ``reopen`` continues one after its ``complete``
+    bytes (a torn last line is cut off first)."""
+
+    def __init__(self, paths: SweepPaths, f: IO[bytes], columns: Optional[list[str]]):
+        self.paths = paths
+        self._file = f
+        self.columns = columns
+
+    @classmethod
+    def start(cls, paths: SweepPaths, provenance: dict[str, Any]) -> RowsJournal:
+        paths.csv.parent.mkdir(parents=True, exist_ok=True)
+        paths.parquet.unlink(missing_ok=True)
+        f = open(paths.csv, "wb")
+        write_provenance(paths, provenance)
+        return cls(paths, f, None)
+
+    @classmethod
+    def reopen(cls, paths: SweepPaths, columns: list[str], complete: int) -> RowsJournal:
+        paths.parquet.unlink(missing_ok=True)
+        f = open(paths.csv, "r+b") if paths.csv.exists() else open(paths.csv, "wb")
+        f.truncate(complete)
+        f.seek(complete)
+        return cls(paths, f, columns or None)
+
+    def append(self, rows: list[dict]) -> None:
+        """Append ``rows`` (the header first, the first time) in one write; flush and fsync."""
+        if not rows:
+            return
+        header = self.columns is None
+        if self.columns is None:
+            self.columns = list(rows[0])
+        for row in rows:
+            if list(row) != self.columns:
+                raise PpcError(f"{self.paths.csv}: run {row.get('run')} has columns {list(row)}, the file {self.columns}")
+        self._file.write(_csv_text(rows, self.columns, header).encode())
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def write_final(paths: SweepPaths, rows: list[dict], provenance: dict[str, Any], *, rewrite_csv: bool) -> None:
+    """The finished sweep: the CSV in run order (``rewrite_csv``: only where it is not in run
+    order already) and the Parquet file, with ``provenance`` in its metadata."""
+    if not rows:
+        return
+    columns = list(rows[0])
+    if rewrite_csv:
+        _replace(paths.csv, lambda f: f.write(_csv_text(rows, columns, True).encode()))
+    import pyarrow as pa  # noqa: PLC0415 (pyarrow's import costs 0.1 s: only where a sweep ends)
+    import pyarrow.parquet as pq  # noqa: PLC0415
+
+    data = {c: [None if (c == "first_crossing" and r[c] == "") else r[c] for r in rows] for c in columns}
+    table = pa.table({c: pa.array(v) for c, v in data.items()})
+    meta = {k: (v if isinstance(v, str) else json.dumps(v)) for k, v in provenance.items()}
+    table = table.replace_schema_metadata({**meta, "format": PROVENANCE_FORMAT})
+    _replace(paths.parquet, lambda f: pq.write_table(table, f))
