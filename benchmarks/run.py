@@ -1,7 +1,7 @@
 """Benchmarks: ratios against bare MuJoCo stepping, measured in the same process (or, for
 whole processes, against a bare process on the same model).
 
-    python -m benchmarks.run [loop|full|process|sweep|startup|all] [--steps N] [--runs B] [--repeat R]
+    python -m benchmarks.run [loop|full|process|sweep|executors|startup|all] [--steps N] [--runs B] [--repeat R]
 
 from the repository root (prefix ``env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE`` where
 those are set). Each part prints a markdown table; ``benchmarks/README.md`` holds the
@@ -15,6 +15,8 @@ results and how they were taken. Nothing here is a test: no threshold is asserte
 * ``sweep``: a sweep of each kind (paper, constant gain, funnel, sensing, three_dof,
   redundant, kinematic engine) on the batched engine against bare ``mujoco.batch.Batch``
   stepping of the same model, runs, steps and threads.
+* ``executors``: the shipped ``phi_hat0.yaml`` sweep with the local executor and through
+  Ray on this machine, runs per second, and the overhead of a batch (``benchmarks/executors.py``).
 * ``startup``: ``ppc-mujoco run scenarios/paper.yaml`` with an empty compilation cache
   (compilation included) and again with the cache filled, wall seconds.
 """
@@ -37,6 +39,7 @@ import mujoco
 import numpy as np
 from mujoco.batch import Batch
 
+from benchmarks.executors import bench_executors, print_executors
 from ppc_mujoco.run.engine import run_scenarios, simulate
 from ppc_mujoco.run.prepare import prepare
 from ppc_mujoco.sinks.mcap import McapSink
@@ -200,12 +203,13 @@ def machine() -> str:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m benchmarks.run")
-    p.add_argument("what", nargs="?", default="all", choices=["loop", "full", "process", "sweep", "startup", "all"])
+    p.add_argument("what", nargs="?", default="all", choices=["loop", "full", "process", "sweep", "executors", "startup", "all"])
     p.add_argument("--steps", type=int, default=100_000, help="loop/full: control steps per run (default 100000)")
     p.add_argument("--runs", type=int, default=500, help="sweep: runs (default 500)")
     p.add_argument("--sweep-steps", type=int, default=2000, help="sweep: control steps per run (default 2000)")
     p.add_argument("--threads", type=int, default=os.cpu_count() or 1)
     p.add_argument("--repeat", type=int, default=5, help="rounds of bare and ours, alternately; medians (default 5)")
+    p.add_argument("--ray-cpus", type=int, help="executors: CPUs of the private Ray instance (default: all)")
     a = p.parse_args(argv)
     print(f"machine: {machine()}\n")
     for part, sinks in (("loop", False), ("full", True)):
@@ -230,6 +234,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"| {r['kind']} | {r['bare_s']:.2f} | {r['ours_s']:.2f} | {r['throughput_ratio']:.2f} | "
                   f"{r['ours_steps_per_s']:,.0f} |")
         print()
+    if a.what in ("executors", "all"):
+        print_executors(bench_executors(a.repeat, a.ray_cpus))
     if a.what in ("startup", "all"):
         r = bench_startup()
         print("## startup: `ppc-mujoco run scenarios/paper.yaml`, wall seconds\n")

@@ -105,6 +105,19 @@ def test_ray_sweep_gives_the_local_rows_bit_for_bit(ray_instance, local_small, t
     assert sum(seen) == 24  # one bar: every run counted once
 
 
+def test_ray_worker_unlike_the_driver_refuses_in_one_line(ray_instance, local_small):
+    from ppc_mujoco.apps.executors import ExecutorError
+    from ppc_mujoco.apps.sweep import run_batch, versions
+    from ppc_mujoco.run.signals import Interruption
+
+    sweep = local_small[0]
+    driver = {**versions(), "mujoco": "0.0.1"}  # as if the driver ran another MuJoCo
+    with pytest.raises(ExecutorError) as exc:  # the worker's error itself, not Ray's wrapper of it
+        list(ray_instance.run(run_batch, (sweep, driver), [(0, [(0, {"controller.phi_hat0": [0.5, 0.5]})])],
+                              on_progress=lambda key, runs: None, interruption=Interruption()))
+    assert "\n" not in str(exc.value) and "MuJoCo 0.0.1" in str(exc.value) and f"MuJoCo {mujoco.__version__}" in str(exc.value)
+
+
 def _our_workers(temp_dir):
     """PIDs of Ray workers running a sweep's batch, children of the raylet of ``temp_dir``'s instance."""
     pids = []

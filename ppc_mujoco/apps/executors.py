@@ -233,7 +233,12 @@ class RayExecutor:
                     ready, _ = ray.wait(list(pending), num_returns=len(pending), timeout=0)
                 for ref in ready:
                     key = pending.pop(ref)
-                    result = self._get(ref)
+                    try:
+                        result = self._get(ref)
+                    except Exception:
+                        if interruption:  # a task that the signal (sent to the workers too, by Ctrl-C) ended
+                            continue
+                        raise
                     finished.append(key)
                     yield key, result
                 for key, runs in ray.get(board.take.remote(finished)).items():
