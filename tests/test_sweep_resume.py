@@ -193,6 +193,8 @@ def test_sigkilled_sweep_resumes_to_exactly_the_uninterrupted_rows(tmp_path):
     sweep = load_sweep(path)
     whole = run_sweep(sweep, rows_path=tmp_path / "whole" / "long.csv", out=tmp_path / "whole", threads=1)
     assert_same_files(rows_path, tmp_path / "whole" / "long.csv")
+    table = files_of(rows_path)[1]
+    assert all(r["bound_held"] for r in whole.rows) and str(table.schema.field("first_crossing").type) == "double"
     # resuming a finished sweep computes nothing and leaves the same files
     again = run_sweep(sweep, rows_path=rows_path, out=tmp_path, resume=True)
     assert again.computed == 0 and again.rows == whole.rows

@@ -17,7 +17,9 @@ from __future__ import annotations
 import math
 import os
 import shutil
+import signal
 import tempfile
+import threading
 import time
 from collections.abc import Callable, Generator, Iterable
 from typing import Any, Optional, Protocol
@@ -144,6 +146,7 @@ class RayExecutor:
         self._owned = False
         self._temp_dir: Optional[str] = None
         self._depth = 0
+        self._sigterm: Any = None
         self.slots = 1
 
     # -- connection ------------------------------------------------------------------------
@@ -156,6 +159,8 @@ class RayExecutor:
     def _connect(self) -> None:
         ray = self._ray = _import_ray()
         if not ray.is_initialized():
+            # ray.init sets a SIGTERM handler of its own and leaves it: put back ours on exit
+            self._sigterm = signal.getsignal(signal.SIGTERM) if threading.current_thread() is threading.main_thread() else None
             if self.address is None:
                 self._start_private(ray)
             else:
@@ -194,6 +199,8 @@ class RayExecutor:
         if self._owned and self._ray is not None:
             self._ray.shutdown()
             self._owned = False
+            if self._sigterm is not None:
+                signal.signal(signal.SIGTERM, self._sigterm)
         if self._temp_dir is not None:
             shutil.rmtree(self._temp_dir, ignore_errors=True)
             self._temp_dir = None

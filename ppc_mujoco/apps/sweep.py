@@ -62,7 +62,7 @@ from .executors import Executor, ExecutorError, LocalExecutor
 from .sweep_files import RowsJournal, SweepPaths, cell, read_journal, read_provenance, write_final
 
 __all__ = ["Sweep", "SweepResult", "load_sweep", "scenario_of", "scenarios", "row_of", "aggregate", "format_aggregate",
-           "run_sweep", "run_batch", "record_choice", "provenance", "versions", "ResumeError"]
+           "run_sweep", "run_batch", "record_choice", "provenance", "input_digests", "versions", "ResumeError"]
 
 SWEEP_KEYS = ("name", "description", "base", "seed", "n", "set", "vary", "batch", "output")
 _DRAW = re.compile(r"^\s*(uniform|normal)\s*\((.*)\)\s*$")

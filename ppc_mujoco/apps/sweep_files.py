@@ -184,8 +184,11 @@ def write_final(paths: SweepPaths, rows: list[dict], provenance: dict[str, Any],
     import pyarrow as pa  # noqa: PLC0415 (pyarrow's import costs 0.1 s: only where a sweep ends)
     import pyarrow.parquet as pq  # noqa: PLC0415
 
-    data = {c: [None if (c == "first_crossing" and r[c] == "") else r[c] for r in rows] for c in columns}
-    table = pa.table({c: pa.array(v) for c, v in data.items()})
+    arrays = {c: pa.array([r[c] for r in rows]) for c in columns if c != "first_crossing"}
+    if "first_crossing" in columns:  # [s], null where the bound held (a float column even if every run held)
+        arrays["first_crossing"] = pa.array([None if r["first_crossing"] == "" else r["first_crossing"] for r in rows],
+                                            type=pa.float64())
+    table = pa.table({c: arrays[c] for c in columns})
     meta = {k: (v if isinstance(v, str) else json.dumps(v)) for k, v in provenance.items()}
     table = table.replace_schema_metadata({**meta, "format": PROVENANCE_FORMAT})
     _replace(paths.parquet, lambda f: pq.write_table(table, f))
