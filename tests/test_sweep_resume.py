@@ -137,8 +137,8 @@ def _our_workers(temp_dir):
 
 
 def test_ray_worker_killed_midway_its_batch_is_run_again(ray_instance, tmp_path):
-    # 16 runs of 20 s in tasks of 2: a task lasts long enough to be caught running
-    sweep = load_sweep(write_sweep(tmp_path, "seed: 2\nn: 16\nvary:\n  controller.phi_hat0: uniform([0.2, 0.2], [0.9, 0.9])\n",
+    # 24 runs of 20 s in tasks of 3 (60,000 steps): a task lasts long enough to be caught running
+    sweep = load_sweep(write_sweep(tmp_path, "seed: 2\nn: 24\nvary:\n  controller.phi_hat0: uniform([0.2, 0.2], [0.9, 0.9])\n",
                                    name="kill"))
     killed = []
     stop = threading.Event()
@@ -160,9 +160,9 @@ def test_ray_worker_killed_midway_its_batch_is_run_again(ray_instance, tmp_path)
         t.join()
     assert killed, "no worker was caught running a batch"
     local = run_sweep(sweep, rows_path=tmp_path / "local.csv", out=tmp_path, threads=1)
-    assert res.rows == local.rows and len(res.rows) == 16  # none lost, none twice
+    assert res.rows == local.rows and len(res.rows) == 24  # none lost, none twice
     with open(tmp_path / "ray.csv") as f:
-        assert [int(r["run"]) for r in csv.DictReader(f)] == list(range(16))
+        assert [int(r["run"]) for r in csv.DictReader(f)] == list(range(24))
 
 
 # -- resume -------------------------------------------------------------------------------------
