@@ -132,6 +132,12 @@ def test_grid_scalar_applies_to_every_component_and_draws_are_seeded(tmp_path):
     assert a == b and len({tuple(v) for v in a}) == 4
 
 
+def test_a_scalar_draw_applies_to_every_component(tmp_path):
+    path = write_sweep(tmp_path, "seed: 3\nn: 3\nvary:\n  controller.k: uniform(0.5, 2)\n")
+    ks = [tuple(s.controller_params.k) for _, _, s in scenarios(load_sweep(path))]
+    assert len(set(ks)) == 3 and all(k[0] == k[1] and 0.5 <= k[0] < 2 for k in ks)
+
+
 @pytest.mark.parametrize("body, key", [
     ("vary:\n  controller.k: uniform(1)\n", "vary.controller.k"),
     ("vary:\n  controller.kk: [1, 2]\n", "controller"),

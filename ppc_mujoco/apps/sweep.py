@@ -79,7 +79,7 @@ class Draw:
     def sample(self, rng: np.random.Generator):
         a, b = np.asarray(self.a, float), np.asarray(self.b, float)
         v = rng.uniform(a, b) if self.kind == "uniform" else rng.normal(a, b)
-        return v.tolist()
+        return np.asarray(v).tolist()  # a 0-d draw (uniform(5, 20)) is a float
 
 
 @dataclass(frozen=True)
@@ -384,18 +384,22 @@ def run_batch(shared: tuple[Sweep, dict[str, str]], runs: list[tuple[int, dict]]
         raise ExecutorError(f"worker {platform.node()} runs {_describe(here)}, the sweep's driver {_describe(expected)}: "
                             "every node needs the same (pip install the same ppc-mujoco and MuJoCo)")
     batch = [_scenario(sweep, i, values) for i, values in runs]
-    total = sum(s.n_steps for s in batch) or 1
+    # control steps of the batch, when every run's timing is in the file (else it comes from the
+    # model, known only once the engine has prepared the run: progress at the batch's end)
+    total = sum(s.n_steps for s in batch) if all(s.timing is not None for s in batch) else 0
     advanced = 0
 
     def steps(k: int) -> None:
         nonlocal advanced
         advanced += k
-        if progress is not None:
+        if progress is not None and total:
             progress(len(runs) * advanced / total)
 
     rows = [row_of(runs[j][0], runs[j][1], result)
             for j, result in run_scenarios(batch, threads=threads, batch=len(batch), progress=steps, interruption=interruption)
             if result.status != "interrupted"]
+    if progress is not None and not total:
+        progress(len(rows))
     rows.sort(key=lambda r: r["run"])
     return rows
 
