@@ -23,6 +23,7 @@ from tqdm import tqdm
 
 from . import __version__
 from .apps.baseline import format_comparison, match_baseline, write_matched
+from .apps.golden import RECORDINGS, goldens, update_recordings, update_studies
 from .apps.plots import plot_recordings
 from .apps.studies import STUDIES, run_study
 from .apps.summary import format_summary
@@ -34,6 +35,7 @@ from .sinks.compare import DEFAULT_ATOL, DEFAULT_RTOL, Tolerance, ToleranceError
 from .sinks.mcap import McapSink, read_recording
 from .sinks.replay import check_recording, write_rrd
 from .sinks.rerun import RerunSink
+from .spec import shipped
 from .spec.scenario import load_scenario
 from .spec.schema import schema_text
 
@@ -69,7 +71,7 @@ def _bar(total: int, desc: str, quiet: bool, force: bool = False):
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    scenario = load_scenario(args.scenario)
+    scenario = load_scenario(shipped.find(args.scenario))
     if args.engine:
         scenario = scenario.with_engine(args.engine)
     out = Path(args.out) if args.out else Path(scenario.output.dir)
@@ -99,7 +101,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     failed = 0
     for name in args.scenarios:
         try:
-            scenario = load_scenario(name)
+            scenario = load_scenario(shipped.find(name))
             if args.engine:
                 scenario = scenario.with_engine(args.engine)
             setup = prepare(scenario)
@@ -132,7 +134,7 @@ def cmd_schema(args: argparse.Namespace) -> int:
 def cmd_sweep(args: argparse.Namespace) -> int:
     if args.record and not (args.record.startswith("worst") or all(v.strip().isdigit() for v in args.record.split(","))):
         raise PpcError(f"--record: expected worst, worst:K or run numbers like 0,5, got {args.record!r}")
-    sweep = load_sweep(args.sweep)
+    sweep = load_sweep(shipped.find(args.sweep, "sweep"))
     out = Path(args.out) if args.out else Path(sweep.out_dir)
     rows_path = Path(args.rows) if args.rows else out / f"{sweep.name}.csv"
     total = sum(s.n_steps for _, _, s in scenarios(sweep))
@@ -306,7 +308,7 @@ def _add_recording_commands(sub) -> None:
 
 def cmd_baseline(args: argparse.Namespace) -> int:
     """Run the reference scenario, find the matched constant gain, write and run it."""
-    base = Path(args.scenario)
+    base = shipped.find(args.scenario)
     ref = load_scenario(base)  # bad input is reported before any run
     out = Path(args.out) if args.out else Path(ref.output.dir)
     say = (lambda line: None) if args.quiet else (lambda line: print(line, file=sys.stderr))
@@ -351,6 +353,30 @@ def cmd_study(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_init(args: argparse.Namespace) -> int:
+    """Copy the shipped scenarios (with studies and sweeps) and models into DIR, to edit."""
+    written = shipped.copy_out(Path(args.dir), force=args.force)
+    print(f"copied {len(written)} files into {args.dir}/scenarios and {args.dir}/models; "
+          f"run one with: cd {args.dir} && ppc-mujoco run scenarios/paper.yaml (or: ppc-mujoco run paper)")
+    return EXIT_OK
+
+
+def cmd_golden(args: argparse.Namespace) -> int:
+    """List or rewrite the committed references of a checkout."""
+    root = Path(args.root)
+    if not (root / RECORDINGS).is_dir():
+        raise RecordingError(f"{root / RECORDINGS}: no such folder (golden works in a checkout of ppc-mujoco; --root DIR)")
+    if args.action == "list":
+        for g in goldens(root, args.names):
+            print(f"{g.path}: from {g.scenario} ({g.engine} engine)")
+        return EXIT_OK
+    if args.studies:
+        update_studies(root, args.names)
+    else:
+        update_recordings(root, args.names)
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="ppc-mujoco",
@@ -360,9 +386,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     r = sub.add_parser("run", help="simulate a scenario, write MCAP and .rrd, print a summary")
-    r.add_argument("scenario", help="scenario YAML file")
+    r.add_argument("scenario", help="scenario YAML file, or the name of a shipped one (paper, funnel, three_dof, ...)")
     r.add_argument("--engine", choices=["mujoco", "kinematic"], help="override the scenario's engine")
-    r.add_argument("--out", metavar="DIR", help="output directory (default: the scenario's output.dir, 'recordings')")
+    r.add_argument("--out", metavar="DIR", help="output directory (default: the scenario's output.dir, 'runs')")
     r.add_argument("--suffix-engine", action="store_true", help="name outputs <name>_<engine>.{mcap,rrd}")
     r.add_argument("--no-mcap", action="store_true", help="do not write the MCAP file")
     r.add_argument("--no-rrd", action="store_true", help="do not write the Rerun file")
@@ -370,7 +396,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_run)
 
     v = sub.add_parser("validate", help="check scenario files (model, names, start) without running them")
-    v.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="scenario YAML files")
+    v.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="scenario YAML files (or names of shipped ones)")
     v.add_argument("--engine", choices=["mujoco", "kinematic"], help="check with this engine instead of the scenario's")
     v.add_argument("-q", "--quiet", action="store_true", help="print only problems")
     v.set_defaults(func=cmd_validate)
@@ -380,8 +406,8 @@ def build_parser() -> argparse.ArgumentParser:
     sc.set_defaults(func=cmd_schema)
 
     w = sub.add_parser("sweep", help="run many variations of a scenario together, one row per run")
-    w.add_argument("sweep", help="sweep YAML file (base scenario + what varies)")
-    w.add_argument("--out", metavar="DIR", help="output directory (default: the sweep's output.dir)")
+    w.add_argument("sweep", help="sweep YAML file (base scenario + what varies), or a shipped one's name (phi_hat0, kv_period)")
+    w.add_argument("--out", metavar="DIR", help="output directory (default: the sweep's output.dir, 'runs')")
     w.add_argument("--rows", metavar="FILE", help="the per-run table (default: <out>/<name>.csv)")
     w.add_argument("--threads", type=int, default=0, help="threads for mujoco.batch (default 0: all CPUs)")
     w.add_argument("--batch", type=int, help="runs in flight at once (default: the sweep's batch, 1000)")
@@ -392,7 +418,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_recording_commands(sub)
 
     b = sub.add_parser("baseline", help="constant-gain baseline matched to a reference run (same peak kappa or same effort)")
-    b.add_argument("scenario", help="reference scenario YAML file (normally a ppc scenario)")
+    b.add_argument("scenario", help="reference scenario YAML file or shipped name (normally a ppc scenario)")
     b.add_argument("--match", choices=["peak_kappa", "effort"], default="effort",
                    help="peak_kappa: kappa_i = max_t kappa_i of the reference; effort: same int |u|^2 dt (bisection)")
     b.add_argument("--engine", choices=["mujoco", "kinematic"], help="override the scenario's engine")
@@ -405,10 +431,22 @@ def build_parser() -> argparse.ArgumentParser:
 
     st = sub.add_parser("study", help="run a study (scenarios/studies/NAME.yaml): a loop of runs, a table and a figure")
     st.add_argument("name", help="study name (" + ", ".join(STUDIES) + ") or a study file")
-    st.add_argument("--figure", metavar="PNG", help="figure path (default: docs/figures/NAME.png)")
-    st.add_argument("--table", metavar="CSV", help="rows path (default: recordings/studies/NAME.csv)")
+    st.add_argument("--figure", metavar="PNG", help="figure path (default: runs/studies/NAME.png)")
+    st.add_argument("--table", metavar="CSV", help="rows path (default: runs/studies/NAME.csv; the committed one: golden update --studies)")
     st.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     st.set_defaults(func=cmd_study)
+
+    i = sub.add_parser("init", help="copy the shipped scenarios and models into DIR, to edit them")
+    i.add_argument("dir", metavar="DIR", help="target folder (created; existing files are kept unless --force)")
+    i.add_argument("--force", action="store_true", help="overwrite files already there")
+    i.set_defaults(func=cmd_init)
+
+    g = sub.add_parser("golden", help="list or rewrite the committed references (recordings/*.mcap, study tables)")
+    g.add_argument("action", choices=["list", "update"], help="list: the goldens and their scenarios; update: re-run and rewrite them")
+    g.add_argument("names", nargs="*", metavar="NAME", help="only these (recording or study names; default: all)")
+    g.add_argument("--studies", action="store_true", help="update the study tables and figures instead of the recordings")
+    g.add_argument("--root", default=".", metavar="DIR", help="the checkout (default: the working directory)")
+    g.set_defaults(func=cmd_golden)
     return p
 
 

@@ -32,5 +32,3 @@ bounds:
   l: [0.4, 0.4]            # [1/s]
   lower: [1.0, 0.5]        # -lower_i rho_i < e_i
 on_violation: continue
-output:
-  dir: recordings

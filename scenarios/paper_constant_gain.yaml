@@ -26,5 +26,3 @@ controller:
 bounds:
   Delta: [0.02, 0.01]      # [m]
 on_violation: continue
-output:
-  dir: recordings

@@ -35,5 +35,3 @@ controller:
 bounds:
   Delta: [0.02, 0.01]      # [m]
 on_violation: stop         # or continue
-output:
-  dir: recordings

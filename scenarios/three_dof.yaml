@@ -30,5 +30,3 @@ controller:
 bounds:
   Delta: [0.02, 0.02, 0.02]  # [m]
 on_violation: continue
-output:
-  dir: recordings

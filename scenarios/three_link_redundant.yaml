@@ -29,5 +29,3 @@ controller:
 bounds:
   Delta: [0.02, 0.01]      # [m], the paper's
 on_violation: continue
-output:
-  dir: recordings

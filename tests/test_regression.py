@@ -18,7 +18,20 @@ from .conftest import ROOT
 from .mcap_edit import edited_copy
 from .test_cli import run_cli
 
-GOLDEN = sorted((ROOT / "recordings").glob("*.mcap"))
+
+def tracked_recordings() -> list:
+    """The committed references: ``git ls-files recordings/*.mcap`` (a stray untracked
+    ``.mcap`` in recordings/ is not one); outside a git checkout, the folder's files."""
+    try:
+        proc = subprocess.run(["git", "ls-files", "recordings/*.mcap"], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    except OSError:
+        proc = None
+    if proc is None or proc.returncode != 0:
+        return sorted((ROOT / "recordings").glob("*.mcap"))
+    return sorted(ROOT / line for line in proc.stdout.splitlines() if line.strip())
+
+
+GOLDEN = tracked_recordings()
 
 
 def test_golden_recordings_are_committed():
@@ -26,12 +39,19 @@ def test_golden_recordings_are_committed():
     assert {"paper.mcap", "paper_constant_gain.mcap"} <= names
 
 
+def test_regression_parameters_are_exactly_the_tracked_recordings():
+    proc = subprocess.run(["git", "ls-files", "recordings/*.mcap"], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    if proc.returncode != 0:
+        pytest.skip("not a git checkout")
+    assert [str(p.relative_to(ROOT)) for p in GOLDEN] == sorted(proc.stdout.split())
+
+
 @pytest.mark.parametrize("recording", GOLDEN, ids=[p.name for p in GOLDEN])
 def test_committed_recordings_follow_the_current_contract(recording):
     """A reference made by the current writer: its contract version and step schema."""
     rec = read_recording(recording)
     assert rec.damage is None
-    assert rec.info["contract_version"] == CONTRACT_VERSION, "regenerate: ppc-mujoco run scenarios/<name>.yaml --out recordings --no-rrd"
+    assert rec.info["contract_version"] == CONTRACT_VERSION, "regenerate: ppc-mujoco golden update"
     assert rec.schemas[STEP_TOPIC][1] == STEP_SCHEMA
 
 

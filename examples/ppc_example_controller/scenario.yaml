@@ -22,5 +22,3 @@ controller:
   K: [5.0, 5.0]
 bounds:
   Delta: [0.02, 0.01]
-output:
-  dir: recordings

@@ -1,10 +1,13 @@
 """Studies: what physics, sensing and sampling do to the paper's guarantee.
 
 ``ppc-mujoco study NAME`` reads the study file
-``scenarios/studies/NAME.yaml`` (a base scenario, common overrides, the values to try),
+``scenarios/studies/NAME.yaml`` (a base scenario, common overrides, the values to try; by
+name, from ``./scenarios/studies/`` or the shipped files),
 runs the variants one after another with ``ppc_mujoco.variants`` and the ordinary engine,
 prints a table and the threshold found, and writes a CSV of one row per run and a
-matplotlib figure (``docs/figures/NAME.png``). ``docs/studies.md`` reports the results.
+matplotlib figure (``runs/studies/NAME.{csv,png}``; the committed ones, ``recordings/studies/``
+and ``docs/figures/``, only through ``golden update --studies``). ``docs/studies.md``
+reports the results.
 
 Studies: ``control_period``, ``servo``, ``camera``, ``baseline``, ``monte_carlo``. The
 loop over runs is ``run_rows``: one place to hand over to a batched sweep engine.
@@ -28,16 +31,21 @@ from ..maths.stats import wilson_interval
 from ..run.engine import simulate
 from ..run.prepare import prepare
 from ..run.results import RunResult
+from ..spec import shipped
 from ..spec.scenario import Scenario
 from ..spec.variants import variant
 from .baseline import constant_gain_overrides, match_baseline
 
 __all__ = ["STUDIES", "StudyFile", "StudyResult", "run_study", "run_row", "load_study"]
 
-#: Defaults, relative to the working directory (the repository's root).
-STUDY_DIR = Path("scenarios") / "studies"
-FIGURE_DIR = Path("docs") / "figures"
-TABLE_DIR = Path("recordings") / "studies"
+#: Where a study writes by default, relative to the working directory: ``runs/studies/`` is
+#: git-ignored, so a study never rewrites the committed tables (``recordings/studies/``) or
+#: figures (``docs/figures/``) unless asked to (``--table``/``--figure``, or
+#: ``ppc-mujoco golden update --studies``).
+OUT_DIR = Path("runs") / "studies"
+#: The committed references a ``golden update --studies`` rewrites.
+COMMITTED_TABLE_DIR = Path("recordings") / "studies"
+COMMITTED_FIGURE_DIR = Path("docs") / "figures"
 
 
 class StudyFile(BaseModel):
@@ -469,12 +477,10 @@ STUDIES: dict[str, Callable] = {
 
 
 def load_study(name_or_path: str | Path) -> tuple[StudyFile, Path]:
-    path = Path(name_or_path)
-    if not path.suffix:
-        path = STUDY_DIR / f"{name_or_path}.yaml"
+    """A study file by path, or by name (``./scenarios/studies/NAME.yaml``, else the shipped one)."""
+    path = shipped.find(name_or_path, "study")
     if not path.is_file():
-        known = ", ".join(sorted(p.stem for p in STUDY_DIR.glob("*.yaml")))
-        raise ScenarioError(f"no study file (known studies: {known})", path=str(path))
+        raise ScenarioError(f"no study file (shipped studies: {', '.join(shipped.names('study'))})", path=str(path))
     try:
         sf = StudyFile.model_validate(yaml.safe_load(path.read_text()))
     except Exception as exc:  # pydantic ValidationError or YAML error: one line
@@ -490,8 +496,8 @@ def run_study(name_or_path: str | Path, *, figure: Optional[Path] = None, table:
     base = (path.parent / sf.base).resolve()
     rows, findings, draw = STUDIES[sf.study](sf, base, say)
     name = path.stem
-    figure = Path(figure) if figure else FIGURE_DIR / f"{name}.png"
-    table = Path(table) if table else TABLE_DIR / f"{name}.csv"
+    figure = Path(figure) if figure else OUT_DIR / f"{name}.png"
+    table = Path(table) if table else OUT_DIR / f"{name}.csv"
     draw(figure)
     table.parent.mkdir(parents=True, exist_ok=True)
     keys = list(dict.fromkeys(k for r in rows for k in r))

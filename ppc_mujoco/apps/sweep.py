@@ -179,7 +179,7 @@ def load_sweep(path: str | Path) -> Sweep:
     sweep = Sweep(
         name=str(doc.get("name") or path.stem), description=str(doc.get("description", "")), path=path,
         base_path=base_path, base=base, fixed=fixed, grid=grid, draws=draws, n=n, seed=seed, batch=batch,
-        out_dir=str(output.get("dir", "recordings")),
+        out_dir=str(output.get("dir", "runs")),
     )
     scenario_of(sweep, 0)  # the first run must be a valid scenario
     return sweep

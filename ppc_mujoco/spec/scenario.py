@@ -145,7 +145,8 @@ class BoundsFile(_Strict):
 
 
 class OutputFile(_Strict):
-    dir: str = Field("recordings", description="directory for <name>.mcap and <name>.rrd (relative to the working directory)")
+    dir: str = Field("runs", description="directory for <name>.mcap and <name>.rrd (relative to the working directory; "
+                     "runs/ is git-ignored, committed references change only through `ppc-mujoco golden update`)")
     mcap: bool = True
     rrd: bool = True
 

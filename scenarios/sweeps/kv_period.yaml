@@ -9,5 +9,3 @@ set:
 vary:
   physics.kv: [[2000, 600], [200, 60], [20, 6], [5, 1.5], [2, 0.6]]        # [N m s/rad]
   control_period: [0.001, 0.002, 0.005, 0.01, 0.02]                # [s]
-output:
-  dir: recordings

@@ -8,5 +8,3 @@ n: 1000
 vary:
   controller.phi_hat0: uniform([0.1, 0.1], [1.0, 1.0])   # [m], true (0.6, 0.4)
 batch: 1000               # runs in flight
-output:
-  dir: recordings

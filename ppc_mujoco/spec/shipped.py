@@ -1,0 +1,98 @@
+"""The files that ship with the package: scenarios, their studies and sweeps, and the MJCF models.
+
+In a checkout they are the repository's top-level folders ``scenarios/`` (with
+``studies/`` and ``sweeps/``) and ``models/``; the wheel carries the same folders as
+``ppc_mujoco/data/scenarios`` and ``ppc_mujoco/data/models`` (mapped there by the build
+configuration, ``[tool.setuptools.package-dir]`` in ``pyproject.toml``), so the relative
+paths inside the files (``model: ../models/two_link.xml``, ``base: ../paper.yaml``) hold
+in both.
+
+A file is named either by a path (used as it is) or by a bare name (``paper``,
+``phi_hat0``, ``baseline``): ``find(name, kind)`` looks in ``./scenarios/`` of the working
+directory first (copies made by ``ppc-mujoco init`` and edited there), then in the shipped
+files.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+from typing import Literal, Optional
+
+from ..errors import ScenarioError
+
+__all__ = ["KINDS", "data_root", "find", "looks_like_name", "names", "copy_out"]
+
+Kind = Literal["scenario", "study", "sweep"]
+#: Where each kind of file lives under ``scenarios/``.
+KINDS: dict[str, str] = {"scenario": "", "study": "studies", "sweep": "sweeps"}
+
+_PACKAGE = Path(__file__).resolve().parent.parent
+
+
+def data_root() -> Path:
+    """The folder holding ``scenarios/`` and ``models/``: ``ppc_mujoco/data`` of an installed
+    wheel, else the repository's root (a checkout)."""
+    for root in (_PACKAGE / "data", _PACKAGE.parent):
+        if (root / "scenarios").is_dir() and (root / "models").is_dir():
+            return root
+    raise ScenarioError(f"the shipped scenarios and models are missing (looked in {_PACKAGE / 'data'} and {_PACKAGE.parent}): "
+                        "reinstall ppc-mujoco")
+
+
+def _folder(root: Path, kind: str) -> Path:
+    sub = KINDS[kind]
+    return root / "scenarios" / sub if sub else root / "scenarios"
+
+
+def names(kind: str = "scenario") -> list[str]:
+    """The shipped files of a kind, by name (``paper``, ``funnel``, ...)."""
+    folder = _folder(data_root(), kind)
+    return sorted(p.stem for p in folder.glob("*.yaml"))
+
+
+def looks_like_name(text: str | Path) -> bool:
+    """A bare name (no folder, no suffix) rather than a path."""
+    s = str(text)
+    return bool(s) and "/" not in s and "\\" not in s and not Path(s).suffix
+
+
+def find(name_or_path: str | Path, kind: str = "scenario", *, cwd: Optional[Path] = None) -> Path:
+    """The file ``name_or_path`` names: a path as it is (if it exists, or is not a bare name),
+    else ``./scenarios/[sub/]NAME.yaml`` if there is one, else the shipped one.
+
+    Raises ``ScenarioError`` listing the shipped names when a bare name is found nowhere."""
+    path = Path(name_or_path)
+    if path.exists() or not looks_like_name(name_or_path):
+        return path
+    here = _folder(Path.cwd() if cwd is None else cwd, kind) / f"{path.name}.yaml"
+    if here.is_file():
+        return here
+    shipped = _folder(data_root(), kind) / f"{path.name}.yaml"
+    if shipped.is_file():
+        return shipped
+    label = {"scenario": "scenario", "study": "study", "sweep": "sweep"}[kind]
+    raise ScenarioError(f"no such file, and no shipped {label} of that name (shipped: {', '.join(names(kind))})",
+                        path=str(name_or_path))
+
+
+def copy_out(target: Path, *, force: bool = False) -> list[Path]:
+    """Copy the shipped ``scenarios/`` (with studies and sweeps) and ``models/`` into
+    ``target``, to edit; an existing file is kept unless ``force``. Returns the files written."""
+    root = data_root()
+    target = Path(target)
+    todo = []
+    for folder in ("scenarios", "models"):
+        for src in sorted((root / folder).rglob("*")):
+            if src.is_file() and src.suffix in (".yaml", ".json", ".xml") and "__pycache__" not in src.parts:
+                todo.append((src, target / src.relative_to(root)))
+    clash = [dst for _, dst in todo if dst.exists()]
+    if clash and not force:
+        raise ScenarioError(f"{len(clash)} file(s) already there, e.g. {clash[0]}; nothing copied (--force overwrites them)",
+                            path=str(target))
+    written = []
+    for src, dst in todo:
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(src, dst)
+        written.append(dst)
+    return written
