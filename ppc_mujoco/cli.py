@@ -11,9 +11,7 @@ from __future__ import annotations
 
 import argparse
 import os
-import shutil
 import signal
-import subprocess
 import sys
 import tempfile
 import threading
@@ -28,6 +26,7 @@ from .apps.plots import plot_recordings
 from .apps.studies import STUDIES, run_study
 from .apps.summary import format_summary
 from .apps.sweep import format_aggregate, load_sweep, run_sweep, scenarios
+from .apps.viewer import open_native, serve_web, verify_rrd
 from .errors import PpcError, RecordingError
 from .run.engine import Sink, simulate
 from .run.prepare import prepare
@@ -208,11 +207,6 @@ def cmd_diff(args: argparse.Namespace) -> int:
     return EXIT_DRIFT
 
 
-def _rerun_cli() -> list[str]:
-    exe = shutil.which("rerun")
-    return [exe] if exe else [sys.executable, "-m", "rerun"]
-
-
 def cmd_view(args: argparse.Namespace) -> int:
     path = Path(args.recording)
     if not path.is_file():
@@ -227,11 +221,9 @@ def cmd_view(args: argparse.Namespace) -> int:
             raise RecordingError(f"{path}: empty file, not a Rerun recording")
         if not magic.startswith(b"RRF"):
             raise RecordingError(f"{path}: not a Rerun .rrd file (it does not start with the RRF magic bytes)")
-        verify = subprocess.run(_rerun_cli() + ["rrd", "verify", str(path)], capture_output=True, text=True)
-        if verify.returncode != 0 or "1 file verified" not in verify.stdout + verify.stderr:
-            why = [line for line in (verify.stderr + verify.stdout).splitlines()
-                   if line.strip() and not line.startswith("Error: Verification failed")]
-            raise RecordingError(f"{path}: not a readable .rrd file (rerun rrd verify: {why[-1].strip() if why else 'failed'})")
+        why = verify_rrd(path)
+        if why is not None:
+            raise RecordingError(f"{path}: not a readable .rrd file (rerun rrd verify: {why})")
         rrd = path
     else:
         rec = read_recording(path)
@@ -242,21 +234,21 @@ def cmd_view(args: argparse.Namespace) -> int:
         else:
             tmp = tempfile.TemporaryDirectory(prefix="ppc-view-")
             rrd = Path(tmp.name) / (path.stem + ".rrd")
-        write_rrd(rec, rrd)
+        try:
+            write_rrd(rec, rrd)
+        except BaseException:
+            if tmp is not None:
+                tmp.cleanup()
+            raise
         if args.save:
             print(f"wrote {_size(rrd)}")
             if not args.web:
                 return EXIT_OK
-    cmd = _rerun_cli() + (["--serve-web", "--bind", args.bind, "--web-viewer-port", str(args.port)] if args.web else []) + [str(rrd)]
+    cleanup = tmp.cleanup if tmp is not None else (lambda: None)
     if args.web:
-        print(f"serving the web viewer at http://{args.bind}:{args.port} (Ctrl-C to stop)", flush=True)
-    try:
-        return subprocess.call(cmd)
-    except KeyboardInterrupt:
-        return EXIT_OK
-    finally:
-        if tmp is not None:
-            tmp.cleanup()
+        return serve_web(rrd, bind=args.bind, web_port=args.port, grpc_port=args.grpc_port, open_browser=not args.no_open,
+                         say=lambda line: print(line, flush=True), cleanup=cleanup)
+    return open_native(rrd, cleanup=cleanup)
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
@@ -297,7 +289,9 @@ def _add_recording_commands(sub) -> None:
     v.add_argument("--save", metavar="OUT.rrd", help="only write the rebuilt .rrd (from an .mcap), do not open a viewer")
     v.add_argument("--web", action="store_true", help="serve the web viewer (for a machine without a display)")
     v.add_argument("--bind", default="127.0.0.1", help="address for --web (default 127.0.0.1)")
-    v.add_argument("--port", type=int, default=9090, help="web viewer port for --web (default 9090)")
+    v.add_argument("--port", type=int, default=0, help="web viewer (HTTP) port for --web (default 0: a free one)")
+    v.add_argument("--grpc-port", type=int, default=0, help="port of the gRPC proxy that holds the data (default 0: a free one)")
+    v.add_argument("--no-open", action="store_true", help="print the URL only, do not open a browser")
     v.set_defaults(func=cmd_view)
 
     pl = sub.add_parser("plot", help="the paper's figures (PNG and PDF) from one or two MCAP recordings")

@@ -47,6 +47,10 @@ class RecordingError(PpcError, OSError):
     """A recording cannot be read or written."""
 
 
+class ViewerError(PpcError, RuntimeError):
+    """The Rerun viewer cannot be opened or served (no display, a port taken, the server failed)."""
+
+
 class RegistryError(PpcError, KeyError):
     """An unknown name was looked up in a registry (controller, trajectory, kinematics)."""
 

@@ -8,7 +8,6 @@ Used by the real-viewer test and to make the README picture:
 from __future__ import annotations
 
 import shutil
-import socket
 import subprocess
 import sys
 import time
@@ -67,18 +66,14 @@ def ocr_text(png: Path) -> str | None:
     return proc.stdout
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def viewer_available() -> str | None:
     """None if the viewer can be driven here, else the reason it cannot."""
+    from ppc_mujoco.apps.viewer import rerun_command
+
     if not Path(CHROMIUM).exists():
         return f"{CHROMIUM} not installed"
-    if shutil.which("rerun") is None:
-        return "rerun CLI not on PATH"
+    if not Path(rerun_command()[0]).exists():
+        return "no rerun CLI in this environment"
     try:
         import playwright.sync_api  # noqa: F401
     except ImportError:
@@ -86,62 +81,35 @@ def viewer_available() -> str | None:
     return None
 
 
-def _stop_group(proc: subprocess.Popen) -> None:
-    """SIGTERM the server's process group (wrapper and viewer binary), then SIGKILL."""
-    import os
-    import signal
-
-    for sig, wait in ((signal.SIGTERM, 10), (signal.SIGKILL, 5)):
-        try:
-            os.killpg(proc.pid, sig)
-        except ProcessLookupError:
-            return
-        try:
-            proc.wait(timeout=wait)
-            os.killpg(proc.pid, 0)  # still a member alive?
-        except subprocess.TimeoutExpired:
-            continue
-        except ProcessLookupError:
-            return
-        time.sleep(0.5)
-
-
-def screenshot(rrd: Path, png: Path, *, width: int = 1600, height: int = 900, settle: float = 25.0,
-               scale: float = 1.0) -> ViewerShot:
+def open_url(url: str, png: Path, *, width: int = 1600, height: int = 900, settle: float = 25.0, scale: float = 1.0,
+             until=None) -> ViewerShot:
+    """Open ``url`` (a web viewer already served) in headless Chromium and screenshot it
+    into ``png`` after ``settle`` seconds, or as soon as ``until(page)`` is true (checked
+    every 2 s, ``settle`` at most)."""
     from playwright.sync_api import sync_playwright
 
-    port, grpc_port = _free_port(), _free_port()
-    proc = subprocess.Popen(
-        ["rerun", "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(port), "--port", str(grpc_port), str(rrd)],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-        start_new_session=True,  # `rerun` is a wrapper that starts the viewer binary: stop the whole group
-    )
     shot = ViewerShot(png=png)
-    try:
-        # wait for the HTTP server
-        deadline = time.time() + 30
-        while time.time() < deadline:
-            try:
-                socket.create_connection(("127.0.0.1", port), timeout=0.5).close()
-                break
-            except OSError:
-                time.sleep(0.2)
-        url = f"http://127.0.0.1:{port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc_port}%2Fproxy&renderer=webgl"
-        with sync_playwright() as p:
-            browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
-            page = browser.new_page(viewport={"width": width, "height": height}, device_scale_factor=scale)
-            page.on("console", lambda m: shot.console_errors.append(m.text) if m.type == "error" else None)
-            page.on("requestfailed", lambda r: shot.failed_requests.append((r.url, r.failure or "")))
-            page.on("pageerror", lambda e: shot.console_errors.append(str(e)))
-            page.goto(url, wait_until="load", timeout=60_000)
-            page.wait_for_selector("canvas", timeout=60_000)
+    if "renderer=" not in url:
+        url += "&renderer=webgl"  # the software rasterizer of headless Chromium renders WebGL, not WebGPU
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
+        page = browser.new_page(viewport={"width": width, "height": height}, device_scale_factor=scale)
+        page.on("console", lambda m: shot.console_errors.append(m.text) if m.type == "error" else None)
+        page.on("requestfailed", lambda r: shot.failed_requests.append((r.url, r.failure or "")))
+        page.on("pageerror", lambda e: shot.console_errors.append(str(e)))
+        page.goto(url, wait_until="load", timeout=60_000)
+        page.wait_for_selector("canvas", timeout=60_000)
+        png.parent.mkdir(parents=True, exist_ok=True)
+        deadline = time.time() + settle
+        if until is None:
             time.sleep(settle)
-            png.parent.mkdir(parents=True, exist_ok=True)
-            page.screenshot(path=str(png))
-            shot.page_text = page.evaluate("document.body.innerText") or ""
-            browser.close()
-    finally:
-        _stop_group(proc)
+        else:
+            time.sleep(min(8.0, settle))
+            while time.time() < deadline and not until(page):
+                time.sleep(2.0)
+        page.screenshot(path=str(png))
+        shot.page_text = page.evaluate("document.body.innerText") or ""
+        browser.close()
     try:
         import numpy as np
         from matplotlib.image import imread  # optional
@@ -151,6 +119,18 @@ def screenshot(rrd: Path, png: Path, *, width: int = 1600, height: int = 900, se
     except Exception:
         shot.canvas_nonblank = png.stat().st_size > 50_000
     return shot
+
+
+def screenshot(rrd: Path, png: Path, *, width: int = 1600, height: int = 900, settle: float = 25.0,
+               scale: float = 1.0) -> ViewerShot:
+    """Serve ``rrd`` with ``ppc-mujoco view --web`` (free ports) and screenshot it."""
+    from ppc_mujoco.apps.viewer import WebViewer
+
+    viewer = WebViewer.start(rrd)
+    try:
+        return open_url(viewer.url, png, width=width, height=height, settle=settle, scale=scale)
+    finally:
+        viewer.stop()
 
 
 if __name__ == "__main__":

@@ -25,7 +25,7 @@ from ..run.record import STEP_FIELDS, layout
 from ..spec.scenario import Scenario, load_scenario, loads_scenario
 from .compare import Comparison, Tolerances, compare_recordings
 from .mcap import RESULT_METADATA_NAME, McapSink, Recording, read_recording
-from .rerun import RerunSink
+from .rerun import RerunSink, ending
 
 __all__ = ["scenario_from_recording", "rerun_recording", "check_recording", "CheckResult", "write_rrd", "at_times"]
 
@@ -154,5 +154,10 @@ def write_rrd(rec: Recording, out: Path) -> Path:
             sink.write({k: v[start:stop] for k, v in cols.items()})
         for ev in events:
             sink.event(ev)
-        sink.finish()
+        counts: dict[str, int] = {}
+        for ev in rec.events:
+            counts[ev.kind] = counts.get(ev.kind, 0) + 1
+        status = rec.result.get("status")
+        sink.finish(ending(status, rec.result.get("message", ""), counts) if status else
+                    ("interrupted", f"the recording ends at step {n} without a result: its run did not finish writing"))
     return Path(out)

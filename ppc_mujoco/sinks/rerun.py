@@ -15,20 +15,26 @@ rebuilt from an MCAP recording is the same as the one written during the run.
 
 from __future__ import annotations
 
+import math
 import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Optional
 
 import mujoco
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
+from rerun.blueprint.components import TextLogColumn
 
 from ..run.poses import PoseSampler
 from ..run.prepare import RunSetup
 from ..run.results import Event, RunResult
 from .mcap import time_ns
 
-__all__ = ["RerunSink", "blueprint", "APP_ID", "TIMELINE"]
+__all__ = ["RerunSink", "blueprint", "ViewSettings", "Camera", "AxisRange", "framing", "robust_range", "full_range",
+           "APP_ID", "TIMELINE"]
 
 APP_ID = "ppc_mujoco"
 TIMELINE = "time"
@@ -60,42 +66,214 @@ def error_path(i: int) -> str:
     return f"{ERROR}/e{i + 1}"
 
 
-def blueprint(n_task: int, lyapunov_title: str = "V (eq. 14)") -> rrb.Blueprint:
-    """The saved layout: arm and x-y path on the left, the paper's plots to the right;
-    ``lyapunov_title`` names the controller's own V (``Controller.lyapunov_title``)."""
-    top = rrb.EyeControls3D(position=(0.45, 0.45, 0.45), look_target=(0.45, 0.45, 0.0), eye_up=(0.0, 1.0, 0.0))
-    arm = rrb.Spatial3DView(
-        origin=WORLD, name="Arm, desired and travelled paths (3D)",
-        eye_controls=rrb.EyeControls3D(position=(0.3, -0.55, 0.75), look_target=(0.35, 0.3, 0.0), eye_up=(0.0, 0.0, 1.0)),
+@dataclass(frozen=True)
+class Camera:
+    """Where a 3D view looks from: ``position``, ``look_target``, ``eye_up`` (world frame, m)."""
+
+    position: tuple[float, float, float]
+    look_target: tuple[float, float, float]
+    eye_up: tuple[float, float, float]
+
+    def controls(self) -> rrb.EyeControls3D:
+        return rrb.EyeControls3D(position=self.position, look_target=self.look_target, eye_up=self.eye_up)
+
+
+@dataclass(frozen=True)
+class AxisRange:
+    """A time-series view's y range and, when it clips the data, a note for the title."""
+
+    low: float
+    high: float
+    note: str = ""
+
+
+@dataclass(frozen=True)
+class ViewSettings:
+    """What the blueprint needs to know of a run beyond its sizes (all optional: without them
+    the views fall back to the viewer's own choices).
+
+    Attributes:
+      arm_camera, path_camera: framed on the model's extent and the desired path (``framing``).
+      path_3d: the path view is 3D (three task axes) rather than a top view of the task plane.
+      plane: for a top view, the task axes' names, e.g. ``"x-y"``.
+      tau: draw the servo-force view (False under the kinematic engine, which has no servo).
+      true_and_measured: the error views draw both (the scenario measures through ``sensing``).
+      ranges: y ranges by view (``"u"``, ``"tau"``) once the data are known.
+      controller: the controller's name, for the title of its V.
+    """
+
+    arm_camera: Optional[Camera] = None
+    path_camera: Optional[Camera] = None
+    path_3d: bool = False
+    plane: str = "x-y"
+    tau: bool = True
+    true_and_measured: bool = False
+    ranges: Mapping[str, AxisRange] = field(default_factory=dict)
+    controller: str = ""
+
+
+def blueprint(n_task: int, lyapunov_title: str = "V (eq. 14)", settings: ViewSettings = ViewSettings()) -> rrb.Blueprint:
+    """The saved layout: the arm, the path and the events on the left, the paper's error plots
+    and the estimates in the middle, u, τ, κ and V to the right. ``lyapunov_title`` names the
+    controller's own V (``Controller.lyapunov_title``)."""
+    st = settings
+    arm = rrb.Spatial3DView(origin=WORLD, name="Arm, desired and travelled paths (3D)",
+                            eye_controls=st.arm_camera.controls() if st.arm_camera else None)
+    path_name = ("Fig. 3 in 3D: desired path (red) vs travelled (blue)" if st.path_3d
+                 else f"Fig. 3: {st.plane} path, desired (red) vs travelled (blue), top view")
+    path = rrb.Spatial3DView(origin=WORLD, name=path_name, contents=[DESIRED_PATH, TRAVELLED_PATH, END_EFFECTOR, TARGET],
+                             eye_controls=st.path_camera.controls() if st.path_camera else None)
+    what = "true (blue) and measured (grey)" if st.true_and_measured else "(blue)"
+
+    def error_view(i: int) -> rrb.TimeSeriesView:
+        r = st.ranges.get(f"e{i + 1}")
+        return rrb.TimeSeriesView(origin=error_path(i), name=f"Figs. 1-2: e{i + 1} [m] {what} within its bounds (red)",
+                                  plot_legend=rrb.PlotLegend(visible=st.true_and_measured, corner=rrb.Corner2D.RightBottom),
+                                  axis_y=rrb.ScalarAxis(range=(r.low, r.high)) if r is not None else None)
+
+    errors = [error_view(i) for i in range(n_task)]
+    events = rrb.TextLogView(
+        origin=EVENTS, name="Events (bound crossings, faults, stops)",
+        columns=rrb.TextLogColumns(text_log_columns=[TextLogColumn("LogLevel"), TextLogColumn("Body"),
+                                                     TextLogColumn("EntityPath", visible=False)]),
     )
-    xy = rrb.Spatial3DView(
-        origin=WORLD, name="Fig. 3: x-y path, desired (red) vs travelled (blue), top view",
-        contents=[DESIRED_PATH, TRAVELLED_PATH, END_EFFECTOR, TARGET], eye_controls=top,
-    )
-    errors = [
-        rrb.TimeSeriesView(origin=error_path(i), name=f"Figs. 1-2: e{i + 1} [m] (blue) within ±Δ{i + 1} (red)",
-                           plot_legend=rrb.PlotLegend(visible=False))
-        for i in range(n_task)
-    ]
+
+    def series(origin: str, name: str, key: str) -> rrb.TimeSeriesView:
+        r = st.ranges.get(key)
+        return rrb.TimeSeriesView(origin=origin, name=name + (f" ({r.note})" if r is not None and r.note else ""),
+                                  axis_y=rrb.ScalarAxis(range=(r.low, r.high)) if r is not None else None)
+
+    right = [series(COMMAND, "Fig. 5: u [rad/s]", "u")]
+    if st.tau:
+        right.append(series(TAU, "Servo force tau [N m]", "tau"))
+    right += [series(KAPPA, "Barrier gain kappa [1/s]", "kappa"),
+              rrb.TimeSeriesView(origin=LYAPUNOV, name=f"{lyapunov_title} of {st.controller}" if st.controller else lyapunov_title)]
+    middle = [*errors, rrb.TimeSeriesView(origin=PHI_HAT.rsplit("/", 1)[0], name="Fig. 4: φ̂ [m] vs true lengths (grey)",
+                                          plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.RightBottom))]
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Vertical(arm, xy, row_shares=[3, 2]),
-            rrb.Vertical(*errors, rrb.TimeSeriesView(origin=PHI_HAT.rsplit("/", 1)[0], name="Fig. 4: φ̂ [m] vs true lengths (grey)",
-                                                   plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.RightBottom))),
-            rrb.Vertical(
-                rrb.TimeSeriesView(origin=COMMAND, name="Fig. 5: u [rad/s]"),
-                rrb.TimeSeriesView(origin=TAU, name="Servo force tau [N m]"),
-                rrb.TimeSeriesView(origin=KAPPA, name="Barrier gain kappa [1/s]"),
-                rrb.TimeSeriesView(origin=LYAPUNOV, name=lyapunov_title),
-                rrb.TextLogView(origin=EVENTS, name="Events"),
-                row_shares=[3, 3, 3, 3, 1],
-            ),
+            rrb.Vertical(arm, path, events, row_shares=[5, 4, 3]),
+            rrb.Vertical(*middle),
+            rrb.Vertical(*right),
             column_shares=[4, 3, 3],
         ),
         rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
         rrb.TimePanel(state="collapsed"),
     )
+
+
+# -- framing ------------------------------------------------------------------------------
+
+#: Distance of a camera from what it frames, in radii of its bounding sphere (the viewer's
+#: field of view is about 60 degrees; a little room around).
+FRAME_DISTANCE = 1.9
+
+
+def _unit(v) -> np.ndarray:
+    v = np.asarray(v, dtype=float)
+    n = float(np.linalg.norm(v))
+    return v / n if n > 0 else v
+
+
+def _sphere(points: np.ndarray, floor: float = 0.02) -> tuple[np.ndarray, float]:
+    """Centre and radius of the bounding box of ``points (N, 3)`` (radius at least ``floor``)."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    return 0.5 * (lo + hi), max(0.5 * float(np.linalg.norm(hi - lo)), floor)
+
+
+def _camera(center: np.ndarray, radius: float, direction, up) -> Camera:
+    eye = center + FRAME_DISTANCE * radius * _unit(direction)
+    return Camera(tuple(float(v) for v in eye), tuple(float(v) for v in center), tuple(float(v) for v in _unit(up)))  # type: ignore[arg-type]
+
+
+def geom_points(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """Corners of the drawn geoms' bounding boxes (MuJoCo's ``geom_aabb``, in each geom's
+    frame) at the pose in ``data``, planes (unbounded) left out: ``(8 G, 3)`` [m]."""
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+    pts = []
+    for g in range(model.ngeom):
+        if int(model.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_PLANE):
+            continue
+        center, half = model.geom_aabb[g, :3], model.geom_aabb[g, 3:]
+        local = center + signs * half  # (8, 3) in the geom's frame
+        pts.append(data.geom_xpos[g] + local @ data.geom_xmat[g].reshape(3, 3).T)
+    return np.concatenate(pts) if pts else np.zeros((1, 3))
+
+
+def framing(arm_points: np.ndarray, path: np.ndarray, task_axes: Sequence[int]) -> tuple[Camera, Camera, bool]:
+    """Cameras for the arm view (framing the arm at q0 and the desired path, from the front,
+    above) and for the path view (framing the desired path: from above the task plane when
+    there are two task axes, obliquely onto the path's plane when there are three);
+    returns ``(arm camera, path camera, path view is 3D)``. Points ``(N, 3)`` [m]."""
+    up = np.array([0.0, 0.0, 1.0])
+    center, radius = _sphere(np.concatenate([arm_points, path]))
+    arm_cam = _camera(center, radius, (-0.15, -1.0, 0.85), up)
+    p_center, p_radius = _sphere(path)
+    axes = list(task_axes)
+    if len(axes) == 2:
+        normal_axis = ({0, 1, 2} - set(axes)).pop()
+        n, a0, a1 = np.eye(3)[normal_axis], np.eye(3)[axes[0]], np.eye(3)[axes[1]]
+        # look along -s n with a1 up and a0 to the right: s such that (-s n) x a1 points along a0
+        s = 1.0 if float(np.dot(np.cross(-n, a1), a0)) > 0 else -1.0
+        return arm_cam, _camera(p_center, p_radius, s * n, a1), False
+    # three task axes (or one): onto the plane that fits the path best, tilted a little, from above
+    spread = path - p_center
+    if len(path) >= 3 and float(np.abs(spread).max()) > 0:
+        _, _, vt = np.linalg.svd(spread, full_matrices=False)
+        n, along = vt[-1], vt[0]
+    else:
+        n, along = up, np.array([1.0, 0.0, 0.0])
+    if float(np.dot(n, up)) < 0:
+        n = -n
+    direction = _unit(n + 0.4 * _unit(np.cross(n, along)))
+    return arm_cam, _camera(p_center, p_radius, direction, up), True
+
+
+def robust_range(values: np.ndarray, *, keep: float = 0.99, pad: float = 0.1) -> Optional[AxisRange]:
+    """A y range for ``values (N, k)`` that the bulk of the data decides: the central ``keep``
+    fraction of all samples, padded by ``pad`` of its span; its note says what is off scale.
+    None without finite data."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return None
+    q = (1.0 - keep) / 2
+    lo, hi = (float(x) for x in np.quantile(v, [q, 1.0 - q]))
+    span = hi - lo if hi > lo else max(abs(hi), 1e-9)
+    low, high = lo - pad * span, hi + pad * span
+    vmin, vmax = float(v.min()), float(v.max())
+    if vmin >= low and vmax <= high:
+        return AxisRange(min(low, vmin), max(high, vmax))
+    return AxisRange(low, high, f"clipped; extremes {vmin:.3g}, {vmax:.3g}")
+
+
+def labelled(r: AxisRange) -> AxisRange:
+    """``r`` widened, if need be, to hold two multiples of the decade step of its span: the
+    viewer labels its y axis at powers of ten only, so a range of -6 to 6 would show the single
+    label 0 (it becomes -6 to 10, labelled 0 and 10)."""
+    span = r.high - r.low
+    if not span > 0:
+        return r
+    step = 10.0 ** math.floor(math.log10(span))
+    first, last = math.ceil(r.low / step), math.floor(r.high / step)
+    if last - first + 1 >= 2:
+        return r
+    below, above = (first - 1) * step, (last + 1) * step
+    if r.low - below <= above - r.high:
+        return replace(r, low=below)
+    return replace(r, high=above)
+
+
+def full_range(values: np.ndarray, *, pad: float = 0.1) -> Optional[AxisRange]:
+    """A y range that shows every sample of ``values``, padded by ``pad`` of the span."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return None
+    lo, hi = float(v.min()), float(v.max())
+    span = hi - lo if hi > lo else max(abs(hi), 1e-9)
+    return AxisRange(lo - pad * span, hi + pad * span)
 
 
 def _xyzw(wxyz: np.ndarray) -> np.ndarray:
@@ -106,6 +284,12 @@ def _quat_rotate(wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
     out = np.zeros(3)
     mujoco.mju_rotVecQuat(out, np.asarray(v, float), np.asarray(wxyz, float))
     return out
+
+
+def ending(status: str, message: str, counts: Mapping[str, int]) -> tuple[str, str]:
+    """``(status, text)`` of the events table's closing line: how the run ended and what happened."""
+    what = ", ".join(f"{n} {kind}" for kind, n in counts.items()) if counts else "no events: every bound held, no fault"
+    return status, f"{message} ({what})"
 
 
 class RerunSink:
@@ -130,16 +314,42 @@ class RerunSink:
         self.ctx = ctx
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.rec = rr.RecordingStream(APP_ID, recording_id=f"{s.name}-{s.digest[:16]}-{s.engine}", send_properties=False)
-        self.rec.save(self.tmp, default_blueprint=blueprint(len(s.task_axes), ctx.controller.lyapunov_title))
-        self.rec.send_recording_name(f"{s.name} ({s.engine})")
         model = ctx.arm.model
         self.model = model
         self.data = mujoco.MjData(model)
+        self.settings = self._settings()
+        self.rec.save(self.tmp, default_blueprint=self.blueprint())
+        self.rec.send_recording_name(f"{s.name} ({s.engine})")
         self.bodies = [b for b in range(1, model.nbody) if np.any(model.geom_bodyid == b)]
         self.poses = PoseSampler(model, ctx.arm.qpos_adr, self.bodies, ctx.arm.site_id)
         self._log_static_geometry()
         self._log_static_series()
         self._xyz_tail: list[np.ndarray] = []  # travelled path, accumulated per block
+        # For the y ranges set when the run ends: u's extremes per block, τ sampled (at most
+        # about 200,000 rows kept, whatever the run's length).
+        self._u_extremes: list[np.ndarray] = []
+        self._tau_samples: list[np.ndarray] = []
+        self._kappa_samples: list[np.ndarray] = []
+        self._e_extremes: list[np.ndarray] = []
+        self._tau_stride = max(1, s.n_steps // 200_000)
+
+    def _settings(self) -> ViewSettings:
+        """Cameras framed on this arm and its desired path; which views apply."""
+        ctx, s = self.ctx, self.ctx.scenario
+        data = self.data
+        data.qpos[ctx.arm.qpos_adr] = s.q0
+        mujoco.mj_kinematics(self.model, data)
+        t = np.linspace(0.0, s.duration, 2001)
+        path = self._full_position(s.trajectory.evaluate(t)[0].reshape(len(t), -1))
+        arm_cam, path_cam, path_3d = framing(geom_points(self.model, data), path, ctx.arm.task_axes)
+        names = "xyz"
+        return ViewSettings(arm_camera=arm_cam, path_camera=path_cam, path_3d=path_3d,
+                            plane="-".join(names[a] for a in ctx.arm.task_axes), tau=s.engine == "mujoco",
+                            true_and_measured=s.sensing is not None, controller=ctx.controller.name)
+
+    def blueprint(self) -> rrb.Blueprint:
+        """This run's layout (``blueprint()`` with its settings)."""
+        return blueprint(len(self.ctx.scenario.task_axes), self.ctx.controller.lyapunov_title, self.settings)
 
     def _body_path(self, b: int) -> str:
         name = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}"
@@ -184,8 +394,13 @@ class RerunSink:
         bounds = s.bounds
         # A constant bound is two points per line; a time-varying one is logged per step (write).
         self._bounds_per_step = bounds.time_varying
+        measured = self.settings.true_and_measured
         for i, d in enumerate(bounds.rho0):
-            rec.log(error_path(i), rr.SeriesLines(colors=[BLUE], names=[f"e{i + 1}"], widths=[1.5]), static=True)
+            rec.log(error_path(i), rr.SeriesLines(colors=[BLUE], names=[f"e{i + 1} true" if measured else f"e{i + 1}"],
+                                                  widths=[1.5]), static=True)
+            if measured:
+                rec.log(f"{error_path(i)}/measured", rr.SeriesLines(colors=[GREY], names=[f"e{i + 1} measured"], widths=[0.8]),
+                        static=True)
             rec.log(f"{error_path(i)}/bounds",
                     rr.SeriesLines(colors=[RED, RED], names=[f"+Δ{i + 1}", f"−Δ{i + 1}"], widths=[1.0, 1.0]), static=True)
             if not self._bounds_per_step:
@@ -254,9 +469,18 @@ class RerunSink:
             rec.send_columns(END_EFFECTOR, indexes=at, columns=rr.Points3D.columns(positions=site))
             rec.send_columns(TARGET, indexes=at, columns=rr.Points3D.columns(positions=self._full_position(block["x_d"][drawn])))
             self._xyz_tail.append(site)
-        e = block["e"]
+        # The bounds are judged on the true error: it is the line drawn against them; what the
+        # controller measured is drawn beside it when the scenario measures through sensing.
+        e_true, e = block["e_true"], block["e"]
+        if rows:
+            lower = block["delta"] * self.ctx.scenario.bounds.lower
+            shown = [e_true, block["delta"], -lower] + ([e] if self.settings.true_and_measured else [])
+            self._e_extremes.append(np.stack([np.min([a.min(axis=0) for a in shown], axis=0),
+                                              np.max([a.max(axis=0) for a in shown], axis=0)]))
         for i in range(e.shape[1]):
-            rec.send_columns(error_path(i), indexes=idx, columns=rr.Scalars.columns(scalars=e[:, i]))
+            rec.send_columns(error_path(i), indexes=idx, columns=rr.Scalars.columns(scalars=e_true[:, i]))
+            if self.settings.true_and_measured:
+                rec.send_columns(f"{error_path(i)}/measured", indexes=idx, columns=rr.Scalars.columns(scalars=e[:, i]))
             if self._bounds_per_step:
                 upper = block["delta"][:, i]
                 lower = upper * self.ctx.scenario.bounds.lower[i]
@@ -265,10 +489,13 @@ class RerunSink:
         if block["phi_hat"].shape[1]:
             rec.send_columns(PHI_HAT, indexes=idx, columns=rr.Scalars.columns(scalars=block["phi_hat"]))
         rec.send_columns(COMMAND, indexes=idx, columns=rr.Scalars.columns(scalars=block["u"]))
+        self._u_extremes.append(np.stack([block["u"].min(axis=0), block["u"].max(axis=0)]) if rows else np.zeros((2, 0)))
         tau = block["tau"]
-        if self.ctx.scenario.engine == "mujoco":  # the kinematic engine has no servo force
+        if self.settings.tau:  # the kinematic engine has no servo force
             rec.send_columns(TAU, indexes=idx, columns=rr.Scalars.columns(scalars=tau))
+            self._tau_samples.append(tau[:: self._tau_stride])
         rec.send_columns(KAPPA, indexes=idx, columns=rr.Scalars.columns(scalars=block["kappa"]))
+        self._kappa_samples.append(block["kappa"][:: self._tau_stride])
         rec.send_columns(LYAPUNOV, indexes=idx, columns=rr.Scalars.columns(scalars=block["lyapunov"]))
 
     def event(self, ev: Event) -> None:
@@ -278,14 +505,52 @@ class RerunSink:
         self.rec.log(EVENTS, rr.TextLog(f"[{ev.kind}] {ev.message}", level=level))
 
     def end(self, result: RunResult) -> None:
-        self.finish()
+        self.finish(ending(result.status, result.message, result.event_counts))
 
-    def finish(self) -> None:
-        """Send the steps kept, log the travelled path, flush and rename the file."""
+    def _closing_line(self, status: str, text: str) -> None:
+        """The run's outcome as the last line of the events table (so that it is never empty)."""
+        t = (self._sent_rows - 1) * self.ctx.scenario.control_period if self._sent_rows else 0.0
+        self.rec.set_time(TIMELINE, duration=time_ns(np.asarray([t])).astype("timedelta64[ns]")[0])
+        level = rr.TextLogLevel.INFO if status == "completed" else rr.TextLogLevel.WARN
+        self.rec.log(EVENTS, rr.TextLog(f"[run_{status}] {text}", level=level))
+
+    def final_ranges(self) -> dict[str, AxisRange]:
+        """y ranges from the whole run: each error with its bounds and u show every sample; τ and κ are clipped to their bulk
+        (99 % and 99.5 % of the samples), so that a start-up spike (the servo's first step
+        ``kv (u - qdot)`` from rest, the barrier's first reaction) does not decide the scale;
+        their titles then say so and give the extremes."""
+        out = {}
+        if self._e_extremes:  # each error with its bounds: every sample shown
+            ext = np.concatenate(self._e_extremes)
+            for i in range(ext.shape[1]):
+                r = full_range(ext[:, i], pad=0.08)
+                if r is not None:
+                    out[f"e{i + 1}"] = r
+        if self._u_extremes:
+            u = full_range(np.concatenate(self._u_extremes, axis=1))
+            if u is not None:
+                out["u"] = labelled(u)
+        if self._kappa_samples:
+            kappa = robust_range(np.concatenate(self._kappa_samples), keep=0.995)
+            if kappa is not None:
+                out["kappa"] = labelled(kappa)
+        if self._tau_samples:
+            tau = robust_range(np.concatenate(self._tau_samples))
+            if tau is not None:
+                out["tau"] = labelled(tau)
+        return out
+
+    def finish(self, closing: Optional[tuple[str, str]] = None) -> None:
+        """Send the steps kept, log the travelled path, the outcome ``closing = (status, text)``
+        in the events, the layout with the run's y ranges; flush and rename the file."""
         self._send_kept()
+        if closing is not None:
+            self._closing_line(*closing)
         if self._xyz_tail:
             xyz = np.concatenate(self._xyz_tail)
             self.rec.log(TRAVELLED_PATH, rr.LineStrips3D([xyz], colors=[BLUE], radii=[0.0015]), static=True)
+        self.settings = replace(self.settings, ranges=self.final_ranges())
+        self.rec.send_blueprint(self.blueprint(), make_active=True, make_default=True)
         self.rec.flush()
         self.rec.disconnect()
         os.replace(self.tmp, self.path)
