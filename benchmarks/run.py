@@ -1,7 +1,7 @@
 """Benchmarks: ratios against bare MuJoCo stepping, measured in the same process (or, for
 whole processes, against a bare process on the same model).
 
-    python -m benchmarks.run [loop|full|process|sweep|startup|all] [--steps N] [--runs B] [--repeat R]
+    python -m benchmarks.run [loop|full|live|process|sweep|startup|all] [--steps N] [--runs B] [--repeat R]
 
 from the repository root (prefix ``env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE`` where
 those are set). Each part prints a markdown table; ``benchmarks/README.md`` holds the
@@ -10,6 +10,8 @@ results and how they were taken. Nothing here is a test: no threshold is asserte
 * ``loop``: every shipped scenario, the engine without sinks against a bare Python loop of
   ``mj_step1`` / ``ctrl`` / ``mj_step2`` (+ the scenario's substeps) on the same compiled model.
 * ``full``: the same with the MCAP and Rerun sinks.
+* ``live``: the paper scenario with its files, against the same also streamed live to a web
+  viewer (``ppc-mujoco run --serve-web``), and streamed alone.
 * ``process``: ``ppc-mujoco run`` of the paper scenario for 200 s, the whole process,
   against a bare process that imports MuJoCo and steps the same model as many times.
 * ``sweep``: a sweep of each kind (paper, constant gain, funnel, sensing, three_dof,
@@ -37,6 +39,7 @@ import mujoco
 import numpy as np
 from mujoco.batch import Batch
 
+from ppc_mujoco.apps.viewer import WebViewer
 from ppc_mujoco.run.engine import run_scenarios, simulate
 from ppc_mujoco.run.prepare import prepare
 from ppc_mujoco.sinks.mcap import McapSink
@@ -121,6 +124,32 @@ def bench_loop(steps: int, repeat: int, sinks: bool) -> list[dict]:
     return rows
 
 
+def bench_live(steps: int, repeat: int) -> dict:
+    """The paper scenario with the MCAP and .rrd sinks, against the same streamed live to a
+    ``rerun --serve-web`` server as it goes (``ppc-mujoco run --serve-web``: blocks of 1000
+    steps), in rounds alternately; also the .rrd alone against it streamed."""
+    tmp = Path(tempfile.mkdtemp())
+    s = _for_steps("paper", steps)
+    simulate(dataclasses.replace(s, duration=10 * s.control_period), keep_log=False)
+    viewer = WebViewer.start(None)
+    try:
+        def files() -> None:
+            simulate(s, sinks=[McapSink(tmp / "a.mcap"), RerunSink(tmp / "a.rrd")], keep_log=False)
+
+        def live() -> None:
+            simulate(s, sinks=[McapSink(tmp / "b.mcap"), RerunSink(tmp / "b.rrd", live=[viewer.grpc_url])], keep_log=False)
+
+        def live_only() -> None:
+            simulate(s, sinks=[RerunSink(None, live=[viewer.grpc_url])], keep_log=False)
+
+        base, streamed, ratio = _paired(files, live, repeat)
+        only = _best(live_only, repeat)
+    finally:
+        viewer.stop()
+    return {"steps": steps, "files_us": base / steps * 1e6, "live_us": streamed / steps * 1e6, "ratio": ratio,
+            "live_only_us": only / steps * 1e6}
+
+
 def bench_process(repeat: int) -> dict:
     tmp = Path(tempfile.mkdtemp())
     text = (SCENARIOS / "paper.yaml").read_text().replace("duration: 20.0", "duration: 200.0")
@@ -200,7 +229,7 @@ def machine() -> str:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m benchmarks.run")
-    p.add_argument("what", nargs="?", default="all", choices=["loop", "full", "process", "sweep", "startup", "all"])
+    p.add_argument("what", nargs="?", default="all", choices=["loop", "full", "live", "process", "sweep", "startup", "all"])
     p.add_argument("--steps", type=int, default=100_000, help="loop/full: control steps per run (default 100000)")
     p.add_argument("--runs", type=int, default=500, help="sweep: runs (default 500)")
     p.add_argument("--sweep-steps", type=int, default=2000, help="sweep: control steps per run (default 2000)")
@@ -216,6 +245,14 @@ def main(argv: list[str] | None = None) -> int:
             for r in bench_loop(a.steps, a.repeat, sinks):
                 print(f"| {r['scenario']} | {r['bare_us']:.2f} | {r['ours_us']:.2f} | {r['ratio']:.2f} |")
             print()
+    if a.what in ("live", "all"):
+        r = bench_live(a.steps, a.repeat)
+        print(f"## live: the paper scenario, {a.steps:,} control steps, MCAP + .rrd, and the same streamed to a web viewer\n")
+        print("| | µs/step |\n| --- | --- |")
+        print(f"| MCAP + .rrd files (`ppc-mujoco run`) | {r['files_us']:.2f} |")
+        print(f"| the same, streamed live to `rerun --serve-web` (`run --serve-web`) | {r['live_us']:.2f} |")
+        print(f"| streamed live only (`run --serve-web --no-mcap --no-rrd`) | {r['live_only_us']:.2f} |")
+        print(f"\nlive / files: **{r['ratio']:.2f}** (median of rounds)\n")
     if a.what in ("process", "all"):
         r = bench_process(a.repeat)
         print("## process: `ppc-mujoco run` of paper.yaml for 200 s (MCAP + .rrd), whole process\n")

@@ -15,18 +15,19 @@ import signal
 import sys
 import tempfile
 import threading
+import webbrowser
 from pathlib import Path
+from typing import Optional
 
 from tqdm import tqdm
 
-from . import __version__
 from .apps.baseline import format_comparison, match_baseline, write_matched
 from .apps.golden import RECORDINGS, goldens, update_recordings, update_studies
 from .apps.plots import plot_recordings
 from .apps.studies import STUDIES, run_study
 from .apps.summary import format_summary
 from .apps.sweep import format_aggregate, load_sweep, run_sweep, scenarios
-from .apps.viewer import open_native, serve_web, verify_rrd
+from .apps.viewer import WebViewer, has_display, open_native, serve_web, spawn_native, verify_rrd, wait_for_stop
 from .errors import PpcError, RecordingError
 from .run.engine import Sink, simulate
 from .run.prepare import prepare
@@ -37,6 +38,7 @@ from .sinks.rerun import RerunSink
 from .spec import shipped
 from .spec.scenario import load_scenario
 from .spec.schema import schema_text
+from .version import __version__
 
 EXIT_OK, EXIT_DRIFT, EXIT_BAD_INPUT, EXIT_RUN_FAILED = 0, 1, 2, 3
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143
@@ -80,18 +82,45 @@ def cmd_run(args: argparse.Namespace) -> int:
     if scenario.output.mcap and not args.no_mcap:
         paths.append(out / f"{stem}.mcap")
         sinks.append(McapSink(paths[-1]))
-    if scenario.output.rrd and not args.no_rrd:
+    live, viewer = _live_viewer(args)
+    rrd = scenario.output.rrd and not args.no_rrd
+    if rrd:
         paths.append(out / f"{stem}.rrd")
-        sinks.append(RerunSink(paths[-1]))
+    if rrd or live:
+        sinks.append(RerunSink(paths[-1] if rrd else None, live=live))
     bar = _bar(scenario.n_steps, scenario.name, args.quiet)
     try:
         result = simulate(scenario, sinks=sinks, progress=bar.update if bar is not None else None, keep_log=False)
+    except BaseException:
+        if viewer is not None:
+            viewer.stop()
+        raise
     finally:
         if bar is not None:
             bar.close()
     if not args.quiet:
-        print(format_summary(result, [_size(p) for p in paths if p.exists()]))
-    return _exit_of(result)
+        print(format_summary(result, [_size(p) for p in paths if p.exists()]), flush=True)
+    code = _exit_of(result)
+    if viewer is not None:
+        stopped = wait_for_stop(viewer, say=lambda line: print(line, flush=True))
+        return code if code or not stopped else stopped
+    return code
+
+
+def _live_viewer(args: argparse.Namespace) -> tuple[list[str], Optional[WebViewer]]:
+    """The viewers ``run`` streams to (``--spawn``, ``--connect``, ``--serve-web``): their
+    gRPC URLs, and the web viewer this process serves (None if none)."""
+    live = list(args.connect)
+    if args.spawn:
+        live.append(spawn_native())
+    viewer = None
+    if args.serve_web:
+        viewer = WebViewer.start(None, bind=args.bind, web_port=args.port, grpc_port=args.grpc_port)
+        live.append(viewer.grpc_url)
+        print(f"streaming the run to the Rerun web viewer: {viewer.url}", flush=True)
+        if not args.no_open and has_display():
+            webbrowser.open(viewer.url)
+    return live, viewer
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -387,6 +416,16 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-mcap", action="store_true", help="do not write the MCAP file")
     r.add_argument("--no-rrd", action="store_true", help="do not write the Rerun file")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary")
+    live = r.add_argument_group("live viewing (the run streamed to a Rerun viewer in blocks of 1000 steps as it goes)")
+    live.add_argument("--spawn", action="store_true", help="open the native viewer and stream to it")
+    live.add_argument("--connect", action="append", default=[], metavar="URL",
+                      help="stream to a running viewer or server, e.g. rerun+http://127.0.0.1:9876/proxy (repeatable)")
+    live.add_argument("--serve-web", action="store_true",
+                      help="serve the web viewer (its URL printed); it keeps serving after the run until Ctrl-C")
+    live.add_argument("--bind", default="127.0.0.1", help="address for --serve-web (default 127.0.0.1)")
+    live.add_argument("--port", type=int, default=0, help="web viewer port for --serve-web (default 0: a free one)")
+    live.add_argument("--grpc-port", type=int, default=0, help="gRPC port for --serve-web (default 0: a free one)")
+    live.add_argument("--no-open", action="store_true", help="do not open a browser for --serve-web")
     r.set_defaults(func=cmd_run)
 
     v = sub.add_parser("validate", help="check scenario files (model, names, start) without running them")

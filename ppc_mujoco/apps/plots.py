@@ -3,9 +3,13 @@
 One column per recording, so two recordings (the PPC run and the constant-gain one)
 sit side by side:
 
-* ``fig1-2_tracking_error``: each error component ``e_i`` with its ``±Δ_i`` bounds
-  (the paper's Fig. 1 for the constant gain, Fig. 2 for PPC);
-* ``fig3_xy_path``: the travelled x-y path against the desired one;
+* ``fig1-2_tracking_error``: each error component ``e_i`` with its bounds as recorded
+  (``delta`` per step above, ``−delta_lower_factor · delta`` below: constant ``±Δ_i`` for the
+  paper, a shrinking asymmetric funnel for ``funnel.yaml``) — the paper's Fig. 1 for the
+  constant gain, Fig. 2 for PPC. The line drawn against the bounds is the true error
+  ``e_true`` (the bounds are judged on it); when the controller measured something else
+  (``sensing:``), the measured ``e`` is drawn beside it in grey;
+* ``fig3_xy_path``: the travelled (true) x-y path against the desired one;
 * ``fig4_phi_hat``: the estimates ``φ̂`` against the true lengths;
 * ``fig5_command``: the joint-velocity command ``u``.
 
@@ -16,6 +20,9 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Optional
+
+import numpy as np
 
 from ..sinks.mcap import Recording
 
@@ -77,16 +84,42 @@ def _figure(n_rows: int, n_cols: int, row_height: float, **kw):
     return fig, axes
 
 
+def lower_factor(rec: Recording, m: int) -> np.ndarray:
+    """``(m,)`` the factor of the lower bound, ``−factor · delta < e`` (metadata
+    ``delta_lower_factor``; 1, symmetric, when the recording has none)."""
+    text = rec.info.get("delta_lower_factor", "")
+    values = [float(v) for v in text.split(",") if v.strip()]
+    return np.asarray(values, dtype=float) if len(values) == m else np.ones(m)
+
+
+def errors_of(rec: Recording) -> tuple[np.ndarray, Optional[np.ndarray]]:
+    """The true error (what the bounds judge) and, when it differs from it, the measured one
+    (``None`` otherwise); recordings without ``e_true`` give their ``e``."""
+    e = rec.steps["e"]
+    e_true = rec.steps.get("e_true")
+    if e_true is None or e_true.shape != e.shape:
+        return e, None
+    return e_true, (None if np.array_equal(e_true, e) else e)
+
+
 def _tracking_error(recs: Sequence[Recording]):
     m = recs[0].steps["e"].shape[1]
     fig, axes = _figure(m, len(recs), 1.35, sharex="col", sharey="row")
     for c, rec in enumerate(recs):
-        t, e, delta = rec.steps["t"], rec.steps["e"], rec.steps["delta"]
+        t, delta = rec.steps["t"], rec.steps["delta"]
+        e, measured = errors_of(rec)
+        lower = delta * lower_factor(rec, m)
+        symmetric = np.array_equal(lower, delta)
+        constant = bool(np.all(delta == delta[:1])) if len(delta) else True
         for i in range(m):
             ax = axes[i, c]
-            ax.plot(t, 1e3 * e[:, i], color=BLUE, label=f"e{_sub(i + 1)}")
-            ax.plot(t, 1e3 * delta[:, i], color=RED, ls="--", lw=0.8, label=f"±Δ{_sub(i + 1)}")
-            ax.plot(t, -1e3 * delta[:, i], color=RED, ls="--", lw=0.8)
+            if measured is not None:
+                ax.plot(t, 1e3 * measured[:, i], color=GREY, lw=0.5, label=f"e{_sub(i + 1)} measured")
+            ax.plot(t, 1e3 * e[:, i], color=BLUE, label=f"e{_sub(i + 1)}" + (" true" if measured is not None else ""))
+            bound = "Δ" if constant else "ρ"
+            ax.plot(t, 1e3 * delta[:, i], color=RED, ls="--", lw=0.8,
+                    label=f"±{bound}{_sub(i + 1)}" if symmetric else f"{bound}{_sub(i + 1)}, −δ{_sub(i + 1)}{bound}{_sub(i + 1)}")
+            ax.plot(t, -1e3 * lower[:, i], color=RED, ls="--", lw=0.8)
             if c == 0:
                 ax.set_ylabel(f"e{_sub(i + 1)} [mm]")
             if i == 0:
@@ -101,7 +134,7 @@ def _xy_path(recs: Sequence[Recording]):
     fig, axes = _figure(1, len(recs), 3.0, sharey="row")
     for c, rec in enumerate(recs):
         ax = axes[0, c]
-        x, xd = rec.steps["x"], rec.steps["x_d"]
+        x, xd = rec.steps.get("x_true", rec.steps["x"]), rec.steps["x_d"]
         ax.plot(xd[:, 0], xd[:, 1], color=RED, ls="--", lw=0.8, label="desired $x_d$")
         ax.plot(x[:, 0], x[:, 1], color=BLUE, lw=0.7, label="travelled $x$")
         ax.plot(x[0, 0], x[0, 1], "o", color=BLUE, ms=3, label="start")

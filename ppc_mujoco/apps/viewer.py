@@ -36,6 +36,7 @@ from urllib.parse import quote
 from ..errors import ViewerError
 
 __all__ = ["rerun_command", "free_port", "web_url", "has_display", "WebViewer", "serve_web", "open_native", "verify_rrd",
+           "spawn_native", "wait_for_stop",
            "STOP_SIGNALS"]
 
 #: The signals that stop a viewer (and its server) cleanly.
@@ -154,15 +155,17 @@ class WebViewer:
     log: list[str]
 
     @classmethod
-    def start(cls, rrd: Path, *, bind: str = "127.0.0.1", web_port: int = 0, grpc_port: int = 0,
+    def start(cls, rrd: Optional[Path], *, bind: str = "127.0.0.1", web_port: int = 0, grpc_port: int = 0,
               timeout: float = 60.0) -> WebViewer:
-        """Start the server (ports 0: free ones) and wait until both ports accept connections."""
+        """Start the server (ports 0: free ones) and wait until both ports accept connections.
+        ``rrd`` None: an empty server that SDKs stream to (``grpc_url``), holding what they send
+        for the viewers that connect, also after the stream ended."""
         web_port = web_port or free_port(bind if bind not in ("0.0.0.0", "::") else "127.0.0.1")
         grpc_port = grpc_port or free_port(bind if bind not in ("0.0.0.0", "::") else "127.0.0.1")
         if web_port == grpc_port:
             raise ViewerError(f"--port and --grpc-port must differ, both are {web_port}")
         cmd = rerun_command() + ["--serve-web", "--bind", bind, "--web-viewer-port", str(web_port),
-                                 "--port", str(grpc_port), str(rrd)]
+                                 "--port", str(grpc_port)] + ([str(rrd)] if rrd is not None else [])
         proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                 start_new_session=True, preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None)
         log: list[str] = []
@@ -185,6 +188,11 @@ class WebViewer:
                     pass
             time.sleep(0.1)
         return viewer
+
+    @property
+    def grpc_url(self) -> str:
+        """Where an SDK streams to (``rr.GrpcSink``)."""
+        return f"rerun+http://127.0.0.1:{self.grpc_port}/proxy"
 
     def last_error(self) -> str:
         lines = [_plain(line) for line in self.log if line.strip()]
@@ -271,6 +279,44 @@ def open_native(rrd: Path, *, cleanup: Callable[[], None] = lambda: None) -> int
                               "use --web to serve the web viewer and open the printed URL")
         raise ViewerError(f"the Rerun viewer ended with exit {proc.returncode}: "
                           f"{_plain(lines[-1]) if lines else 'no output'}")
+    return 0
+
+
+def spawn_native(*, timeout: float = 60.0) -> str:
+    """Start a native viewer that listens for a stream (it stays open after the run; closing
+    its window ends it) and return its gRPC URL. Without a display: ``ViewerError`` with the
+    hint to use --serve-web."""
+    if not has_display():
+        raise ViewerError("no display here (neither DISPLAY nor WAYLAND_DISPLAY is set), so --spawn cannot open "
+                          "the native viewer: use --serve-web and open the printed URL, or --connect URL")
+    port = free_port()
+    proc = subprocess.Popen(rerun_command() + ["--port", str(port), "--expect-data-soon"], stdin=subprocess.DEVNULL,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=0.5).close()
+            return f"rerun+http://127.0.0.1:{port}/proxy"
+        except OSError:
+            if proc.poll() is not None:
+                raise ViewerError(f"the native viewer ended at once (exit {proc.returncode}): use --serve-web") from None
+            if time.monotonic() > deadline:
+                raise ViewerError(f"the native viewer did not listen on port {port} within {timeout:g} s") from None
+            time.sleep(0.1)
+
+
+def wait_for_stop(viewer: WebViewer, say: Callable[[str], None] = print) -> int:
+    """Keep ``viewer`` serving until SIGINT, SIGTERM or SIGHUP, then stop it; the exit code as
+    for ``serve_web``."""
+    with stopping_signals() as noted:
+        try:
+            say(f"the viewer keeps serving at {viewer.url} (Ctrl-C stops it)")
+            while not noted and viewer.running():
+                time.sleep(0.1)
+        finally:
+            viewer.stop()
+    if noted:
+        return 0 if noted[0] == signal.SIGINT else 128 + int(noted[0])
     return 0
 
 

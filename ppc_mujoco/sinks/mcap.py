@@ -41,11 +41,11 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
 
-from .. import __version__
 from ..errors import RecordingError
 from ..run.prepare import RunSetup
 from ..run.record import STEP_FIELDS, STEP_NAMES
 from ..run.results import Event, RunResult
+from ..version import __version__
 
 __all__ = [
     "STEP_TOPIC", "EVENT_TOPIC", "STEP_SCHEMA_NAME", "STEP_SCHEMA", "EVENT_SCHEMA_NAME", "EVENT_SCHEMA",

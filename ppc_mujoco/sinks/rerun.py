@@ -28,6 +28,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 from rerun.blueprint.components import TextLogColumn
 
+from ..run.engine import BLOCK
 from ..run.poses import PoseSampler
 from ..run.prepare import RunSetup
 from ..run.results import Event, RunResult
@@ -296,13 +297,18 @@ class RerunSink:
     """Writes a run to an ``.rrd`` file with its blueprint, block by block; under
     ``path + '.partial'`` until the run ends, then renamed."""
 
-    def __init__(self, path: str | Path, *, rows_per_send: int = 10_000, pose_period: float = 0.01):
-        """``rows_per_send``: steps sent to Rerun at a time (the file holds them from then on);
-        ``pose_period`` [s]: the arm, the end effector and the target are drawn at this period
-        (every control step if it is longer), the plotted signals at every step."""
-        self.path = Path(path)
-        self.tmp = self.path.with_name(self.path.name + ".partial")
-        self.rows_per_send = rows_per_send
+    def __init__(self, path: Optional[str | Path], *, rows_per_send: Optional[int] = None, pose_period: float = 0.01,
+                 live: Sequence[str] = ()):
+        """``path``: the ``.rrd`` file (None: none, only ``live``); ``live``: gRPC URLs of
+        viewers (``rerun+http://HOST:PORT/proxy``) that are streamed the run as it goes, in
+        blocks of ``rows_per_send`` steps (default 10,000 for a file alone, ``BLOCK`` = 1,000
+        when a viewer watches); ``pose_period`` [s]: the arm, the end effector and the target
+        are drawn at this period (every control step if it is longer), the plotted signals at
+        every step."""
+        self.path = Path(path) if path is not None else None
+        self.tmp = self.path.with_name(self.path.name + ".partial") if self.path is not None else None
+        self.live = tuple(live)
+        self.rows_per_send = rows_per_send or (BLOCK if self.live else 10_000)
         self.pose_period = pose_period
         self._kept: list[dict[str, np.ndarray]] = []
         self._kept_rows = 0
@@ -312,13 +318,16 @@ class RerunSink:
     def begin(self, ctx: RunSetup) -> None:
         s = ctx.scenario
         self.ctx = ctx
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if self.path is not None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
         self.rec = rr.RecordingStream(APP_ID, recording_id=f"{s.name}-{s.digest[:16]}-{s.engine}", send_properties=False)
         model = ctx.arm.model
         self.model = model
         self.data = mujoco.MjData(model)
         self.settings = self._settings()
-        self.rec.save(self.tmp, default_blueprint=self.blueprint())
+        sinks: list = [rr.FileSink(self.tmp)] if self.tmp is not None else []
+        sinks += [rr.GrpcSink(url) for url in self.live]
+        self.rec.set_sinks(*sinks, default_blueprint=self.blueprint())
         self.rec.send_recording_name(f"{s.name} ({s.engine})")
         self.bodies = [b for b in range(1, model.nbody) if np.any(model.geom_bodyid == b)]
         self.poses = PoseSampler(model, ctx.arm.qpos_adr, self.bodies, ctx.arm.site_id)
@@ -341,7 +350,7 @@ class RerunSink:
         mujoco.mj_kinematics(self.model, data)
         t = np.linspace(0.0, s.duration, 2001)
         path = self._full_position(s.trajectory.evaluate(t)[0].reshape(len(t), -1))
-        arm_cam, path_cam, path_3d = framing(geom_points(self.model, data), path, ctx.arm.task_axes)
+        arm_cam, path_cam, path_3d = framing(geom_points(self.model, data), path, [int(a) for a in ctx.arm.task_axes])
         names = "xyz"
         return ViewSettings(arm_camera=arm_cam, path_camera=path_cam, path_3d=path_3d,
                             plane="-".join(names[a] for a in ctx.arm.task_axes), tau=s.engine == "mujoco",
@@ -553,4 +562,5 @@ class RerunSink:
         self.rec.send_blueprint(self.blueprint(), make_active=True, make_default=True)
         self.rec.flush()
         self.rec.disconnect()
-        os.replace(self.tmp, self.path)
+        if self.path is not None and self.tmp is not None:
+            os.replace(self.tmp, self.path)

@@ -19,7 +19,7 @@ import yaml
 from ..errors import ScenarioError
 from .scenario import Scenario, parse_scenario
 
-__all__ = ["load_document", "set_key", "variant", "variant_text"]
+__all__ = ["load_document", "set_key", "variant", "variant_text", "blame_overrides"]
 
 
 def load_document(path: str | Path) -> dict:
@@ -72,7 +72,41 @@ def variant_text(base: str | Path, overrides: Mapping[str, Any], *, name: Option
     return yaml.safe_dump(doc, sort_keys=False)
 
 
+def _from_override(key: Optional[str], overrides: Mapping[str, Any]) -> Optional[str]:
+    """The override that a problem at ``key`` comes from (None: the base file's own)."""
+    if not key:
+        return None
+    for o in overrides:
+        if key == o or key.startswith((o + ".", o + "[")) or o.startswith(key + "."):
+            return o
+    return None
+
+
+def blame_overrides(exc: ScenarioError, overrides: Mapping[str, Any], base: str | Path) -> ScenarioError:
+    """``exc`` (raised for a variant of ``base``) with each problem an override caused said to
+    be the override's: ``paper.yaml, overrides: controller.Gama: unknown key ... (the override
+    'controller.Gama', not paper.yaml)``; the base file's own problems are left as they are."""
+    name = Path(base).name
+    problems = []
+    blamed = 0
+    for key, msg in exc.problems:
+        o = _from_override(key, overrides)
+        if o is not None:
+            blamed += 1
+            msg = f"{msg} (the override {o!r} = {_plain(overrides[o])!r}, not {name})"
+        problems.append((key, msg))
+    if not blamed:
+        return exc
+    path = f"{exc.path}, overrides" if exc.path and blamed == len(problems) else exc.path
+    (key, msg), *more = problems
+    return ScenarioError(msg, path=path, key=key, more=[(k or "", m) for k, m in more])
+
+
 def variant(base: str | Path, overrides: Mapping[str, Any] = {}, *, name: Optional[str] = None) -> Scenario:
-    """The scenario ``base`` with ``overrides`` applied, validated; paths stay relative to ``base``."""
+    """The scenario ``base`` with ``overrides`` applied, validated; paths stay relative to ``base``.
+    A problem an override causes is reported as the override's (``blame_overrides``)."""
     text = variant_text(base, overrides, name=name)
-    return parse_scenario(yaml.safe_load(text), path=Path(base), text=text)
+    try:
+        return parse_scenario(yaml.safe_load(text), path=Path(base), text=text)
+    except ScenarioError as exc:
+        raise blame_overrides(exc, overrides, base) from None
