@@ -33,7 +33,7 @@ from .run.engine import Sink, simulate
 from .run.prepare import prepare
 from .sinks.compare import DEFAULT_ATOL, DEFAULT_RTOL, Tolerance, ToleranceError, Tolerances, compare_recordings, parse_tolerance
 from .sinks.mcap import McapSink, read_recording
-from .sinks.replay import check_recording, write_rrd
+from .sinks.replay import check_recording, interrupted, write_rrd
 from .sinks.rerun import RerunSink
 from .spec import shipped
 from .spec.scenario import load_scenario
@@ -197,6 +197,14 @@ def cmd_check(args: argparse.Namespace) -> int:
     tol = _tolerances(args)
     res = check_recording(args.recording, against=args.against, tolerances=tol)
     rec, cmp = res.recording, res.comparison
+    if interrupted(rec) and not rec.damage:
+        planned = rec.info.get("planned_steps", "?")
+        t_last = f"{rec.steps['t'][-1]:.3f} s" if rec.n_steps and "t" in rec.steps else "its start"
+        verdict = "match" if cmp.ok else f"do not match ({cmp.first})"
+        raise RecordingError(
+            f"{args.recording}: the recorded run was interrupted at t = {t_last}, after {rec.n_steps} of {planned} planned steps; "
+            f"these steps {verdict} a re-run of {res.source} as far, but an interrupted run cannot serve as a reference (re-record it)"
+        )
     if rec.damage:
         verdict = "match" if cmp.ok else f"do not match ({cmp.first})"
         raise RecordingError(

@@ -3,7 +3,6 @@ installed with pip into a private directory (never into the shared environment),
 ppc-mujoco finds it through the ``ppc_mujoco.controllers`` entry point in a real CLI run."""
 
 import os
-import shutil
 import subprocess
 import sys
 
@@ -18,11 +17,15 @@ from .conftest import ROOT
 EXAMPLE = ROOT / "examples" / "ppc_example_controller"
 
 
+def _files(folder):
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if "__pycache__" not in p.parts)
+
+
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory):
     base = tmp_path_factory.mktemp("example")
-    src = base / "src"
-    shutil.copytree(EXAMPLE, src)  # pip builds in the source tree: keep the repository clean
+    src = EXAMPLE
+    before = _files(EXAMPLE)
     target = base / "site"
     proc = subprocess.run(
         [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation", "--no-index",
@@ -30,11 +33,13 @@ def installed(tmp_path_factory):
         capture_output=True, text=True, timeout=300,
     )
     assert proc.returncode == 0, proc.stdout + proc.stderr
+    # installed straight from the repository's folder, which it leaves as it was (no build/, no egg-info)
+    assert _files(EXAMPLE) == before, set(_files(EXAMPLE)) - set(before)
     entry_points = target / "ppc_example_controller-0.1.0.dist-info" / "entry_points.txt"
     assert entry_points.is_file()
     text = entry_points.read_text()
     assert "[ppc_mujoco.controllers]" in text
-    assert "nominal_jacobian = ppc_example_controller:NominalJacobian" in text
+    assert "nominal_jacobian=ppc_example_controller:NominalJacobian" in text.replace(" ", "")
     return src, target
 
 

@@ -217,3 +217,38 @@ def test_recording_of_a_killed_run_is_recovered(tmp_path):
     _one_clean_line(run_cli("check", str(partial)), "truncated", "these steps match a re-run")
     view = run_cli("view", str(partial), "--save", str(tmp_path / "killed.rrd"))
     assert view.returncode == 0 and "truncated" in view.stderr and (tmp_path / "killed.rrd").stat().st_size > 0
+
+
+def test_check_refuses_a_tolerance_for_a_field_that_does_not_exist(reference):
+    proc = run_cli("check", str(reference), "--tol", "bogus=1")
+    line = _one_clean_line(proc, "--tol 'bogus=1': no field 'bogus' in the step message", "fields: t, q, qdot")
+    assert "did you mean" not in line
+    assert "did you mean 'phi_hat'?" in run_cli("diff", str(reference), str(reference), "--tol", "phi_hat_=1").stderr
+
+
+def test_check_of_an_interrupted_recording_says_so(tmp_path):
+    """SIGINT a real run: its recording is complete up to the signal and ends with an
+    `interrupted` event; `check` re-runs as far as it got, says it was interrupted, exits 2."""
+    scen = tmp_path / "long.yaml"
+    text = (ROOT / "scenarios" / "paper.yaml").read_text().replace("duration: 20.0", "duration: 2000.0")
+    scen.write_text(text.replace("../models/", f"{ROOT / 'models'}/"))
+    from .test_cli import shutil
+
+    exe = shutil.which("ppc-mujoco")
+    cmd = [exe] if exe else [sys.executable, "-m", "ppc_mujoco.cli"]
+    out = tmp_path / "out"
+    proc = subprocess.Popen([*cmd, "run", str(scen), "--out", str(out), "--no-rrd", "-q"])
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None:
+        files = list(out.glob("*.mcap.partial")) if out.exists() else []
+        if files and files[0].stat().st_size > 2_000_000:
+            proc.send_signal(signal.SIGINT)
+            break
+        time.sleep(0.02)
+    assert proc.wait(timeout=60) == 130
+    path = out / "paper.mcap"  # the scenario's name
+    rec = read_recording(path)
+    assert rec.result["status"] == "interrupted" and rec.events[-1].kind == "interrupted" and rec.damage is None
+    line = _one_clean_line(run_cli("check", str(path)), "the recorded run was interrupted at t = ",
+                           f"after {rec.n_steps} of 2000000 planned steps", "these steps match a re-run")
+    assert "cannot serve as a reference" in line

@@ -16,14 +16,16 @@ and different events (kind, time, message) are drift too.
 
 from __future__ import annotations
 
+import difflib
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
 
 from ..errors import PpcError
+from ..run.record import STEP_NAMES
 from .mcap import EVENT_TOPIC, RESULT_METADATA_NAME, STEP_TOPIC, Recording
 
 __all__ = [
@@ -72,9 +74,10 @@ class ToleranceError(PpcError, ValueError):
     """A tolerance given on the command line is malformed."""
 
 
-def parse_tolerance(spec: str, default: Tolerance) -> tuple[str, Tolerance]:
+def parse_tolerance(spec: str, default: Tolerance, fields: Sequence[str] = STEP_NAMES) -> tuple[str, Tolerance]:
     """``'e=1e-8'`` (atol) or ``'e=1e-8,1e-5'`` (atol, rtol) -> ``('e', Tolerance)``;
-    an rtol not given keeps the default's."""
+    an rtol not given keeps the default's. The field must be one of ``fields`` (the step
+    message's, ``t`` also for event times): a misspelt one would silently tolerate nothing."""
     name, sep, values = spec.partition("=")
     parts = values.split(",")
     try:
@@ -82,9 +85,15 @@ def parse_tolerance(spec: str, default: Tolerance) -> tuple[str, Tolerance]:
             raise ValueError
         atol = float(parts[0])
         rtol = float(parts[1]) if len(parts) == 2 else default.rtol
-        return name.strip(), Tolerance(atol, rtol)
+        tol = Tolerance(atol, rtol)
     except ValueError:
         raise ToleranceError(f"--tol {spec!r}: expected FIELD=ATOL or FIELD=ATOL,RTOL with numbers >= 0, e.g. e=1e-8") from None
+    field_name = name.strip()
+    if field_name not in fields:
+        close = difflib.get_close_matches(field_name, list(fields), n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise ToleranceError(f"--tol {spec!r}: no field {field_name!r} in the step message{hint} (fields: {', '.join(fields)})")
+    return field_name, tol
 
 
 @dataclass(frozen=True)
@@ -186,8 +195,10 @@ class Comparison:
         lines += [f"  also: {d}" for d in others]
         if len(self.divergences) > max_divergences:
             lines.append(f"  ... {len(self.divergences) - max_divergences} more")
-        if self.deviations:
+        if any(d.max_abs != 0 for d in self.deviations):
             lines += ["  largest deviations:", self.table()]
+        elif self.deviations:
+            lines.append(f"  every value of the steps both hold is bit-identical ({', '.join(d.field for d in self.deviations)})")
         return "\n".join(lines)
 
 

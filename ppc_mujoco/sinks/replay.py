@@ -27,7 +27,8 @@ from .compare import Comparison, Tolerances, compare_recordings
 from .mcap import RESULT_METADATA_NAME, McapSink, Recording, read_recording
 from .rerun import RerunSink, ending
 
-__all__ = ["scenario_from_recording", "rerun_recording", "check_recording", "CheckResult", "write_rrd", "at_times"]
+__all__ = ["scenario_from_recording", "rerun_recording", "check_recording", "CheckResult", "write_rrd", "at_times",
+           "interrupted"]
 
 
 def scenario_from_recording(rec: Recording, workdir: Path) -> Scenario:
@@ -62,6 +63,11 @@ def rerun_recording(scenario: Scenario, out: Path) -> Recording:
     """Simulate ``scenario`` into the MCAP file ``out`` and read it back."""
     simulate(scenario, sinks=[McapSink(out)], keep_log=False)
     return read_recording(out)
+
+
+def interrupted(rec: Recording) -> bool:
+    """The recorded run was ended by a signal (its result says ``interrupted``)."""
+    return rec.result.get("status") == "interrupted"
 
 
 def at_times(rec: Recording, stamps: np.ndarray) -> Recording:
@@ -106,12 +112,16 @@ def check_recording(path: str | Path, *, against: Optional[str | Path] = None,
         else:
             scenario = scenario_from_recording(rec, tmp)
             source = f"the recorded scenario {rec.info.get('scenario_attachment')} ({scenario.engine} engine)"
+        if interrupted(rec) and not rec.damage and rec.n_steps:
+            # a signal ended it: re-run as far as it got (not the whole duration) and compare those steps
+            scenario = dataclasses.replace(scenario, duration=rec.n_steps * scenario.control_period)
         new = rerun_recording(scenario, tmp / "rerun.mcap")
     new = dataclasses.replace(new, path=Path("re-run"))
     reference = rec
-    if rec.damage:  # compare what is left
+    if rec.damage or interrupted(rec):  # compare what is left (the signal's own event is not the run's)
         new = at_times(new, rec.step_times)
         reference = at_times(rec, rec.step_times)
+        reference = dataclasses.replace(reference, events=tuple(e for e in reference.events if e.kind != "interrupted"))
     cmp = compare_recordings(reference, new, tolerances, reference_name=str(path), candidate_name=f"a re-run of {source}")
     return CheckResult(rec, new, cmp, source)
 
