@@ -32,7 +32,7 @@ from .errors import PpcError, RecordingError
 from .run.engine import Sink, simulate
 from .run.prepare import prepare
 from .sinks.compare import DEFAULT_ATOL, DEFAULT_RTOL, Tolerance, ToleranceError, Tolerances, compare_recordings, parse_tolerance
-from .sinks.mcap import McapSink, read_recording
+from .sinks.mcap import ROS2_MESSAGES, McapSink, read_recording
 from .sinks.replay import check_recording, interrupted, write_rrd
 from .sinks.rerun import RerunSink
 from .spec import shipped
@@ -146,7 +146,15 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_schema(args: argparse.Namespace) -> int:
-    """Print (or write) the scenario JSON Schema."""
+    """Print (or write) the scenario JSON Schema; with --ros2 DIR, write the ROS 2 message
+    definitions of the MCAP channels instead (Step.msg, Event.msg)."""
+    if args.ros2:
+        folder = Path(args.ros2)
+        folder.mkdir(parents=True, exist_ok=True)
+        for name, text in ROS2_MESSAGES.items():
+            (folder / name).write_text(text)
+            print(f"wrote {folder / name}")
+        return EXIT_OK
     text = schema_text()
     if args.output:
         try:
@@ -444,6 +452,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     sc = sub.add_parser("schema", help="print the scenario files' JSON Schema (for editors)")
     sc.add_argument("-o", "--output", metavar="FILE", help="write it to FILE instead")
+    sc.add_argument("--ros2", metavar="DIR", help="write the ROS 2 .msg files of /ppc/step and /ppc/events into DIR instead "
+                                                  "(the repository's: ros2/ppc_mujoco/msg)")
     sc.set_defaults(func=cmd_schema)
 
     w = sub.add_parser("sweep", help="run many variations of a scenario together, one row per run")

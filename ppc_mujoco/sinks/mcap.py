@@ -49,7 +49,7 @@ from ..version import __version__
 
 __all__ = [
     "STEP_TOPIC", "EVENT_TOPIC", "STEP_SCHEMA_NAME", "STEP_SCHEMA", "EVENT_SCHEMA_NAME", "EVENT_SCHEMA",
-    "METADATA_NAME", "RESULT_METADATA_NAME", "McapSink", "encode_steps", "decode_steps", "step_layout",
+    "METADATA_NAME", "RESULT_METADATA_NAME", "ROS2_MESSAGES", "McapSink", "encode_steps", "decode_steps", "step_layout",
     "Recording", "read_recording",
 ]
 
@@ -89,6 +89,10 @@ float64 t          # simulation time [s]
 string kind        # short tag, e.g. bound_crossed
 string message     # a sentence for people
 """
+
+#: The ROS 2 message files of the two channels (``ros2/ppc_mujoco/msg`` in the repository, a
+#: ROS 2 interface package; ``ppc-mujoco schema --ros2 DIR`` writes them).
+ROS2_MESSAGES = {"Step.msg": STEP_SCHEMA, "Event.msg": EVENT_SCHEMA}
 
 
 def _align(off: int, size: int) -> int:

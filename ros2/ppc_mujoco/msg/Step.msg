@@ -1,0 +1,17 @@
+# One control step of a ppc-mujoco run (SI units).
+float64 t          # simulation time [s]
+float64[] q        # joint angles as the controller measured them [rad]
+float64[] qdot     # joint velocities at t (the command u under the kinematic engine) [rad/s]
+float64[] x        # end-effector position as the controller measured it [m]
+float64[] x_d      # desired position [m]
+float64[] xdot_d   # desired velocity [m/s]
+float64[] e        # tracking error the controller saw, x_d - x [m]
+float64[] delta    # performance bound above e at t (below: -delta_lower_factor * delta) [m]
+float64[] kappa    # diagonal of the gain matrix [1/s]
+float64[] u        # joint-velocity command [rad/s]
+float64[] phi_hat  # kinematic parameter estimates used for u [m]
+float64 lyapunov   # V of the controller, with the true parameters and e_true
+float64[] tau      # servo force per joint after mj_step2 (0: kinematic engine, or u not applied) [N m]
+float64[] q_true   # true joint angles [rad]
+float64[] x_true   # true end-effector site position [m]
+float64[] e_true   # true tracking error x_d - x_true; the bounds are judged on it [m]
