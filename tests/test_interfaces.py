@@ -65,7 +65,7 @@ def test_foxglove_layout_names_fields_of_the_step_message():
     assert set(doc) >= {"configById", "layout", "globalVariables", "userNodes"}
     widths = {f.name: f.size for f in STEP_FIELDS}
     paths = []
-    for panel, cfg in doc["configById"].items():
+    for cfg in doc["configById"].values():
         paths += [p["value"] for p in cfg.get("paths", [])]
         if "xAxisPath" in cfg:
             paths.append(cfg["xAxisPath"]["value"])

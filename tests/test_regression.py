@@ -227,26 +227,18 @@ def test_check_refuses_a_tolerance_for_a_field_that_does_not_exist(reference):
 
 
 def test_check_of_an_interrupted_recording_says_so(tmp_path):
-    """SIGINT a real run: its recording is complete up to the signal and ends with an
-    `interrupted` event; `check` re-runs as far as it got, says it was interrupted, exits 2."""
-    scen = tmp_path / "long.yaml"
-    text = (ROOT / "scenarios" / "paper.yaml").read_text().replace("duration: 20.0", "duration: 2000.0")
-    scen.write_text(text.replace("../models/", f"{ROOT / 'models'}/"))
-    from .test_cli import shutil
+    """A run ended by SIGINT (delivered to this process after its first block, as Ctrl-C
+    would be): its recording is complete up to the signal and ends with an `interrupted`
+    event; `check` re-runs as far as it got, says it was interrupted, exits 2."""
+    from ppc_mujoco.run.engine import simulate
+    from ppc_mujoco.sinks.mcap import McapSink
+    from ppc_mujoco.spec.variants import variant
 
-    exe = shutil.which("ppc-mujoco")
-    cmd = [exe] if exe else [sys.executable, "-m", "ppc_mujoco.cli"]
-    out = tmp_path / "out"
-    proc = subprocess.Popen([*cmd, "run", str(scen), "--out", str(out), "--no-rrd", "-q"])
-    deadline = time.time() + 120
-    while time.time() < deadline and proc.poll() is None:
-        files = list(out.glob("*.mcap.partial")) if out.exists() else []
-        if files and files[0].stat().st_size > 2_000_000:
-            proc.send_signal(signal.SIGINT)
-            break
-        time.sleep(0.02)
-    assert proc.wait(timeout=60) == 130
-    path = out / "paper.mcap"  # the scenario's name
+    path = tmp_path / "paper.mcap"
+    scenario = variant(ROOT / "scenarios" / "paper.yaml", {"duration": 2000.0})
+    result = simulate(scenario, sinks=[McapSink(path)], keep_log=False,
+                      progress=lambda steps: os.kill(os.getpid(), signal.SIGINT))
+    assert result.status == "interrupted" and result.signum == signal.SIGINT
     rec = read_recording(path)
     assert rec.result["status"] == "interrupted" and rec.events[-1].kind == "interrupted" and rec.damage is None
     line = _one_clean_line(run_cli("check", str(path)), "the recorded run was interrupted at t = ",
