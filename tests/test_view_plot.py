@@ -69,3 +69,26 @@ def test_view_of_a_damaged_rrd_is_one_line_exit_2(tmp_path):
         proc = run_cli("view", str(path))
         assert proc.returncode == 2 and "Traceback" not in proc.stderr
         assert len(proc.stderr.strip().splitlines()) == 1 and needle in proc.stderr and str(path) in proc.stderr
+
+
+def test_the_view_draws_true_and_measured_error_under_sensing_and_titles_v_by_controller(tmp_path):
+    """With a camera model the error views hold the true error (judged against the bounds)
+    and the measured one; without, only the true one. V's title names the controller."""
+    import ppc_mujoco as ppc
+    from ppc_mujoco.apps.viewer import rerun_command
+    from ppc_mujoco.sinks.rerun import blueprint, view_settings
+
+    noisy = ppc.run("paper", overrides={"duration": 0.3, "sensing.seed": 1, "sensing.camera.noise": 0.0005},
+                    out=tmp_path / "noisy", mcap=False)
+    plain = ppc.run("paper_constant_gain", overrides={"duration": 0.3}, out=tmp_path / "plain", mcap=False)
+    stats = {}
+    for name, res in (("noisy", noisy), ("plain", plain)):
+        proc = subprocess.run(rerun_command() + ["rrd", "stats", str(res.files[0])], capture_output=True, text=True, timeout=300)
+        stats[name] = proc.stdout + proc.stderr
+    assert "/error/e1/measured" in stats["noisy"] and "/error/e2/measured" in stats["noisy"]
+    assert "/error/e1/measured" not in stats["plain"] and "/error/e1" in stats["plain"]
+    setup = plain.run.setup
+    titles = [v.name for col in blueprint(2, setup.controller.lyapunov_title, view_settings(setup)).root_container.contents
+              for v in col.contents]
+    assert "V = ½ eᵀκe + ½ φ̃ᵀΓ⁻¹φ̃ of constant_gain" in titles
+    assert "Fig. 3: x-y path, desired (red) vs travelled (blue), top view" in titles

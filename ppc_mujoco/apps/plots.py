@@ -108,18 +108,21 @@ def _tracking_error(recs: Sequence[Recording]):
     for c, rec in enumerate(recs):
         t, delta = rec.steps["t"], rec.steps["delta"]
         e, measured = errors_of(rec)
-        lower = delta * lower_factor(rec, m)
-        symmetric = np.array_equal(lower, delta)
+        factor = lower_factor(rec, m)
+        lower = delta * factor
         constant = bool(np.all(delta == delta[:1])) if len(delta) else True
         for i in range(m):
             ax = axes[i, c]
             if measured is not None:
                 ax.plot(t, 1e3 * measured[:, i], color=GREY, lw=0.5, label=f"e{_sub(i + 1)} measured")
             ax.plot(t, 1e3 * e[:, i], color=BLUE, label=f"e{_sub(i + 1)}" + (" true" if measured is not None else ""))
-            bound = "Δ" if constant else "ρ"
+            bound = f"{'Δ' if constant else 'ρ'}{_sub(i + 1)}"
+            symmetric = bool(factor[i] == 1.0)
             ax.plot(t, 1e3 * delta[:, i], color=RED, ls="--", lw=0.8,
-                    label=f"±{bound}{_sub(i + 1)}" if symmetric else f"{bound}{_sub(i + 1)}, −δ{_sub(i + 1)}{bound}{_sub(i + 1)}")
+                    label=f"±{bound}" if symmetric else f"{bound}, −{factor[i]:g} {bound}")
             ax.plot(t, -1e3 * lower[:, i], color=RED, ls="--", lw=0.8)
+            if c == 0 and i > 0 and not symmetric:  # an asymmetric band is labelled where it is drawn
+                ax.legend(loc="upper right", ncols=2)
             if c == 0:
                 ax.set_ylabel(f"e{_sub(i + 1)} [mm]")
             if i == 0:

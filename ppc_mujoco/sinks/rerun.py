@@ -34,7 +34,7 @@ from ..run.prepare import RunSetup
 from ..run.results import Event, RunResult
 from .mcap import time_ns
 
-__all__ = ["RerunSink", "blueprint", "ViewSettings", "Camera", "AxisRange", "framing", "robust_range", "full_range",
+__all__ = ["RerunSink", "blueprint", "view_settings", "ViewSettings", "Camera", "AxisRange", "framing", "robust_range", "full_range",
            "APP_ID", "TIMELINE"]
 
 APP_ID = "ppc_mujoco"
@@ -246,24 +246,45 @@ def robust_range(values: np.ndarray, *, keep: float = 0.99, pad: float = 0.1) ->
     vmin, vmax = float(v.min()), float(v.max())
     if vmin >= low and vmax <= high:
         return AxisRange(min(low, vmin), max(high, vmax))
-    return AxisRange(low, high, f"clipped; extremes {vmin:.3g}, {vmax:.3g}")
+    return clip_note(AxisRange(low, high), v)
 
 
-def labelled(r: AxisRange) -> AxisRange:
-    """``r`` widened, if need be, to hold two multiples of the decade step of its span: the
-    viewer labels its y axis at powers of ten only, so a range of -6 to 6 would show the single
-    label 0 (it becomes -6 to 10, labelled 0 and 10)."""
-    span = r.high - r.low
-    if not span > 0:
-        return r
-    step = 10.0 ** math.floor(math.log10(span))
-    first, last = math.ceil(r.low / step), math.floor(r.high / step)
-    if last - first + 1 >= 2:
-        return r
-    below, above = (first - 1) * step, (last + 1) * step
-    if r.low - below <= above - r.high:
-        return replace(r, low=below)
-    return replace(r, high=above)
+def clip_note(r: AxisRange, values: np.ndarray) -> AxisRange:
+    """``r`` with a note giving the extremes of ``values`` if it leaves any off scale, else none."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size == 0 or (float(v.min()) >= r.low and float(v.max()) <= r.high):
+        return replace(r, note="")
+    return replace(r, note=f"clipped; extremes {float(v.min()):.3g}, {float(v.max()):.3g}")
+
+
+#: The viewer labels a y axis at multiples of a power of ten only, and only where labels are
+#: at least about 24 px apart (measured on its screenshots); a column of the layout is about
+#: 760 px high in a 900 px window.
+LABEL_SPACING_PX, COLUMN_PX = 24.0, 760.0
+
+
+def labelled(r: AxisRange, rows: int = 4) -> AxisRange:
+    """``r`` widened, if need be, so that the viewer labels at least two values on it in a
+    panel of a column of ``rows`` panels: at four rows a range of -6 to 6 would show the
+    single label 0 (it becomes -6 to 10.96, labelled 0 and 10), 0.92 to 1.84 only 1 (it
+    becomes 0.92 to 2.06)."""
+    fraction = LABEL_SPACING_PX * max(rows, 1) / COLUMN_PX
+    for _ in range(3):
+        span = r.high - r.low
+        if not span > 0:
+            return r
+        step = 10.0 ** math.ceil(math.log10(fraction * span))
+        first, last = math.ceil(r.low / step - 1e-9), math.floor(r.high / step + 1e-9)
+        if last - first + 1 >= 2:
+            return r
+        below, above = (first - 1) * step, (last + 1) * step
+        # a little past the new label: the viewer does not draw a label on the very edge
+        if r.low - below <= above - r.high:
+            r = replace(r, low=below - 0.06 * (r.high - below))
+        else:
+            r = replace(r, high=above + 0.06 * (above - r.low))
+    return r
 
 
 def full_range(values: np.ndarray, *, pad: float = 0.1) -> Optional[AxisRange]:
@@ -285,6 +306,29 @@ def _quat_rotate(wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
     out = np.zeros(3)
     mujoco.mju_rotVecQuat(out, np.asarray(v, float), np.asarray(wxyz, float))
     return out
+
+
+def full_position(setup: RunSetup, data: mujoco.MjData, x_task: np.ndarray) -> np.ndarray:
+    """Task coordinates ``(N, m)`` to 3D points ``(N, 3)``, the site's other coordinates as at q0."""
+    data.qpos[setup.arm.qpos_adr] = setup.scenario.q0
+    mujoco.mj_kinematics(setup.arm.model, data)
+    base = data.site_xpos[setup.arm.site_id].copy()
+    out = np.tile(base, (len(x_task), 1))
+    out[:, setup.arm.task_axes] = x_task
+    return out
+
+
+def view_settings(setup: RunSetup) -> ViewSettings:
+    """A run's view settings before its first step: cameras framed on its arm at q0 and its
+    desired path, the kind of path view, which views apply (τ, true and measured error)."""
+    s, model = setup.scenario, setup.arm.model
+    data = mujoco.MjData(model)
+    t = np.linspace(0.0, s.duration, 2001)
+    path = full_position(setup, data, s.trajectory.evaluate(t)[0].reshape(len(t), -1))  # leaves data at q0
+    axes = [int(a) for a in setup.arm.task_axes]
+    arm_cam, path_cam, path_3d = framing(geom_points(model, data), path, axes)
+    return ViewSettings(arm_camera=arm_cam, path_camera=path_cam, path_3d=path_3d, plane="-".join("xyz"[a] for a in axes),
+                        tau=s.engine == "mujoco", true_and_measured=s.sensing is not None, controller=setup.controller.name)
 
 
 def ending(status: str, message: str, counts: Mapping[str, int]) -> tuple[str, str]:
@@ -324,7 +368,7 @@ class RerunSink:
         model = ctx.arm.model
         self.model = model
         self.data = mujoco.MjData(model)
-        self.settings = self._settings()
+        self.settings = view_settings(ctx)
         sinks: list = [rr.FileSink(self.tmp)] if self.tmp is not None else []
         sinks += [rr.GrpcSink(url) for url in self.live]
         self.rec.set_sinks(*sinks, default_blueprint=self.blueprint())
@@ -341,20 +385,6 @@ class RerunSink:
         self._kappa_samples: list[np.ndarray] = []
         self._e_extremes: list[np.ndarray] = []
         self._tau_stride = max(1, s.n_steps // 200_000)
-
-    def _settings(self) -> ViewSettings:
-        """Cameras framed on this arm and its desired path; which views apply."""
-        ctx, s = self.ctx, self.ctx.scenario
-        data = self.data
-        data.qpos[ctx.arm.qpos_adr] = s.q0
-        mujoco.mj_kinematics(self.model, data)
-        t = np.linspace(0.0, s.duration, 2001)
-        path = self._full_position(s.trajectory.evaluate(t)[0].reshape(len(t), -1))
-        arm_cam, path_cam, path_3d = framing(geom_points(self.model, data), path, [int(a) for a in ctx.arm.task_axes])
-        names = "xyz"
-        return ViewSettings(arm_camera=arm_cam, path_camera=path_cam, path_3d=path_3d,
-                            plane="-".join(names[a] for a in ctx.arm.task_axes), tau=s.engine == "mujoco",
-                            true_and_measured=s.sensing is not None, controller=ctx.controller.name)
 
     def blueprint(self) -> rrb.Blueprint:
         """This run's layout (``blueprint()`` with its settings)."""
@@ -434,14 +464,7 @@ class RerunSink:
         rec.log(TARGET, rr.Points3D.from_fields(radii=[0.006], colors=[RED]), static=True)
 
     def _full_position(self, x_task: np.ndarray) -> np.ndarray:
-        """Task coordinates ``(N, m)`` to 3D points at the site's other coordinates at q0."""
-        data = self.data
-        data.qpos[self.ctx.arm.qpos_adr] = self.ctx.scenario.q0
-        mujoco.mj_kinematics(self.model, data)
-        base = data.site_xpos[self.ctx.arm.site_id].copy()
-        out = np.tile(base, (len(x_task), 1))
-        out[:, self.ctx.arm.task_axes] = x_task
-        return out
+        return full_position(self.ctx, self.data, x_task)
 
     # -- per block ----------------------------------------------------------------
     def write(self, block: dict[str, np.ndarray]) -> None:
@@ -523,6 +546,10 @@ class RerunSink:
         level = rr.TextLogLevel.INFO if status == "completed" else rr.TextLogLevel.WARN
         self.rec.log(EVENTS, rr.TextLog(f"[run_{status}] {text}", level=level))
 
+    def _right_rows(self) -> int:
+        """Panels in the right column: u, τ (with a servo), κ, V."""
+        return 4 if self.settings.tau else 3
+
     def final_ranges(self) -> dict[str, AxisRange]:
         """y ranges from the whole run: each error with its bounds and u show every sample; τ and κ are clipped to their bulk
         (99 % and 99.5 % of the samples), so that a start-up spike (the servo's first step
@@ -534,19 +561,17 @@ class RerunSink:
             for i in range(ext.shape[1]):
                 r = full_range(ext[:, i], pad=0.08)
                 if r is not None:
-                    out[f"e{i + 1}"] = r
+                    out[f"e{i + 1}"] = labelled(r, rows=ext.shape[1] + 1)  # the errors and φ̂
         if self._u_extremes:
             u = full_range(np.concatenate(self._u_extremes, axis=1))
             if u is not None:
-                out["u"] = labelled(u)
-        if self._kappa_samples:
-            kappa = robust_range(np.concatenate(self._kappa_samples), keep=0.995)
-            if kappa is not None:
-                out["kappa"] = labelled(kappa)
-        if self._tau_samples:
-            tau = robust_range(np.concatenate(self._tau_samples))
-            if tau is not None:
-                out["tau"] = labelled(tau)
+                out["u"] = labelled(u, rows=self._right_rows())
+        for key, samples, keep in (("kappa", self._kappa_samples, 0.995), ("tau", self._tau_samples, 0.99)):
+            if samples:
+                values = np.concatenate(samples)
+                r = robust_range(values, keep=keep)
+                if r is not None:  # widened for its labels: say "clipped" only if it still clips
+                    out[key] = clip_note(labelled(r, rows=self._right_rows()), values)
         return out
 
     def finish(self, closing: Optional[tuple[str, str]] = None) -> None:
