@@ -64,7 +64,9 @@ def test_bad_physics_is_reported_with_file_and_key(physics, key, message):
     with pytest.raises(ScenarioError) as exc:
         prepare(short(**{f"physics.{k}": v for k, v in physics.items()}))
     text = str(exc.value)
-    assert text.startswith(f"{PAPER}: {key}") and message in text, text
+    # a value the scenario schema refuses is the override's (variant blames it); a name the model
+    # lacks is found when the model is compiled (prepare), against the scenario
+    assert text.startswith((f"{PAPER}: {key}", f"{PAPER}, overrides: {key}")) and message in text, text
 
 
 @pytest.fixture(scope="module")

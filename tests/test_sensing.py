@@ -173,5 +173,6 @@ def test_run_with_seeded_noise_is_reproducible(noisy_runs):
 def test_bad_sensing_is_reported_with_file_and_key(key, value, message):
     with pytest.raises(ScenarioError) as exc:
         short(**{key: value})
-    assert str(exc.value).startswith(f"{PAPER}: ")
+    # the problem is the override's, not the base file's (variant blames it)
+    assert str(exc.value).startswith(f"{PAPER}, overrides: ") and f"(the override {key!r}" in str(exc.value)
     assert message in str(exc.value)
