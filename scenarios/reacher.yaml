@@ -25,4 +25,3 @@ controller:
   phi_hat0: [0.07, 0.07]    # [m]; the model's 0.1 and 0.11
 bounds:
   Delta: [0.01, 0.01]
-output: {dir: recordings}

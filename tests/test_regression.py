@@ -18,7 +18,20 @@ from .conftest import ROOT
 from .mcap_edit import edited_copy
 from .test_cli import run_cli
 
-GOLDEN = sorted((ROOT / "recordings").glob("*.mcap"))
+
+def tracked_recordings() -> list:
+    """The committed references: ``git ls-files recordings/*.mcap`` (a stray untracked
+    ``.mcap`` in recordings/ is not one); outside a git checkout, the folder's files."""
+    try:
+        proc = subprocess.run(["git", "ls-files", "recordings/*.mcap"], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    except OSError:
+        proc = None
+    if proc is None or proc.returncode != 0:
+        return sorted((ROOT / "recordings").glob("*.mcap"))
+    return sorted(ROOT / line for line in proc.stdout.splitlines() if line.strip())
+
+
+GOLDEN = tracked_recordings()
 
 
 def test_golden_recordings_are_committed():
@@ -26,12 +39,19 @@ def test_golden_recordings_are_committed():
     assert {"paper.mcap", "paper_constant_gain.mcap"} <= names
 
 
+def test_regression_parameters_are_exactly_the_tracked_recordings():
+    proc = subprocess.run(["git", "ls-files", "recordings/*.mcap"], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    if proc.returncode != 0:
+        pytest.skip("not a git checkout")
+    assert [str(p.relative_to(ROOT)) for p in GOLDEN] == sorted(proc.stdout.split())
+
+
 @pytest.mark.parametrize("recording", GOLDEN, ids=[p.name for p in GOLDEN])
 def test_committed_recordings_follow_the_current_contract(recording):
     """A reference made by the current writer: its contract version and step schema."""
     rec = read_recording(recording)
     assert rec.damage is None
-    assert rec.info["contract_version"] == CONTRACT_VERSION, "regenerate: ppc-mujoco run scenarios/<name>.yaml --out recordings --no-rrd"
+    assert rec.info["contract_version"] == CONTRACT_VERSION, "regenerate: ppc-mujoco golden update"
     assert rec.schemas[STEP_TOPIC][1] == STEP_SCHEMA
 
 
@@ -197,3 +217,30 @@ def test_recording_of_a_killed_run_is_recovered(tmp_path):
     _one_clean_line(run_cli("check", str(partial)), "truncated", "these steps match a re-run")
     view = run_cli("view", str(partial), "--save", str(tmp_path / "killed.rrd"))
     assert view.returncode == 0 and "truncated" in view.stderr and (tmp_path / "killed.rrd").stat().st_size > 0
+
+
+def test_check_refuses_a_tolerance_for_a_field_that_does_not_exist(reference):
+    proc = run_cli("check", str(reference), "--tol", "bogus=1")
+    line = _one_clean_line(proc, "--tol 'bogus=1': no field 'bogus' in the step message", "fields: t, q, qdot")
+    assert "did you mean" not in line
+    assert "did you mean 'phi_hat'?" in run_cli("diff", str(reference), str(reference), "--tol", "phi_hat_=1").stderr
+
+
+def test_check_of_an_interrupted_recording_says_so(tmp_path):
+    """A run ended by SIGINT (delivered to this process after its first block, as Ctrl-C
+    would be): its recording is complete up to the signal and ends with an `interrupted`
+    event; `check` re-runs as far as it got, says it was interrupted, exits 2."""
+    from ppc_mujoco.run.engine import simulate
+    from ppc_mujoco.sinks.mcap import McapSink
+    from ppc_mujoco.spec.variants import variant
+
+    path = tmp_path / "paper.mcap"
+    scenario = variant(ROOT / "scenarios" / "paper.yaml", {"duration": 2000.0})
+    result = simulate(scenario, sinks=[McapSink(path)], keep_log=False,
+                      progress=lambda steps: os.kill(os.getpid(), signal.SIGINT))
+    assert result.status == "interrupted" and result.signum == signal.SIGINT
+    rec = read_recording(path)
+    assert rec.result["status"] == "interrupted" and rec.events[-1].kind == "interrupted" and rec.damage is None
+    line = _one_clean_line(run_cli("check", str(path)), "the recorded run was interrupted at t = ",
+                           f"after {rec.n_steps} of 2000000 planned steps", "these steps match a re-run")
+    assert "cannot serve as a reference" in line

@@ -49,7 +49,6 @@ import mujoco
 import numpy as np
 import yaml
 
-from .. import __version__
 from ..errors import PpcError, ScenarioError
 from ..maths.jit import source_digest
 from ..maths.stats import wilson_interval
@@ -58,6 +57,7 @@ from ..run.results import RunResult
 from ..run.signals import Interruption, interruptions
 from ..sinks.mcap import McapSink
 from ..spec.scenario import Scenario, parse_scenario
+from ..version import __version__
 from .executors import Executor, ExecutorError, LocalExecutor
 from .sweep_files import RowsJournal, SweepPaths, cell, read_journal, read_provenance, write_final
 
@@ -196,7 +196,7 @@ def load_sweep(path: str | Path) -> Sweep:
     sweep = Sweep(
         name=str(doc.get("name") or path.stem), description=str(doc.get("description", "")), path=path,
         base_path=base_path, base=base, fixed=fixed, grid=grid, draws=draws, n=n, seed=seed, batch=batch,
-        out_dir=str(output.get("dir", "recordings")), text=text, base_text=base_text,
+        out_dir=str(output.get("dir", "runs")), text=text, base_text=base_text,
     )
     scenario_of(sweep, 0)  # the first run must be a valid scenario
     return sweep
