@@ -47,6 +47,22 @@ class RecordingError(PpcError, OSError):
     """A recording cannot be read or written."""
 
 
+class WriteError(PpcError, OSError):
+    """An output could not be written (disk full, file too large, no permission, its folder
+    removed): ``path`` the file meant, ``cause`` why (the system's words), ``note`` what became
+    of the unfinished files. ``str()`` is one line: ``cannot write PATH: CAUSE; NOTE``."""
+
+    def __init__(self, path: object, cause: str, note: str = ""):
+        self.path = str(path)
+        self.cause = cause
+        self.note = note
+        super().__init__(f"cannot write {self.path}: {cause}" + (f"; {note}" if note else ""))
+
+    def noted(self, note: str) -> WriteError:
+        """The same error with ``note`` (what the caller did about it) added."""
+        return WriteError(self.path, self.cause, "; ".join(n for n in (self.note, note) if n))
+
+
 class RegistryError(PpcError, KeyError):
     """An unknown name was looked up in a registry (controller, trajectory, kinematics)."""
 

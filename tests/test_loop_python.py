@@ -116,4 +116,5 @@ def test_rerun_poses_equal_mj_kinematics_per_row(tmp_path):
             assert np.array_equal(pos[i], data.xpos[sink.bodies]) and np.array_equal(quat[i], data.xquat[sink.bodies])
             assert np.array_equal(site[i], data.site_xpos[arm.site_id])
     sink.end(result)
+    sink.commit()  # the engine does this once every sink of a run has ended
     assert (tmp_path / "a.rrd").is_file()

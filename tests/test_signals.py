@@ -26,19 +26,18 @@ T_NS = 1_000_000  # control period of the paper scenario [ns]
 
 def start_long_run(short_scenario, out, *extra):
     """``ppc-mujoco run`` on a 10-minute paper scenario; returns once the run has begun
-    writing (its ``.partial`` MCAP exists)."""
+    writing (its ``.partial`` MCAP, ``long.<pid>-<random>.mcap.partial``, exists)."""
     path = short_scenario(600.0, name="long")
     exe = shutil.which("ppc-mujoco")
     cmd = [exe] if exe else [sys.executable, "-m", "ppc_mujoco.cli"]
     proc = subprocess.Popen([*cmd, "run", str(path), "--out", str(out), *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    partial = out / "long.mcap.partial"
     deadline = time.monotonic() + 60
-    while not partial.exists():
+    while not (found := list(out.glob(f"long.{proc.pid}-*.mcap.partial"))):
         assert proc.poll() is None, proc.communicate()
         assert time.monotonic() < deadline, "run did not start"
         time.sleep(0.02)
-    return proc, partial
+    return proc, found[0]
 
 
 def read_steps(path):

@@ -187,11 +187,16 @@ def test_interrupted_sweep_keeps_finished_rows(tmp_path):
     p = subprocess.Popen([sys.executable, "-m", "ppc_mujoco.cli", "sweep", str(path), "--rows", str(rows_path), "--batch", "2"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     deadline = time.time() + 60
-    while time.time() < deadline and (not rows_path.exists() or rows_path.read_text().count("\n") < 3):
+
+    def written():  # the rows go to rows.<pid>-<random>.csv.partial until the sweep ends
+        return sum(f.read_text().count("\n") for f in tmp_path.glob(f"rows.{p.pid}-*.csv.partial"))
+
+    while time.time() < deadline and written() < 3:
         time.sleep(0.05)
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=60)
     assert p.returncode == 130, err
+    assert not list(tmp_path.glob("*.partial"))
     with open(rows_path) as f:
         rows = list(csv.DictReader(f))
     assert 2 <= len(rows) < 100 and all(r["status"] == "completed" for r in rows)

@@ -181,7 +181,7 @@ def test_run_on_bad_input_exits_2_and_writes_nothing(cases_dir, capsys):
 
 def test_unwritable_output_is_a_clear_error(tmp_path, capsys):
     (tmp_path / "file").write_text("")
-    assert main(["run", str(SCENARIOS / "soft_servo.yaml"), "--out", str(tmp_path / "file" / "sub"), "-q"]) == 2
+    assert main(["run", str(SCENARIOS / "soft_servo.yaml"), "--out", str(tmp_path / "file" / "sub"), "-q"]) == 4  # cli.EXIT_WRITE_FAILED
     err = capsys.readouterr().err
     assert err.startswith(f"ppc-mujoco: error: cannot write {tmp_path / 'file' / 'sub'}") and "Traceback" not in err
 

@@ -29,6 +29,7 @@ import yaml
 from ..errors import ScenarioError
 from ..run.engine import simulate
 from ..run.results import Metrics, RunResult
+from ..sinks.files import atomic_write
 from ..spec.scenario import Scenario, parse_scenario
 from ..spec.variants import variant, variant_text
 
@@ -162,8 +163,8 @@ def write_matched(b: Baseline, base: str | Path, path: str | Path) -> Scenario:
     text = (f"# The constant-gain baseline matched to {Path(base).name} by {b.match}: kappa = "
             f"{[round(float(v), 6) for v in b.kappa]}.\n# Regenerate: ppc-mujoco baseline {base} --match {b.match}\n"
             + yaml.safe_dump(doc, sort_keys=False))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(text)
+    with atomic_write(path) as f:
+        f.write(text)
     return parse_scenario(yaml.safe_load(text), path=path, text=text)
 
 

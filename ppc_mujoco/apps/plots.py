@@ -17,6 +17,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+from ..sinks.files import atomic_write, writing
 from ..sinks.mcap import Recording
 
 __all__ = ["plot_recordings", "FIGURES", "COLUMN_WIDTH"]
@@ -150,13 +151,15 @@ def plot_recordings(recs: Sequence[Recording], out: Path, *, formats: Sequence[s
     import matplotlib  # noqa: PLC0415 (matplotlib costs 0.3 s of start-up: imported to draw)
 
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    with writing(out):
+        out.mkdir(parents=True, exist_ok=True)
     written = []
     with matplotlib.rc_context(dict(STYLE)):  # type: ignore[arg-type]  # mpl types its keys as a Literal
         for name, make in zip(FIGURES, (_tracking_error, _xy_path, _phi_hat, _command)):
             fig = make(recs)
             for fmt in formats:
                 path = out / f"{name}.{fmt}"
-                fig.savefig(path, metadata={"CreationDate": None} if fmt == "pdf" else None)
+                with atomic_write(path, "wb") as f:  # whole or not at all
+                    fig.savefig(f, format=fmt, metadata={"CreationDate": None} if fmt == "pdf" else None)
                 written.append(path)
     return written

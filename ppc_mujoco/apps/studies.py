@@ -28,6 +28,7 @@ from ..maths.stats import wilson_interval
 from ..run.engine import simulate
 from ..run.prepare import prepare
 from ..run.results import RunResult
+from ..sinks.files import atomic_write
 from ..spec.scenario import Scenario
 from ..spec.variants import variant
 from .baseline import constant_gain_overrides, match_baseline
@@ -138,9 +139,9 @@ def _plt():
 
 
 def _save(fig, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(path)
+    with atomic_write(path, "wb") as f:  # whole or not at all
+        fig.savefig(f, format=path.suffix.lstrip(".") or "png")
     return path
 
 
@@ -493,9 +494,8 @@ def run_study(name_or_path: str | Path, *, figure: Optional[Path] = None, table:
     figure = Path(figure) if figure else FIGURE_DIR / f"{name}.png"
     table = Path(table) if table else TABLE_DIR / f"{name}.csv"
     draw(figure)
-    table.parent.mkdir(parents=True, exist_ok=True)
     keys = list(dict.fromkeys(k for r in rows for k in r))
-    with open(table, "w", newline="") as f:
+    with atomic_write(table, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=keys)
         w.writeheader()
         w.writerows(rows)

@@ -47,7 +47,7 @@ def format_summary(result: RunResult, outputs: Sequence[str] = ()) -> str:
     lines += ["", *format_metrics(m, sensing=sc.sensing is not None)]
     if result.events:
         counts = result.event_counts
-        lines += ["", f"  events ({len(result.events)}: {', '.join(f'{n} {k}' for k, n in counts.items())}):"]
+        lines += ["", f"  events ({result.event_total}: {', '.join(f'{n} {k}' for k, n in counts.items())}):"]
         shown = result.events[:8]
         lines += [f"    t = {ev.t:8.3f} s  {ev.kind:<16} {ev.message}" for ev in shown]
         if len(result.events) > len(shown):

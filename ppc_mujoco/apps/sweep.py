@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import copy
 import csv
+import io
 import itertools
 import math
 import re
@@ -39,11 +40,12 @@ from typing import Any, Optional
 import numpy as np
 import yaml
 
-from ..errors import ScenarioError
+from ..errors import ScenarioError, WriteError
 from ..maths.stats import wilson_interval
 from ..run.engine import run_scenarios, simulate
 from ..run.results import RunResult
 from ..run.signals import interruptions
+from ..sinks.files import RowFile
 from ..sinks.mcap import McapSink
 from ..spec.scenario import Scenario, parse_scenario
 
@@ -266,23 +268,32 @@ def row_of(index: int, values: dict, result: RunResult) -> dict:
 
 
 class RowWriter:
-    """CSV, one row per finished run, flushed as it goes (an interrupt keeps them)."""
+    """CSV, one row per finished run, each written to the file as it comes (an interrupt keeps
+    them), under a temporary name until ``close`` moves it onto ``path`` (``sinks.files.RowFile``:
+    a refused write leaves whole rows only, kept and named in the ``WriteError``)."""
 
     def __init__(self, path: Path):
         self.path = path
-        path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = open(path, "w", newline="")
+        self._file = RowFile(path, what="rows")
+        self._text = io.StringIO()
         self._writer: Optional[csv.DictWriter] = None
 
     def write(self, rows: list[dict]) -> None:
         for row in rows:
             if self._writer is None:
-                self._writer = csv.DictWriter(self._file, fieldnames=list(row))
+                self._writer = csv.DictWriter(self._text, fieldnames=list(row))
                 self._writer.writeheader()
             self._writer.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()})
-        self._file.flush()
+        self._file.write(self._text.getvalue())
+        self._text.seek(0)
+        self._text.truncate()
 
     def close(self) -> None:
+        """Move the rows written onto ``path``."""
+        self._file.commit()
+
+    def abort(self) -> None:
+        """Leave ``path`` as it was (the rows written stay in the temporary file, if any were)."""
         self._file.close()
 
 
@@ -375,8 +386,13 @@ def run_sweep(sweep: Sweep, *, rows_path: Path, out: Path, threads: int = 0, bat
                 row = row_of(i, values.pop(i), result)
                 writer.write([row])
                 rows.append(row)
-    finally:
+    except WriteError:  # the rows written are kept where the error says; rows_path is left as it was
+        writer.abort()
+        raise
+    except BaseException:  # the rows of the runs that finished are kept, as on an interrupt
         writer.close()
+        raise
+    writer.close()
     interrupted, signum = bool(flag), flag.signum
     rows.sort(key=lambda r: r["run"])
     res = SweepResult(rows, aggregate(rows), time.perf_counter() - wall0, rows_path, interrupted, signum)

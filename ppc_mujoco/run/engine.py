@@ -17,6 +17,7 @@ paper's ideal plant ``q̇ = u``: ``q(t+T) = q(t) + T u`` exactly under the zero-
 
 from __future__ import annotations
 
+import contextlib
 import os
 import queue
 import threading
@@ -31,7 +32,7 @@ import mujoco
 import numpy as np
 
 from ..arm.model import Arm, load_arm
-from ..errors import RecordingError
+from ..errors import PpcError, WriteError
 from ..kernels import new_work
 from ..kernels.events import EVENT_KINDS, INTERRUPTED, describe, max_per_step, new_event_buffer
 from ..spec.scenario import Scenario
@@ -61,14 +62,24 @@ __all__ = ["BLOCK", "Sink", "SinkThread", "Batch", "simulate", "run_scenarios", 
 BLOCK = 1000
 #: Event records a run holds between two drains.
 EVENT_CAPACITY = 256
+#: Events a run keeps in memory (``RunResult.events``: the first ones); every event goes to the
+#: sinks and is counted in ``RunResult.event_counts``, so that a run's memory does not grow
+#: with its number of events either.
+EVENTS_KEPT = 1000
 #: The MuJoCo state a run carries from one block to the next (``mj_getState``).
 STATE_SPEC = int(mujoco.mjtState.mjSTATE_INTEGRATION)
 
 
 class Sink(Protocol):
     """Receives a run as it goes: ``begin`` before the first step, ``write`` each block of
-    recorded steps (``{field: (R,) or (R, w)}`` per ``run.record.STEP_FIELDS``), ``event``
-    each event (before the block it happened in), ``end`` with the result."""
+    recorded steps (``{field: (R,) or (R, w)}`` per ``run.record.STEP_FIELDS``; the steps
+    ``k`` with ``k mod record_every = 0``), ``event`` each event (before the block it happened
+    in), ``end`` with the result.
+
+    A sink that writes files may also have ``commit()``, called once every sink of the run has
+    ended without error (move the finished files into place), and ``abort()``, called instead
+    if the run or any of its sinks failed (remove the unfinished files). A failed write is a
+    ``WriteError`` (``errors.py``) naming the file; another ``OSError`` is turned into one."""
 
     def begin(self, setup: RunSetup) -> None: ...
     def write(self, block: dict[str, np.ndarray]) -> None: ...
@@ -84,6 +95,7 @@ class SinkThread:
     def __init__(self) -> None:
         self._queue: queue.Queue = queue.Queue(maxsize=8)
         self.error: Optional[BaseException] = None
+        self._closed = False
         self._thread = threading.Thread(target=self._work, name="ppc-mujoco sinks", daemon=True)
         self._thread.start()
 
@@ -102,14 +114,16 @@ class SinkThread:
         self._queue.put(call)
 
     def close(self) -> None:
-        self._queue.put(None)
-        self._thread.join()
+        if not self._closed:
+            self._closed = True
+            self._queue.put(None)
+            self._thread.join()
 
     def check(self) -> None:
         if self.error is not None:
             exc = self.error
-            if isinstance(exc, OSError):
-                raise RecordingError(f"cannot write {exc.filename or ''}: {exc.strerror or exc}") from None
+            if isinstance(exc, OSError) and not isinstance(exc, PpcError):
+                raise WriteError(exc.filename or "an output", exc.strerror or str(exc)) from None
             raise exc
 
 
@@ -308,6 +322,7 @@ class Batch:
         pool = ThreadPoolExecutor(self.threads, thread_name_prefix="ppc-mujoco step") if self.threads > 1 else None
         stop = self.progress
         wall0 = _time.perf_counter()
+        finished = False
         try:
             for k0 in range(0, int(self.plant.steps.max()), BLOCK):
                 if flag or not np.any(stop.status == RUNNING):
@@ -334,14 +349,30 @@ class Batch:
                         if result.status == "interrupted":
                             worker.submit(s, partial(s.event, result.events[-1]))
                         worker.submit(s, partial(s.end, result))
+                worker.close()
+                worker.check()
+                for s in (s for run in sinks.values() for s in run):
+                    commit = getattr(s, "commit", None)
+                    if commit is not None:
+                        commit()
+            finished = True
+        except WriteError as exc:
+            raise exc.noted(self._stopped_note(sinks)) from None
         finally:
             if worker is not None:
                 worker.close()
             if pool is not None:
                 pool.shutdown()
-        if worker is not None:
-            worker.check()
+            if not finished:
+                abort(s for run in sinks.values() for s in run)
         return results
+
+    def _stopped_note(self, sinks: dict[int, list[Sink]]) -> str:
+        """What became of a run whose sink failed, for the ``WriteError``."""
+        done = [int(self.progress.k_next[b]) for b in sinks]
+        period = self.setups[next(iter(sinks))].scenario.control_period if sinks else 0.0
+        at = f" after {done[0]} control steps (at t = {done[0] * period:.3f} s)" if len(done) == 1 else ""
+        return f"the run ended{at} and its unfinished files were removed; earlier files are left as they were"
 
     def _drain(self, events, counts, last, sinks, worker) -> None:
         ev = self.events
@@ -356,7 +387,8 @@ class Batch:
                 if keep:
                     _, message = describe(int(code), k * period, int(index), a, c, setup.param_names)
                     event = Event(k * period, kind, message)
-                    events[b].append(event)
+                    if len(events[b]) < EVENTS_KEPT:
+                        events[b].append(event)
                     for s in sinks.get(b, []):
                         worker.submit(s, partial(s.event, event))
             code, k, index, a, c = recs[-1]
@@ -403,13 +435,28 @@ class Batch:
         return RunResult(setup, status, message, reason, events, dict(counts), metrics, wall, log, flag.signum)
 
 
-def _begin(sinks: Sequence[Sink], setup: RunSetup) -> None:
+def abort(sinks: Iterable[Sink]) -> None:
+    """Let each sink remove what it wrote (``abort``, if it has one); never raises."""
     for s in sinks:
+        cancel = getattr(s, "abort", None)
+        if cancel is not None:
+            with contextlib.suppress(Exception):  # already failing: the first error is the one reported
+                cancel()
+
+
+def _begin(sinks: Sequence[Sink], setup: RunSetup) -> None:
+    """``begin`` each sink; if one fails, the sinks begun are aborted and a ``WriteError`` raised."""
+    for i, s in enumerate(sinks):
         try:
             s.begin(setup)
-        except OSError as exc:
-            where = exc.filename or getattr(s, "path", "")
-            raise RecordingError(f"cannot write {where}: {exc.strerror or exc}") from None
+        except BaseException as exc:
+            abort(sinks[: i + 1])
+            if isinstance(exc, OSError) and not isinstance(exc, PpcError):
+                where = exc.filename or getattr(s, "path", "an output")
+                raise WriteError(where, exc.strerror or str(exc), "nothing was run") from None
+            if isinstance(exc, WriteError):
+                raise exc.noted("nothing was run") from None
+            raise
 
 
 def simulate(scenario: Scenario, *, sinks: Sequence[Sink] = (), progress: Optional[Callable[[int], None]] = None,
@@ -426,7 +473,11 @@ def simulate(scenario: Scenario, *, sinks: Sequence[Sink] = (), progress: Option
     sinks = list(sinks)
     with interruptions() as flag:  # from the first file created to the last one finished
         _begin(sinks, setup)
-        batch = Batch([setup], recorded=[0] if (sinks or keep_log) else [])
+        try:
+            batch = Batch([setup], recorded=[0] if (sinks or keep_log) else [])
+        except BaseException:
+            abort(sinks)
+            raise
         return batch.run(sinks={0: sinks}, keep_log=[0] if keep_log else [], progress=progress, interruption=flag)[0]
 
 

@@ -163,8 +163,11 @@ class RunResult:
       status: ``completed`` (every step run), ``stopped`` (by the scenario's rule or a fault)
         or ``interrupted`` (a signal, ``signum``).
       message: why it ended, in words; reason: the kind of the event that stopped it ("" if none).
-      events: the run's events (empty for runs of a sweep, which keep ``event_counts``).
-      metrics: its figures; log: its steps (when asked for); wall_time [s].
+      events: the run's events, the first ``run.engine.EVENTS_KEPT`` of them (and the
+        ``interrupted`` one); empty for runs of a sweep. ``event_counts`` counts every event
+        by kind, ``event_total`` in all (the sinks received each one).
+      metrics: its figures, over every control step; log: its recorded steps (when asked for;
+        every ``scenario.record_every``-th step); wall_time [s].
     """
 
     setup: RunSetup
@@ -189,6 +192,11 @@ class RunResult:
     @property
     def steps(self) -> int:
         return self.metrics.steps
+
+    @property
+    def event_total(self) -> int:
+        """Every event of the run, kept in ``events`` or not."""
+        return sum(self.event_counts.values())
 
     def kept_log(self) -> StepLog:
         """The step log (the run must have been made with ``keep_log=True``)."""

@@ -1,2 +1,3 @@
 """Recording formats: MCAP (the data contract: write, read), Rerun (the paper's figures),
-comparison of recordings, and replay (re-run a recording's scenario, rebuild its ``.rrd``)."""
+comparison of recordings, and replay (re-run a recording's scenario, rebuild its ``.rrd``);
+``files``: how every output is written (temporary names, atomic moves, write errors)."""

@@ -22,9 +22,9 @@ killed (no footer) still gives every complete chunk, and says so in ``damage``.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
-import os
 import platform
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -46,6 +46,7 @@ from ..errors import RecordingError
 from ..run.prepare import RunSetup
 from ..run.record import STEP_FIELDS, STEP_NAMES
 from ..run.results import Event, RunResult
+from .files import commit, remove, temporary_path, writing
 
 __all__ = [
     "STEP_TOPIC", "EVENT_TOPIC", "STEP_SCHEMA_NAME", "STEP_SCHEMA", "EVENT_SCHEMA_NAME", "EVENT_SCHEMA",
@@ -308,52 +309,73 @@ def model_attachment_name(ctx: RunSetup) -> str:
 
 
 class McapSink:
-    """Writes a run to ``path`` as it goes (chunked, so a crash keeps complete chunks),
-    under ``path + '.partial'`` until the run ends, then renames."""
+    """Writes a run to ``path`` as it goes (chunked, so a crash keeps complete chunks), under a
+    temporary name of its own beside it (``sinks.files.temporary_path``: concurrent runs never
+    share one); ``end`` finishes the file, ``commit`` moves it onto ``path``, ``abort`` removes
+    it. A write the system refuses is raised as a ``WriteError`` naming ``path``."""
 
     def __init__(self, path: str | Path, *, chunk_size: int = 1 << 20, bulk: bool = True):
         """``bulk=False`` adds the step messages one ``Writer.add_message`` at a time (the
         reference the bulk path is tested against; same bytes, slower)."""
         self.path = Path(path)
-        self.tmp = self.path.with_name(self.path.name + ".partial")
+        self.tmp: Optional[Path] = None
         self.chunk_size = chunk_size
         self.bulk = bulk
         self._seq = 0
+        self._file: Optional[io.BufferedWriter] = None
 
     def begin(self, ctx: RunSetup) -> None:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = open(self.tmp, "wb")
-        w = Writer(self._file, chunk_size=self.chunk_size, compression=COMPRESSION)
-        w.start(profile=PROFILE, library=LIBRARY)
-        step_schema = w.register_schema(STEP_SCHEMA_NAME, "ros2msg", STEP_SCHEMA.encode())
-        event_schema = w.register_schema(EVENT_SCHEMA_NAME, "ros2msg", EVENT_SCHEMA.encode())
-        self._step = w.register_channel(STEP_TOPIC, "cdr", step_schema)
-        self._event = w.register_channel(EVENT_TOPIC, "cdr", event_schema)
-        w.add_metadata(METADATA_NAME, run_metadata(ctx))
-        s = ctx.scenario
-        w.add_attachment(0, 0, scenario_attachment_name(ctx), "application/yaml", s.source_text.encode())
-        w.add_attachment(0, 0, model_attachment_name(ctx), "application/xml", ctx.arm.xml.encode())
+        self.tmp = temporary_path(self.path)
+        with writing(self.path):
+            self._file = open(self.tmp, "wb")
+            w = Writer(self._file, chunk_size=self.chunk_size, compression=COMPRESSION)
+            w.start(profile=PROFILE, library=LIBRARY)
+            step_schema = w.register_schema(STEP_SCHEMA_NAME, "ros2msg", STEP_SCHEMA.encode())
+            event_schema = w.register_schema(EVENT_SCHEMA_NAME, "ros2msg", EVENT_SCHEMA.encode())
+            self._step = w.register_channel(STEP_TOPIC, "cdr", step_schema)
+            self._event = w.register_channel(EVENT_TOPIC, "cdr", event_schema)
+            w.add_metadata(METADATA_NAME, run_metadata(ctx))
+            s = ctx.scenario
+            w.add_attachment(0, 0, scenario_attachment_name(ctx), "application/yaml", s.source_text.encode())
+            w.add_attachment(0, 0, model_attachment_name(ctx), "application/xml", ctx.arm.xml.encode())
         self._writer = w
 
     def write(self, block: dict[str, np.ndarray]) -> None:
         payloads = encode_steps(block)
         stamps = time_ns(block["t"])
-        self._seq = add_messages(self._writer, self._step, stamps, payloads, self._seq, bulk=self.bulk)
+        with writing(self.path):
+            self._seq = add_messages(self._writer, self._step, stamps, payloads, self._seq, bulk=self.bulk)
 
     def event(self, ev: Event) -> None:
         ts = int(time_ns(np.asarray(ev.t)))
-        self._writer.add_message(self._event, ts, encode_event(ev), ts, 0)
+        with writing(self.path):
+            self._writer.add_message(self._event, ts, encode_event(ev), ts, 0)
 
     def end(self, result: RunResult) -> None:
         metrics = result.metrics.row()
-        self._writer.add_metadata(
-            RESULT_METADATA_NAME,
-            {"status": result.status, "message": result.message, "steps": str(result.steps), "events": str(len(result.events)),
-             **{f"metric.{k}": repr(v) for k, v in metrics.items()}},
-        )
-        self._writer.finish()
-        self._file.close()
-        os.replace(self.tmp, self.path)
+        with writing(self.path):
+            self._writer.add_metadata(
+                RESULT_METADATA_NAME,
+                {"status": result.status, "message": result.message, "steps": str(result.steps),
+                 "events": str(result.event_total), **{f"metric.{k}": repr(v) for k, v in metrics.items()}},
+            )
+            self._writer.finish()
+            assert self._file is not None
+            self._file.close()
+
+    def commit(self) -> None:
+        """Move the finished file onto ``path`` (an earlier file there is replaced whole)."""
+        assert self.tmp is not None
+        commit(self.tmp, self.path)
+        self.tmp = None
+
+    def abort(self) -> None:
+        """Close and remove the unfinished file."""
+        if self._file is not None:
+            with contextlib.suppress(OSError, ValueError):
+                self._file.close()
+        remove(self.tmp)
+        self.tmp = None
 
 
 # -- reading ---------------------------------------------------------------------------

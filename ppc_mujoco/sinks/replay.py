@@ -144,15 +144,19 @@ def write_rrd(rec: Recording, out: Path) -> Path:
         cols = recorded_columns(rec, setup)
         sink = RerunSink(out)
         sink.begin(setup)
-        events = list(rec.events)
-        n = rec.n_steps
-        for start in range(0, n, BLOCK):
-            stop = min(start + BLOCK, n)
-            t_last = cols["t"][stop - 1]
-            while events and (events[0].t <= t_last or stop == n):
-                sink.event(events.pop(0))
-            sink.write({k: v[start:stop] for k, v in cols.items()})
-        for ev in events:
-            sink.event(ev)
-        sink.finish()
+        try:
+            events = list(rec.events)
+            n = rec.n_steps
+            for start in range(0, n, BLOCK):
+                stop = min(start + BLOCK, n)
+                t_last = cols["t"][stop - 1]
+                while events and (events[0].t <= t_last or stop == n):
+                    sink.event(events.pop(0))
+                sink.write({k: v[start:stop] for k, v in cols.items()})
+            for ev in events:
+                sink.event(ev)
+            sink.finish()
+        except BaseException:
+            sink.abort()
+            raise
     return Path(out)

@@ -15,8 +15,11 @@ rebuilt from an MCAP recording is the same as the one written during the run.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import threading
 from pathlib import Path
+from typing import Optional
 
 import mujoco
 import numpy as np
@@ -26,6 +29,7 @@ import rerun.blueprint as rrb
 from ..run.poses import PoseSampler
 from ..run.prepare import RunSetup
 from ..run.results import Event, RunResult
+from .files import commit, remove, temporary_path, write_error, writing
 from .mcap import time_ns
 
 __all__ = ["RerunSink", "blueprint", "APP_ID", "TIMELINE"]
@@ -54,6 +58,10 @@ ORANGE = (240, 150, 30)
 GREEN = (40, 170, 90)
 GREY = (120, 120, 120)
 SERIES = [BLUE, ORANGE, GREEN, (150, 80, 200), (200, 60, 140)]
+
+#: Points at most in the desired and in the travelled path's line strip (the paper run has
+#: 20,000 steps and 2,000 poses: both drawn in full).
+PATH_POINTS = 20_000
 
 
 def error_path(i: int) -> str:
@@ -108,29 +116,113 @@ def _quat_rotate(wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
     return out
 
 
+class ThinnedPath:
+    """Points appended as they come, every ``stride``-th kept, the stride doubled (and every
+    other point dropped) whenever more than ``2 * cap`` are kept: at most ``2 * cap`` points,
+    evenly spaced, whatever the length of the run."""
+
+    def __init__(self, cap: int = PATH_POINTS):
+        self.cap = cap
+        self.stride = 1
+        self._seen = 0
+        self._parts: list[np.ndarray] = []
+        self._kept = 0
+
+    def add(self, points: np.ndarray) -> None:
+        """``points (N, 3)``, the next ones along the path."""
+        index = np.arange(self._seen, self._seen + len(points))
+        self._seen += len(points)
+        part = points[index % self.stride == 0]
+        self._parts.append(part)
+        self._kept += len(part)
+        if self._kept > 2 * self.cap:
+            kept = np.concatenate(self._parts)[::2]
+            self.stride *= 2
+            self._parts, self._kept = [kept], len(kept)
+
+    def points(self) -> np.ndarray:
+        return np.concatenate(self._parts) if self._parts else np.zeros((0, 3))
+
+
+class _PipeToFile:
+    """Rerun writes the ``.rrd`` stream into a pipe, and a thread of ours copies it into the file.
+
+    Rerun's own file writer, when the system refuses a write (disk full, file too large), logs
+    the cause to stderr, stops, and from then on blocks every ``flush``: the copy makes the
+    refusal an ``OSError`` of ours, with its cause, while Rerun keeps writing into the pipe
+    (drained and dropped once the file has failed), so the run can end cleanly."""
+
+    def __init__(self, tmp: Path):
+        self.error: Optional[OSError] = None
+        self._file = open(tmp, "wb")
+        self._read, self._write = os.pipe()
+        self._thread = threading.Thread(target=self._copy, name="ppc-mujoco rrd writer", daemon=True)
+        self._thread.start()
+
+    @property
+    def target(self) -> str:
+        """The path Rerun is given to write to: the pipe."""
+        return f"/dev/fd/{self._write}"
+
+    def release(self) -> None:
+        """Close our end of the pipe once Rerun has opened its own (then its ``disconnect`` ends the copy)."""
+        if self._write >= 0:
+            os.close(self._write)
+            self._write = -1
+
+    def _copy(self) -> None:
+        while True:
+            data = os.read(self._read, 1 << 20)
+            if not data:
+                break
+            if self.error is None:
+                try:
+                    self._file.write(data)
+                except OSError as exc:
+                    self.error = exc
+        try:
+            self._file.close()
+        except OSError as exc:
+            self.error = self.error or exc
+        os.close(self._read)
+
+    def join(self) -> None:
+        """Wait for the copy to end (Rerun disconnected)."""
+        self.release()
+        self._thread.join()
+
+
 class RerunSink:
-    """Writes a run to an ``.rrd`` file with its blueprint, block by block; under
-    ``path + '.partial'`` until the run ends, then renamed."""
+    """Writes a run to an ``.rrd`` file with its blueprint, block by block, under a temporary
+    name of its own beside ``path`` (``sinks.files.temporary_path``); ``end`` finishes it,
+    ``commit`` moves it onto ``path``, ``abort`` removes it. A write the system refuses is
+    raised as a ``WriteError`` naming ``path`` and the cause (by the next ``write`` or the
+    ``end``; see ``_PipeToFile``)."""
 
     def __init__(self, path: str | Path, *, rows_per_send: int = 10_000, pose_period: float = 0.01):
         """``rows_per_send``: steps sent to Rerun at a time (the file holds them from then on);
         ``pose_period`` [s]: the arm, the end effector and the target are drawn at this period
-        (every control step if it is longer), the plotted signals at every step."""
+        (every recorded step if it is longer), the plotted signals at every recorded step."""
         self.path = Path(path)
-        self.tmp = self.path.with_name(self.path.name + ".partial")
+        self.tmp: Optional[Path] = None
         self.rows_per_send = rows_per_send
         self.pose_period = pose_period
         self._kept: list[dict[str, np.ndarray]] = []
         self._kept_rows = 0
         self._sent_rows = 0
+        self.rec: rr.RecordingStream
+        self._pipe: Optional[_PipeToFile] = None  # while Rerun writes
 
     # -- set-up ---------------------------------------------------------------
     def begin(self, ctx: RunSetup) -> None:
         s = ctx.scenario
         self.ctx = ctx
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.tmp = temporary_path(self.path)
+        with writing(self.path):
+            self._pipe = _PipeToFile(self.tmp)
         self.rec = rr.RecordingStream(APP_ID, recording_id=f"{s.name}-{s.digest[:16]}-{s.engine}", send_properties=False)
-        self.rec.save(self.tmp, default_blueprint=blueprint(len(s.task_axes), ctx.controller.lyapunov_title))
+        self.rec.save(self._pipe.target, default_blueprint=blueprint(len(s.task_axes), ctx.controller.lyapunov_title))
+        self._pipe.release()  # Rerun holds the pipe from here on
         self.rec.send_recording_name(f"{s.name} ({s.engine})")
         model = ctx.arm.model
         self.model = model
@@ -139,7 +231,12 @@ class RerunSink:
         self.poses = PoseSampler(model, ctx.arm.qpos_adr, self.bodies, ctx.arm.site_id)
         self._log_static_geometry()
         self._log_static_series()
-        self._xyz_tail: list[np.ndarray] = []  # travelled path, accumulated per block
+        self._travelled = ThinnedPath()
+
+    def _check(self) -> None:
+        """A write refused so far is a ``WriteError``."""
+        if self._pipe is not None and self._pipe.error is not None:
+            raise write_error(self.path, self._pipe.error)
 
     def _body_path(self, b: int) -> str:
         name = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}"
@@ -253,7 +350,7 @@ class RerunSink:
                                  columns=rr.Transform3D.columns(translation=pos[:, j], quaternion=_xyzw(quat[:, j])))
             rec.send_columns(END_EFFECTOR, indexes=at, columns=rr.Points3D.columns(positions=site))
             rec.send_columns(TARGET, indexes=at, columns=rr.Points3D.columns(positions=self._full_position(block["x_d"][drawn])))
-            self._xyz_tail.append(site)
+            self._travelled.add(site)
         e = block["e"]
         for i in range(e.shape[1]):
             rec.send_columns(error_path(i), indexes=idx, columns=rr.Scalars.columns(scalars=e[:, i]))
@@ -270,6 +367,7 @@ class RerunSink:
             rec.send_columns(TAU, indexes=idx, columns=rr.Scalars.columns(scalars=tau))
         rec.send_columns(KAPPA, indexes=idx, columns=rr.Scalars.columns(scalars=block["kappa"]))
         rec.send_columns(LYAPUNOV, indexes=idx, columns=rr.Scalars.columns(scalars=block["lyapunov"]))
+        self._check()
 
     def event(self, ev: Event) -> None:
         warn = ev.kind in ("bound_crossed", "run_stopped", "singular_jacobian", "non_finite")
@@ -277,15 +375,44 @@ class RerunSink:
         self.rec.set_time(TIMELINE, duration=time_ns(np.asarray([ev.t])).astype("timedelta64[ns]")[0])
         self.rec.log(EVENTS, rr.TextLog(f"[{ev.kind}] {ev.message}", level=level))
 
-    def end(self, result: RunResult) -> None:
-        self.finish()
-
-    def finish(self) -> None:
-        """Send the steps kept, log the travelled path, flush and rename the file."""
+    def end(self, result: Optional[RunResult] = None) -> None:
+        """Send the steps kept, log the travelled path, flush and close the file."""
         self._send_kept()
-        if self._xyz_tail:
-            xyz = np.concatenate(self._xyz_tail)
+        xyz = self._travelled.points()
+        if len(xyz):
             self.rec.log(TRAVELLED_PATH, rr.LineStrips3D([xyz], colors=[BLUE], radii=[0.0015]), static=True)
         self.rec.flush()
         self.rec.disconnect()
-        os.replace(self.tmp, self.path)
+        pipe = self._pipe
+        assert pipe is not None
+        pipe.join()
+        self._pipe = None
+        if pipe.error is not None:
+            raise write_error(self.path, pipe.error)
+
+    def commit(self) -> None:
+        """Move the finished file onto ``path`` (an earlier file there is replaced whole)."""
+        assert self.tmp is not None
+        commit(self.tmp, self.path)
+        self.tmp = None
+
+    def abort(self) -> None:
+        """Stop Rerun's writer and remove the unfinished file."""
+        if self._pipe is not None:
+            with contextlib.suppress(Exception):
+                self.rec.disconnect()
+            with contextlib.suppress(Exception):
+                self._pipe.join()
+            self._pipe = None
+        remove(self.tmp)
+        self.tmp = None
+
+    def finish(self) -> None:
+        """``end`` and ``commit`` (for a sink driven by hand, as ``replay.write_rrd`` does); on
+        failure the unfinished file is removed."""
+        try:
+            self.end()
+            self.commit()
+        except BaseException:
+            self.abort()
+            raise
