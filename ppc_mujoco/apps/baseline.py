@@ -84,7 +84,7 @@ def _bisect_log(f: Callable[[float], float], lo: float, hi: float, f_lo: float, 
 
 def match_baseline(base: str | Path, match: str, *, engine: Optional[str] = None, overrides: Optional[dict] = None, rtol: float = 1e-3,
                    scan: tuple[float, float, float] = (1 / 8, 64.0, 2.0), max_iter: int = 30,
-                   log: Callable[[str], None] = lambda s: None) -> Baseline:
+                   log: Callable[[str], None] = lambda s: None, keep_log: bool = False) -> Baseline:
     """Run ``base`` (the reference) and find and run its matched constant-gain variant.
 
     Args:
@@ -95,12 +95,14 @@ def match_baseline(base: str | Path, match: str, *, engine: Optional[str] = None
       rtol: relative tolerance on the matched effort.
       scan: ``(lowest, highest, factor)`` of the scale ``c`` scanned for a bracket.
       log: called with a line of progress.
+      keep_log: keep the step log of the reference and of the matched run (the runs of the
+        search never keep theirs).
     """
     if match not in MATCHES:
         raise ScenarioError(f"unknown match {match!r}; choose one of {', '.join(MATCHES)}", key="--match")
     extra = {**(overrides or {}), **({"engine": engine} if engine else {})}
     ref_scenario = variant(base, extra)
-    reference = simulate(ref_scenario)
+    reference = simulate(ref_scenario, keep_log=keep_log)
     ref_m = reference.metrics
     k = np.asarray(getattr(ref_scenario.controller_params, "k", np.ones(len(ref_scenario.bounds.rho0))), dtype=float)
     name = f"{ref_scenario.name}_matched_{match}"
@@ -109,7 +111,7 @@ def match_baseline(base: str | Path, match: str, *, engine: Optional[str] = None
     def run(kappa) -> RunResult:
         nonlocal evaluations
         evaluations += 1
-        return simulate(variant(base, {**extra, **constant_gain_overrides(kappa)}, name=name))
+        return simulate(variant(base, {**extra, **constant_gain_overrides(kappa)}, name=name), keep_log=False)
 
     if match == "peak_kappa":
         kappa = ref_m.kappa_peak
@@ -148,6 +150,8 @@ def match_baseline(base: str | Path, match: str, *, engine: Optional[str] = None
         kappa = c_star * k
         matched = cache[c_star] if c_star in cache else run(kappa)
     overrides = {**extra, **constant_gain_overrides(kappa)}
+    if keep_log:  # the same run again, its steps kept (deterministic: the same figures)
+        matched = simulate(variant(base, overrides, name=name), keep_log=True)
     return Baseline(match, np.asarray(kappa, dtype=float), reference, matched, ref_m, matched.metrics, evaluations,
                     variant_text(base, overrides, name=name))
 

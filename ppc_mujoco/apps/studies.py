@@ -70,22 +70,18 @@ class StudyResult:
 
 def run_row(result: RunResult, **labels) -> dict:
     """One flat row of a run: ``labels``, status, metrics, per-axis max |e|/Δ and tail RMS
-    (last quarter of the run), estimate errors. The step log itself is not kept."""
+    (last quarter of the run), estimate errors; all from the run's figures (no step log)."""
     s = result.scenario
-    log = result.kept_log()
     m = result.metrics
-    row = {**labels, "status": result.status, "steps": log.count, **m.row()}
-    e = log.column("e_true")
-    tail = e[int(0.75 * len(e)):] if len(e) else e
+    row = {**labels, "status": result.status, "steps": m.steps, **m.row()}
     for i in range(len(s.bounds.rho0)):
         row[f"ratio_{i + 1}"] = 1.0 - float(m.margin[i])
-        row[f"rms_tail_{i + 1}"] = float(np.sqrt(np.mean(tail[:, i] ** 2))) if len(tail) else float("nan")
-    crossings = [ev.t for ev in result.events if ev.kind == "bound_crossed"]
-    row["first_crossing"] = min(crossings) if crossings else float("nan")
-    row["held"] = bool(log.count and np.all(m.margin > 0) and result.status == "completed")
-    phi = log.column("phi_hat")
+        row[f"rms_tail_{i + 1}"] = float(m.rms_e_tail[i])
+    crossed = m.first_crossing[~np.isnan(m.first_crossing)]
+    row["first_crossing"] = float(crossed.min()) if crossed.size else float("nan")
+    row["held"] = bool(m.steps and np.all(m.margin > 0) and result.status == "completed")
     for j, name in enumerate(result.setup.param_names):
-        row[f"phi_err_{name}"] = float(phi[-1, j] - result.setup.phi_true[j]) if len(phi) else float("nan")
+        row[f"phi_err_{name}"] = float(m.phi_final[j] - result.setup.phi_true[j]) if m.steps else float("nan")
     return row
 
 
@@ -93,7 +89,7 @@ def run_rows(scenarios: list[tuple[dict, Scenario]], say: Callable[[str], None])
     """Simulate each ``(labels, scenario)``; return their rows (in order)."""
     rows = []
     for labels, sc in scenarios:
-        r = simulate(sc)
+        r = simulate(sc, keep_log=False)
         rows.append(run_row(r, **labels))
         say("  " + ", ".join(f"{k}={v}" for k, v in labels.items()) + f": max|e|/Delta "
             f"{max(rows[-1]['ratio_1'], rows[-1]['ratio_2']):.3f} ({r.status})")
@@ -294,7 +290,7 @@ def study_camera(sf: StudyFile, base: Path, say) -> tuple[list[dict], dict, Call
     trace = None
     show = findings["noise_first_at_pole"]
     if show is not None:
-        trace = simulate(variant(base, {**sf.overrides, "sensing.camera.noise": show}))
+        trace = simulate(variant(base, {**sf.overrides, "sensing.camera.noise": show}), keep_log=True)  # drawn
         log, delta = trace.kept_log(), trace.scenario.bounds.rho0
         hit = np.flatnonzero(np.any(np.abs(log.column("e")) >= delta, axis=1))
         if hit.size:  # what the controller did when the measurement first reached the pole
@@ -353,16 +349,16 @@ def study_camera(sf: StudyFile, base: Path, say) -> tuple[list[dict], dict, Call
 def study_baseline(sf: StudyFile, base: Path, say) -> tuple[list[dict], dict, Callable]:
     kept: dict[str, RunResult] = {}
     rows = []
-    ref = simulate(variant(base, sf.overrides))
+    ref = simulate(variant(base, sf.overrides), keep_log=True)  # the figure draws the runs' errors
     kept["ppc"] = ref
     rows.append(run_row(ref, run="ppc", kappa="barrier"))
     paper_kappa = [float(v) for v in sf.values.get("paper_kappa", [0.825, 0.825])]
-    cg = simulate(variant(base, {**sf.overrides, **constant_gain_overrides(paper_kappa)}))
+    cg = simulate(variant(base, {**sf.overrides, **constant_gain_overrides(paper_kappa)}), keep_log=True)
     kept["paper constant gain"] = cg
     rows.append(run_row(cg, run="paper constant gain", kappa=str(paper_kappa)))
     findings: dict[str, Any] = {}
     for match in ("peak_kappa", "effort"):
-        b = match_baseline(base, match, overrides=sf.overrides, log=say)
+        b = match_baseline(base, match, overrides=sf.overrides, log=say, keep_log=True)
         kept[f"matched {match}"] = b.matched
         rows.append(run_row(b.matched, run=f"matched {match}", kappa=str([round(float(v), 4) for v in b.kappa])))
         findings[f"kappa_matched_{match}"] = [float(v) for v in b.kappa]

@@ -242,6 +242,7 @@ def run_rows(rows, k0, k1, plant, data, path, bounds, sensing, par, st, record, 
         fig = progress.figures[b]
         slot = record.slot[b]
         g = path.of[b]
+        tail_from = (3 * plant.steps[b]) // 4
         set_state(model, d, plant.state[b], plant.state_spec)
         while k < k_end:
             if ev.held[b] + progress.event_room > ev.records.shape[1]:
@@ -336,6 +337,10 @@ def run_rows(rows, k0, k1, plant, data, path, bounds, sensing, par, st, record, 
                     fig[fo[R.PEAK_KAPPA] + i] = out.kappa[i]
                 if bound_ratio(obs.e[i], obs.upper[i], obs.lower[i]) >= 1.0:
                     at_pole = True
+            if k >= tail_from:
+                fig[fo[R.TAIL_ROWS]] += 1.0
+                for i in range(m):
+                    fig[fo[R.SUMSQ_E_TAIL] + i] += obs.e_true[i] * obs.e_true[i]
             if near_any:
                 fig[fo[R.NEAR_ANY]] += 1.0
             if at_pole:

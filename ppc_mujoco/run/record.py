@@ -60,7 +60,7 @@ assert STEP_NAMES == ("t", "q", "qdot", "x", "x_d", "xdot_d", "e", "delta", "kap
 
 #: What a run keeps while it goes (reset at t = 0; a first crossing is a step index, -1 for none).
 FIGURE_FIELDS: tuple[Field, ...] = (
-    Field("rows", "1", "", "control steps recorded"),
+    Field("rows", "1", "", "control steps run (each one counts in the figures, however few are recorded)"),
     Field("max_abs_e", "m", "m", "largest |e_true|"),
     Field("max_ratio", "m", "", "largest e_true over its active bound (1: on the bound)"),
     Field("sumsq_e", "m", "m^2", "sum of e_true^2"),
@@ -76,11 +76,13 @@ FIGURE_FIELDS: tuple[Field, ...] = (
     Field("phi_final", "p", "m", "the estimate used at the last step"),
     Field("v_rise", "1", "", "largest increase of V from one step to the next"),
     Field("v_last", "1", "", "V at the last step"),
+    Field("tail_rows", "1", "", "control steps in the last quarter of the planned run (from step floor(3 N / 4))"),
+    Field("sumsq_e_tail", "m", "m^2", "sum of e_true^2 over them"),
 )
 
 (ROWS, MAX_ABS_E, MAX_RATIO, SUMSQ_E, FIRST_CROSSING, FINAL_E, PEAK_U, SUMSQ_U, SUMSQ_U_NORM, PEAK_KAPPA, NEAR,
- NEAR_ANY, AT_POLE, PHI_FINAL, V_RISE, V_LAST) = range(16)
-assert len(FIGURE_FIELDS) == 16 and FIGURE_FIELDS[V_LAST].name == "v_last"
+ NEAR_ANY, AT_POLE, PHI_FINAL, V_RISE, V_LAST, TAIL_ROWS, SUMSQ_E_TAIL) = range(18)
+assert len(FIGURE_FIELDS) == 18 and FIGURE_FIELDS[SUMSQ_E_TAIL].name == "sumsq_e_tail"
 
 
 @dataclass(frozen=True)

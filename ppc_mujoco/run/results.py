@@ -44,6 +44,8 @@ class Metrics:
     Attributes:
       steps: control steps recorded; period: T [s].
       max_abs_e, rms_e, final_e: ``max |e_true|``, its RMS, its last value [m].
+      rms_e_tail: RMS of ``e_true`` over the last quarter of the planned run (the steps from
+        ``floor(3 N / 4)``: the steady error) [m]; NaN if the run ended before it.
       max_ratio: ``max e_true / (active bound)`` [-] (1: on the bound); margin: ``1 − max_ratio``
         (negative: the bound broke).
       first_crossing: time of the first step on or outside the bound [s], NaN if never.
@@ -63,6 +65,7 @@ class Metrics:
     max_abs_e: np.ndarray
     rms_e: np.ndarray
     final_e: np.ndarray
+    rms_e_tail: np.ndarray
     max_ratio: np.ndarray
     margin: np.ndarray
     first_crossing: np.ndarray
@@ -115,9 +118,11 @@ def metrics_of(figures: np.ndarray, lay: R.Layout, period: float) -> Metrics:
     first = get("first_crossing")
     max_ratio = get("max_ratio")
     div = max(rows, 1)
+    tail = int(get("tail_rows")[0])
+    rms_tail = np.sqrt(get("sumsq_e_tail") / tail) if tail else np.full_like(first, np.nan)
     return Metrics(
         steps=rows, period=period,
-        max_abs_e=get("max_abs_e"), rms_e=np.sqrt(get("sumsq_e") / div), final_e=get("final_e"),
+        max_abs_e=get("max_abs_e"), rms_e=np.sqrt(get("sumsq_e") / div), final_e=get("final_e"), rms_e_tail=rms_tail,
         max_ratio=max_ratio, margin=1.0 - max_ratio,
         first_crossing=np.where(first >= 0, first * period, np.nan),
         u_peak=get("peak_u"), u_rms=np.sqrt(get("sumsq_u") / div), effort=float(period * get("sumsq_u_norm")[0]),

@@ -11,6 +11,12 @@ the run goes on; unchanging data is static. ``blueprint()`` lays out the views:
 
 The arm's pose is recomputed from the logged ``q_true`` with ``mj_kinematics``, so an ``.rrd``
 rebuilt from an MCAP recording is the same as the one written during the run.
+
+What the sink holds is bounded whatever the duration: the steps of one send
+(``rows_per_send``), and the two paths drawn as line strips at most ``PATH_POINTS`` points
+each (the desired path sampled evenly over the run; the travelled one thinned by halves as
+it grows). Rerun's file writer keeps a few hundred bytes per chunk for the file's footer
+(one chunk per entity per send: about 15 per 10,000 recorded steps).
 """
 
 from __future__ import annotations
@@ -275,8 +281,7 @@ class RerunSink:
     def _log_static_series(self) -> None:
         ctx, rec = self.ctx, self.rec
         s = ctx.scenario
-        t = np.arange(s.n_steps) * s.control_period
-        span = np.array([0.0, t[-1] if len(t) else s.duration])
+        span = np.array([0.0, (s.n_steps - 1) * s.control_period if s.n_steps else s.duration])
         idx = [rr.TimeColumn(TIMELINE, duration=time_ns(span).astype("timedelta64[ns]"))]
         bounds = s.bounds
         # A constant bound is two points per line; a time-varying one is logged per step (write).
@@ -300,7 +305,8 @@ class RerunSink:
         rec.log(TAU, rr.SeriesLines(colors=SERIES[:n], names=[f"τ{j + 1}" for j in range(n)]), static=True)
         rec.log(KAPPA, rr.SeriesLines(colors=SERIES[:m], names=[f"κ{j + 1}" for j in range(m)]), static=True)
         rec.log(LYAPUNOV, rr.SeriesLines(colors=[GREEN], names=["V"]), static=True)
-        # The desired path is known before the run.
+        # The desired path is known before the run: every control step, or PATH_POINTS of them.
+        t = np.arange(0, s.n_steps, max(1, -(-s.n_steps // PATH_POINTS))) * s.control_period
         xyz = self._full_position(s.trajectory.evaluate(t)[0].reshape(len(t), -1))
         rec.log(DESIRED_PATH, rr.LineStrips3D([xyz], colors=[RED], radii=[0.0015]), static=True)
         rec.log(END_EFFECTOR, rr.Points3D.from_fields(radii=[0.008], colors=[BLUE]), static=True)
