@@ -9,6 +9,7 @@ from mcap_ros2.decoder import DecoderFactory
 from ppc_mujoco.run.engine import simulate
 from ppc_mujoco.run.record import STEP_FIELDS, STEP_NAMES
 from ppc_mujoco.sinks.mcap import (
+    CONTRACT_VERSION,
     EVENT_TOPIC,
     METADATA_NAME,
     STEP_SCHEMA,
@@ -103,7 +104,8 @@ def test_events_metadata_and_attachments(recorded):
     import mujoco
 
     assert info["mujoco_version"] == mujoco.__version__
-    assert info["contract_version"] == "3"
+    assert info["contract_version"] == CONTRACT_VERSION == "4"
+    assert info["record_every"] == "1"
     assert info["engine"] == "mujoco" and info["scenario_name"] == "paper_constant_gain"
     assert info["scenario_attachment"] in attachments and info["model_attachment"] in attachments
     assert attachments[info["model_attachment"]].data.startswith(b"<!--") or b"<mujoco" in attachments[info["model_attachment"]].data

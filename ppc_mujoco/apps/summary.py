@@ -50,8 +50,13 @@ def format_summary(result: RunResult, outputs: Sequence[str] = ()) -> str:
         lines += ["", f"  events ({result.event_total}: {', '.join(f'{n} {k}' for k, n in counts.items())}):"]
         shown = result.events[:8]
         lines += [f"    t = {ev.t:8.3f} s  {ev.kind:<16} {ev.message}" for ev in shown]
-        if len(result.events) > len(shown):
-            lines.append(f"    ... {len(result.events) - len(shown)} more (see /ppc/events in the MCAP)")
+        if result.event_total > len(shown):
+            lines.append(f"    ... {result.event_total - len(shown)} more (see /ppc/events in the MCAP)")
+    every = sc.record_every
+    if every > 1:
+        kept = -(-m.steps // every)
+        lines += ["", f"  recorded 1 control step in {every} ({kept} of {m.steps}, one every {every * sc.control_period:g} s); "
+                      "the figures above cover every step"]
     if outputs:
         lines += ["", "  wrote " + ", ".join(outputs)]
     return "\n".join(lines)

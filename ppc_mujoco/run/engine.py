@@ -256,6 +256,7 @@ class Batch:
         slot = np.full(B, -1, dtype=np.int64)
         slot[self.recorded] = np.arange(len(self.recorded))
         self.record = Record(np.zeros((len(self.recorded), BLOCK, self.layout.width)), slot, self.layout.offsets)
+        self.record_every = np.array([s.scenario.record_every for s in setups], dtype=np.int64)
         self.figure_layout = R.figure_layout(n, m, p)
         self.progress = Progress(
             k_next=np.zeros(B, dtype=np.int64), status=np.full(B, RUNNING, dtype=np.int64),
@@ -396,18 +397,23 @@ class Batch:
             ev.held[b] = 0
 
     def _hand_over(self, k0, written, sinks, blocks, worker) -> None:
-        """Give the block's recorded steps to the sinks and the in-memory logs."""
+        """Give the block's recorded steps (each run's every ``record_every``-th) to the sinks and
+        the in-memory logs."""
         for b in self.recorded:
             lo, hi = int(written[b]), int(self.progress.k_next[b])
             if hi <= lo:
                 continue
-            rows = self.record.rows[self.record.slot[b], lo - k0:hi - k0].copy()
+            every = int(self.record_every[b])
+            first = lo + (-lo) % every  # the first step at or after lo that is recorded
+            written[b] = hi
+            if first >= hi:
+                continue
+            rows = self.record.rows[self.record.slot[b], first - k0:hi - k0:every].copy()
             block = R.columns_of(rows, self.layout)
             for s in sinks.get(b, []):
                 worker.submit(s, partial(s.write, block))
             if b in blocks:
                 blocks[b].append(block)
-            written[b] = hi
 
     def _result(self, b, events, counts, last, blocks, wall, flag: Interruption) -> RunResult:
         setup = self.setups[b]

@@ -42,7 +42,8 @@ class Metrics:
     """A run's figures; per task axis ``(m,)``, per joint ``(n,)``, per parameter ``(p,)``.
 
     Attributes:
-      steps: control steps recorded; period: T [s].
+      steps: control steps run (all of them are in the figures, whatever ``output.every``
+        records); period: T [s].
       max_abs_e, rms_e, final_e: ``max |e_true|``, its RMS, its last value [m].
       rms_e_tail: RMS of ``e_true`` over the last quarter of the planned run (the steps from
         ``floor(3 N / 4)``: the steady error) [m]; NaN if the run ended before it.

@@ -62,10 +62,13 @@ METADATA_NAME = "ppc_mujoco"
 RESULT_METADATA_NAME = "ppc_mujoco.result"
 PROFILE = "ros2"
 LIBRARY = f"ppc-mujoco/{__version__}"
-#: 3: the step schema generated from one field table (tau is 0, not NaN, under the kinematic
-#: engine, as it always was); margins and near-bound times judged against the bound active at
-#: each step (a funnel's value at t, not at 0). 2: q_true, x_true, e_true, tau added.
-CONTRACT_VERSION = "3"
+#: 4: ``record_every`` in the metadata (the file holds the control steps k with
+#: k mod record_every = 0; the result's steps, events and metrics cover every step), the
+#: result's ``events`` counts every event of the run. 3: the step schema generated from one
+#: field table (tau is 0, not NaN, under the kinematic engine, as it always was); margins and
+#: near-bound times judged against the bound active at each step (a funnel's value at t, not
+#: at 0). 2: q_true, x_true, e_true, tau added.
+CONTRACT_VERSION = "4"
 
 #: Chunk compression. float64 data compress poorly: zstd (level 3) makes chunks 46 % of their
 #: size at 1.4 µs a step, LZ4 56 % at 0.45 µs (measured on the paper run), and LZ4 keeps the
@@ -284,6 +287,7 @@ def run_metadata(ctx: RunSetup) -> dict[str, str]:
         "timestep": repr(s.timestep),
         "control_period": repr(s.control_period),
         "planned_steps": str(s.n_steps),
+        "record_every": str(s.record_every),
         "joints": ",".join(s.joints),
         "param_names": ",".join(ctx.param_names),
         "phi_true": ",".join(repr(float(v)) for v in ctx.phi_true),

@@ -27,7 +27,8 @@ from .compare import Comparison, Tolerances, compare_recordings
 from .mcap import RESULT_METADATA_NAME, McapSink, Recording, read_recording
 from .rerun import RerunSink
 
-__all__ = ["scenario_from_recording", "rerun_recording", "check_recording", "CheckResult", "write_rrd", "at_times"]
+__all__ = ["scenario_from_recording", "recorded_decimation", "rerun_recording", "check_recording", "CheckResult", "write_rrd",
+           "at_times"]
 
 
 def scenario_from_recording(rec: Recording, workdir: Path) -> Scenario:
@@ -52,10 +53,22 @@ def scenario_from_recording(rec: Recording, workdir: Path) -> Scenario:
         engine = rec.info.get("engine")
         if engine and engine != scenario.engine:
             scenario = scenario.with_engine(engine)
+        scenario = recorded_decimation(rec, scenario)
     except PpcError as exc:
         msg = str(exc).replace(str(scen_path), f"{scen_name} (attached)")
         raise RecordingError(f"{rec.path}: the recorded scenario does not load with this code: {msg}") from None
     return scenario
+
+
+def recorded_decimation(rec: Recording, scenario: Scenario) -> Scenario:
+    """``scenario`` recording every ``record_every``-th step as ``rec`` did (its metadata; a
+    recording of contract 3 or older holds every step), so that a re-run compares message
+    for message even when ``run --every`` or another scenario file (``--against``) set it."""
+    text = rec.info.get("record_every", "1")
+    if not text.isdigit() or int(text) < 1:
+        raise RecordingError(f"{rec.path}: metadata record_every is {text!r}, expected a whole number >= 1")
+    every = int(text)
+    return scenario if every == scenario.record_every else scenario.with_record_every(every)
 
 
 def rerun_recording(scenario: Scenario, out: Path) -> Recording:
@@ -102,6 +115,7 @@ def check_recording(path: str | Path, *, against: Optional[str | Path] = None,
             engine = rec.info.get("engine")
             if engine and engine != scenario.engine:
                 scenario = scenario.with_engine(engine)
+            scenario = recorded_decimation(rec, scenario)
             source = f"{against} ({scenario.engine} engine)"
         else:
             scenario = scenario_from_recording(rec, tmp)

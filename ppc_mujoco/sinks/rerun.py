@@ -345,7 +345,8 @@ class RerunSink:
         # The arm is drawn every pose_period, posed from the logged true q (q is what the
         # controller measured): drawing it at every step of 1 ms would cost the viewer's file
         # half its size and the sink most of its time, for motion the eye cannot tell apart.
-        every = max(1, int(round(self.pose_period / self.ctx.scenario.control_period)))
+        s = self.ctx.scenario
+        every = max(1, int(round(self.pose_period / (s.control_period * s.record_every))))
         drawn = np.flatnonzero((np.arange(self._sent_rows, self._sent_rows + rows) % every) == 0)
         self._sent_rows += rows
         if drawn.size:

@@ -11,11 +11,11 @@ import hashlib
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Literal, Optional
+from typing import Annotated, Any, Literal, Optional
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, model_validator
 
 from ..errors import RegistryError, ScenarioError
 from ..kernels import Controller, ControllerParams, Dims, get_controller_class, registered_controllers
@@ -145,9 +145,24 @@ class BoundsFile(_Strict):
 
 
 class OutputFile(_Strict):
+    """Where a run's recordings go and how much of the run they hold: every N-th control step
+    (every), or one step per period seconds (period); the summary, the metrics and the events
+    still cover every step."""
+
     dir: str = Field("recordings", description="directory for <name>.mcap and <name>.rrd (relative to the working directory)")
     mcap: bool = True
     rrd: bool = True
+    every: Optional[Annotated[int, Strict(), Field(ge=1)]] = Field(
+        None, description="record every N-th control step (t = 0, N T, 2 N T, ...) to the MCAP and the .rrd; "
+                          "the summary, metrics and events still cover every step (default 1: every step)")
+    period: Optional[PositiveReal] = Field(
+        None, description="or: record one step every PERIOD seconds, a whole multiple of control_period")
+
+    @model_validator(mode="after")
+    def _one_rate(self):
+        if self.every is not None and self.period is not None:
+            raise ValueError(f"give either every or period, not both (got every {self.every} and period {self.period:g} s)")
+        return self
 
 
 class ScenarioFile(_Strict):
@@ -185,6 +200,11 @@ def _cross_checks(raw: ScenarioFile) -> list[Problem]:
         ))
     elif raw.duration < raw.control_period * (1 - 1e-9):
         out.append(("duration", f"expected at least one control period ({raw.control_period:g} s), got {raw.duration:g} s"))
+    if raw.output.period is not None:
+        every = raw.output.period / raw.control_period
+        if every < 1 - 1e-9 or abs(every - round(every)) > 1e-6:
+            out.append(("output.period", f"expected a whole multiple of control_period ({raw.control_period:g} s), "
+                                         f"got {raw.output.period:g} s ({every:.4g} x control_period)"))
     n = len(raw.joints)
     named: tuple[tuple[str, list[str]], ...] = (("joints", raw.joints), ("task_axes", list(raw.task_axes)),
                                                ("actuators", raw.actuators or []))
@@ -244,6 +264,22 @@ class Scenario:
     def n_steps(self) -> int:
         """Number of control steps: t = 0, T, ..., strictly before ``duration``."""
         return int(math.floor(self.duration / self.control_period + 1e-9))
+
+    @property
+    def record_every(self) -> int:
+        """The recordings hold the control steps ``k`` with ``k mod record_every = 0``
+        (``output.every``, or ``output.period / control_period``; 1 by default)."""
+        if self.output.every is not None:
+            return int(self.output.every)
+        if self.output.period is not None:
+            return max(1, int(round(self.output.period / self.control_period)))
+        return 1
+
+    def with_record_every(self, every: int) -> Scenario:
+        """The same scenario recording every ``every``-th control step."""
+        if not (isinstance(every, int) and every >= 1):
+            raise ScenarioError(f"expected a whole number >= 1 of control steps, got {every!r}", key="output.every")
+        return replace(self, output=self.output.model_copy(update={"every": every, "period": None}))
 
     @property
     def digest(self) -> str:
