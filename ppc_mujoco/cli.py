@@ -3,13 +3,21 @@
 
 Exit codes: 0 success; 1 drift (``check``, ``diff``: the recordings differ); 2 bad input
 (scenario, model, recording); 3 the run did not complete as specified (stopped by a
-bound or a fault); 130 / 143 interrupted by SIGINT / SIGTERM (the recordings hold every
-step up to the signal).
+bound or a fault); 4 an output could not be written (disk full, file too large, no
+permission, its folder removed: one line naming the file and the cause; the unfinished
+files removed, earlier ones left as they were); 130 / 143 interrupted by SIGINT / SIGTERM
+(the recordings hold every step up to the signal).
+
+This module imports only the standard library at its top: each command imports the heavy
+parts (numba, MuJoCo, Rerun: about a second) itself, after ``entry()`` has taken over
+SIGINT and SIGTERM, so that a signal at any moment, start-up included, ends the command
+with one line and never a traceback.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import shutil
 import signal
@@ -18,26 +26,19 @@ import sys
 import tempfile
 import threading
 from pathlib import Path
-
-from tqdm import tqdm
+from typing import TYPE_CHECKING
 
 from . import __version__
-from .apps.baseline import format_comparison, match_baseline, write_matched
-from .apps.plots import plot_recordings
-from .apps.studies import STUDIES, run_study
-from .apps.summary import format_summary
-from .apps.sweep import format_aggregate, load_sweep, run_sweep, scenarios
-from .errors import PpcError, RecordingError
-from .run.engine import Sink, simulate
-from .run.prepare import prepare
-from .sinks.compare import DEFAULT_ATOL, DEFAULT_RTOL, Tolerance, ToleranceError, Tolerances, compare_recordings, parse_tolerance
-from .sinks.mcap import McapSink, read_recording
-from .sinks.replay import check_recording, write_rrd
-from .sinks.rerun import RerunSink
-from .spec.scenario import load_scenario
-from .spec.schema import schema_text
+from .errors import PpcError, RecordingError, WriteError
+from .sinks.files import atomic_write
 
-EXIT_OK, EXIT_DRIFT, EXIT_BAD_INPUT, EXIT_RUN_FAILED = 0, 1, 2, 3
+if TYPE_CHECKING:  # pragma: no cover
+    from .sinks.compare import Tolerances
+
+# The heavy imports are made by each command: see the module's docstring.
+# ruff: noqa: PLC0415
+
+EXIT_OK, EXIT_DRIFT, EXIT_BAD_INPUT, EXIT_RUN_FAILED, EXIT_WRITE_FAILED = 0, 1, 2, 3, 4
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143
 
 
@@ -63,15 +64,25 @@ def _exit_of(result) -> int:
 
 def _bar(total: int, desc: str, quiet: bool, force: bool = False):
     """A tqdm bar on a terminal (or when forced), else None."""
+    from tqdm import tqdm
+
     if (sys.stderr.isatty() and not quiet) or force:
         return tqdm(total=total, unit="step", unit_scale=True, desc=desc, leave=False, smoothing=0.1)
     return None
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from .apps.summary import format_summary
+    from .run.engine import Sink, simulate
+    from .sinks.mcap import McapSink
+    from .sinks.rerun import RerunSink
+    from .spec.scenario import load_scenario
+
     scenario = load_scenario(args.scenario)
     if args.engine:
         scenario = scenario.with_engine(args.engine)
+    if args.every is not None:
+        scenario = scenario.with_record_every(args.every)
     out = Path(args.out) if args.out else Path(scenario.output.dir)
     stem = f"{scenario.name}_{scenario.engine}" if args.suffix_engine else scenario.name
     sinks: list[Sink] = []
@@ -96,6 +107,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_validate(args: argparse.Namespace) -> int:
     """Check scenario files as ``run`` would (schema, model compile, names, start)
     without running them: one line per file, every problem listed."""
+    from .run.prepare import prepare
+    from .spec.scenario import load_scenario
+
     failed = 0
     for name in args.scenarios:
         try:
@@ -117,19 +131,20 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 def cmd_schema(args: argparse.Namespace) -> int:
     """Print (or write) the scenario JSON Schema."""
+    from .spec.schema import schema_text
+
     text = schema_text()
     if args.output:
-        try:
-            Path(args.output).write_text(text)
-        except OSError as exc:
-            print(f"ppc-mujoco: error: cannot write {args.output}: {exc.strerror or exc}", file=sys.stderr)
-            return EXIT_BAD_INPUT
+        with atomic_write(args.output) as f:
+            f.write(text)
     else:
         sys.stdout.write(text)
     return EXIT_OK
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    from .apps.sweep import format_aggregate, load_sweep, run_sweep, scenarios
+
     if args.record and not (args.record.startswith("worst") or all(v.strip().isdigit() for v in args.record.split(","))):
         raise PpcError(f"--record: expected worst, worst:K or run numbers like 0,5, got {args.record!r}")
     sweep = load_sweep(args.sweep)
@@ -151,11 +166,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             print(f"  recorded {_size(path)}")
     if res.interrupted:
         print(f"ppc-mujoco: sweep interrupted: {len(res.rows)} finished rows kept in {rows_path}", file=sys.stderr)
-        return EXIT_SIGTERM if res.signum == signal.SIGTERM or _SIGNALLED else EXIT_SIGINT
+        return EXIT_SIGTERM if res.signum == signal.SIGTERM or signal.SIGTERM in _SIGNALLED else EXIT_SIGINT
     return EXIT_OK
 
 
 def _tolerances(args: argparse.Namespace) -> Tolerances:
+    from .sinks.compare import Tolerance, ToleranceError, Tolerances, parse_tolerance
+
     try:
         default = Tolerance(args.atol, args.rtol)
     except ValueError as exc:
@@ -164,6 +181,8 @@ def _tolerances(args: argparse.Namespace) -> Tolerances:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
+    from .sinks.replay import check_recording
+
     tol = _tolerances(args)
     res = check_recording(args.recording, against=args.against, tolerances=tol)
     rec, cmp = res.recording, res.comparison
@@ -192,6 +211,9 @@ def _print_deviations(cmp, quiet: bool) -> None:
 
 
 def cmd_diff(args: argparse.Namespace) -> int:
+    from .sinks.compare import compare_recordings
+    from .sinks.mcap import read_recording
+
     tol = _tolerances(args)
     a, b = read_recording(args.a), read_recording(args.b)
     for rec in (a, b):
@@ -212,6 +234,9 @@ def _rerun_cli() -> list[str]:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
+    from .sinks.mcap import read_recording
+    from .sinks.replay import write_rrd
+
     path = Path(args.recording)
     if not path.is_file():
         raise RecordingError(f"{path}: no such file")
@@ -258,6 +283,9 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
+    from .apps.plots import plot_recordings
+    from .sinks.mcap import read_recording
+
     recs = [read_recording(p) for p in args.recordings]
     for rec in recs:
         if rec.damage:
@@ -270,6 +298,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _add_tolerance_options(p: argparse.ArgumentParser) -> None:
+    from .sinks.compare import DEFAULT_ATOL, DEFAULT_RTOL
+
     p.add_argument("--atol", type=float, default=DEFAULT_ATOL, help=f"absolute tolerance (default {DEFAULT_ATOL:g})")
     p.add_argument("--rtol", type=float, default=DEFAULT_RTOL, help=f"relative tolerance (default {DEFAULT_RTOL:g})")
     p.add_argument("--tol", action="append", default=[], metavar="FIELD=ATOL[,RTOL]",
@@ -306,6 +336,13 @@ def _add_recording_commands(sub) -> None:
 
 def cmd_baseline(args: argparse.Namespace) -> int:
     """Run the reference scenario, find the matched constant gain, write and run it."""
+    from .apps.baseline import format_comparison, match_baseline, write_matched
+    from .apps.summary import format_summary
+    from .run.engine import Sink, simulate
+    from .sinks.mcap import McapSink
+    from .sinks.rerun import RerunSink
+    from .spec.scenario import load_scenario
+
     base = Path(args.scenario)
     ref = load_scenario(base)  # bad input is reported before any run
     out = Path(args.out) if args.out else Path(ref.output.dir)
@@ -342,6 +379,8 @@ def _fmt(v) -> str:
 
 
 def cmd_study(args: argparse.Namespace) -> int:
+    from .apps.studies import run_study
+
     say = (lambda s: None) if args.quiet else (lambda s: print(s, file=sys.stderr))
     res = run_study(args.name, figure=args.figure, table=args.table, say=say)
     print(f"study {res.name}: {len(res.rows)} runs")
@@ -352,6 +391,8 @@ def cmd_study(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .apps.studies import STUDIES
+
     p = argparse.ArgumentParser(
         prog="ppc-mujoco",
         description="Kinematic (joint-velocity) controllers with MuJoCo in the loop, logged to MCAP and Rerun.",
@@ -366,6 +407,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--suffix-engine", action="store_true", help="name outputs <name>_<engine>.{mcap,rrd}")
     r.add_argument("--no-mcap", action="store_true", help="do not write the MCAP file")
     r.add_argument("--no-rrd", action="store_true", help="do not write the Rerun file")
+    r.add_argument("--every", type=_positive_int, metavar="N",
+                   help="record every N-th control step (overrides output.every; the summary and metrics cover every step)")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary")
     r.set_defaults(func=cmd_run)
 
@@ -412,6 +455,12 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _positive_int(text: str) -> int:
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return int(text)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     main_thread = threading.current_thread() is threading.main_thread()
@@ -421,12 +470,15 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return args.func(args)
+    except WriteError as exc:  # disk full, file too large, no permission, folder removed
+        print(f"ppc-mujoco: error: {exc}", file=sys.stderr)
+        return EXIT_WRITE_FAILED
     except PpcError as exc:
         print(f"ppc-mujoco: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:  # before or after the run's loop (which handles its own)
         print("ppc-mujoco: interrupted", file=sys.stderr)
-        return EXIT_SIGTERM if _SIGNALLED else EXIT_SIGINT
+        return EXIT_SIGTERM if signal.SIGTERM in _SIGNALLED else EXIT_SIGINT
     except BrokenPipeError:  # output piped into `head` and the like: not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
@@ -435,15 +487,45 @@ def main(argv: list[str] | None = None) -> int:
             signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)
 
 
+def _interrupt(signum, frame):
+    """SIGINT or SIGTERM outside a run (which notes them itself, ``run.signals``): the command
+    ends as on Ctrl-C. Both are then ignored, so that a second one cannot land in the code
+    that reports the first."""
+    _SIGNALLED.append(signum)
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, signal.SIG_IGN)
+    raise KeyboardInterrupt
+
+
 def entry() -> None:
     """The ``ppc-mujoco`` command: ``main()``, then exit without the interpreter's teardown.
+
+    It takes over SIGINT and SIGTERM before anything heavy is imported (this module imports
+    only the standard library; each command imports the rest), so that a signal at any moment,
+    start-up included, ends the command with ``ppc-mujoco: interrupted`` and exit code 130
+    (SIGTERM: 143), never a traceback.
 
     Every file has been closed and every thread joined when ``main`` returns, so tearing the
     interpreter down (numba's LLVM, Rerun's and MuJoCo's libraries) only costs time: about
     0.3 s measured after a run, a quarter of a short run's wall time."""
-    code = main()
-    sys.stdout.flush()
-    sys.stderr.flush()
+    try:
+        for s in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(s, _interrupt)
+        try:
+            code = main()
+        except SystemExit as exc:  # argparse: --help, --version, a bad option
+            code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else EXIT_BAD_INPUT)
+            if exc.code is not None and not isinstance(exc.code, int):
+                print(exc.code, file=sys.stderr)
+    except KeyboardInterrupt:
+        with contextlib.suppress(OSError):
+            print("ppc-mujoco: interrupted", file=sys.stderr)
+        code = EXIT_SIGTERM if signal.SIGTERM in _SIGNALLED else EXIT_SIGINT
+    for s in (signal.SIGINT, signal.SIGTERM):  # from here on, only the exit is left
+        signal.signal(s, signal.SIG_IGN)
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError):
+            stream.flush()
     os._exit(code)
 
 
