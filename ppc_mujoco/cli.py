@@ -517,7 +517,11 @@ def entry() -> None:
             code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else EXIT_BAD_INPUT)
             if exc.code is not None and not isinstance(exc.code, int):
                 print(exc.code, file=sys.stderr)
-    except KeyboardInterrupt:
+    except BaseException as exc:
+        # The interrupt itself, or what became of it: raised inside a C extension's import
+        # (MuJoCo's), it comes out as "ImportError: initialization failed".
+        if not (isinstance(exc, KeyboardInterrupt) or _SIGNALLED):
+            raise
         with contextlib.suppress(OSError):
             print("ppc-mujoco: interrupted", file=sys.stderr)
         code = EXIT_SIGTERM if signal.SIGTERM in _SIGNALLED else EXIT_SIGINT
