@@ -13,10 +13,12 @@ The arm's pose is recomputed from the logged ``q_true`` with ``mj_kinematics``, 
 rebuilt from an MCAP recording is the same as the one written during the run.
 
 What the sink holds is bounded whatever the duration: the steps of one send
-(``rows_per_send``), and the two paths drawn as line strips at most ``PATH_POINTS`` points
-each (the desired path sampled evenly over the run; the travelled one thinned by halves as
-it grows). Rerun's file writer keeps a few hundred bytes per chunk for the file's footer
-(one chunk per entity per send: about 15 per 10,000 recorded steps).
+(``rows_per_send``; each send is flushed before the next, so Rerun's encoder never builds a
+backlog), and the two paths drawn as line strips of at most ``PATH_POINTS`` points each (the
+desired path sampled evenly over the run; the travelled one thinned by halves as it grows).
+Rerun's file writer keeps an entry per chunk for the file's footer (one chunk per entity per
+send: about 13 per 10,000 recorded steps), which grows with what is recorded
+(``benchmarks/memory.py``).
 """
 
 from __future__ import annotations
@@ -202,7 +204,7 @@ class RerunSink:
     """Writes a run to an ``.rrd`` file with its blueprint, block by block, under a temporary
     name of its own beside ``path`` (``sinks.files.temporary_path``); ``end`` finishes it,
     ``commit`` moves it onto ``path``, ``abort`` removes it. A write the system refuses is
-    raised as a ``WriteError`` naming ``path`` and the cause (by the next ``write`` or the
+    raised as a ``WriteError`` naming ``path`` and the cause (by the send after it or the
     ``end``; see ``_PipeToFile``)."""
 
     def __init__(self, path: str | Path, *, rows_per_send: int = 10_000, pose_period: float = 0.01):
@@ -374,6 +376,9 @@ class RerunSink:
             rec.send_columns(TAU, indexes=idx, columns=rr.Scalars.columns(scalars=tau))
         rec.send_columns(KAPPA, indexes=idx, columns=rr.Scalars.columns(scalars=block["kappa"]))
         rec.send_columns(LYAPUNOV, indexes=idx, columns=rr.Scalars.columns(scalars=block["lyapunov"]))
+        # Wait until Rerun has written the send: what it holds is then one send, not a backlog
+        # that grows while its encoder is slower than the loop (its channels are unbounded).
+        rec.flush()
         self._check()
 
     def event(self, ev: Event) -> None:
