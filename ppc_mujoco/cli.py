@@ -3,13 +3,16 @@
 
 Exit codes: 0 success; 1 drift (``check``, ``diff``: the recordings differ); 2 bad input
 (scenario, model, recording); 3 the run did not complete as specified (stopped by a
-bound or a fault); 130 / 143 interrupted by SIGINT / SIGTERM (the recordings hold every
-step up to the signal).
+bound or a fault); 4 an output could not be written (disk full, file too large, no
+permission, its folder removed: one line naming the file and the cause; the unfinished
+files removed, earlier ones left as they were); 130 / 143 interrupted by SIGINT / SIGTERM
+(the recordings hold every step up to the signal).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import signal
 import sys
@@ -30,10 +33,11 @@ from .apps.studies import STUDIES, run_study
 from .apps.summary import format_summary
 from .apps.sweep import format_aggregate, load_sweep, run_sweep
 from .apps.viewer import WebViewer, has_display, open_native, serve_web, spawn_native, verify_rrd, wait_for_stop
-from .errors import PpcError, RecordingError
+from .errors import PpcError, RecordingError, WriteError
 from .run.engine import Sink, simulate
 from .run.prepare import prepare
 from .sinks.compare import DEFAULT_ATOL, DEFAULT_RTOL, Tolerance, ToleranceError, Tolerances, compare_recordings, parse_tolerance
+from .sinks.files import atomic_write
 from .sinks.mcap import ROS2_MESSAGES, McapSink, read_recording
 from .sinks.replay import check_recording, interrupted, write_rrd
 from .sinks.rerun import RerunSink
@@ -42,7 +46,7 @@ from .spec.scenario import load_scenario
 from .spec.schema import schema_text
 from .version import __version__
 
-EXIT_OK, EXIT_DRIFT, EXIT_BAD_INPUT, EXIT_RUN_FAILED = 0, 1, 2, 3
+EXIT_OK, EXIT_DRIFT, EXIT_BAD_INPUT, EXIT_RUN_FAILED, EXIT_WRITE_FAILED = 0, 1, 2, 3, 4
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143
 
 
@@ -78,6 +82,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = load_scenario(shipped.find(args.scenario))
     if args.engine:
         scenario = scenario.with_engine(args.engine)
+    if args.every is not None:
+        scenario = scenario.with_record_every(args.every)
     scenario = prepare(scenario).scenario  # what comes from the model (timestep, q0, ...) filled in; bad input before any file or viewer
     out = Path(args.out) if args.out else Path(scenario.output.dir)
     stem = f"{scenario.name}_{scenario.engine}" if args.suffix_engine else scenario.name
@@ -159,16 +165,14 @@ def cmd_schema(args: argparse.Namespace) -> int:
         folder = Path(args.ros2)
         folder.mkdir(parents=True, exist_ok=True)
         for name, text in ROS2_MESSAGES.items():
-            (folder / name).write_text(text)
+            with atomic_write(folder / name) as f:
+                f.write(text)
             print(f"wrote {folder / name}")
         return EXIT_OK
     text = schema_text()
     if args.output:
-        try:
-            Path(args.output).write_text(text)
-        except OSError as exc:
-            print(f"ppc-mujoco: error: cannot write {args.output}: {exc.strerror or exc}", file=sys.stderr)
-            return EXIT_BAD_INPUT
+        with atomic_write(args.output) as f:
+            f.write(text)
     else:
         sys.stdout.write(text)
     return EXIT_OK
@@ -220,7 +224,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if res.interrupted:
         print(f"ppc-mujoco: sweep interrupted: {len(res.rows)} of {sweep.n_runs} rows kept in {rows_path} "
               f"(ppc-mujoco sweep {args.sweep} --resume {rows_path} computes the rest)", file=sys.stderr)
-        return EXIT_SIGTERM if res.signum == signal.SIGTERM or _SIGNALLED else EXIT_SIGINT
+        return EXIT_SIGTERM if res.signum == signal.SIGTERM or signal.SIGTERM in _SIGNALLED else EXIT_SIGINT
     return EXIT_OK
 
 
@@ -462,6 +466,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--suffix-engine", action="store_true", help="name outputs <name>_<engine>.{mcap,rrd}")
     r.add_argument("--no-mcap", action="store_true", help="do not write the MCAP file")
     r.add_argument("--no-rrd", action="store_true", help="do not write the Rerun file")
+    r.add_argument("--every", type=_positive_int, metavar="N",
+                   help="record every N-th control step (overrides output.every; the summary and metrics cover every step)")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary")
     live = r.add_argument_group("live viewing (the run streamed to a Rerun viewer in blocks of 1000 steps as it goes)")
     live.add_argument("--spawn", action="store_true", help="open the native viewer and stream to it")
@@ -543,6 +549,12 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _positive_int(text: str) -> int:
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return int(text)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     main_thread = threading.current_thread() is threading.main_thread()
@@ -552,12 +564,15 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return args.func(args)
+    except WriteError as exc:  # disk full, file too large, no permission, folder removed
+        print(f"ppc-mujoco: error: {exc}", file=sys.stderr)
+        return EXIT_WRITE_FAILED
     except PpcError as exc:
         print(f"ppc-mujoco: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:  # before or after the run's loop (which handles its own)
         print("ppc-mujoco: interrupted", file=sys.stderr)
-        return EXIT_SIGTERM if _SIGNALLED else EXIT_SIGINT
+        return EXIT_SIGTERM if signal.SIGTERM in _SIGNALLED else EXIT_SIGINT
     except BrokenPipeError:  # output piped into `head` and the like: not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
@@ -566,15 +581,49 @@ def main(argv: list[str] | None = None) -> int:
             signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)
 
 
+def _interrupt(signum, frame):
+    """SIGINT or SIGTERM outside a run (which notes them itself, ``run.signals``): the command
+    ends as on Ctrl-C. Both are then ignored, so that a second one cannot land in the code
+    that reports the first."""
+    _SIGNALLED.append(signum)
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, signal.SIG_IGN)
+    raise KeyboardInterrupt
+
+
 def entry() -> None:
     """The ``ppc-mujoco`` command: ``main()``, then exit without the interpreter's teardown.
+
+    It takes over SIGINT and SIGTERM before anything heavy is imported (this module imports
+    only the standard library; each command imports the rest), so that a signal at any moment,
+    start-up included, ends the command with ``ppc-mujoco: interrupted`` and exit code 130
+    (SIGTERM: 143), never a traceback.
 
     Every file has been closed and every thread joined when ``main`` returns, so tearing the
     interpreter down (numba's LLVM, Rerun's and MuJoCo's libraries) only costs time: about
     0.3 s measured after a run, a quarter of a short run's wall time."""
-    code = main()
-    sys.stdout.flush()
-    sys.stderr.flush()
+    try:
+        for s in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(s, _interrupt)
+        try:
+            code = main()
+        except SystemExit as exc:  # argparse: --help, --version, a bad option
+            code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else EXIT_BAD_INPUT)
+            if exc.code is not None and not isinstance(exc.code, int):
+                print(exc.code, file=sys.stderr)
+    except BaseException as exc:
+        # The interrupt itself, or what became of it: raised inside a C extension's import
+        # (MuJoCo's), it comes out as "ImportError: initialization failed".
+        if not (isinstance(exc, KeyboardInterrupt) or _SIGNALLED):
+            raise
+        with contextlib.suppress(OSError):
+            print("ppc-mujoco: interrupted", file=sys.stderr)
+        code = EXIT_SIGTERM if signal.SIGTERM in _SIGNALLED else EXIT_SIGINT
+    for s in (signal.SIGINT, signal.SIGTERM):  # from here on, only the exit is left
+        signal.signal(s, signal.SIG_IGN)
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError):
+            stream.flush()
     os._exit(code)
 
 

@@ -11,6 +11,7 @@ from mcap_ros2.decoder import DecoderFactory
 from ppc_mujoco.run.engine import simulate
 from ppc_mujoco.run.record import STEP_FIELDS, STEP_NAMES
 from ppc_mujoco.sinks.mcap import (
+    CONTRACT_VERSION,
     EVENT_TOPIC,
     METADATA_NAME,
     STEP_SCHEMA,
@@ -105,7 +106,8 @@ def test_events_metadata_and_attachments(recorded):
     import mujoco
 
     assert info["mujoco_version"] == mujoco.__version__
-    assert info["contract_version"] == "4"
+    assert info["contract_version"] == CONTRACT_VERSION == "4"
+    assert info["record_every"] == "1"
     assert info["engine"] == "mujoco" and info["scenario_name"] == "paper_constant_gain"
     # contract 4: the model's options in force (none overridden here: no options_overridden, no model_notes)
     assert json.loads(info["model_options"]) == {"timestep": 0.001, "integrator": "implicitfast", "gravity": [0.0, 0.0, -9.81],

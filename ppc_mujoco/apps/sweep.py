@@ -49,7 +49,7 @@ import mujoco
 import numpy as np
 import yaml
 
-from ..errors import PpcError, ScenarioError
+from ..errors import PpcError, ScenarioError, WriteError
 from ..maths.jit import source_digest
 from ..maths.stats import wilson_interval
 from ..run.engine import run_scenarios, simulate
@@ -600,7 +600,10 @@ def run_sweep(sweep: Sweep, *, rows_path: Path, out: Path, executor: Optional[Ex
                                        interruption=flag)
                 try:
                     for key, rows in batches:
-                        journal.append(rows)
+                        try:
+                            journal.append(rows)
+                        except WriteError as exc:  # the rows written before stay, whole: a resume continues
+                            raise exc.noted(f"ppc-mujoco sweep {sweep.path} --resume {paths.csv} computes the rest") from None
                         if rows:
                             in_order = in_order and rows[0]["run"] > last
                             last = max(last, rows[-1]["run"])

@@ -25,13 +25,13 @@ import csv
 import io
 import json
 import os
-import secrets
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any, Optional
 
 from ..errors import PpcError
+from ..sinks.files import AppendFile, commit, remove, temporary_path, writing
 
 __all__ = ["SweepPaths", "RowsJournal", "cell", "read_journal", "read_provenance", "write_provenance", "write_final",
            "PROVENANCE_FORMAT"]
@@ -72,18 +72,16 @@ def _csv_text(rows: Iterable[dict], columns: list[str], header: bool) -> str:
 
 def _replace(path: Path, write: Callable[[IO[bytes]], object]) -> None:
     """Write ``path`` through a temporary file beside it (a name of its own, the mode a new
-    file gets), renamed over it when complete."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    file gets), renamed over it when complete (``sinks.files``)."""
+    tmp = temporary_path(path)
     try:
-        with os.fdopen(fd, "wb") as f:
+        with writing(path), open(tmp, "wb") as f:
             write(f)
             f.flush()
             os.fsync(f.fileno())
-        os.replace(tmp, path)
+        commit(tmp, path)
     except BaseException:
-        tmp.unlink(missing_ok=True)
+        remove(tmp)
         raise
 
 
@@ -132,27 +130,28 @@ class RowsJournal:
 
     ``start`` begins a new sweep (provenance written, any rows file and Parquet file of an
     earlier sweep at that place replaced); ``reopen`` continues one after its ``complete``
-    bytes (a torn last line is cut off first)."""
+    bytes (a torn last line is cut off first). One sweep at a time writes a rows file
+    (``sinks.files.AppendFile``: a second is refused in one line), and a write the system
+    refuses leaves the whole rows written before (a ``WriteError`` says so)."""
 
-    def __init__(self, paths: SweepPaths, f: IO[bytes], columns: Optional[list[str]]):
+    def __init__(self, paths: SweepPaths, f: AppendFile, columns: Optional[list[str]]):
         self.paths = paths
         self._file = f
         self.columns = columns
 
     @classmethod
     def start(cls, paths: SweepPaths, provenance: dict[str, Any]) -> RowsJournal:
-        paths.csv.parent.mkdir(parents=True, exist_ok=True)
-        paths.parquet.unlink(missing_ok=True)
-        f = open(paths.csv, "wb")
+        f = AppendFile(paths.csv)
+        with writing(paths.parquet):
+            paths.parquet.unlink(missing_ok=True)
         write_provenance(paths, provenance)
         return cls(paths, f, None)
 
     @classmethod
     def reopen(cls, paths: SweepPaths, columns: list[str], complete: int) -> RowsJournal:
-        paths.parquet.unlink(missing_ok=True)
-        f = open(paths.csv, "r+b") if paths.csv.exists() else open(paths.csv, "wb")
-        f.truncate(complete)
-        f.seek(complete)
+        f = AppendFile(paths.csv, keep=complete)
+        with writing(paths.parquet):
+            paths.parquet.unlink(missing_ok=True)
         return cls(paths, f, columns or None)
 
     def append(self, rows: list[dict]) -> None:
@@ -166,8 +165,6 @@ class RowsJournal:
             if list(row) != self.columns:
                 raise PpcError(f"{self.paths.csv}: run {row.get('run')} has columns {list(row)}, the file {self.columns}")
         self._file.write(_csv_text(rows, self.columns, header).encode())
-        self._file.flush()
-        os.fsync(self._file.fileno())
 
     def close(self) -> None:
         self._file.close()

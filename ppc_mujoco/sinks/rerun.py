@@ -11,12 +11,22 @@ the run goes on; unchanging data is static. ``blueprint()`` lays out the views:
 
 The arm's pose is recomputed from the logged ``q_true`` with ``mj_kinematics``, so an ``.rrd``
 rebuilt from an MCAP recording is the same as the one written during the run.
+
+What the sink holds is bounded whatever the duration: the steps of one send
+(``rows_per_send``; each send is flushed before the next, so Rerun's encoder never builds a
+backlog), and the two paths drawn as line strips of at most ``PATH_POINTS`` points each (the
+desired path sampled evenly over the run; the travelled one thinned by halves as it grows).
+Rerun's file writer keeps an entry per chunk for the file's footer (one chunk per entity per
+send: about 13 per 10,000 recorded steps), which grows with what is recorded
+(``benchmarks/memory.py``).
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
+import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -32,6 +42,7 @@ from ..run.engine import BLOCK
 from ..run.poses import PoseSampler
 from ..run.prepare import RunSetup
 from ..run.results import Event, RunResult
+from .files import commit, remove, temporary_path, write_error, writing
 from .mcap import time_ns
 
 __all__ = ["RerunSink", "blueprint", "view_settings", "ViewSettings", "Camera", "AxisRange", "framing", "robust_range", "full_range",
@@ -61,6 +72,10 @@ ORANGE = (240, 150, 30)
 GREEN = (40, 170, 90)
 GREY = (120, 120, 120)
 SERIES = [BLUE, ORANGE, GREEN, (150, 80, 200), (200, 60, 140)]
+
+#: Points at most in the desired and in the travelled path's line strip (the paper run has
+#: 20,000 steps and 2,000 poses: both drawn in full).
+PATH_POINTS = 20_000
 
 
 def error_path(i: int) -> str:
@@ -337,9 +352,88 @@ def ending(status: str, message: str, counts: Mapping[str, int]) -> tuple[str, s
     return status, f"{message} ({what})"
 
 
+class ThinnedPath:
+    """Points appended as they come, every ``stride``-th kept, the stride doubled (and every
+    other point dropped) whenever more than ``2 * cap`` are kept: at most ``2 * cap`` points,
+    evenly spaced, whatever the length of the run."""
+
+    def __init__(self, cap: int = PATH_POINTS):
+        self.cap = cap
+        self.stride = 1
+        self._seen = 0
+        self._parts: list[np.ndarray] = []
+        self._kept = 0
+
+    def add(self, points: np.ndarray) -> None:
+        """``points (N, 3)``, the next ones along the path."""
+        index = np.arange(self._seen, self._seen + len(points))
+        self._seen += len(points)
+        part = points[index % self.stride == 0]
+        self._parts.append(part)
+        self._kept += len(part)
+        if self._kept > 2 * self.cap:
+            kept = np.concatenate(self._parts)[::2]
+            self.stride *= 2
+            self._parts, self._kept = [kept], len(kept)
+
+    def points(self) -> np.ndarray:
+        return np.concatenate(self._parts) if self._parts else np.zeros((0, 3))
+
+
+class _PipeToFile:
+    """Rerun writes the ``.rrd`` stream into a pipe, and a thread of ours copies it into the file.
+
+    Rerun's own file writer, when the system refuses a write (disk full, file too large), logs
+    the cause to stderr, stops, and from then on blocks every ``flush``: the copy makes the
+    refusal an ``OSError`` of ours, with its cause, while Rerun keeps writing into the pipe
+    (drained and dropped once the file has failed), so the run can end cleanly."""
+
+    def __init__(self, tmp: Path):
+        self.error: Optional[OSError] = None
+        self._file = open(tmp, "wb")
+        self._read, self._write = os.pipe()
+        self._thread = threading.Thread(target=self._copy, name="ppc-mujoco rrd writer", daemon=True)
+        self._thread.start()
+
+    @property
+    def target(self) -> str:
+        """The path Rerun is given to write to: the pipe."""
+        return f"/dev/fd/{self._write}"
+
+    def release(self) -> None:
+        """Close our end of the pipe once Rerun has opened its own (then its ``disconnect`` ends the copy)."""
+        if self._write >= 0:
+            os.close(self._write)
+            self._write = -1
+
+    def _copy(self) -> None:
+        while True:
+            data = os.read(self._read, 1 << 20)
+            if not data:
+                break
+            if self.error is None:
+                try:
+                    self._file.write(data)
+                except OSError as exc:
+                    self.error = exc
+        try:
+            self._file.close()
+        except OSError as exc:
+            self.error = self.error or exc
+        os.close(self._read)
+
+    def join(self) -> None:
+        """Wait for the copy to end (Rerun disconnected)."""
+        self.release()
+        self._thread.join()
+
+
 class RerunSink:
-    """Writes a run to an ``.rrd`` file with its blueprint, block by block; under
-    ``path + '.partial'`` until the run ends, then renamed."""
+    """Writes a run to an ``.rrd`` file with its blueprint, block by block, under a temporary
+    name of its own beside ``path`` (``sinks.files.temporary_path``); ``end`` finishes it,
+    ``commit`` moves it onto ``path``, ``abort`` removes it. A write the system refuses is
+    raised as a ``WriteError`` naming ``path`` and the cause (by the send after it or the
+    ``end``; see ``_PipeToFile``)."""
 
     def __init__(self, path: Optional[str | Path], *, rows_per_send: Optional[int] = None, pose_period: float = 0.01,
                  live: Sequence[str] = ()):
@@ -350,45 +444,56 @@ class RerunSink:
         are drawn at this period (every control step if it is longer), the plotted signals at
         every step."""
         self.path = Path(path) if path is not None else None
-        self.tmp = self.path.with_name(self.path.name + ".partial") if self.path is not None else None
+        self.tmp: Optional[Path] = None  # the unfinished file, from begin to commit or abort
         self.live = tuple(live)
         self.rows_per_send = rows_per_send or (BLOCK if self.live else 10_000)
         self.pose_period = pose_period
         self._kept: list[dict[str, np.ndarray]] = []
         self._kept_rows = 0
         self._sent_rows = 0
+        self.rec: rr.RecordingStream
+        self._pipe: Optional[_PipeToFile] = None  # while Rerun writes
 
     # -- set-up ---------------------------------------------------------------
     def begin(self, ctx: RunSetup) -> None:
         s = ctx.scenario
         self.ctx = ctx
         if self.path is not None:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self.tmp = temporary_path(self.path)
+            with writing(self.path):
+                self._pipe = _PipeToFile(self.tmp)
         self.rec = rr.RecordingStream(APP_ID, recording_id=f"{s.name}-{s.digest[:16]}-{s.engine}", send_properties=False)
         model = ctx.arm.model
         self.model = model
         self.data = mujoco.MjData(model)
         self.settings = view_settings(ctx)
-        sinks: list = [rr.FileSink(self.tmp)] if self.tmp is not None else []
+        sinks: list = [rr.FileSink(self._pipe.target)] if self._pipe is not None else []
         sinks += [rr.GrpcSink(url) for url in self.live]
         self.rec.set_sinks(*sinks, default_blueprint=self.blueprint())
+        if self._pipe is not None:
+            self._pipe.release()  # Rerun holds the pipe from here on
         self.rec.send_recording_name(f"{s.name} ({s.engine})")
         self.bodies = [b for b in range(1, model.nbody) if np.any(model.geom_bodyid == b)]
         self.poses = PoseSampler(model, ctx.arm.qpos_adr, self.bodies, ctx.arm.site_id)
         self._log_static_geometry()
         self._log_static_series()
-        self._xyz_tail: list[np.ndarray] = []  # travelled path, accumulated per block
+        self._travelled = ThinnedPath()
         # For the y ranges set when the run ends: u's extremes per block, τ sampled (at most
         # about 200,000 rows kept, whatever the run's length).
         self._u_extremes: list[np.ndarray] = []
         self._tau_samples: list[np.ndarray] = []
         self._kappa_samples: list[np.ndarray] = []
         self._e_extremes: list[np.ndarray] = []
-        self._tau_stride = max(1, s.n_steps // 200_000)
+        self._tau_stride = max(1, s.n_steps // (s.record_every * 200_000))  # of the recorded rows
 
     def blueprint(self) -> rrb.Blueprint:
         """This run's layout (``blueprint()`` with its settings)."""
         return blueprint(len(self.ctx.scenario.task_axes), self.ctx.controller.lyapunov_title, self.settings)
+
+    def _check(self) -> None:
+        """A write refused so far is a ``WriteError``."""
+        if self._pipe is not None and self._pipe.error is not None:
+            raise write_error(self.path or "", self._pipe.error)
 
     def _body_path(self, b: int) -> str:
         name = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}"
@@ -427,8 +532,7 @@ class RerunSink:
     def _log_static_series(self) -> None:
         ctx, rec = self.ctx, self.rec
         s = ctx.scenario
-        t = np.arange(s.n_steps) * s.control_period
-        span = np.array([0.0, t[-1] if len(t) else s.duration])
+        span = np.array([0.0, (s.n_steps - 1) * s.control_period if s.n_steps else s.duration])
         idx = [rr.TimeColumn(TIMELINE, duration=time_ns(span).astype("timedelta64[ns]"))]
         bounds = s.bounds
         # A constant bound is two points per line; a time-varying one is logged per step (write).
@@ -457,7 +561,8 @@ class RerunSink:
         rec.log(TAU, rr.SeriesLines(colors=SERIES[:n], names=[f"τ{j + 1}" for j in range(n)]), static=True)
         rec.log(KAPPA, rr.SeriesLines(colors=SERIES[:m], names=[f"κ{j + 1}" for j in range(m)]), static=True)
         rec.log(LYAPUNOV, rr.SeriesLines(colors=[GREEN], names=["V"]), static=True)
-        # The desired path is known before the run.
+        # The desired path is known before the run: every control step, or PATH_POINTS of them.
+        t = np.arange(0, s.n_steps, max(1, -(-s.n_steps // PATH_POINTS))) * s.control_period
         xyz = self._full_position(s.trajectory.evaluate(t)[0].reshape(len(t), -1))
         rec.log(DESIRED_PATH, rr.LineStrips3D([xyz], colors=[RED], radii=[0.0015]), static=True)
         rec.log(END_EFFECTOR, rr.Points3D.from_fields(radii=[0.008], colors=[BLUE]), static=True)
@@ -489,7 +594,8 @@ class RerunSink:
         # The arm is drawn every pose_period, posed from the logged true q (q is what the
         # controller measured): drawing it at every step of 1 ms would cost the viewer's file
         # half its size and the sink most of its time, for motion the eye cannot tell apart.
-        every = max(1, int(round(self.pose_period / self.ctx.scenario.control_period)))
+        s = self.ctx.scenario
+        every = max(1, int(round(self.pose_period / (s.control_period * s.record_every))))
         drawn = np.flatnonzero((np.arange(self._sent_rows, self._sent_rows + rows) % every) == 0)
         self._sent_rows += rows
         if drawn.size:
@@ -500,7 +606,7 @@ class RerunSink:
                                  columns=rr.Transform3D.columns(translation=pos[:, j], quaternion=_xyzw(quat[:, j])))
             rec.send_columns(END_EFFECTOR, indexes=at, columns=rr.Points3D.columns(positions=site))
             rec.send_columns(TARGET, indexes=at, columns=rr.Points3D.columns(positions=self._full_position(block["x_d"][drawn])))
-            self._xyz_tail.append(site)
+            self._travelled.add(site)
         # The bounds are judged on the true error: it is the line drawn against them; what the
         # controller measured is drawn beside it when the scenario measures through sensing.
         e_true, e = block["e_true"], block["e"]
@@ -529,6 +635,10 @@ class RerunSink:
         rec.send_columns(KAPPA, indexes=idx, columns=rr.Scalars.columns(scalars=block["kappa"]))
         self._kappa_samples.append(block["kappa"][:: self._tau_stride])
         rec.send_columns(LYAPUNOV, indexes=idx, columns=rr.Scalars.columns(scalars=block["lyapunov"]))
+        # Wait until Rerun has written the send: what it holds is then one send, not a backlog
+        # that grows while its encoder is slower than the loop (its channels are unbounded).
+        rec.flush()
+        self._check()
 
     def event(self, ev: Event) -> None:
         warn = ev.kind in ("bound_crossed", "run_stopped", "singular_jacobian", "non_finite")
@@ -536,8 +646,11 @@ class RerunSink:
         self.rec.set_time(TIMELINE, duration=time_ns(np.asarray([ev.t])).astype("timedelta64[ns]")[0])
         self.rec.log(EVENTS, rr.TextLog(f"[{ev.kind}] {ev.message}", level=level))
 
-    def end(self, result: RunResult) -> None:
-        self.finish(ending(result.status, result.message, result.event_counts))
+    def end(self, result: Optional[RunResult] = None) -> None:
+        """Send the steps kept, the travelled path, the run's outcome (the closing line of the
+        events table) and the layout with the run's y ranges; flush and close the file
+        (``commit`` then moves it onto ``path``)."""
+        self._close(ending(result.status, result.message, result.event_counts) if result is not None else None)
 
     def _closing_line(self, status: str, text: str) -> None:
         """The run's outcome as the last line of the events table (so that it is never empty)."""
@@ -574,18 +687,47 @@ class RerunSink:
                     out[key] = clip_note(labelled(r, rows=self._right_rows()), values)
         return out
 
-    def finish(self, closing: Optional[tuple[str, str]] = None) -> None:
-        """Send the steps kept, log the travelled path, the outcome ``closing = (status, text)``
-        in the events, the layout with the run's y ranges; flush and rename the file."""
+    def _close(self, closing: Optional[tuple[str, str]]) -> None:
         self._send_kept()
         if closing is not None:
             self._closing_line(*closing)
-        if self._xyz_tail:
-            xyz = np.concatenate(self._xyz_tail)
+        xyz = self._travelled.points()
+        if len(xyz):
             self.rec.log(TRAVELLED_PATH, rr.LineStrips3D([xyz], colors=[BLUE], radii=[0.0015]), static=True)
         self.settings = replace(self.settings, ranges=self.final_ranges())
         self.rec.send_blueprint(self.blueprint(), make_active=True, make_default=True)
         self.rec.flush()
         self.rec.disconnect()
+        pipe = self._pipe
+        if pipe is not None:
+            pipe.join()
+            self._pipe = None
+            if pipe.error is not None:
+                raise write_error(self.path or "", pipe.error)
+
+    def commit(self) -> None:
+        """Move the finished file onto ``path`` (an earlier file there is replaced whole)."""
         if self.path is not None and self.tmp is not None:
-            os.replace(self.tmp, self.path)
+            commit(self.tmp, self.path)
+        self.tmp = None
+
+    def abort(self) -> None:
+        """Stop Rerun's writer and remove the unfinished file."""
+        if self._pipe is not None:
+            with contextlib.suppress(Exception):
+                self.rec.disconnect()
+            with contextlib.suppress(Exception):
+                self._pipe.join()
+            self._pipe = None
+        remove(self.tmp)
+        self.tmp = None
+
+    def finish(self, closing: Optional[tuple[str, str]] = None) -> None:
+        """``end`` with the outcome ``closing = (status, text)``, then ``commit`` (for a sink
+        driven by hand, as ``replay.write_rrd`` does); on failure the unfinished file is removed."""
+        try:
+            self._close(closing)
+            self.commit()
+        except BaseException:
+            self.abort()
+            raise

@@ -12,11 +12,11 @@ import importlib.util
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Literal, Optional, Union
+from typing import Annotated, Any, Literal, Optional, Union
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, field_validator, model_validator
 
 from ..errors import PendingError, RegistryError, ScenarioError
 from ..kernels import Controller, ControllerParams, Dims, get_controller_class, registered_controllers
@@ -147,10 +147,25 @@ class BoundsFile(_Strict):
 
 
 class OutputFile(_Strict):
+    """Where a run's recordings go and how much of the run they hold: every N-th control step
+    (every), or one step per period seconds (period); the summary, the metrics and the events
+    still cover every step."""
+
     dir: str = Field("runs", description="directory for <name>.mcap and <name>.rrd (relative to the working directory; "
                      "runs/ is git-ignored, committed references change only through `ppc-mujoco golden update`)")
     mcap: bool = True
     rrd: bool = True
+    every: Optional[Annotated[int, Strict(), Field(ge=1)]] = Field(
+        None, description="record every N-th control step (t = 0, N T, 2 N T, ...) to the MCAP and the .rrd; "
+                          "the summary, metrics and events still cover every step (default 1: every step)")
+    period: Optional[PositiveReal] = Field(
+        None, description="or: record one step every PERIOD seconds, a whole multiple of control_period")
+
+    @model_validator(mode="after")
+    def _one_rate(self):
+        if self.every is not None and self.period is not None:
+            raise ValueError(f"give either every or period, not both (got every {self.every} and period {self.period:g} s)")
+        return self
 
 
 class ScenarioFile(_Strict):
@@ -202,7 +217,7 @@ def _cross_checks(raw: ScenarioFile) -> list[Problem]:
     out: list[Problem] = []
     if raw.timestep is not None:
         period = raw.control_period if raw.control_period is not None else raw.timestep
-        problem = timing_problem(raw.timestep, period, raw.duration)
+        problem = timing_problem(raw.timestep, period, raw.duration, record_period=raw.output.period)
         if problem is not None:
             out.append(problem)
     n = len(raw.joints)
@@ -233,10 +248,11 @@ def _cross_checks(raw: ScenarioFile) -> list[Problem]:
     return out
 
 
-def timing_problem(timestep: float, period: float, duration: float, model: Optional[str] = None) -> Optional[Problem]:
+def timing_problem(timestep: float, period: float, duration: float, model: Optional[str] = None,
+                   record_period: Optional[float] = None) -> Optional[Problem]:
     """``control_period`` against the physics ``timestep`` (the scenario's, or when ``model``
-    names the MJCF file, that model's own ``<option timestep>``) and ``duration``:
-    ``(key, message)`` or None."""
+    names the MJCF file, that model's own ``<option timestep>``), ``duration`` and the
+    recording's ``output.period``: ``(key, message)`` or None."""
     ratio = period / timestep
     if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
         whole = max(1, math.floor(ratio))
@@ -247,6 +263,11 @@ def timing_problem(timestep: float, period: float, duration: float, model: Optio
                 f"u is held over whole physics steps; use e.g. {whole * timestep:g} or {(whole + 1) * timestep:g} s{fix}")
     if duration < period * (1 - 1e-9):
         return ("duration", f"expected at least one control period ({period:g} s), got {duration:g} s")
+    if record_period is not None:
+        every = record_period / period
+        if every < 1 - 1e-9 or abs(every - round(every)) > 1e-6:
+            return ("output.period", f"expected a whole multiple of control_period ({period:g} s), "
+                                     f"got {record_period:g} s ({every:.4g} x control_period)")
     return None
 
 
@@ -346,6 +367,22 @@ class Scenario:
         return int(math.floor(self.duration / self.control_period + 1e-9))
 
     @property
+    def record_every(self) -> int:
+        """The recordings hold the control steps ``k`` with ``k mod record_every = 0``
+        (``output.every``, or ``output.period / control_period``; 1 by default)."""
+        if self.output.every is not None:
+            return int(self.output.every)
+        if self.output.period is not None:
+            return max(1, int(round(self.output.period / self.control_period)))
+        return 1
+
+    def with_record_every(self, every: int) -> Scenario:
+        """The same scenario recording every ``every``-th control step."""
+        if not (isinstance(every, int) and every >= 1):
+            raise ScenarioError(f"expected a whole number >= 1 of control steps, got {every!r}", key="output.every")
+        return replace(self, output=self.output.model_copy(update={"every": every, "period": None}))
+
+    @property
     def digest(self) -> str:
         """sha256 of the scenario text, for recording ids."""
         return hashlib.sha256(self.source_text.encode()).hexdigest()
@@ -367,7 +404,8 @@ class Scenario:
     def with_timing(self, model_timestep: float) -> Scenario:
         """The model's timestep in force (the file gave none); the control period checked against it."""
         period = self.control_period_given if self.control_period_given is not None else model_timestep
-        problem = timing_problem(model_timestep, period, self.duration, model=self.model_path.name)
+        problem = timing_problem(model_timestep, period, self.duration, model=self.model_path.name,
+                                 record_period=self.output.period)
         if problem is not None:
             raise ScenarioError(problem[1], path=self._source(), key=problem[0])
         sensing = _sensing(self.sensing_file, period, len(self.task_axes), len(self.joints), self._source())
