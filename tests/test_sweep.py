@@ -194,8 +194,8 @@ def test_interrupted_sweep_keeps_finished_rows(tmp_path):
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     deadline = time.time() + 60
 
-    def written():  # the rows go to rows.<pid>-<random>.csv.partial until the sweep ends
-        return sum(f.read_text().count("\n") for f in tmp_path.glob(f"rows.{p.pid}-*.csv.partial"))
+    def written():  # the rows are appended to rows.csv batch by batch (a resume continues them)
+        return rows_path.read_text().count("\n") if rows_path.exists() else 0
 
     while time.time() < deadline and written() < 3:
         time.sleep(0.05)
