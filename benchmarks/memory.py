@@ -38,7 +38,7 @@ def measure(duration: float, every: int, work: Path) -> dict:
     path = work / f"paper_{duration:g}.yaml"
     path.write_text(scenario_text(duration, every).replace("name: paper\n", f"name: paper_{duration:g}\n"))
     out = work / "out"
-    cmd = [sys.executable, "-m", "ppc_mujoco.cli", "run", str(path), "--out", str(out), "-q"]
+    cmd = [sys.executable, "-m", "ppc_mujoco", "run", str(path), "--out", str(out), "-q"]
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)

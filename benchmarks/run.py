@@ -43,8 +43,8 @@ from mujoco.batch import Batch
 
 from benchmarks.executors import bench_executors, print_executors
 from ppc_mujoco.apps.viewer import WebViewer
-from ppc_mujoco.run.engine import run_scenarios, simulate
-from ppc_mujoco.run.prepare import prepare
+from ppc_mujoco.simulation.engine import run_scenarios, simulate
+from ppc_mujoco.simulation.prepare import prepare
 from ppc_mujoco.sinks.mcap import McapSink
 from ppc_mujoco.sinks.rerun import RerunSink
 from ppc_mujoco.spec.scenario import Scenario
@@ -159,7 +159,7 @@ def bench_process(repeat: int) -> dict:
     text = text.replace("model: ../models/two_link.xml", f"model: {ROOT / 'models' / 'two_link.xml'}")
     scen = tmp / "paper200.yaml"
     scen.write_text(text)
-    ours_cmd = [sys.executable, "-m", "ppc_mujoco.cli", "run", str(scen), "--out", str(tmp), "-q"]
+    ours_cmd = [sys.executable, "-m", "ppc_mujoco", "run", str(scen), "--out", str(tmp), "-q"]
     bare_src = (
         "import mujoco\n"
         f"m = mujoco.MjModel.from_xml_path({str(ROOT / 'models' / 'two_link.xml')!r})\n"
@@ -216,7 +216,7 @@ def bench_startup() -> dict:
     cache = Path(tempfile.mkdtemp())
     out = Path(tempfile.mkdtemp())
     env = dict(os.environ, PPC_MUJOCO_CACHE_DIR=str(cache))
-    cmd = [sys.executable, "-m", "ppc_mujoco.cli", "run", str(SCENARIOS / "paper.yaml"), "--out", str(out), "-q"]
+    cmd = [sys.executable, "-m", "ppc_mujoco", "run", str(SCENARIOS / "paper.yaml"), "--out", str(out), "-q"]
     first = _best(partial(subprocess.run, cmd, check=True, env=env, cwd=ROOT), 1)
     later = _best(partial(subprocess.run, cmd, check=True, env=env, cwd=ROOT), 3)
     return {"first_s": first, "later_s": later}

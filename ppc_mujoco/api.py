@@ -30,9 +30,9 @@ import yaml
 
 from .apps.sweep import Sweep, SweepResult, load_sweep, run_sweep
 from .errors import ScenarioError
-from .run.engine import Sink, simulate
-from .run.record import STEP_FIELDS, STEP_NAMES
-from .run.results import Event, Metrics, RunResult
+from .simulation.engine import Sink, simulate
+from .simulation.record import STEP_FIELDS, STEP_NAMES
+from .simulation.results import Event, Metrics, RunResult
 from .sinks.mcap import McapSink, read_recording
 from .sinks.rerun import RerunSink
 from .spec import shipped
@@ -123,7 +123,7 @@ def columns_frame(steps: Mapping[str, np.ndarray], names: Mapping[str, list[str]
 class Result:
     """A run, as arrays.
 
-    Every field of the step record (``ppc_mujoco.run.record.STEP_FIELDS``, the MCAP contract) is
+    Every field of the step record (``ppc_mujoco.simulation.record.STEP_FIELDS``, the MCAP contract) is
     an attribute, one row per control step: ``t (N,)`` [s], ``q, qdot, u, tau, q_true (N, n)``,
     ``x, x_d, xdot_d, e, delta, kappa, x_true, e_true (N, m)``, ``phi_hat (N, p)``,
     ``lyapunov (N,)``; ``steps`` holds them by name.

@@ -12,7 +12,6 @@ files removed, earlier ones left as they were); 130 / 143 interrupted by SIGINT 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import os
 import signal
 import sys
@@ -34,8 +33,8 @@ from .apps.summary import format_summary
 from .apps.sweep import format_aggregate, load_sweep, run_sweep
 from .apps.viewer import WebViewer, has_display, open_native, serve_web, spawn_native, verify_rrd, wait_for_stop
 from .errors import PpcError, RecordingError, WriteError
-from .run.engine import Sink, simulate
-from .run.prepare import prepare
+from .simulation.engine import Sink, simulate
+from .simulation.prepare import prepare
 from .sinks.compare import DEFAULT_ATOL, DEFAULT_RTOL, Tolerance, ToleranceError, Tolerances, compare_recordings, parse_tolerance
 from .sinks.files import atomic_write
 from .sinks.mcap import ROS2_MESSAGES, McapSink, read_recording
@@ -579,53 +578,3 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if main_thread:
             signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)
-
-
-def _interrupt(signum, frame):
-    """SIGINT or SIGTERM outside a run (which notes them itself, ``run.signals``): the command
-    ends as on Ctrl-C. Both are then ignored, so that a second one cannot land in the code
-    that reports the first."""
-    _SIGNALLED.append(signum)
-    for s in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(s, signal.SIG_IGN)
-    raise KeyboardInterrupt
-
-
-def entry() -> None:
-    """The ``ppc-mujoco`` command: ``main()``, then exit without the interpreter's teardown.
-
-    It takes over SIGINT and SIGTERM before anything heavy is imported (this module imports
-    only the standard library; each command imports the rest), so that a signal at any moment,
-    start-up included, ends the command with ``ppc-mujoco: interrupted`` and exit code 130
-    (SIGTERM: 143), never a traceback.
-
-    Every file has been closed and every thread joined when ``main`` returns, so tearing the
-    interpreter down (numba's LLVM, Rerun's and MuJoCo's libraries) only costs time: about
-    0.3 s measured after a run, a quarter of a short run's wall time."""
-    try:
-        for s in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(s, _interrupt)
-        try:
-            code = main()
-        except SystemExit as exc:  # argparse: --help, --version, a bad option
-            code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else EXIT_BAD_INPUT)
-            if exc.code is not None and not isinstance(exc.code, int):
-                print(exc.code, file=sys.stderr)
-    except BaseException as exc:
-        # The interrupt itself, or what became of it: raised inside a C extension's import
-        # (MuJoCo's), it comes out as "ImportError: initialization failed".
-        if not (isinstance(exc, KeyboardInterrupt) or _SIGNALLED):
-            raise
-        with contextlib.suppress(OSError):
-            print("ppc-mujoco: interrupted", file=sys.stderr)
-        code = EXIT_SIGTERM if signal.SIGTERM in _SIGNALLED else EXIT_SIGINT
-    for s in (signal.SIGINT, signal.SIGTERM):  # from here on, only the exit is left
-        signal.signal(s, signal.SIG_IGN)
-    for stream in (sys.stdout, sys.stderr):
-        with contextlib.suppress(OSError):
-            stream.flush()
-    os._exit(code)
-
-
-if __name__ == "__main__":
-    entry()

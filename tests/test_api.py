@@ -9,7 +9,7 @@ import pytest
 
 import ppc_mujoco as ppc
 from ppc_mujoco.apps import plots
-from ppc_mujoco.run.record import STEP_NAMES
+from ppc_mujoco.simulation.record import STEP_NAMES
 from ppc_mujoco.spec.variants import variant
 
 from .conftest import ROOT, SCENARIOS

@@ -21,7 +21,7 @@ from .conftest import ROOT, SCENARIOS
 
 def cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.run([sys.executable, "-m", "ppc_mujoco.cli", *args], capture_output=True, text=True, cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "ppc_mujoco", *args], capture_output=True, text=True, cwd=cwd,
                           env=env, timeout=600)
 
 

@@ -13,7 +13,7 @@ from ppc_mujoco.apps.summary import format_summary
 from ppc_mujoco.arm.chain import chain_joints, extract_chain
 from ppc_mujoco.errors import ModelError
 from ppc_mujoco.maths.kinematics import forward, jacobian, regressor
-from ppc_mujoco.run.engine import simulate
+from ppc_mujoco.simulation.engine import simulate
 from ppc_mujoco.spec.scenario import parse_scenario
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -12,7 +12,7 @@ from .conftest import ROOT, SCENARIOS
 
 def run_cli(*args, cwd=None, timeout=300):
     exe = shutil.which("ppc-mujoco")
-    cmd = [exe, *args] if exe else [sys.executable, "-m", "ppc_mujoco.cli", *args]
+    cmd = [exe, *args] if exe else [sys.executable, "-m", "ppc_mujoco", *args]
     return subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout)
 
 

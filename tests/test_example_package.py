@@ -48,7 +48,7 @@ def cli(args, extra_path=None, cwd=None):
     paths = [str(extra_path)] if extra_path else []
     paths += [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p] or [str(ROOT)]
     env["PYTHONPATH"] = os.pathsep.join(paths)
-    return subprocess.run([sys.executable, "-m", "ppc_mujoco.cli", *args], capture_output=True, text=True, timeout=300, env=env, cwd=cwd)
+    return subprocess.run([sys.executable, "-m", "ppc_mujoco", *args], capture_output=True, text=True, timeout=300, env=env, cwd=cwd)
 
 
 def test_installed_entry_point_controller_runs(installed, tmp_path):

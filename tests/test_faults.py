@@ -14,8 +14,8 @@ import yaml
 from ppc_mujoco.kernels import PPC, Dims, Observation, Output, new_work
 from ppc_mujoco.kernels.events import new_event_buffer
 from ppc_mujoco.maths.kinematics import planar_two_link
-from ppc_mujoco.run.engine import simulate
-from ppc_mujoco.run.record import STEP_NAMES
+from ppc_mujoco.simulation.engine import simulate
+from ppc_mujoco.simulation.record import STEP_NAMES
 from ppc_mujoco.sinks.mcap import RESULT_METADATA_NAME, McapSink
 from ppc_mujoco.spec.scenario import load_scenario
 from ppc_mujoco.spec.variants import variant
@@ -25,7 +25,7 @@ from .conftest import ROOT, SCENARIOS, read_generic
 
 def run_cli(*args):
     exe = shutil.which("ppc-mujoco")
-    cmd = [exe] if exe else [sys.executable, "-m", "ppc_mujoco.cli"]
+    cmd = [exe] if exe else [sys.executable, "-m", "ppc_mujoco"]
     return subprocess.run([*cmd, *args], capture_output=True, text=True, timeout=300)
 
 

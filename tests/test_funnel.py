@@ -18,7 +18,7 @@ from ppc_mujoco.maths.barrier import barrier_gain
 from ppc_mujoco.maths.bounds import active_bound, bound_rate, bound_ratio, upper_bound
 from ppc_mujoco.maths.kinematics import jacobian, planar_two_link, regressor
 from ppc_mujoco.maths.linalg import solve
-from ppc_mujoco.run.engine import simulate
+from ppc_mujoco.simulation.engine import simulate
 from ppc_mujoco.sinks.rerun import RerunSink
 from ppc_mujoco.spec.scenario import PerformanceBounds, load_scenario, loads_scenario
 

@@ -12,7 +12,7 @@ import pytest
 import yaml
 from mcap_ros2._dynamic import generate_dynamic
 
-from ppc_mujoco.run.record import STEP_FIELDS
+from ppc_mujoco.simulation.record import STEP_FIELDS
 from ppc_mujoco.sinks.mcap import (
     CONTRACT_VERSION,
     EVENT_SCHEMA,

@@ -20,7 +20,7 @@ from .test_viewer import gone, ports_of
 
 def _cli():
     exe = shutil.which("ppc-mujoco")
-    return [exe] if exe else [sys.executable, "-m", "ppc_mujoco.cli"]
+    return [exe] if exe else [sys.executable, "-m", "ppc_mujoco"]
 
 
 def test_run_serve_web_streams_the_run_in_blocks_and_serves_until_sigterm(short_scenario, tmp_path):

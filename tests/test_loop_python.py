@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from ppc_mujoco.run.engine import simulate
+from ppc_mujoco.simulation.engine import simulate
 from ppc_mujoco.sinks.rerun import RerunSink
 from ppc_mujoco.spec.scenario import load_scenario
 from ppc_mujoco.spec.variants import variant
@@ -39,7 +39,7 @@ CHILD = """
 import json, sys
 import numpy as np
 from numba.core import config
-from ppc_mujoco.run.engine import simulate
+from ppc_mujoco.simulation.engine import simulate
 from ppc_mujoco.spec.variants import variant
 
 assert config.DISABLE_JIT, "NUMBA_DISABLE_JIT was not seen"

@@ -8,8 +8,8 @@ from mcap.reader import make_reader
 from mcap_ros2._dynamic import serialize_dynamic
 from mcap_ros2.decoder import DecoderFactory
 
-from ppc_mujoco.run.engine import simulate
-from ppc_mujoco.run.record import STEP_FIELDS, STEP_NAMES
+from ppc_mujoco.simulation.engine import simulate
+from ppc_mujoco.simulation.record import STEP_FIELDS, STEP_NAMES
 from ppc_mujoco.sinks.mcap import (
     CONTRACT_VERSION,
     EVENT_TOPIC,

@@ -11,8 +11,8 @@ from mcap_ros2.decoder import DecoderFactory
 
 from ppc_mujoco.cli import main
 from ppc_mujoco.maths.stats import wilson_interval
-from ppc_mujoco.run.engine import simulate
-from ppc_mujoco.run.results import Metrics
+from ppc_mujoco.simulation.engine import simulate
+from ppc_mujoco.simulation.results import Metrics
 from ppc_mujoco.sinks.mcap import METADATA_NAME, RESULT_METADATA_NAME, STEP_TOPIC, McapSink
 from ppc_mujoco.spec.scenario import load_scenario
 from ppc_mujoco.spec.variants import variant

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from ppc_mujoco.errors import WriteError
-from ppc_mujoco.run.engine import simulate
+from ppc_mujoco.simulation.engine import simulate
 from ppc_mujoco.sinks.files import AppendFile, atomic_write, temporary_path
 from ppc_mujoco.sinks.mcap import McapSink, read_recording
 from ppc_mujoco.sinks.replay import check_recording
@@ -31,7 +31,7 @@ EXIT_WRITE_FAILED = 4
 
 
 def command(*args):
-    return [sys.executable, "-m", "ppc_mujoco.cli", *args]
+    return [sys.executable, "-m", "ppc_mujoco", *args]
 
 
 def env():
@@ -236,10 +236,19 @@ def test_output_period_is_every_n_control_steps(short_scenario):
 
 # -- SIGINT at start-up ----------------------------------------------------------------------
 
-def test_the_command_line_module_imports_nothing_heavy():
-    code = "import sys, ppc_mujoco.cli; print(sorted(m for m in ('numba', 'mujoco', 'rerun', 'numpy', 'pydantic') if m in sys.modules))"
+@pytest.mark.parametrize("module", ["ppc_mujoco", "ppc_mujoco.entry"])
+def test_the_entry_point_imports_nothing_heavy(module):
+    # what the console script and `python -m ppc_mujoco` import before the signal handlers are in place
+    code = f"import sys, {module}; print(sorted(m for m in ('numba', 'mujoco', 'rerun', 'numpy', 'pydantic') if m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env(), timeout=60)
     assert out.stdout.strip() == "[]", out.stdout + out.stderr
+
+
+def test_the_package_root_loads_the_api_on_first_use():
+    code = ("import sys, ppc_mujoco as p; before = 'mujoco' in sys.modules; "
+            "print(before, p.run.__module__, p.Scenario.__module__, p.Event.__module__, 'run' in dir(p))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env(), timeout=120)
+    assert out.stdout.split() == ["False", "ppc_mujoco.api", "ppc_mujoco.spec.scenario", "ppc_mujoco.simulation.results", "True"], out.stderr
 
 
 @pytest.mark.parametrize("loaded", ["numpy", "llvmlite", "libmujoco"])

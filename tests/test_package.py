@@ -119,7 +119,7 @@ def test_the_wheel_installs_into_a_fresh_virtualenv_and_runs_paper_from_any_fold
     names = set(zipfile.ZipFile(wheel).namelist())
     for name in ("ppc_mujoco/data/scenarios/paper.yaml", "ppc_mujoco/data/scenarios/studies/baseline.yaml",
                  "ppc_mujoco/data/scenarios/sweeps/phi_hat0.yaml", "ppc_mujoco/data/models/two_link.xml",
-                 "ppc_mujoco/py.typed", "ppc_mujoco/cli.py"):
+                 "ppc_mujoco/py.typed", "ppc_mujoco/cli.py", "ppc_mujoco/entry.py", "ppc_mujoco/__main__.py"):
         assert name in names, name
     assert not [n for n in names if n.startswith(("tests/", "recordings/", "scenarios/", "models/"))]
     venv = tmp_path / "venv"

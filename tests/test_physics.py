@@ -6,8 +6,8 @@ import pytest
 
 from ppc_mujoco.arm.model import load_arm
 from ppc_mujoco.errors import ScenarioError
-from ppc_mujoco.run.engine import simulate
-from ppc_mujoco.run.prepare import prepare
+from ppc_mujoco.simulation.engine import simulate
+from ppc_mujoco.simulation.prepare import prepare
 from ppc_mujoco.spec.variants import variant
 
 from .conftest import SCENARIOS

@@ -14,7 +14,7 @@ from ppc_mujoco.maths.barrier import barrier_gain
 from ppc_mujoco.maths.kinematics import forward, jacobian, make_chain, regressor
 from ppc_mujoco.maths.linalg import damped_least_squares
 from ppc_mujoco.maths.redundancy import joint_limit_gradient, posture_gradient
-from ppc_mujoco.run.engine import simulate
+from ppc_mujoco.simulation.engine import simulate
 from ppc_mujoco.spec.scenario import parse_scenario
 
 from .conftest import SCENARIOS

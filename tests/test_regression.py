@@ -197,7 +197,7 @@ def test_recording_of_a_killed_run_is_recovered(tmp_path):
     from .test_cli import shutil
 
     exe = shutil.which("ppc-mujoco")
-    cmd = [exe] if exe else [sys.executable, "-m", "ppc_mujoco.cli"]
+    cmd = [exe] if exe else [sys.executable, "-m", "ppc_mujoco"]
     proc = subprocess.Popen([*cmd, "run", str(scen), "--out", str(tmp_path / "out"), "--no-rrd", "-q"])
     deadline = time.time() + 120
     partial = None
@@ -230,7 +230,7 @@ def test_check_of_an_interrupted_recording_says_so(tmp_path):
     """A run ended by SIGINT (delivered to this process after its first block, as Ctrl-C
     would be): its recording is complete up to the signal and ends with an `interrupted`
     event; `check` re-runs as far as it got, says it was interrupted, exits 2."""
-    from ppc_mujoco.run.engine import simulate
+    from ppc_mujoco.simulation.engine import simulate
     from ppc_mujoco.sinks.mcap import McapSink
     from ppc_mujoco.spec.variants import variant
 

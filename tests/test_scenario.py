@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ppc_mujoco.errors import ScenarioError
-from ppc_mujoco.run.prepare import prepare
+from ppc_mujoco.simulation.prepare import prepare
 from ppc_mujoco.spec.scenario import load_scenario, loads_scenario
 
 from .conftest import ROOT, SCENARIOS, short_scenario_text

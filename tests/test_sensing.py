@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from ppc_mujoco.errors import ScenarioError
-from ppc_mujoco.run.engine import Batch, simulate
-from ppc_mujoco.run.prepare import prepare
+from ppc_mujoco.simulation.engine import Batch, simulate
+from ppc_mujoco.simulation.prepare import prepare
 from ppc_mujoco.spec.variants import variant
 
 from .conftest import SCENARIOS

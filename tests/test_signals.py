@@ -15,7 +15,7 @@ from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader
 from mcap_ros2.decoder import DecoderFactory
 
-from ppc_mujoco.run.engine import BLOCK, simulate
+from ppc_mujoco.simulation.engine import BLOCK, simulate
 from ppc_mujoco.sinks.mcap import RESULT_METADATA_NAME, STEP_TOPIC, McapSink
 from ppc_mujoco.spec.scenario import load_scenario
 
@@ -29,7 +29,7 @@ def start_long_run(short_scenario, out, *extra):
     writing (its ``.partial`` MCAP, ``long.<pid>-<random>.mcap.partial``, exists)."""
     path = short_scenario(600.0, name="long")
     exe = shutil.which("ppc-mujoco")
-    cmd = [exe] if exe else [sys.executable, "-m", "ppc_mujoco.cli"]
+    cmd = [exe] if exe else [sys.executable, "-m", "ppc_mujoco"]
     proc = subprocess.Popen([*cmd, "run", str(path), "--out", str(out), *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60

@@ -15,8 +15,8 @@ import pytest
 from ppc_mujoco.apps.sweep import load_sweep, row_of, run_sweep, scenario_of, scenarios
 from ppc_mujoco.errors import ScenarioError
 from ppc_mujoco.maths.stats import wilson_interval
-from ppc_mujoco.run.engine import group_key, run_scenarios, simulate
-from ppc_mujoco.run.prepare import prepare
+from ppc_mujoco.simulation.engine import group_key, run_scenarios, simulate
+from ppc_mujoco.simulation.prepare import prepare
 
 from .conftest import ROOT, SCENARIOS
 
@@ -159,7 +159,7 @@ def test_wilson_interval():
 
 def cli(*args, **kw):
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.run([sys.executable, "-m", "ppc_mujoco.cli", *args], capture_output=True, text=True, env=env, **kw)
+    return subprocess.run([sys.executable, "-m", "ppc_mujoco", *args], capture_output=True, text=True, env=env, **kw)
 
 
 def test_cli_sweep_writes_rows_table_and_records_the_worst(tmp_path):
@@ -190,7 +190,7 @@ def test_interrupted_sweep_keeps_finished_rows(tmp_path):
     path = write_sweep(tmp_path, "seed: 1\nn: 100\nbatch: 2\nset: {duration: 20.0}\nvary:\n  controller.phi_hat0: uniform([0.2, 0.2], [0.8, 0.8])\n")
     rows_path = tmp_path / "rows.csv"
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    p = subprocess.Popen([sys.executable, "-m", "ppc_mujoco.cli", "sweep", str(path), "--rows", str(rows_path), "--batch", "2"],
+    p = subprocess.Popen([sys.executable, "-m", "ppc_mujoco", "sweep", str(path), "--rows", str(rows_path), "--batch", "2"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     deadline = time.time() + 60
 

@@ -51,7 +51,7 @@ def assert_same_files(a, b):
 
 def cli(*args, **kw):
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.run([sys.executable, "-m", "ppc_mujoco.cli", *args], capture_output=True, text=True, env=env, **kw)
+    return subprocess.run([sys.executable, "-m", "ppc_mujoco", *args], capture_output=True, text=True, env=env, **kw)
 
 
 @pytest.fixture(scope="module")
@@ -108,7 +108,7 @@ def test_ray_sweep_gives_the_local_rows_bit_for_bit(ray_instance, local_small, t
 def test_ray_worker_unlike_the_driver_refuses_in_one_line(ray_instance, local_small):
     from ppc_mujoco.apps.executors import ExecutorError
     from ppc_mujoco.apps.sweep import run_batch, versions
-    from ppc_mujoco.run.signals import Interruption
+    from ppc_mujoco.simulation.signals import Interruption
 
     sweep = local_small[0]
     driver = {**versions(), "mujoco": "0.0.1"}  # as if the driver ran another MuJoCo
@@ -173,7 +173,7 @@ def test_sigkilled_sweep_resumes_to_exactly_the_uninterrupted_rows(tmp_path):
     path = write_sweep(tmp_path, body, name="long")
     rows_path = tmp_path / "killed" / "long.csv"
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    p = subprocess.Popen([sys.executable, "-m", "ppc_mujoco.cli", "sweep", str(path), "--rows", str(rows_path), "--threads", "1", "-q"],
+    p = subprocess.Popen([sys.executable, "-m", "ppc_mujoco", "sweep", str(path), "--rows", str(rows_path), "--threads", "1", "-q"],
                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
     deadline = time.time() + 120
     while time.time() < deadline and (not rows_path.exists() or rows_path.read_bytes().count(b"\n") < 7):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from ppc_mujoco.maths.kinematics import forward
-from ppc_mujoco.run.engine import simulate
+from ppc_mujoco.simulation.engine import simulate
 from ppc_mujoco.spec.scenario import load_scenario
 
 UNSEEN = """

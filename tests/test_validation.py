@@ -148,7 +148,7 @@ def test_each_bad_input_one_clear_line_exit_2(cases_dir, capsys, name, text, key
 
 def test_the_real_cli_validates_all_at_once_without_a_traceback(cases_dir):
     exe = shutil.which("ppc-mujoco")
-    cmd = [exe] if exe else [sys.executable, "-m", "ppc_mujoco.cli"]
+    cmd = [exe] if exe else [sys.executable, "-m", "ppc_mujoco"]
     files = [str(cases_dir / f"{c[0]}.yaml") for c in CASES]
     proc = subprocess.run([*cmd, "validate", *files, str(SCENARIOS / "paper.yaml")], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2

@@ -82,7 +82,7 @@ def titles_on_screen(titles: list[str], text: str, cutoff: float = 0.85) -> list
 def start_view(*args, env=None) -> tuple[subprocess.Popen, str]:
     """``ppc-mujoco view ARGS`` as a process of its own; returns it and the URL it printed."""
     exe = shutil.which("ppc-mujoco")
-    cmd = [exe] if exe else [sys.executable, "-m", "ppc_mujoco.cli"]
+    cmd = [exe] if exe else [sys.executable, "-m", "ppc_mujoco"]
     proc = subprocess.Popen([*cmd, "view", *args, "--web", "--no-open"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, env=env, start_new_session=True)
     assert proc.stdout is not None
@@ -203,7 +203,7 @@ def test_native_view_without_a_display_says_use_web(tmp_path):
     rrd = tmp_path / "paper.rrd"
     assert run_cli("view", str(PAPER), "--save", str(rrd)).returncode == 0
     exe = shutil.which("ppc-mujoco")
-    cmd = [exe] if exe else [sys.executable, "-m", "ppc_mujoco.cli"]
+    cmd = [exe] if exe else [sys.executable, "-m", "ppc_mujoco"]
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     proc = subprocess.run([*cmd, "view", str(rrd)], capture_output=True, text=True, env=env, timeout=120)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr and "winit" not in proc.stderr.lower()

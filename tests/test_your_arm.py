@@ -16,8 +16,8 @@ from ppc_mujoco.arm.model import load_arm
 from ppc_mujoco.arm.servo import DISABLED_GROUP
 from ppc_mujoco.cli import main
 from ppc_mujoco.errors import PendingError, ScenarioError
-from ppc_mujoco.run.engine import simulate
-from ppc_mujoco.run.prepare import prepare
+from ppc_mujoco.simulation.engine import simulate
+from ppc_mujoco.simulation.prepare import prepare
 from ppc_mujoco.sinks.mcap import McapSink, read_recording
 from ppc_mujoco.spec.scenario import load_scenario, loads_scenario
 

@@ -27,8 +27,8 @@ import numpy as np
 import yaml
 
 from ..errors import ScenarioError
-from ..run.engine import simulate
-from ..run.results import Metrics, RunResult
+from ..simulation.engine import simulate
+from ..simulation.results import Metrics, RunResult
 from ..sinks.files import atomic_write
 from ..spec.scenario import Scenario, parse_scenario
 from ..spec.variants import variant, variant_text

@@ -25,7 +25,7 @@ from collections.abc import Callable, Generator, Iterable
 from typing import Any, Optional, Protocol
 
 from ..errors import PpcError
-from ..run.signals import Interruption
+from ..simulation.signals import Interruption
 
 __all__ = ["Executor", "ExecutorError", "LocalExecutor", "RayExecutor", "ProgressBoard", "RAY_INSTALL"]
 

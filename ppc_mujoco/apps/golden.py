@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import RecordingError
-from ..run.engine import simulate
+from ..simulation.engine import simulate
 from ..sinks.compare import compare_recordings
 from ..sinks.mcap import McapSink, read_recording
 from ..spec.scenario import load_scenario

@@ -28,9 +28,9 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from ..errors import ScenarioError
 from ..maths.stats import wilson_interval
-from ..run.engine import simulate
-from ..run.prepare import prepare
-from ..run.results import RunResult
+from ..simulation.engine import simulate
+from ..simulation.prepare import prepare
+from ..simulation.results import RunResult
 from ..sinks.files import atomic_write
 from ..spec import shipped
 from ..spec.scenario import Scenario

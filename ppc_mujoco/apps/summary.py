@@ -8,7 +8,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..run.results import NEAR_BOUND, Metrics, RunResult
+from ..simulation.results import NEAR_BOUND, Metrics, RunResult
 
 __all__ = ["format_summary", "format_metrics"]
 

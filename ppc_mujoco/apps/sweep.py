@@ -52,9 +52,9 @@ import yaml
 from ..errors import PpcError, ScenarioError, WriteError
 from ..maths.jit import source_digest
 from ..maths.stats import wilson_interval
-from ..run.engine import run_scenarios, simulate
-from ..run.results import RunResult
-from ..run.signals import Interruption, interruptions
+from ..simulation.engine import run_scenarios, simulate
+from ..simulation.results import RunResult
+from ..simulation.signals import Interruption, interruptions
 from ..sinks.mcap import McapSink
 from ..spec.scenario import Scenario, parse_scenario
 from ..version import __version__

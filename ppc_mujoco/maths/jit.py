@@ -9,7 +9,7 @@ encode in another thread and sweeps run one call per core) and NumPy's error mod
 numba invalidates a cached function when *its own* file changes, not when a function it
 calls in another file does; a cache directory of its own for each state of the sources
 makes every edit of the compiled code take effect: the directory is named by a digest of
-the compiled layers' source files (``maths/``, ``kernels/``, ``run/``) and numba's
+the compiled layers' source files (``maths/``, ``kernels/``, ``simulation/``) and numba's
 version. It lives under ``$PPC_MUJOCO_CACHE_DIR``, else ``$XDG_CACHE_HOME/ppc-mujoco``,
 else ``~/.cache/ppc-mujoco``; ``compiled_cache_dir(extra)`` gives the directory for code
 that also depends on other files (a third-party controller's module).
@@ -32,7 +32,7 @@ from numba.core import config as numba_config
 __all__ = ["njit", "compiled_cache_dir", "python_only", "source_digest"]
 
 #: The package's folders whose modules hold compiled code (their sources key the cache).
-COMPILED_FOLDERS = ("maths", "kernels", "run")
+COMPILED_FOLDERS = ("maths", "kernels", "simulation")
 
 _PACKAGE = Path(__file__).resolve().parent.parent
 

@@ -25,7 +25,7 @@ from typing import Optional
 import numpy as np
 
 from ..errors import PpcError
-from ..run.record import STEP_NAMES
+from ..simulation.record import STEP_NAMES
 from .mcap import EVENT_TOPIC, RESULT_METADATA_NAME, STEP_TOPIC, Recording
 
 __all__ = [

@@ -42,9 +42,9 @@ from mcap.writer import CompressionType, Writer
 from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
 
 from ..errors import RecordingError
-from ..run.prepare import RunSetup
-from ..run.record import STEP_FIELDS, STEP_NAMES
-from ..run.results import Event, RunResult
+from ..simulation.prepare import RunSetup
+from ..simulation.record import STEP_FIELDS, STEP_NAMES
+from ..simulation.results import Event, RunResult
 from ..version import __version__
 from .files import commit, remove, temporary_path, writing
 

@@ -19,9 +19,9 @@ import numpy as np
 import yaml
 
 from ..errors import PpcError, RecordingError
-from ..run.engine import BLOCK, simulate
-from ..run.prepare import prepare
-from ..run.record import STEP_FIELDS, layout
+from ..simulation.engine import BLOCK, simulate
+from ..simulation.prepare import prepare
+from ..simulation.record import STEP_FIELDS, layout
 from ..spec.scenario import Scenario, load_scenario, loads_scenario
 from .compare import Comparison, Tolerances, compare_recordings
 from .mcap import RESULT_METADATA_NAME, McapSink, Recording, read_recording

@@ -38,10 +38,10 @@ import rerun as rr
 import rerun.blueprint as rrb
 from rerun.blueprint.components import TextLogColumn
 
-from ..run.engine import BLOCK
-from ..run.poses import PoseSampler
-from ..run.prepare import RunSetup
-from ..run.results import Event, RunResult
+from ..simulation.engine import BLOCK
+from ..simulation.poses import PoseSampler
+from ..simulation.prepare import RunSetup
+from ..simulation.results import Event, RunResult
 from .files import commit, remove, temporary_path, write_error, writing
 from .mcap import time_ns
 

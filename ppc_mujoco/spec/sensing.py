@@ -1,7 +1,7 @@
 """What the controller measures (the scenario's ``sensing:`` block): a deterministic,
 seeded model of the camera that measures ``x`` and of the joint encoders that measure ``q``.
 This module holds the block's schema and its numbers (``SensingSpec``); the engine's loop
-applies it (``ppc_mujoco.run.loop``, noise drawn by ``ppc_mujoco.run.sensing``), and the
+applies it (``ppc_mujoco.simulation.loop``, noise drawn by ``ppc_mujoco.simulation.sensing``), and the
 controller sees only what comes out (``e = x_d − x_measured``).
 
 Camera, in control steps of period T (all off by default):
