@@ -1,7 +1,7 @@
 """Benchmarks: ratios against bare MuJoCo stepping, measured in the same process (or, for
 whole processes, against a bare process on the same model).
 
-    python -m benchmarks.run [loop|full|process|sweep|startup|all] [--steps N] [--runs B] [--repeat R]
+    python -m benchmarks.run [loop|full|live|process|sweep|executors|startup|all] [--steps N] [--runs B] [--repeat R]
 
 from the repository root (prefix ``env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE`` where
 those are set). Each part prints a markdown table; ``benchmarks/README.md`` holds the
@@ -10,11 +10,15 @@ results and how they were taken. Nothing here is a test: no threshold is asserte
 * ``loop``: every shipped scenario, the engine without sinks against a bare Python loop of
   ``mj_step1`` / ``ctrl`` / ``mj_step2`` (+ the scenario's substeps) on the same compiled model.
 * ``full``: the same with the MCAP and Rerun sinks.
+* ``live``: the paper scenario with its files, against the same also streamed live to a web
+  viewer (``ppc-mujoco run --serve-web``), and streamed alone.
 * ``process``: ``ppc-mujoco run`` of the paper scenario for 200 s, the whole process,
   against a bare process that imports MuJoCo and steps the same model as many times.
 * ``sweep``: a sweep of each kind (paper, constant gain, funnel, sensing, three_dof,
   redundant, kinematic engine) on the batched engine against bare ``mujoco.batch.Batch``
   stepping of the same model, runs, steps and threads.
+* ``executors``: the shipped ``phi_hat0.yaml`` sweep with the local executor and through
+  Ray on this machine, runs per second, and the overhead of a batch (``benchmarks/executors.py``).
 * ``startup``: ``ppc-mujoco run scenarios/paper.yaml`` with an empty compilation cache
   (compilation included) and again with the cache filled, wall seconds.
 """
@@ -37,8 +41,10 @@ import mujoco
 import numpy as np
 from mujoco.batch import Batch
 
-from ppc_mujoco.run.engine import run_scenarios, simulate
-from ppc_mujoco.run.prepare import prepare
+from benchmarks.executors import bench_executors, print_executors
+from ppc_mujoco.apps.viewer import WebViewer
+from ppc_mujoco.simulation.engine import run_scenarios, simulate
+from ppc_mujoco.simulation.prepare import prepare
 from ppc_mujoco.sinks.mcap import McapSink
 from ppc_mujoco.sinks.rerun import RerunSink
 from ppc_mujoco.spec.scenario import Scenario
@@ -121,13 +127,39 @@ def bench_loop(steps: int, repeat: int, sinks: bool) -> list[dict]:
     return rows
 
 
+def bench_live(steps: int, repeat: int) -> dict:
+    """The paper scenario with the MCAP and .rrd sinks, against the same streamed live to a
+    ``rerun --serve-web`` server as it goes (``ppc-mujoco run --serve-web``: blocks of 1000
+    steps), in rounds alternately; also the .rrd alone against it streamed."""
+    tmp = Path(tempfile.mkdtemp())
+    s = _for_steps("paper", steps)
+    simulate(dataclasses.replace(s, duration=10 * s.control_period), keep_log=False)
+    viewer = WebViewer.start(None)
+    try:
+        def files() -> None:
+            simulate(s, sinks=[McapSink(tmp / "a.mcap"), RerunSink(tmp / "a.rrd")], keep_log=False)
+
+        def live() -> None:
+            simulate(s, sinks=[McapSink(tmp / "b.mcap"), RerunSink(tmp / "b.rrd", live=[viewer.grpc_url])], keep_log=False)
+
+        def live_only() -> None:
+            simulate(s, sinks=[RerunSink(None, live=[viewer.grpc_url])], keep_log=False)
+
+        base, streamed, ratio = _paired(files, live, repeat)
+        only = _best(live_only, repeat)
+    finally:
+        viewer.stop()
+    return {"steps": steps, "files_us": base / steps * 1e6, "live_us": streamed / steps * 1e6, "ratio": ratio,
+            "live_only_us": only / steps * 1e6}
+
+
 def bench_process(repeat: int) -> dict:
     tmp = Path(tempfile.mkdtemp())
     text = (SCENARIOS / "paper.yaml").read_text().replace("duration: 20.0", "duration: 200.0")
     text = text.replace("model: ../models/two_link.xml", f"model: {ROOT / 'models' / 'two_link.xml'}")
     scen = tmp / "paper200.yaml"
     scen.write_text(text)
-    ours_cmd = [sys.executable, "-m", "ppc_mujoco.cli", "run", str(scen), "--out", str(tmp), "-q"]
+    ours_cmd = [sys.executable, "-m", "ppc_mujoco", "run", str(scen), "--out", str(tmp), "-q"]
     bare_src = (
         "import mujoco\n"
         f"m = mujoco.MjModel.from_xml_path({str(ROOT / 'models' / 'two_link.xml')!r})\n"
@@ -184,7 +216,7 @@ def bench_startup() -> dict:
     cache = Path(tempfile.mkdtemp())
     out = Path(tempfile.mkdtemp())
     env = dict(os.environ, PPC_MUJOCO_CACHE_DIR=str(cache))
-    cmd = [sys.executable, "-m", "ppc_mujoco.cli", "run", str(SCENARIOS / "paper.yaml"), "--out", str(out), "-q"]
+    cmd = [sys.executable, "-m", "ppc_mujoco", "run", str(SCENARIOS / "paper.yaml"), "--out", str(out), "-q"]
     first = _best(partial(subprocess.run, cmd, check=True, env=env, cwd=ROOT), 1)
     later = _best(partial(subprocess.run, cmd, check=True, env=env, cwd=ROOT), 3)
     return {"first_s": first, "later_s": later}
@@ -200,12 +232,13 @@ def machine() -> str:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m benchmarks.run")
-    p.add_argument("what", nargs="?", default="all", choices=["loop", "full", "process", "sweep", "startup", "all"])
+    p.add_argument("what", nargs="?", default="all", choices=["loop", "full", "live", "process", "sweep", "executors", "startup", "all"])
     p.add_argument("--steps", type=int, default=100_000, help="loop/full: control steps per run (default 100000)")
     p.add_argument("--runs", type=int, default=500, help="sweep: runs (default 500)")
     p.add_argument("--sweep-steps", type=int, default=2000, help="sweep: control steps per run (default 2000)")
     p.add_argument("--threads", type=int, default=os.cpu_count() or 1)
     p.add_argument("--repeat", type=int, default=5, help="rounds of bare and ours, alternately; medians (default 5)")
+    p.add_argument("--ray-cpus", type=int, help="executors: CPUs of the private Ray instance (default: all)")
     a = p.parse_args(argv)
     print(f"machine: {machine()}\n")
     for part, sinks in (("loop", False), ("full", True)):
@@ -216,6 +249,14 @@ def main(argv: list[str] | None = None) -> int:
             for r in bench_loop(a.steps, a.repeat, sinks):
                 print(f"| {r['scenario']} | {r['bare_us']:.2f} | {r['ours_us']:.2f} | {r['ratio']:.2f} |")
             print()
+    if a.what in ("live", "all"):
+        r = bench_live(a.steps, a.repeat)
+        print(f"## live: the paper scenario, {a.steps:,} control steps, MCAP + .rrd, and the same streamed to a web viewer\n")
+        print("| | µs/step |\n| --- | --- |")
+        print(f"| MCAP + .rrd files (`ppc-mujoco run`) | {r['files_us']:.2f} |")
+        print(f"| the same, streamed live to `rerun --serve-web` (`run --serve-web`) | {r['live_us']:.2f} |")
+        print(f"| streamed live only (`run --serve-web --no-mcap --no-rrd`) | {r['live_only_us']:.2f} |")
+        print(f"\nlive / files: **{r['ratio']:.2f}** (median of rounds)\n")
     if a.what in ("process", "all"):
         r = bench_process(a.repeat)
         print("## process: `ppc-mujoco run` of paper.yaml for 200 s (MCAP + .rrd), whole process\n")
@@ -230,6 +271,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"| {r['kind']} | {r['bare_s']:.2f} | {r['ours_s']:.2f} | {r['throughput_ratio']:.2f} | "
                   f"{r['ours_steps_per_s']:,.0f} |")
         print()
+    if a.what in ("executors", "all"):
+        print_executors(bench_executors(a.repeat, a.ray_cpus))
     if a.what in ("startup", "all"):
         r = bench_startup()
         print("## startup: `ppc-mujoco run scenarios/paper.yaml`, wall seconds\n")

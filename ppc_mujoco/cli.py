@@ -3,41 +3,49 @@
 
 Exit codes: 0 success; 1 drift (``check``, ``diff``: the recordings differ); 2 bad input
 (scenario, model, recording); 3 the run did not complete as specified (stopped by a
-bound or a fault); 130 / 143 interrupted by SIGINT / SIGTERM (the recordings hold every
-step up to the signal).
+bound or a fault); 4 an output could not be written (disk full, file too large, no
+permission, its folder removed: one line naming the file and the cause; the unfinished
+files removed, earlier ones left as they were); 130 / 143 interrupted by SIGINT / SIGTERM
+(the recordings hold every step up to the signal).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
-import shutil
 import signal
-import subprocess
 import sys
 import tempfile
 import threading
+import time
+import webbrowser
 from pathlib import Path
+from typing import Optional
 
 from tqdm import tqdm
 
-from . import __version__
 from .apps.baseline import MATCHES, format_comparison, match_baseline, write_matched
+from .apps.executors import Executor, LocalExecutor, RayExecutor
+from .apps.golden import RECORDINGS, goldens, update_recordings, update_studies
 from .apps.plots import plot_recordings
-from .apps.studies import FIGURE_DIR, TABLE_DIR, draw_figure, load_study, read_tables, run_study, study_names, summarise
+from .apps.studies import OUT_DIR, draw_figure, load_study, read_tables, run_study, study_names, summarise
 from .apps.summary import format_summary
-from .apps.sweep import format_aggregate, load_sweep, run_sweep, scenarios
-from .errors import PpcError, RecordingError, ScenarioError
-from .run.engine import Sink, simulate
-from .run.prepare import prepare
+from .apps.sweep import format_aggregate, load_sweep, run_sweep
+from .apps.viewer import WebViewer, has_display, open_native, serve_web, spawn_native, verify_rrd, wait_for_stop
+from .errors import PpcError, RecordingError, WriteError
+from .simulation.engine import Sink, simulate
+from .simulation.prepare import prepare
 from .sinks.compare import DEFAULT_ATOL, DEFAULT_RTOL, Tolerance, ToleranceError, Tolerances, compare_recordings, parse_tolerance
-from .sinks.mcap import McapSink, read_recording
-from .sinks.replay import check_recording, write_rrd
+from .sinks.files import atomic_write
+from .sinks.mcap import ROS2_MESSAGES, McapSink, read_recording
+from .sinks.replay import check_recording, interrupted, write_rrd
 from .sinks.rerun import RerunSink
+from .spec import shipped
 from .spec.scenario import load_scenario
 from .spec.schema import schema_text
+from .version import __version__
 
-EXIT_OK, EXIT_DRIFT, EXIT_BAD_INPUT, EXIT_RUN_FAILED = 0, 1, 2, 3
+EXIT_OK, EXIT_DRIFT, EXIT_BAD_INPUT, EXIT_RUN_FAILED, EXIT_WRITE_FAILED = 0, 1, 2, 3, 4
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143
 
 
@@ -61,17 +69,21 @@ def _exit_of(result) -> int:
     return EXIT_OK if result.success else EXIT_RUN_FAILED
 
 
-def _bar(total: int, desc: str, quiet: bool, force: bool = False):
-    """A tqdm bar on a terminal (or when forced), else None."""
+def _bar(total: Optional[int], desc: str, quiet: bool, force: bool = False, unit: str = "step"):
+    """A tqdm bar on a terminal (or when forced), else None; control steps in SI units (1.2M),
+    runs counted one by one; total None when unknown."""
     if (sys.stderr.isatty() and not quiet) or force:
-        return tqdm(total=total, unit="step", unit_scale=True, desc=desc, leave=False, smoothing=0.1)
+        return tqdm(total=total, unit=unit, unit_scale=unit == "step", desc=desc, leave=False, smoothing=0.1)
     return None
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    scenario = load_scenario(args.scenario)
+    scenario = load_scenario(shipped.find(args.scenario))
     if args.engine:
         scenario = scenario.with_engine(args.engine)
+    if args.every is not None:
+        scenario = scenario.with_record_every(args.every)
+    scenario = prepare(scenario).scenario  # what comes from the model (timestep, q0, ...) filled in; bad input before any file or viewer
     out = Path(args.out) if args.out else Path(scenario.output.dir)
     stem = f"{scenario.name}_{scenario.engine}" if args.suffix_engine else scenario.name
     sinks: list[Sink] = []
@@ -79,18 +91,45 @@ def cmd_run(args: argparse.Namespace) -> int:
     if scenario.output.mcap and not args.no_mcap:
         paths.append(out / f"{stem}.mcap")
         sinks.append(McapSink(paths[-1]))
-    if scenario.output.rrd and not args.no_rrd:
+    live, viewer = _live_viewer(args)
+    rrd = scenario.output.rrd and not args.no_rrd
+    if rrd:
         paths.append(out / f"{stem}.rrd")
-        sinks.append(RerunSink(paths[-1]))
+    if rrd or live:
+        sinks.append(RerunSink(paths[-1] if rrd else None, live=live))
     bar = _bar(scenario.n_steps, scenario.name, args.quiet)
     try:
         result = simulate(scenario, sinks=sinks, progress=bar.update if bar is not None else None, keep_log=False)
+    except BaseException:
+        if viewer is not None:
+            viewer.stop()
+        raise
     finally:
         if bar is not None:
             bar.close()
     if not args.quiet:
-        print(format_summary(result, [_size(p) for p in paths if p.exists()]))
-    return _exit_of(result)
+        print(format_summary(result, [_size(p) for p in paths if p.exists()]), flush=True)
+    code = _exit_of(result)
+    if viewer is not None:
+        stopped = wait_for_stop(viewer, say=lambda line: print(line, flush=True))
+        return code if code or not stopped else stopped
+    return code
+
+
+def _live_viewer(args: argparse.Namespace) -> tuple[list[str], Optional[WebViewer]]:
+    """The viewers ``run`` streams to (``--spawn``, ``--connect``, ``--serve-web``): their
+    gRPC URLs, and the web viewer this process serves (None if none)."""
+    live = list(args.connect)
+    if args.spawn:
+        live.append(spawn_native())
+    viewer = None
+    if args.serve_web:
+        viewer = WebViewer.start(None, bind=args.bind, web_port=args.port, grpc_port=args.grpc_port)
+        live.append(viewer.grpc_url)
+        print(f"streaming the run to the Rerun web viewer: {viewer.url}", flush=True)
+        if not args.no_open and has_display():
+            webbrowser.open(viewer.url)
+    return live, viewer
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -99,7 +138,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     failed = 0
     for name in args.scenarios:
         try:
-            scenario = load_scenario(name)
+            scenario = load_scenario(shipped.find(name))
             if args.engine:
                 scenario = scenario.with_engine(args.engine)
             setup = prepare(scenario)
@@ -108,50 +147,83 @@ def cmd_validate(args: argparse.Namespace) -> int:
             print(f"ppc-mujoco: error: {exc}", file=sys.stderr)
             continue
         if not args.quiet:
+            scenario = setup.scenario
             print(
                 f"{name}: ok ({scenario.name}: {scenario.controller_name} controller, {scenario.engine} engine, "
                 f"{scenario.n_steps} steps of {scenario.control_period:g} s, model {setup.arm.path.name})"
             )
+            for note in setup.notes:
+                print(f"  {note}")
     return EXIT_BAD_INPUT if failed else EXIT_OK
 
 
 def cmd_schema(args: argparse.Namespace) -> int:
-    """Print (or write) the scenario JSON Schema."""
+    """Print (or write) the scenario JSON Schema; with --ros2 DIR, write the ROS 2 message
+    definitions of the MCAP channels instead (Step.msg, Event.msg)."""
+    if args.ros2:
+        folder = Path(args.ros2)
+        folder.mkdir(parents=True, exist_ok=True)
+        for name, text in ROS2_MESSAGES.items():
+            with atomic_write(folder / name) as f:
+                f.write(text)
+            print(f"wrote {folder / name}")
+        return EXIT_OK
     text = schema_text()
     if args.output:
-        try:
-            Path(args.output).write_text(text)
-        except OSError as exc:
-            print(f"ppc-mujoco: error: cannot write {args.output}: {exc.strerror or exc}", file=sys.stderr)
-            return EXIT_BAD_INPUT
+        with atomic_write(args.output) as f:
+            f.write(text)
     else:
         sys.stdout.write(text)
     return EXIT_OK
 
 
+def _sweep_executor(args: argparse.Namespace) -> Executor:
+    if args.executor == "ray":
+        return RayExecutor(address=args.address, threads=args.threads or 1)
+    if args.address:
+        raise PpcError("--address joins a Ray cluster: it needs --executor ray")
+    return LocalExecutor(threads=args.threads)
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     if args.record and not (args.record.startswith("worst") or all(v.strip().isdigit() for v in args.record.split(","))):
         raise PpcError(f"--record: expected worst, worst:K or run numbers like 0,5, got {args.record!r}")
-    sweep = load_sweep(args.sweep)
-    out = Path(args.out) if args.out else Path(sweep.out_dir)
-    rows_path = Path(args.rows) if args.rows else out / f"{sweep.name}.csv"
-    total = sum(s.n_steps for _, _, s in scenarios(sweep))
-    bar = _bar(total, sweep.name, args.quiet, force=args.progress)
-    try:
-        res = run_sweep(sweep, rows_path=rows_path, out=out, threads=args.threads, batch=args.batch, record=args.record,
-                        progress=bar.update if bar is not None else None)
-    finally:
-        if bar is not None:
-            bar.close()
+    sweep = load_sweep(shipped.find(args.sweep, "sweep"))
+    if args.resume:
+        resume = Path(args.resume)
+        rows_path = resume / f"{sweep.name}.csv" if resume.is_dir() else resume
+        if args.rows and Path(args.rows) != rows_path:
+            raise PpcError(f"--rows {args.rows} and --resume {args.resume}: the rows go to the file resumed; give one of them")
+        out = Path(args.out) if args.out else rows_path.parent
+    else:
+        out = Path(args.out) if args.out else Path(sweep.out_dir)
+        rows_path = Path(args.rows) if args.rows else out / f"{sweep.name}.csv"
+    executor = _sweep_executor(args)
+    t0 = time.perf_counter()
+    with executor:  # connected (a Ray cluster joined or started) before the bar's clock starts
+        startup = time.perf_counter() - t0
+        bar = _bar(sweep.n_runs, sweep.name, args.quiet, force=args.progress, unit="run")
+        try:
+            res = run_sweep(sweep, rows_path=rows_path, out=out, executor=executor, batch=args.batch, record=args.record,
+                            progress=bar.update if bar is not None else None, resume=bool(args.resume))
+        finally:
+            if bar is not None:
+                bar.close()
     if not args.quiet:
-        steps = sum(r["steps"] for r in res.rows)
         print(format_aggregate(sweep, res.aggregate, res.rows))
-        print(f"\n  {res.wall:.1f} s wall, {steps / res.wall if res.wall > 0 else 0:,.0f} control steps/s; rows: {rows_path}")
+        speed = f"{res.computed / res.wall if res.wall > 0 else 0:,.1f} runs/s"
+        if not res.resumed:
+            speed += f", {sum(r['steps'] for r in res.rows) / res.wall if res.wall > 0 else 0:,.0f} control steps/s"
+        print(f"\n  {res.computed} runs in {res.wall:.1f} s wall ({speed})"
+              + (f", {res.resumed} rows resumed from the file" if res.resumed else "")
+              + (f"; Ray connected in {startup:.1f} s" if args.executor == "ray" else ""))
+        print(f"  rows: {rows_path}" + (f", {res.parquet_path}" if res.parquet_path else ""))
         for path in res.recorded:
             print(f"  recorded {_size(path)}")
     if res.interrupted:
-        print(f"ppc-mujoco: sweep interrupted: {len(res.rows)} finished rows kept in {rows_path}", file=sys.stderr)
-        return EXIT_SIGTERM if res.signum == signal.SIGTERM or _SIGNALLED else EXIT_SIGINT
+        print(f"ppc-mujoco: sweep interrupted: {len(res.rows)} of {sweep.n_runs} rows kept in {rows_path} "
+              f"(ppc-mujoco sweep {args.sweep} --resume {rows_path} computes the rest)", file=sys.stderr)
+        return EXIT_SIGTERM if res.signum == signal.SIGTERM or signal.SIGTERM in _SIGNALLED else EXIT_SIGINT
     return EXIT_OK
 
 
@@ -167,6 +239,14 @@ def cmd_check(args: argparse.Namespace) -> int:
     tol = _tolerances(args)
     res = check_recording(args.recording, against=args.against, tolerances=tol)
     rec, cmp = res.recording, res.comparison
+    if interrupted(rec) and not rec.damage:
+        planned = rec.info.get("planned_steps", "?")
+        t_last = f"{rec.steps['t'][-1]:.3f} s" if rec.n_steps and "t" in rec.steps else "its start"
+        verdict = "match" if cmp.ok else f"do not match ({cmp.first})"
+        raise RecordingError(
+            f"{args.recording}: the recorded run was interrupted at t = {t_last}, after {rec.n_steps} of {planned} planned steps; "
+            f"these steps {verdict} a re-run of {res.source} as far, but an interrupted run cannot serve as a reference (re-record it)"
+        )
     if rec.damage:
         verdict = "match" if cmp.ok else f"do not match ({cmp.first})"
         raise RecordingError(
@@ -206,11 +286,6 @@ def cmd_diff(args: argparse.Namespace) -> int:
     return EXIT_DRIFT
 
 
-def _rerun_cli() -> list[str]:
-    exe = shutil.which("rerun")
-    return [exe] if exe else [sys.executable, "-m", "rerun"]
-
-
 def cmd_view(args: argparse.Namespace) -> int:
     path = Path(args.recording)
     if not path.is_file():
@@ -225,11 +300,9 @@ def cmd_view(args: argparse.Namespace) -> int:
             raise RecordingError(f"{path}: empty file, not a Rerun recording")
         if not magic.startswith(b"RRF"):
             raise RecordingError(f"{path}: not a Rerun .rrd file (it does not start with the RRF magic bytes)")
-        verify = subprocess.run(_rerun_cli() + ["rrd", "verify", str(path)], capture_output=True, text=True)
-        if verify.returncode != 0 or "1 file verified" not in verify.stdout + verify.stderr:
-            why = [line for line in (verify.stderr + verify.stdout).splitlines()
-                   if line.strip() and not line.startswith("Error: Verification failed")]
-            raise RecordingError(f"{path}: not a readable .rrd file (rerun rrd verify: {why[-1].strip() if why else 'failed'})")
+        why = verify_rrd(path)
+        if why is not None:
+            raise RecordingError(f"{path}: not a readable .rrd file (rerun rrd verify: {why})")
         rrd = path
     else:
         rec = read_recording(path)
@@ -240,21 +313,21 @@ def cmd_view(args: argparse.Namespace) -> int:
         else:
             tmp = tempfile.TemporaryDirectory(prefix="ppc-view-")
             rrd = Path(tmp.name) / (path.stem + ".rrd")
-        write_rrd(rec, rrd)
+        try:
+            write_rrd(rec, rrd)
+        except BaseException:
+            if tmp is not None:
+                tmp.cleanup()
+            raise
         if args.save:
             print(f"wrote {_size(rrd)}")
             if not args.web:
                 return EXIT_OK
-    cmd = _rerun_cli() + (["--serve-web", "--bind", args.bind, "--web-viewer-port", str(args.port)] if args.web else []) + [str(rrd)]
+    cleanup = tmp.cleanup if tmp is not None else (lambda: None)
     if args.web:
-        print(f"serving the web viewer at http://{args.bind}:{args.port} (Ctrl-C to stop)", flush=True)
-    try:
-        return subprocess.call(cmd)
-    except KeyboardInterrupt:
-        return EXIT_OK
-    finally:
-        if tmp is not None:
-            tmp.cleanup()
+        return serve_web(rrd, bind=args.bind, web_port=args.port, grpc_port=args.grpc_port, open_browser=not args.no_open,
+                         say=lambda line: print(line, flush=True), cleanup=cleanup)
+    return open_native(rrd, cleanup=cleanup)
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
@@ -295,7 +368,9 @@ def _add_recording_commands(sub) -> None:
     v.add_argument("--save", metavar="OUT.rrd", help="only write the rebuilt .rrd (from an .mcap), do not open a viewer")
     v.add_argument("--web", action="store_true", help="serve the web viewer (for a machine without a display)")
     v.add_argument("--bind", default="127.0.0.1", help="address for --web (default 127.0.0.1)")
-    v.add_argument("--port", type=int, default=9090, help="web viewer port for --web (default 9090)")
+    v.add_argument("--port", type=int, default=0, help="web viewer (HTTP) port for --web (default 0: a free one)")
+    v.add_argument("--grpc-port", type=int, default=0, help="port of the gRPC proxy that holds the data (default 0: a free one)")
+    v.add_argument("--no-open", action="store_true", help="print the URL only, do not open a browser")
     v.set_defaults(func=cmd_view)
 
     pl = sub.add_parser("plot", help="the paper's figures (PNG and PDF) from one or two MCAP recordings")
@@ -306,7 +381,7 @@ def _add_recording_commands(sub) -> None:
 
 def cmd_baseline(args: argparse.Namespace) -> int:
     """Run the reference scenario, find the matched constant gain, write and run it."""
-    base = Path(args.scenario)
+    base = shipped.find(args.scenario)
     ref = load_scenario(base)  # bad input is reported before any run
     out = Path(args.out) if args.out else Path(ref.output.dir)
     say = (lambda line: None) if args.quiet else (lambda line: print(line, file=sys.stderr))
@@ -350,20 +425,35 @@ def cmd_study(args: argparse.Namespace) -> int:
         if args.figure:
             print(f"  wrote {draw_figure(sf, path, tables, Path(args.figure), threads=args.threads, say=say)}")
         return EXIT_OK
-    if not args.out and not args.update:
-        raise ScenarioError("give --out DIR (or --update to rewrite the committed tables and figure)", key="--out")
     draws = [int(v) for v in args.draws.split(",")] if args.draws else None
-    out = Path(args.out) if args.out else TABLE_DIR
+    out = Path(args.out) if args.out else OUT_DIR
     res = run_study(args.name, out, draws=draws, threads=args.threads, figure=not args.no_figure, say=say)
-    if args.update and not args.out:  # the figure beside the other figures of the docs
-        for f in res.files:
-            if f.suffix == ".png":
-                target = FIGURE_DIR / f.name
-                target.parent.mkdir(parents=True, exist_ok=True)
-                os.replace(f, target)
-                res.files[res.files.index(f)] = target
     print("\n".join(res.summary))
     print(f"  wrote {', '.join(str(f) for f in res.files)}")
+    return EXIT_OK
+
+
+def cmd_init(args: argparse.Namespace) -> int:
+    """Copy the shipped scenarios (with studies and sweeps) and models into DIR, to edit."""
+    written = shipped.copy_out(Path(args.dir), force=args.force)
+    print(f"copied {len(written)} files into {args.dir}/scenarios and {args.dir}/models; "
+          f"run one with: cd {args.dir} && ppc-mujoco run scenarios/paper.yaml (or: ppc-mujoco run paper)")
+    return EXIT_OK
+
+
+def cmd_golden(args: argparse.Namespace) -> int:
+    """List or rewrite the committed references of a checkout."""
+    root = Path(args.root)
+    if not (root / RECORDINGS).is_dir():
+        raise RecordingError(f"{root / RECORDINGS}: no such folder (golden works in a checkout of ppc-mujoco; --root DIR)")
+    if args.action == "list":
+        for g in goldens(root, args.names):
+            print(f"{g.path}: from {g.scenario} ({g.engine} engine)")
+        return EXIT_OK
+    if args.studies:
+        update_studies(root, args.names)
+    else:
+        update_recordings(root, args.names)
     return EXIT_OK
 
 
@@ -376,31 +466,56 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     r = sub.add_parser("run", help="simulate a scenario, write MCAP and .rrd, print a summary")
-    r.add_argument("scenario", help="scenario YAML file")
+    r.add_argument("scenario", help="scenario YAML file, or the name of a shipped one (paper, funnel, three_dof, ...)")
     r.add_argument("--engine", choices=["mujoco", "kinematic"], help="override the scenario's engine")
-    r.add_argument("--out", metavar="DIR", help="output directory (default: the scenario's output.dir, 'recordings')")
+    r.add_argument("--out", metavar="DIR", help="output directory (default: the scenario's output.dir, 'runs')")
     r.add_argument("--suffix-engine", action="store_true", help="name outputs <name>_<engine>.{mcap,rrd}")
     r.add_argument("--no-mcap", action="store_true", help="do not write the MCAP file")
     r.add_argument("--no-rrd", action="store_true", help="do not write the Rerun file")
+    r.add_argument("--every", type=_positive_int, metavar="N",
+                   help="record every N-th control step (overrides output.every; the summary and metrics cover every step)")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary")
+    live = r.add_argument_group("live viewing (the run streamed to a Rerun viewer in blocks of 1000 steps as it goes)")
+    live.add_argument("--spawn", action="store_true", help="open the native viewer and stream to it")
+    live.add_argument("--connect", action="append", default=[], metavar="URL",
+                      help="stream to a running viewer or server, e.g. rerun+http://127.0.0.1:9876/proxy (repeatable)")
+    live.add_argument("--serve-web", action="store_true",
+                      help="serve the web viewer (its URL printed); it keeps serving after the run until Ctrl-C")
+    live.add_argument("--bind", default="127.0.0.1", help="address for --serve-web (default 127.0.0.1)")
+    live.add_argument("--port", type=int, default=0, help="web viewer port for --serve-web (default 0: a free one)")
+    live.add_argument("--grpc-port", type=int, default=0, help="gRPC port for --serve-web (default 0: a free one)")
+    live.add_argument("--no-open", action="store_true", help="do not open a browser for --serve-web")
     r.set_defaults(func=cmd_run)
 
     v = sub.add_parser("validate", help="check scenario files (model, names, start) without running them")
-    v.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="scenario YAML files")
+    v.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="scenario YAML files (or names of shipped ones)")
     v.add_argument("--engine", choices=["mujoco", "kinematic"], help="check with this engine instead of the scenario's")
     v.add_argument("-q", "--quiet", action="store_true", help="print only problems")
     v.set_defaults(func=cmd_validate)
 
     sc = sub.add_parser("schema", help="print the scenario files' JSON Schema (for editors)")
     sc.add_argument("-o", "--output", metavar="FILE", help="write it to FILE instead")
+    sc.add_argument("--ros2", metavar="DIR", help="write the ROS 2 .msg files of /ppc/step and /ppc/events into DIR instead "
+                                                  "(the repository's: ros2/ppc_mujoco/msg)")
     sc.set_defaults(func=cmd_schema)
 
     w = sub.add_parser("sweep", help="run many variations of a scenario together, one row per run")
-    w.add_argument("sweep", help="sweep YAML file (base scenario + what varies)")
-    w.add_argument("--out", metavar="DIR", help="output directory (default: the sweep's output.dir)")
+    w.add_argument("sweep", help="sweep YAML file (base scenario + what varies), or a shipped one's name (phi_hat0, kv_period)")
+    w.add_argument("--out", metavar="DIR", help="output directory (default: the sweep's output.dir, 'runs')")
     w.add_argument("--rows", metavar="FILE", help="the per-run table (default: <out>/<name>.csv)")
-    w.add_argument("--threads", type=int, default=0, help="threads for mujoco.batch (default 0: all CPUs)")
-    w.add_argument("--batch", type=int, help="runs in flight at once (default: the sweep's batch, 1000)")
+    w.add_argument("--threads", type=int, default=0,
+                   help="threads stepping a batch (default 0: all CPUs; with --executor ray: per task, default 1)")
+    w.add_argument("--batch", type=int,
+                   help="runs in flight at once, and the unit of saving rows (default: the sweep's batch, 1000; "
+                        "on Ray the runs of one task, cut smaller so that every CPU has work)")
+    w.add_argument("--executor", choices=["local", "ray"], default="local",
+                   help="local: this process; ray: batches as Ray tasks (pip install 'ppc-mujoco[ray]')")
+    w.add_argument("--address", metavar="ADDR",
+                   help="Ray cluster to join: auto, HOST:PORT or ray://HOST:PORT (default: $RAY_ADDRESS, else a "
+                        "private Ray instance on this machine)")
+    w.add_argument("--resume", metavar="OUT",
+                   help="continue the sweep whose rows are in OUT (its CSV, or the directory holding <name>.csv): "
+                        "only the missing runs are computed; refused if the sweep's files changed since")
     w.add_argument("--record", metavar="WHICH", help="also write the full MCAP of runs: worst, worst:K, or I,J,...")
     w.add_argument("--progress", action="store_true", help="show the progress bar even when stderr is not a terminal")
     w.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no table")
@@ -408,7 +523,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_recording_commands(sub)
 
     b = sub.add_parser("baseline", help="constant-gain baseline matched to a reference run (same peak kappa or same effort)")
-    b.add_argument("scenario", help="reference scenario YAML file (normally a ppc scenario)")
+    b.add_argument("scenario", help="reference scenario YAML file or shipped name (normally a ppc scenario)")
     b.add_argument("--match", choices=list(MATCHES), default="effort",
                    help="peak_kappa: kappa_i = max_t kappa_i of the reference; effort: same int |u|^2 dt; feedback_effort: "
                    "same int |u - J^-1 xdot_d|^2 dt; peak_kappa_e: same max |kappa_i e_i| (the last three by bisection)")
@@ -422,9 +537,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     st = sub.add_parser("study", help="run a study (scenarios/studies/NAME.yaml) on the batched engine: tables, a figure, a summary")
     st.add_argument("name", help="study name (" + ", ".join(study_names()) + ") or a study file")
-    st.add_argument("--out", metavar="DIR", help="write NAME_BLOCK.csv and NAME.png into DIR")
-    st.add_argument("--update", action="store_true",
-                    help="without --out: rewrite the committed tables (recordings/studies) and figure (docs/figures)")
+    st.add_argument("--out", metavar="DIR", help="write NAME_BLOCK.csv and NAME.png into DIR (default: runs/studies; the "
+                    "committed tables and figures: golden update --studies)")
     st.add_argument("--from", dest="tables_from", metavar="DIR", help="run nothing: print the summary of the tables in DIR")
     st.add_argument("--figure", metavar="PNG", help="with --from: draw the study's figure from those tables")
     st.add_argument("--draws", metavar="I,J,...", help="only these draws of the population (their rows are the full study's)")
@@ -432,7 +546,25 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--no-figure", action="store_true", help="tables and summary only")
     st.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     st.set_defaults(func=cmd_study)
+
+    i = sub.add_parser("init", help="copy the shipped scenarios and models into DIR, to edit them")
+    i.add_argument("dir", metavar="DIR", help="target folder (created; existing files are kept unless --force)")
+    i.add_argument("--force", action="store_true", help="overwrite files already there")
+    i.set_defaults(func=cmd_init)
+
+    g = sub.add_parser("golden", help="list or rewrite the committed references (recordings/*.mcap, study tables)")
+    g.add_argument("action", choices=["list", "update"], help="list: the goldens and their scenarios; update: re-run and rewrite them")
+    g.add_argument("names", nargs="*", metavar="NAME", help="only these (recording or study names; default: all)")
+    g.add_argument("--studies", action="store_true", help="update the study tables and figures instead of the recordings")
+    g.add_argument("--root", default=".", metavar="DIR", help="the checkout (default: the working directory)")
+    g.set_defaults(func=cmd_golden)
     return p
+
+
+def _positive_int(text: str) -> int:
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return int(text)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -444,31 +576,18 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return args.func(args)
+    except WriteError as exc:  # disk full, file too large, no permission, folder removed
+        print(f"ppc-mujoco: error: {exc}", file=sys.stderr)
+        return EXIT_WRITE_FAILED
     except PpcError as exc:
         print(f"ppc-mujoco: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:  # before or after the run's loop (which handles its own)
         print("ppc-mujoco: interrupted", file=sys.stderr)
-        return EXIT_SIGTERM if _SIGNALLED else EXIT_SIGINT
+        return EXIT_SIGTERM if signal.SIGTERM in _SIGNALLED else EXIT_SIGINT
     except BrokenPipeError:  # output piped into `head` and the like: not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
     finally:
         if main_thread:
             signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)
-
-
-def entry() -> None:
-    """The ``ppc-mujoco`` command: ``main()``, then exit without the interpreter's teardown.
-
-    Every file has been closed and every thread joined when ``main`` returns, so tearing the
-    interpreter down (numba's LLVM, Rerun's and MuJoCo's libraries) only costs time: about
-    0.3 s measured after a run, a quarter of a short run's wall time."""
-    code = main()
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
-
-
-if __name__ == "__main__":
-    entry()

@@ -39,12 +39,37 @@ class ScenarioError(PpcError, ValueError):
         return f"{where}{message}"
 
 
+class PendingError(PpcError, RuntimeError):
+    """A scenario value that comes from the model was asked for before the model was read
+    (a programming error: use the scenario of ``run.prepare``)."""
+
+
 class ModelError(PpcError, ValueError):
     """An MJCF model cannot be used for the scenario (missing site, joint count, ...)."""
 
 
 class RecordingError(PpcError, OSError):
     """A recording cannot be read or written."""
+
+
+class ViewerError(PpcError, RuntimeError):
+    """The Rerun viewer cannot be opened or served (no display, a port taken, the server failed)."""
+
+
+class WriteError(PpcError, OSError):
+    """An output could not be written (disk full, file too large, no permission, its folder
+    removed): ``path`` the file meant, ``cause`` why (the system's words), ``note`` what became
+    of the unfinished files. ``str()`` is one line: ``cannot write PATH: CAUSE; NOTE``."""
+
+    def __init__(self, path: object, cause: str, note: str = ""):
+        self.path = str(path)
+        self.cause = cause
+        self.note = note
+        super().__init__(f"cannot write {self.path}: {cause}" + (f"; {note}" if note else ""))
+
+    def noted(self, note: str) -> WriteError:
+        """The same error with ``note`` (what the caller did about it) added."""
+        return WriteError(self.path, self.cause, "; ".join(n for n in (self.note, note) if n))
 
 
 class RegistryError(PpcError, KeyError):

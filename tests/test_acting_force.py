@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from ppc_mujoco.arm.model import load_arm
-from ppc_mujoco.run.engine import simulate
+from ppc_mujoco.simulation.engine import simulate
 from ppc_mujoco.spec.variants import variant
 
 from .conftest import SCENARIOS

@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from ppc_mujoco.run.engine import simulate
+from ppc_mujoco.simulation.engine import simulate
 from ppc_mujoco.sinks.rerun import RerunSink
 from ppc_mujoco.spec.scenario import load_scenario
 from ppc_mujoco.spec.variants import variant
@@ -39,7 +39,7 @@ CHILD = """
 import json, sys
 import numpy as np
 from numba.core import config
-from ppc_mujoco.run.engine import simulate
+from ppc_mujoco.simulation.engine import simulate
 from ppc_mujoco.spec.variants import variant
 
 assert config.DISABLE_JIT, "NUMBA_DISABLE_JIT was not seen"
@@ -116,4 +116,5 @@ def test_rerun_poses_equal_mj_kinematics_per_row(tmp_path):
             assert np.array_equal(pos[i], data.xpos[sink.bodies]) and np.array_equal(quat[i], data.xquat[sink.bodies])
             assert np.array_equal(site[i], data.site_xpos[arm.site_id])
     sink.end(result)
+    sink.commit()  # the engine does this once every sink of a run has ended
     assert (tmp_path / "a.rrd").is_file()

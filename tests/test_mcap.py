@@ -1,14 +1,17 @@
 """The MCAP data contract, read back with the standard decoder (mcap-ros2-support)."""
 
+import json
+
 import numpy as np
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2._dynamic import serialize_dynamic
 from mcap_ros2.decoder import DecoderFactory
 
-from ppc_mujoco.run.engine import simulate
-from ppc_mujoco.run.record import STEP_FIELDS, STEP_NAMES
+from ppc_mujoco.simulation.engine import simulate
+from ppc_mujoco.simulation.record import STEP_FIELDS, STEP_NAMES
 from ppc_mujoco.sinks.mcap import (
+    CONTRACT_VERSION,
     EVENT_TOPIC,
     METADATA_NAME,
     STEP_SCHEMA,
@@ -103,8 +106,13 @@ def test_events_metadata_and_attachments(recorded):
     import mujoco
 
     assert info["mujoco_version"] == mujoco.__version__
-    assert info["contract_version"] == "4"
+    assert info["contract_version"] == CONTRACT_VERSION == "4"
+    assert info["record_every"] == "1"
     assert info["engine"] == "mujoco" and info["scenario_name"] == "paper_constant_gain"
+    # contract 4: the model's options in force (none overridden here: no options_overridden, no model_notes)
+    assert json.loads(info["model_options"]) == {"timestep": 0.001, "integrator": "implicitfast", "gravity": [0.0, 0.0, -9.81],
+                                                 "contacts": False}
+    assert "options_overridden" not in info and "model_notes" not in info
     assert info["scenario_attachment"] in attachments and info["model_attachment"] in attachments
     assert attachments[info["model_attachment"]].data.startswith(b"<!--") or b"<mujoco" in attachments[info["model_attachment"]].data
     assert b"constant_gain" in attachments[info["scenario_attachment"]].data

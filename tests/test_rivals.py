@@ -12,7 +12,7 @@ import pytest
 
 from ppc_mujoco.kernels import PPC, BechlioulisRovithakis, FunnelController
 from ppc_mujoco.maths.kinematics import planar_two_link
-from ppc_mujoco.run.engine import simulate
+from ppc_mujoco.simulation.engine import simulate
 from ppc_mujoco.spec.variants import variant
 
 from .conftest import SCENARIOS

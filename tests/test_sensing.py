@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from ppc_mujoco.errors import ScenarioError
-from ppc_mujoco.run.engine import Batch, simulate
-from ppc_mujoco.run.prepare import prepare
+from ppc_mujoco.simulation.engine import Batch, simulate
+from ppc_mujoco.simulation.prepare import prepare
 from ppc_mujoco.spec.variants import variant
 
 from .conftest import SCENARIOS
@@ -173,5 +173,6 @@ def test_run_with_seeded_noise_is_reproducible(noisy_runs):
 def test_bad_sensing_is_reported_with_file_and_key(key, value, message):
     with pytest.raises(ScenarioError) as exc:
         short(**{key: value})
-    assert str(exc.value).startswith(f"{PAPER}: ")
+    # the problem is the override's, not the base file's (variant blames it)
+    assert str(exc.value).startswith(f"{PAPER}, overrides: ") and f"(the override {key!r}" in str(exc.value)
     assert message in str(exc.value)

@@ -15,8 +15,8 @@ import pytest
 from ppc_mujoco.apps.sweep import load_sweep, row_of, run_sweep, scenario_of, scenarios
 from ppc_mujoco.errors import ScenarioError
 from ppc_mujoco.maths.stats import wilson_interval
-from ppc_mujoco.run.engine import group_key, run_scenarios, simulate
-from ppc_mujoco.run.prepare import prepare
+from ppc_mujoco.simulation.engine import group_key, run_scenarios, simulate
+from ppc_mujoco.simulation.prepare import prepare
 
 from .conftest import ROOT, SCENARIOS
 
@@ -132,6 +132,12 @@ def test_grid_scalar_applies_to_every_component_and_draws_are_seeded(tmp_path):
     assert a == b and len({tuple(v) for v in a}) == 4
 
 
+def test_a_scalar_draw_applies_to_every_component(tmp_path):
+    path = write_sweep(tmp_path, "seed: 3\nn: 3\nvary:\n  controller.k: uniform(0.5, 2)\n")
+    ks = [tuple(s.controller_params.k) for _, _, s in scenarios(load_sweep(path))]
+    assert len(set(ks)) == 3 and all(k[0] == k[1] and 0.5 <= k[0] < 2 for k in ks)
+
+
 @pytest.mark.parametrize("body, key", [
     ("vary:\n  controller.k: uniform(1)\n", "vary.controller.k"),
     ("vary:\n  controller.kk: [1, 2]\n", "controller"),
@@ -153,7 +159,7 @@ def test_wilson_interval():
 
 def cli(*args, **kw):
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.run([sys.executable, "-m", "ppc_mujoco.cli", *args], capture_output=True, text=True, env=env, **kw)
+    return subprocess.run([sys.executable, "-m", "ppc_mujoco", *args], capture_output=True, text=True, env=env, **kw)
 
 
 def test_cli_sweep_writes_rows_table_and_records_the_worst(tmp_path):
@@ -184,14 +190,19 @@ def test_interrupted_sweep_keeps_finished_rows(tmp_path):
     path = write_sweep(tmp_path, "seed: 1\nn: 100\nbatch: 2\nset: {duration: 20.0}\nvary:\n  controller.phi_hat0: uniform([0.2, 0.2], [0.8, 0.8])\n")
     rows_path = tmp_path / "rows.csv"
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    p = subprocess.Popen([sys.executable, "-m", "ppc_mujoco.cli", "sweep", str(path), "--rows", str(rows_path), "--batch", "2"],
+    p = subprocess.Popen([sys.executable, "-m", "ppc_mujoco", "sweep", str(path), "--rows", str(rows_path), "--batch", "2"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     deadline = time.time() + 60
-    while time.time() < deadline and (not rows_path.exists() or rows_path.read_text().count("\n") < 3):
+
+    def written():  # the rows are appended to rows.csv batch by batch (a resume continues them)
+        return rows_path.read_text().count("\n") if rows_path.exists() else 0
+
+    while time.time() < deadline and written() < 3:
         time.sleep(0.05)
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=60)
     assert p.returncode == 130, err
+    assert not list(tmp_path.glob("*.partial"))
     with open(rows_path) as f:
         rows = list(csv.DictReader(f))
     assert 2 <= len(rows) < 100 and all(r["status"] == "completed" for r in rows)
@@ -205,18 +216,17 @@ def test_signal_in_the_last_block_of_a_batch_still_ends_the_sweep(tmp_path):
     # in that block, and the sweep must still end there, keeping their rows.
     path = write_sweep(tmp_path, "seed: 1\nn: 20\nbatch: 2\nset: {duration: 2.0}\nvary:\n  controller.phi_hat0: uniform([0.2, 0.2], [0.8, 0.8])\n")
     sweep = load_sweep(path)
-    per_batch = 2 * 2000
     seen = []
 
-    def progress(steps):
-        seen.append(steps)
-        if sum(seen) == per_batch:  # the first batch's last block has just been stepped
+    def progress(runs):  # whole runs done: after each of the batch's two blocks of 1000 steps, one more run's worth
+        seen.append(runs)
+        if sum(seen) == 2:  # the first batch's last block has just been stepped
             signal.raise_signal(signal.SIGINT)
 
     try:
         res = run_sweep(sweep, rows_path=tmp_path / "rows.csv", out=tmp_path / "out", threads=1, progress=progress)
     except KeyboardInterrupt:  # reported as this test's failure, not as the end of the session
         pytest.fail("SIGINT escaped run_sweep as KeyboardInterrupt")
-    assert sum(seen[:2]) == per_batch  # the signal was sent after the first batch's second (last) block
+    assert seen == [1, 1]  # the signal was sent after the first batch's second (last) block, and nothing ran after it
     assert res.interrupted and res.signum == signal.SIGINT, (res.interrupted, len(res.rows))
     assert [r["run"] for r in res.rows] == [0, 1]  # the batch's finished runs, and no other

@@ -47,7 +47,7 @@ CASES = [
     ("unknown_key", edit("duration: 2.0", "durration: 2.0"), "durration", "unknown key; did you mean 'duration'?"),
     ("unknown_nested_key", edit("  Delta:", "  delta:"), "bounds.delta", "unknown key; did you mean 'Delta'? (valid here: Delta, rho0, rho_inf, l, lower)"),
     ("unknown_param", edit("  Gamma:", "  Gama:"), "controller.Gama", "did you mean 'Gamma'?"),
-    ("missing_key", edit("q0: [0.135, 1.82]", "#"), "q0", "required key is missing"),
+    ("missing_key", edit("duration: 2.0", "#"), "duration", "required key is missing"),
     ("string_for_number", edit("q0: [0.135, 1.82]", "q0: [0.135, abc]"), "q0[1]", "expected a number, got 'abc'"),
     ("bool_for_number", edit("duration: 2.0", "duration: yes"), "duration", "expected a number, got true"),
     ("scalar_for_list", edit("  k: [1.0, 1.0]", "  k: 1.0"), "controller.k", "expected a list, got 1.0"),
@@ -148,7 +148,7 @@ def test_each_bad_input_one_clear_line_exit_2(cases_dir, capsys, name, text, key
 
 def test_the_real_cli_validates_all_at_once_without_a_traceback(cases_dir):
     exe = shutil.which("ppc-mujoco")
-    cmd = [exe] if exe else [sys.executable, "-m", "ppc_mujoco.cli"]
+    cmd = [exe] if exe else [sys.executable, "-m", "ppc_mujoco"]
     files = [str(cases_dir / f"{c[0]}.yaml") for c in CASES]
     proc = subprocess.run([*cmd, "validate", *files, str(SCENARIOS / "paper.yaml")], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
@@ -181,7 +181,7 @@ def test_run_on_bad_input_exits_2_and_writes_nothing(cases_dir, capsys):
 
 def test_unwritable_output_is_a_clear_error(tmp_path, capsys):
     (tmp_path / "file").write_text("")
-    assert main(["run", str(SCENARIOS / "soft_servo.yaml"), "--out", str(tmp_path / "file" / "sub"), "-q"]) == 2
+    assert main(["run", str(SCENARIOS / "soft_servo.yaml"), "--out", str(tmp_path / "file" / "sub"), "-q"]) == 4  # cli.EXIT_WRITE_FAILED
     err = capsys.readouterr().err
     assert err.startswith(f"ppc-mujoco: error: cannot write {tmp_path / 'file' / 'sub'}") and "Traceback" not in err
 

@@ -1,8 +1,9 @@
 """Studies: what physics, sensing and sampling do to the paper's guarantee, as distributions.
 
-``ppc-mujoco study NAME --out DIR`` reads ``scenarios/studies/NAME.yaml``: a base scenario,
+``ppc-mujoco study NAME [--out DIR]`` reads ``scenarios/studies/NAME.yaml`` (by name, from
+``./scenarios/studies/`` or the shipped files): a base scenario,
 a population of draws (initial estimate φ̂(0), joint angles q0, sensing seed), and blocks
-of analysis, each run on the batched engine (``run.engine.run_scenarios``, all runs of a
+of analysis, each run on the batched engine (``simulation.engine.run_scenarios``, all runs of a
 round in one batch):
 
 * ``threshold``: per draw, the threshold of a knob (control period, servo gain, torque
@@ -15,7 +16,9 @@ round in one batch):
 * ``points``: single runs of the paper's start (tables of steady error, drift, forces);
 * ``match``: constant gains matched to the paper run by a figure (``apps.baseline``).
 
-Each block writes ``DIR/NAME_BLOCK.csv`` (one row per run or per draw; ``run.results``
+Each block writes ``DIR/NAME_BLOCK.csv`` (``DIR``: ``runs/studies/`` unless given; the
+committed tables ``recordings/studies/`` and figures ``docs/figures/`` only through
+``ppc-mujoco golden update --studies``) (one row per run or per draw; ``simulation.results``
 metrics rounded to 6 significant digits), the study a figure ``DIR/NAME.png`` and a summary
 (``summarise``: per condition n, P(break) with its Wilson interval, the thresholds'
 median and 5–95 % quantiles, first-crossing times and margins) computed from the rows
@@ -41,9 +44,11 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from ..arm.model import load_arm
 from ..errors import ScenarioError
-from ..run.engine import Batch, group_key, run_scenarios
-from ..run.prepare import prepare
-from ..run.results import RunResult
+from ..simulation.engine import Batch, group_key, run_scenarios
+from ..simulation.prepare import prepare
+from ..simulation.results import RunResult
+from ..sinks.files import atomic_write
+from ..spec import shipped
 from ..spec.scenario import Scenario, parse_scenario
 from ..spec.variants import load_document, set_key
 from .baseline import constant_gain_overrides, match_baseline
@@ -64,14 +69,18 @@ from .study_data import (
 )
 from .study_figures import draw_study
 
-__all__ = ["STUDY_DIR", "TABLE_DIR", "FIGURE_DIR", "StudyFile", "StudyResult", "Runner", "COLUMNS", "KEY_COLUMNS",
+__all__ = ["OUT_DIR", "COMMITTED_TABLE_DIR", "COMMITTED_FIGURE_DIR", "StudyFile", "StudyResult", "Runner", "COLUMNS", "KEY_COLUMNS",
            "load_study", "run_study", "draw_figure", "summarise", "read_tables", "study_names"]
 
-#: Defaults, relative to the working directory (the repository's root): the study files, and
-#: where ``--update`` writes the committed tables and figures.
-STUDY_DIR = Path("scenarios") / "studies"
-TABLE_DIR = Path("recordings") / "studies"
-FIGURE_DIR = Path("docs") / "figures"
+#: Where a study writes by default, relative to the working directory: ``runs/studies/`` is
+#: git-ignored, so a study never rewrites the committed tables (``recordings/studies/``) or
+#: figures (``docs/figures/``) unless asked to (``--out``, or ``ppc-mujoco golden update --studies``).
+OUT_DIR = Path("runs") / "studies"
+#: The committed references a ``golden update --studies`` rewrites.
+COMMITTED_TABLE_DIR = Path("recordings") / "studies"
+COMMITTED_FIGURE_DIR = Path("docs") / "figures"
+#: A file of the studies' folder that is not a study.
+LAWS_FILE = "laws"
 
 
 class _Strict(BaseModel):
@@ -327,7 +336,7 @@ class Runner:
 
 
 def _groups(setups: Sequence[Any]) -> list[list[int]]:
-    """Indices of the runs that can share a batch (``run.engine.group_key``)."""
+    """Indices of the runs that can share a batch (``simulation.engine.group_key``)."""
     groups: dict[tuple, list[int]] = {}
     for i, s in enumerate(setups):
         groups.setdefault(group_key(s), []).append(i)
@@ -597,15 +606,15 @@ def _show_q(knob: Knob, q: tuple[float, float, float]) -> str:
 # -- running a study ----------------------------------------------------------------------
 
 def study_names() -> list[str]:
-    return sorted(p.stem for p in STUDY_DIR.glob("*.yaml") if p.stem != "laws")
+    """The shipped studies, by name."""
+    return [n for n in shipped.names("study") if n != LAWS_FILE]
 
 
 def load_study(name_or_path: str | Path) -> tuple[StudyFile, Path]:
-    path = Path(name_or_path)
-    if not path.suffix:
-        path = STUDY_DIR / f"{name_or_path}.yaml"
+    """A study file by path, or by name (``./scenarios/studies/NAME.yaml``, else the shipped one)."""
+    path = shipped.find(name_or_path, "study")
     if not path.is_file():
-        raise ScenarioError(f"no study file (known studies: {', '.join(study_names())})", path=str(path))
+        raise ScenarioError(f"no study file (shipped studies: {', '.join(study_names())})", path=str(path))
     try:
         sf = StudyFile.model_validate(yaml.safe_load(path.read_text()))
     except Exception as exc:  # pydantic ValidationError or YAML error: one line
@@ -624,10 +633,12 @@ def draw_figure(sf: StudyFile, path: Path, tables: dict[str, list[dict]], target
     return draw_study(sf, Runner(sf, path, threads=threads, say=say), tables, target)
 
 
-def run_study(name_or_path: str | Path, out: Path, *, draws: Optional[Sequence[int]] = None, threads: int = 2,
-              figure: bool = True, say: Callable[[str], None] = print) -> StudyResult:
-    """Run a study; write its tables (and figure) into ``out``. ``draws``: only these draws
-    of the population (their rows are those of the full study), and the single runs."""
+def run_study(name_or_path: str | Path, out: Path = OUT_DIR, *, figure_dir: Optional[Path] = None,
+              draws: Optional[Sequence[int]] = None, threads: int = 2, figure: bool = True,
+              say: Callable[[str], None] = print) -> StudyResult:
+    """Run a study; write its tables into ``out`` and its figure into ``figure_dir`` (default
+    ``out``), each file whole or not at all. ``draws``: only these draws of the population
+    (their rows are those of the full study), and the single runs."""
     sf, path = load_study(name_or_path)
     name = path.stem
     runner = Runner(sf, path, threads=threads, say=say)
@@ -647,11 +658,11 @@ def run_study(name_or_path: str | Path, out: Path, *, draws: Optional[Sequence[i
         else:
             tables[block.name] = _match(runner, block)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     files = []
     for block in sf.blocks:
         target = out / f"{name}_{block.name}.csv"
-        target.write_text(table_text(block.kind, tables[block.name]))
+        with atomic_write(target, "w", newline="") as f:
+            f.write(table_text(block.kind, tables[block.name]))
         files.append(target)
     say(f"{name}: {runner.runs} runs, {runner.wall:.0f} s in the engine")
     # the summary from the tables as written (rounded), so that --from DIR prints the same
@@ -659,5 +670,5 @@ def run_study(name_or_path: str | Path, out: Path, *, draws: Optional[Sequence[i
         table_text(block.kind, tables[block.name])))] for block in sf.blocks}
     result = StudyResult(name, tables, summarise(sf, written), files)
     if figure:
-        result.files.append(draw_study(sf, runner, tables, out / f"{name}.png"))
+        result.files.append(draw_study(sf, runner, tables, Path(figure_dir or out) / f"{name}.png"))
     return result

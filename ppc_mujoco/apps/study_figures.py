@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from ..run.engine import simulate
+from ..simulation.engine import simulate
 from .study_data import KNOBS, quantiles, rate_of
 from .style import BLUE, GREY, ORANGE, PAGE_WIDTH, RED, SERIES, figure, law_colour, law_marker, plain_log, save, styled
 

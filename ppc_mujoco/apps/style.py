@@ -15,6 +15,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from ..sinks.files import atomic_write
+
 __all__ = ["STYLE", "COLUMN_WIDTH", "PAGE_WIDTH", "BLUE", "RED", "ORANGE", "GREEN", "PURPLE", "GREY", "SERIES",
            "LAW_COLOURS", "LAW_MARKERS", "law_colour", "law_marker", "styled", "figure", "save", "plain_log", "subscript"]
 
@@ -102,13 +104,14 @@ def figure(n_rows: int, n_cols: int, *, width: float = PAGE_WIDTH, row_height: f
 
 
 def save(fig, path: Path, formats: Sequence[str] = ("png",)) -> list[Path]:
-    """Write ``fig`` as ``path`` with each suffix of ``formats`` (no creation date in a PDF)."""
+    """Write ``fig`` as ``path`` with each suffix of ``formats`` (no creation date in a PDF), each file
+    whole or not at all (``sinks.files.atomic_write``)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     written = []
     for fmt in formats:
         target = path.with_suffix(f".{fmt}")
-        fig.savefig(target, metadata={"CreationDate": None} if fmt == "pdf" else {"Software": None})
+        with atomic_write(target, "wb") as f:  # whole or not at all
+            fig.savefig(f, format=fmt, metadata={"CreationDate": None} if fmt == "pdf" else {"Software": None})
         written.append(target)
     return written
 

@@ -8,7 +8,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..run.results import NEAR_BOUND, Metrics, RunResult
+from ..simulation.results import NEAR_BOUND, Metrics, RunResult
 
 __all__ = ["format_summary", "format_metrics"]
 
@@ -44,14 +44,21 @@ def format_summary(result: RunResult, outputs: Sequence[str] = ()) -> str:
             lines.append(f"  {name:<7} {start} {m.phi_final[j]:>9.4f} {true:>9.4f} {m.phi_final[j] - true:>+9.4f}")
     if result.setup.unidentifiable:
         lines += ["", "  not estimated:"] + [f"    {note}" for note in result.setup.unidentifiable]
+    if result.setup.notes:
+        lines += ["", "  model (as run):"] + [f"    {note}" for note in result.setup.notes]
     lines += ["", *format_metrics(m, sensing=sc.sensing is not None)]
     if result.events:
         counts = result.event_counts
-        lines += ["", f"  events ({len(result.events)}: {', '.join(f'{n} {k}' for k, n in counts.items())}):"]
+        lines += ["", f"  events ({result.event_total}: {', '.join(f'{n} {k}' for k, n in counts.items())}):"]
         shown = result.events[:8]
         lines += [f"    t = {ev.t:8.3f} s  {ev.kind:<16} {ev.message}" for ev in shown]
-        if len(result.events) > len(shown):
-            lines.append(f"    ... {len(result.events) - len(shown)} more (see /ppc/events in the MCAP)")
+        if result.event_total > len(shown):
+            lines.append(f"    ... {result.event_total - len(shown)} more (see /ppc/events in the MCAP)")
+    every = sc.record_every
+    if every > 1:
+        kept = -(-m.steps // every)
+        lines += ["", f"  recorded 1 control step in {every} ({kept} of {m.steps}, one every {every * sc.control_period:g} s); "
+                      "the figures above cover every step"]
     if outputs:
         lines += ["", "  wrote " + ", ".join(outputs)]
     return "\n".join(lines)

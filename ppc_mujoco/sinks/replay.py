@@ -19,15 +19,16 @@ import numpy as np
 import yaml
 
 from ..errors import PpcError, RecordingError
-from ..run.engine import BLOCK, simulate
-from ..run.prepare import prepare
-from ..run.record import STEP_FIELDS, layout
+from ..simulation.engine import BLOCK, simulate
+from ..simulation.prepare import prepare
+from ..simulation.record import STEP_FIELDS, layout
 from ..spec.scenario import Scenario, load_scenario, loads_scenario
 from .compare import Comparison, Tolerances, compare_recordings
 from .mcap import RESULT_METADATA_NAME, McapSink, Recording, read_recording
-from .rerun import RerunSink
+from .rerun import RerunSink, ending
 
-__all__ = ["scenario_from_recording", "rerun_recording", "check_recording", "CheckResult", "write_rrd", "at_times"]
+__all__ = ["scenario_from_recording", "recorded_decimation", "rerun_recording", "check_recording", "CheckResult", "write_rrd",
+           "at_times", "interrupted"]
 
 
 def scenario_from_recording(rec: Recording, workdir: Path) -> Scenario:
@@ -52,16 +53,33 @@ def scenario_from_recording(rec: Recording, workdir: Path) -> Scenario:
         engine = rec.info.get("engine")
         if engine and engine != scenario.engine:
             scenario = scenario.with_engine(engine)
+        scenario = recorded_decimation(rec, scenario)
     except PpcError as exc:
         msg = str(exc).replace(str(scen_path), f"{scen_name} (attached)")
         raise RecordingError(f"{rec.path}: the recorded scenario does not load with this code: {msg}") from None
     return scenario
 
 
+def recorded_decimation(rec: Recording, scenario: Scenario) -> Scenario:
+    """``scenario`` recording every ``record_every``-th step as ``rec`` did (its metadata; a
+    recording of contract 3 or older holds every step), so that a re-run compares message
+    for message even when ``run --every`` or another scenario file (``--against``) set it."""
+    text = rec.info.get("record_every", "1")
+    if not text.isdigit() or int(text) < 1:
+        raise RecordingError(f"{rec.path}: metadata record_every is {text!r}, expected a whole number >= 1")
+    every = int(text)
+    return scenario if every == scenario.record_every else scenario.with_record_every(every)
+
+
 def rerun_recording(scenario: Scenario, out: Path) -> Recording:
     """Simulate ``scenario`` into the MCAP file ``out`` and read it back."""
     simulate(scenario, sinks=[McapSink(out)], keep_log=False)
     return read_recording(out)
+
+
+def interrupted(rec: Recording) -> bool:
+    """The recorded run was ended by a signal (its result says ``interrupted``)."""
+    return rec.result.get("status") == "interrupted"
 
 
 def at_times(rec: Recording, stamps: np.ndarray) -> Recording:
@@ -102,16 +120,21 @@ def check_recording(path: str | Path, *, against: Optional[str | Path] = None,
             engine = rec.info.get("engine")
             if engine and engine != scenario.engine:
                 scenario = scenario.with_engine(engine)
+            scenario = recorded_decimation(rec, scenario)
             source = f"{against} ({scenario.engine} engine)"
         else:
             scenario = scenario_from_recording(rec, tmp)
             source = f"the recorded scenario {rec.info.get('scenario_attachment')} ({scenario.engine} engine)"
+        if interrupted(rec) and not rec.damage and rec.n_steps:
+            # a signal ended it: re-run as far as it got (not the whole duration) and compare those steps
+            scenario = dataclasses.replace(scenario, duration=rec.n_steps * scenario.control_period)
         new = rerun_recording(scenario, tmp / "rerun.mcap")
     new = dataclasses.replace(new, path=Path("re-run"))
     reference = rec
-    if rec.damage:  # compare what is left
+    if rec.damage or interrupted(rec):  # compare what is left (the signal's own event is not the run's)
         new = at_times(new, rec.step_times)
         reference = at_times(rec, rec.step_times)
+        reference = dataclasses.replace(reference, events=tuple(e for e in reference.events if e.kind != "interrupted"))
     cmp = compare_recordings(reference, new, tolerances, reference_name=str(path), candidate_name=f"a re-run of {source}")
     return CheckResult(rec, new, cmp, source)
 
@@ -144,15 +167,25 @@ def write_rrd(rec: Recording, out: Path) -> Path:
         cols = recorded_columns(rec, setup)
         sink = RerunSink(out)
         sink.begin(setup)
-        events = list(rec.events)
-        n = rec.n_steps
-        for start in range(0, n, BLOCK):
-            stop = min(start + BLOCK, n)
-            t_last = cols["t"][stop - 1]
-            while events and (events[0].t <= t_last or stop == n):
-                sink.event(events.pop(0))
-            sink.write({k: v[start:stop] for k, v in cols.items()})
-        for ev in events:
-            sink.event(ev)
-        sink.finish()
+        try:
+            events = list(rec.events)
+            n = rec.n_steps
+            for start in range(0, n, BLOCK):
+                stop = min(start + BLOCK, n)
+                t_last = cols["t"][stop - 1]
+                while events and (events[0].t <= t_last or stop == n):
+                    sink.event(events.pop(0))
+                sink.write({k: v[start:stop] for k, v in cols.items()})
+            for ev in events:
+                sink.event(ev)
+            counts: dict[str, int] = {}
+            for ev in rec.events:
+                counts[ev.kind] = counts.get(ev.kind, 0) + 1
+            status = rec.result.get("status")
+            closing = (ending(status, rec.result.get("message", ""), counts) if status else
+                       ("interrupted", f"the recording ends at step {n} without a result: its run did not finish writing"))
+        except BaseException:
+            sink.abort()
+            raise
+        sink.finish(closing)
     return Path(out)

@@ -46,8 +46,8 @@ STEP_FIELDS: tuple[Field, ...] = (
     Field("u", "n", "rad/s", "joint-velocity command"),
     Field("phi_hat", "p", "m", "kinematic parameter estimates used for u"),
     Field("lyapunov", "1", "", "V of the controller, with the true parameters and e_true"),
-    Field("tau_servo", "n", "N m", "servo force kv (u - qdot) at the start of the step, after any forcerange clamp "
-          "(0: kinematic engine, or u not applied)"),
+    Field("tau_servo", "n", "N m", "servo force at the joint at the start of the step, gear x actuator force "
+          "(kv (u - qdot) for a unit gear) after any forcerange clamp (0: kinematic engine, or u not applied)"),
     Field("tau_acting", "n", "N m", "joint force that acts over the step, M dqdot/h + bias - passive, mean over the "
           "control period (0: kinematic engine, or u not applied)"),
     Field("q_true", "n", "rad", "true joint angles"),
@@ -64,7 +64,7 @@ assert STEP_NAMES == ("t", "q", "qdot", "x", "x_d", "xdot_d", "e", "delta", "kap
 
 #: What a run keeps while it goes (reset at t = 0; a first crossing is a step index, -1 for none).
 FIGURE_FIELDS: tuple[Field, ...] = (
-    Field("rows", "1", "", "control steps recorded"),
+    Field("rows", "1", "", "control steps run (each one counts in the figures, however few are recorded)"),
     Field("max_abs_e", "m", "m", "largest |e_true|"),
     Field("max_ratio", "m", "", "largest e_true over its active bound (1: on the bound)"),
     Field("sumsq_e", "m", "m^2", "sum of e_true^2"),
@@ -80,6 +80,8 @@ FIGURE_FIELDS: tuple[Field, ...] = (
     Field("phi_final", "p", "m", "the estimate used at the last step"),
     Field("v_rise", "1", "", "largest increase of V from one step to the next"),
     Field("v_last", "1", "", "V at the last step"),
+    Field("tail_rows", "1", "", "control steps in the last quarter of the planned run (from step floor(3 N / 4))"),
+    Field("sumsq_e_tail", "m", "m^2", "sum of e_true^2 over them"),
     Field("sumsq_u_feedback", "1", "rad^2/s^2", "sum of |u - u_feedforward|^2 (NaN if the law gives no feedforward)"),
     Field("peak_kappa_e", "m", "m/s", "largest |kappa_i e_i| (measured e)"),
     Field("sumsq_du", "1", "rad^2/s^2", "sum of |u_k - u_(k-1)|^2 from the second step on"),
@@ -91,9 +93,9 @@ FIGURE_FIELDS: tuple[Field, ...] = (
 )
 
 (ROWS, MAX_ABS_E, MAX_RATIO, SUMSQ_E, FIRST_CROSSING, FINAL_E, PEAK_U, SUMSQ_U, SUMSQ_U_NORM, PEAK_KAPPA, NEAR,
- NEAR_ANY, AT_POLE, PHI_FINAL, V_RISE, V_LAST, SUMSQ_U_FEEDBACK, PEAK_KAPPA_E, SUMSQ_DU, U_LAST, PEAK_TAU_SERVO,
- SUMSQ_TAU_SERVO, PEAK_TAU_ACTING, SUMSQ_TAU_ACTING) = range(24)
-assert len(FIGURE_FIELDS) == 24 and FIGURE_FIELDS[SUMSQ_TAU_ACTING].name == "sumsq_tau_acting"
+ NEAR_ANY, AT_POLE, PHI_FINAL, V_RISE, V_LAST, TAIL_ROWS, SUMSQ_E_TAIL, SUMSQ_U_FEEDBACK, PEAK_KAPPA_E, SUMSQ_DU, U_LAST,
+ PEAK_TAU_SERVO, SUMSQ_TAU_SERVO, PEAK_TAU_ACTING, SUMSQ_TAU_ACTING) = range(26)
+assert len(FIGURE_FIELDS) == 26 and FIGURE_FIELDS[SUMSQ_TAU_ACTING].name == "sumsq_tau_acting"
 
 
 @dataclass(frozen=True)

@@ -16,12 +16,13 @@ thread, as ``mujoco.batch`` does). Per control step ``k`` at ``t = k T``:
    step is recorded, as does a non-finite command;
 5. the record of the step (runs that are recorded), V, the running figures (on ``e_true``);
 6. bound events on ``e_true`` (crossing, re-entry); ``on_violation: stop`` stops after the row;
-7. the plant over the control period: ``ctrl = u``, ``mj_step2`` (the servo force at the
-   start of the step, ``tau_servo``), then ``substeps − 1`` further ``mj_step1`` /
+7. the plant over the control period: ``ctrl = u`` (times the servo's command per unit of u:
+   its gear), ``mj_step2`` (the servo force at the start of the step, at the joint:
+   ``tau_servo`` = gear × actuator force), then ``substeps − 1`` further ``mj_step1`` /
    ``mj_step2`` (unstable physics stops the run), or ``q ← q + T u``; over every physics
-   step the force that acted, ``M Δq̇/h + bias − passive`` (``M``, bias and passive forces
-   at the start of that step, which ``mj_step2`` leaves in the data), averaged over the
-   control period (``tau_acting``), and their running figures.
+   step the force that acted at the joint, ``M Δq̇/h + bias − passive`` (``M``, bias and
+   passive forces at the start of that step, which ``mj_step2`` leaves in the data),
+   averaged over the control period (``tau_acting``), and their running figures.
 
 A run whose event buffer could not take another step's events pauses; the engine drains
 the buffer and calls again. The loop is written once; ``NUMBA_DISABLE_JIT=1`` runs it as
@@ -61,7 +62,10 @@ class Plant(NamedTuple):
     ``substeps steps (B,)`` physics steps per control step and planned control steps;
     ``period (B,)`` T [s]; ``state (B, S)`` MuJoCo integration states (``state_spec``);
     ``q_ideal (B, n)`` the kinematic engine's joints; ``qpos_adr dof_adr actuator (n,)``,
-    ``site`` and ``task_axes (m,)`` (shared by the batch); ``timestep (B,)`` h [s]."""
+    ``site`` and ``task_axes (m,)`` (shared by the batch); ``ctrl_per_u (B, n)`` the servo
+    command per unit of u (``ctrl = ctrl_per_u u``: the gear of a ``<velocity>`` servo),
+    ``gear (B, n)`` (the joint's servo force is ``gear · actuator_force``), ``arm.servo``;
+    ``timestep (B,)`` h [s]."""
 
     model: np.ndarray
     physics: np.ndarray
@@ -76,6 +80,8 @@ class Plant(NamedTuple):
     actuator: np.ndarray
     site: int
     task_axes: np.ndarray
+    ctrl_per_u: np.ndarray
+    gear: np.ndarray
     timestep: np.ndarray
 
 
@@ -272,6 +278,7 @@ def run_rows(rows, k0, k1, plant, data, path, bounds, sensing, par, st, record, 
         fig = progress.figures[b]
         slot = record.slot[b]
         g = path.of[b]
+        tail_from = (3 * plant.steps[b]) // 4
         set_state(model, d, plant.state[b], plant.state_spec)
         while k < k_end:
             if ev.held[b] + progress.event_room > ev.records.shape[1]:
@@ -372,6 +379,10 @@ def run_rows(rows, k0, k1, plant, data, path, bounds, sensing, par, st, record, 
                     fig[fo[R.PEAK_KAPPA_E] + i] = kappa_e
                 if bound_ratio(obs.e[i], obs.upper[i], obs.lower[i]) >= 1.0:
                     at_pole = True
+            if k >= tail_from:
+                fig[fo[R.TAIL_ROWS]] += 1.0
+                for i in range(m):
+                    fig[fo[R.SUMSQ_E_TAIL] + i] += obs.e_true[i] * obs.e_true[i]
             if near_any:
                 fig[fo[R.NEAR_ANY]] += 1.0
             if at_pole:
@@ -424,7 +435,7 @@ def run_rows(rows, k0, k1, plant, data, path, bounds, sensing, par, st, record, 
             # 7. the plant over the control period
             if physics:
                 for j in range(n):
-                    data.ctrl[plant.actuator[j]] = out.u[j]
+                    data.ctrl[plant.actuator[j]] = plant.ctrl_per_u[b, j] * out.u[j]
                     tau_acting[j] = 0.0
                 substeps = plant.substeps[b]
                 h = plant.timestep[b]
@@ -436,7 +447,7 @@ def run_rows(rows, k0, k1, plant, data, path, bounds, sensing, par, st, record, 
                     mj_step2(model, d)
                     if sub == 0:
                         for j in range(n):
-                            tau_servo[j] = data.actuator_force[plant.actuator[j]]
+                            tau_servo[j] = plant.gear[b, j] * data.actuator_force[plant.actuator[j]]
                     _acting_force(model, d, data, plant, h, 1.0 / substeps, tau_acting)
                 for j in range(n):
                     a = abs(tau_servo[j])

@@ -17,6 +17,7 @@ paper's ideal plant ``q̇ = u``: ``q(t+T) = q(t) + T u`` exactly under the zero-
 
 from __future__ import annotations
 
+import contextlib
 import os
 import queue
 import threading
@@ -31,7 +32,7 @@ import mujoco
 import numpy as np
 
 from ..arm.model import Arm, load_arm
-from ..errors import RecordingError
+from ..errors import PpcError, WriteError
 from ..kernels import new_work
 from ..kernels.events import EVENT_KINDS, INTERRUPTED, describe, max_per_step, new_event_buffer
 from ..spec.scenario import Scenario
@@ -61,14 +62,24 @@ __all__ = ["BLOCK", "Sink", "SinkThread", "Batch", "simulate", "run_scenarios", 
 BLOCK = 1000
 #: Event records a run holds between two drains.
 EVENT_CAPACITY = 256
+#: Events a run keeps in memory (``RunResult.events``: the first ones); every event goes to the
+#: sinks and is counted in ``RunResult.event_counts``, so that a run's memory does not grow
+#: with its number of events either.
+EVENTS_KEPT = 1000
 #: The MuJoCo state a run carries from one block to the next (``mj_getState``).
 STATE_SPEC = int(mujoco.mjtState.mjSTATE_INTEGRATION)
 
 
 class Sink(Protocol):
     """Receives a run as it goes: ``begin`` before the first step, ``write`` each block of
-    recorded steps (``{field: (R,) or (R, w)}`` per ``run.record.STEP_FIELDS``), ``event``
-    each event (before the block it happened in), ``end`` with the result."""
+    recorded steps (``{field: (R,) or (R, w)}`` per ``run.record.STEP_FIELDS``; the steps
+    ``k`` with ``k mod record_every = 0``), ``event`` each event (before the block it happened
+    in), ``end`` with the result.
+
+    A sink that writes files may also have ``commit()``, called once every sink of the run has
+    ended without error (move the finished files into place), and ``abort()``, called instead
+    if the run or any of its sinks failed (remove the unfinished files). A failed write is a
+    ``WriteError`` (``errors.py``) naming the file; another ``OSError`` is turned into one."""
 
     def begin(self, setup: RunSetup) -> None: ...
     def write(self, block: dict[str, np.ndarray]) -> None: ...
@@ -84,6 +95,7 @@ class SinkThread:
     def __init__(self) -> None:
         self._queue: queue.Queue = queue.Queue(maxsize=8)
         self.error: Optional[BaseException] = None
+        self._closed = False
         self._thread = threading.Thread(target=self._work, name="ppc-mujoco sinks", daemon=True)
         self._thread.start()
 
@@ -102,14 +114,16 @@ class SinkThread:
         self._queue.put(call)
 
     def close(self) -> None:
-        self._queue.put(None)
-        self._thread.join()
+        if not self._closed:
+            self._closed = True
+            self._queue.put(None)
+            self._thread.join()
 
     def check(self) -> None:
         if self.error is not None:
             exc = self.error
-            if isinstance(exc, OSError):
-                raise RecordingError(f"cannot write {exc.filename or ''}: {exc.strerror or exc}") from None
+            if isinstance(exc, OSError) and not isinstance(exc, PpcError):
+                raise WriteError(exc.filename or "an output", exc.strerror or str(exc)) from None
             raise exc
 
 
@@ -135,7 +149,7 @@ def group_key(setup: RunSetup) -> tuple:
     """Runs with equal keys can share a batch: one controller and chain, one model structure."""
     s = setup.scenario
     model = setup.arm.model
-    return (setup.controller.name, str(s.model_path), s.joints, s.site, s.task_axes, setup.kinematics.param_names,
+    return (setup.controller.name, str(s.model_path), s.joints, s.end_effector, s.task_axes, setup.kinematics.param_names,
             mujoco.mj_stateSize(model, STATE_SPEC), model.nq, model.nv, model.nu, model.nsite)
 
 
@@ -181,8 +195,7 @@ class Batch:
         for b, s in enumerate(setups):
             model = s.arm.model
             data = templates.setdefault(id(model), mujoco.MjData(model))
-            mujoco.mj_resetData(model, data)
-            data.qpos[s.arm.qpos_adr] = s.scenario.q0
+            s.arm.reset(data, s.scenario.q0)
             mujoco.mj_getState(model, data, state[b], STATE_SPEC)
         self._data = [mujoco.MjData(arm0.model) for _ in range(self.threads)]
         self._views = [_thread_data(d) for d in self._data]
@@ -197,6 +210,8 @@ class Batch:
             qpos_adr=np.ascontiguousarray(arm0.qpos_adr, dtype=np.int64),
             dof_adr=np.ascontiguousarray(arm0.dof_adr, dtype=np.int64),
             actuator=np.ascontiguousarray(arm0.actuator_ids, dtype=np.int64),
+            ctrl_per_u=np.array([s.arm.ctrl_per_u for s in setups], dtype=float).reshape(B, n),
+            gear=np.array([s.arm.gear for s in setups], dtype=float).reshape(B, n),
             site=int(arm0.site_id), task_axes=np.ascontiguousarray(arm0.task_axes, dtype=np.int64),
             timestep=np.array([mdl.opt.timestep for mdl in self._models], dtype=float),
         )
@@ -245,6 +260,7 @@ class Batch:
         slot = np.full(B, -1, dtype=np.int64)
         slot[self.recorded] = np.arange(len(self.recorded))
         self.record = Record(np.zeros((len(self.recorded), BLOCK, self.layout.width)), slot, self.layout.offsets)
+        self.record_every = np.array([s.scenario.record_every for s in setups], dtype=np.int64)
         self.figure_layout = R.figure_layout(n, m, p)
         self.progress = Progress(
             k_next=np.zeros(B, dtype=np.int64), status=np.full(B, RUNNING, dtype=np.int64),
@@ -311,6 +327,7 @@ class Batch:
         pool = ThreadPoolExecutor(self.threads, thread_name_prefix="ppc-mujoco step") if self.threads > 1 else None
         stop = self.progress
         wall0 = _time.perf_counter()
+        finished = False
         try:
             for k0 in range(0, int(self.plant.steps.max()), BLOCK):
                 if flag or not np.any(stop.status == RUNNING):
@@ -337,14 +354,30 @@ class Batch:
                         if result.status == "interrupted":
                             worker.submit(s, partial(s.event, result.events[-1]))
                         worker.submit(s, partial(s.end, result))
+                worker.close()
+                worker.check()
+                for s in (s for run in sinks.values() for s in run):
+                    commit = getattr(s, "commit", None)
+                    if commit is not None:
+                        commit()
+            finished = True
+        except WriteError as exc:
+            raise exc.noted(self._stopped_note(sinks)) from None
         finally:
             if worker is not None:
                 worker.close()
             if pool is not None:
                 pool.shutdown()
-        if worker is not None:
-            worker.check()
+            if not finished:
+                abort(s for run in sinks.values() for s in run)
         return results
+
+    def _stopped_note(self, sinks: dict[int, list[Sink]]) -> str:
+        """What became of a run whose sink failed, for the ``WriteError``."""
+        done = [int(self.progress.k_next[b]) for b in sinks]
+        period = self.setups[next(iter(sinks))].scenario.control_period if sinks else 0.0
+        at = f" after {done[0]} control steps (at t = {done[0] * period:.3f} s)" if len(done) == 1 else ""
+        return f"the run ended{at} and its unfinished files were removed; earlier files are left as they were"
 
     def _drain(self, events, counts, last, sinks, worker) -> None:
         ev = self.events
@@ -359,7 +392,8 @@ class Batch:
                 if keep:
                     _, message = describe(int(code), k * period, int(index), a, c, setup.param_names)
                     event = Event(k * period, kind, message)
-                    events[b].append(event)
+                    if len(events[b]) < EVENTS_KEPT:
+                        events[b].append(event)
                     for s in sinks.get(b, []):
                         worker.submit(s, partial(s.event, event))
             code, k, index, a, c = recs[-1]
@@ -367,18 +401,23 @@ class Batch:
             ev.held[b] = 0
 
     def _hand_over(self, k0, written, sinks, blocks, worker) -> None:
-        """Give the block's recorded steps to the sinks and the in-memory logs."""
+        """Give the block's recorded steps (each run's every ``record_every``-th) to the sinks and
+        the in-memory logs."""
         for b in self.recorded:
             lo, hi = int(written[b]), int(self.progress.k_next[b])
             if hi <= lo:
                 continue
-            rows = self.record.rows[self.record.slot[b], lo - k0:hi - k0].copy()
+            every = int(self.record_every[b])
+            first = lo + (-lo) % every  # the first step at or after lo that is recorded
+            written[b] = hi
+            if first >= hi:
+                continue
+            rows = self.record.rows[self.record.slot[b], first - k0:hi - k0:every].copy()
             block = R.columns_of(rows, self.layout)
             for s in sinks.get(b, []):
                 worker.submit(s, partial(s.write, block))
             if b in blocks:
                 blocks[b].append(block)
-            written[b] = hi
 
     def _result(self, b, events, counts, last, blocks, wall, flag: Interruption) -> RunResult:
         setup = self.setups[b]
@@ -406,13 +445,28 @@ class Batch:
         return RunResult(setup, status, message, reason, events, dict(counts), metrics, wall, log, flag.signum)
 
 
-def _begin(sinks: Sequence[Sink], setup: RunSetup) -> None:
+def abort(sinks: Iterable[Sink]) -> None:
+    """Let each sink remove what it wrote (``abort``, if it has one); never raises."""
     for s in sinks:
+        cancel = getattr(s, "abort", None)
+        if cancel is not None:
+            with contextlib.suppress(Exception):  # already failing: the first error is the one reported
+                cancel()
+
+
+def _begin(sinks: Sequence[Sink], setup: RunSetup) -> None:
+    """``begin`` each sink; if one fails, the sinks begun are aborted and a ``WriteError`` raised."""
+    for i, s in enumerate(sinks):
         try:
             s.begin(setup)
-        except OSError as exc:
-            where = exc.filename or getattr(s, "path", "")
-            raise RecordingError(f"cannot write {where}: {exc.strerror or exc}") from None
+        except BaseException as exc:
+            abort(sinks[: i + 1])
+            if isinstance(exc, OSError) and not isinstance(exc, PpcError):
+                where = exc.filename or getattr(s, "path", "an output")
+                raise WriteError(where, exc.strerror or str(exc), "nothing was run") from None
+            if isinstance(exc, WriteError):
+                raise exc.noted("nothing was run") from None
+            raise
 
 
 def simulate(scenario: Scenario, *, sinks: Sequence[Sink] = (), progress: Optional[Callable[[int], None]] = None,
@@ -429,7 +483,11 @@ def simulate(scenario: Scenario, *, sinks: Sequence[Sink] = (), progress: Option
     sinks = list(sinks)
     with interruptions() as flag:  # from the first file created to the last one finished
         _begin(sinks, setup)
-        batch = Batch([setup], recorded=[0] if (sinks or keep_log) else [])
+        try:
+            batch = Batch([setup], recorded=[0] if (sinks or keep_log) else [])
+        except BaseException:
+            abort(sinks)
+            raise
         return batch.run(sinks={0: sinks}, keep_log=[0] if keep_log else [], progress=progress, interruption=flag)[0]
 
 
@@ -438,7 +496,7 @@ class _ArmCache:
     arms: dict
 
     def get(self, s: Scenario) -> Arm:
-        key = (str(s.model_path), s.joints, s.actuators, s.site, s.task_axes, s.timestep, s.physics.model_dump_json())
+        key = s.arm_key
         if key not in self.arms:
             self.arms[key] = load_arm(s)
         return self.arms[key]

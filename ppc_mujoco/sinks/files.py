@@ -1,0 +1,161 @@
+"""How every output is written: under a name no other process uses, moved into place whole,
+and, when the system refuses a write, one ``WriteError`` naming the file and the cause.
+
+* ``temporary_path(path)``: ``DIR/STEM.<pid>-<random>SUFFIX.partial`` beside ``path``, created
+  empty with ``O_EXCL``, so no two writers (in any process) ever share one.
+* ``commit(tmp, path)``: ``os.replace``, atomic within a filesystem: a reader sees the earlier
+  file or the new one, never a mix; of two processes writing one name, the last to finish wins
+  with its complete file.
+* ``write_error(path, exc)``: the ``WriteError`` of an ``OSError`` (the system's words, e.g.
+  ``No space left on device``, ``File too large``, ``Permission denied``; a folder removed
+  while it was written is said so).
+* ``writing(path)``: a context in which an ``OSError`` becomes that ``WriteError``.
+* ``atomic_write(path)``: an output written at once (a table, a figure, a scenario file, the
+  schema): it appears whole or not at all, and a failure leaves the earlier file as it was.
+* ``AppendFile``: an output written a piece at a time in place (a sweep's rows, which a resume
+  continues): one writer at a time (a lock; a second is refused in one line), each piece
+  flushed and fsync-ed; a failed write is cut back so that the file holds only whole pieces,
+  which are kept (the error says so).
+
+A writer of a new kind uses these; the command line turns every ``WriteError`` into one line
+and exit code 4 (``cli.EXIT_WRITE_FAILED``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import os
+import secrets
+from collections.abc import Iterator
+from pathlib import Path
+from typing import IO, Any
+
+from ..errors import WriteError
+
+__all__ = ["temporary_path", "commit", "remove", "write_error", "writing", "atomic_write", "AppendFile", "PARTIAL"]
+
+#: The suffix of a file being written.
+PARTIAL = ".partial"
+
+
+def write_error(path: str | Path, exc: OSError, note: str = "") -> WriteError:
+    """``exc`` as a ``WriteError`` about ``path`` (a ``WriteError`` is returned as it is)."""
+    if isinstance(exc, WriteError):
+        return exc.noted(note) if note else exc
+    path = Path(path)
+    cause = exc.strerror or str(exc) or type(exc).__name__
+    if isinstance(exc, FileNotFoundError) and not path.parent.is_dir():
+        cause = f"its folder {path.parent} is gone (removed while it was being written?)"
+    return WriteError(path, cause, note)
+
+
+@contextlib.contextmanager
+def writing(path: str | Path, note: str = "") -> Iterator[None]:
+    """Within the block, an ``OSError`` is raised as ``write_error(path, exc, note)``."""
+    try:
+        yield
+    except OSError as exc:
+        raise write_error(path, exc, note) from None
+
+
+def temporary_path(path: str | Path) -> Path:
+    """A new, empty file beside ``path`` that no other writer uses (its folder is made if
+    missing); raises ``WriteError`` if it cannot be made."""
+    path = Path(path)
+    with writing(path):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        while True:
+            tmp = path.with_name(f"{path.stem}.{os.getpid()}-{secrets.token_hex(4)}{path.suffix}{PARTIAL}")
+            try:
+                os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+            except FileExistsError:
+                continue
+            return tmp
+
+
+def commit(tmp: Path, path: str | Path) -> None:
+    """Move the finished ``tmp`` onto ``path`` (atomic; replaces an earlier file)."""
+    with writing(path):
+        os.replace(tmp, path)
+
+
+def remove(tmp: Path | None) -> None:
+    """Remove an unfinished file (quietly: it may be gone with its folder)."""
+    if tmp is not None:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+
+
+@contextlib.contextmanager
+def atomic_write(path: str | Path, mode: str = "w", **kwargs: Any) -> Iterator[IO[Any]]:
+    """``open(path, mode)`` for an output written at once: the data go to a temporary file
+    that replaces ``path`` when the block ends; on any failure it is removed, ``path`` keeps
+    what it held, and an ``OSError`` is raised as a ``WriteError``."""
+    path = Path(path)
+    tmp = temporary_path(path)
+    try:
+        with writing(path, f"{path} is left as it was"):
+            with open(tmp, mode, **kwargs) as f:
+                yield f
+            commit(tmp, path)
+    except BaseException:
+        remove(tmp)
+        raise
+
+
+class AppendFile:
+    """An output written a piece at a time, in place, by one writer at a time (a sweep's rows,
+    which a resume continues, so they live under their own name from the first row).
+
+    Opening takes an exclusive ``flock`` on the file: a second writer (another process
+    writing the same rows) is refused with one ``WriteError`` line, and the lock goes with the
+    process that holds it (a SIGKILL included). Each ``write`` is one piece, flushed and
+    ``fsync``-ed; a write the system refuses is cut back, so that the file ends after the
+    last whole piece, and raised as a ``WriteError`` saying how many pieces are kept there.
+    ``what`` names a piece in that message (``rows``)."""
+
+    def __init__(self, path: str | Path, *, keep: int = 0, what: str = "rows"):
+        """Open ``path`` (made if missing, with its folder) and cut it to its first ``keep``
+        bytes (0: a new file's content; more: continue after them)."""
+        self.path = Path(path)
+        self.what = what
+        self.pieces = 0
+        with writing(self.path):
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                os.close(fd)
+                raise WriteError(self.path, "another process is writing it (it holds the file's lock)",
+                                 "wait for it to end, or give another --rows") from None
+            os.ftruncate(fd, keep)
+            os.lseek(fd, keep, os.SEEK_SET)
+        self._fd: int | None = fd
+        self._size = keep
+
+    def write(self, data: bytes) -> None:
+        if self._fd is None:
+            raise ValueError(f"{self.path}: written after it was closed")
+        view = memoryview(data)
+        try:
+            while view:
+                view = view[os.write(self._fd, view):]
+            os.fsync(self._fd)
+        except OSError as exc:
+            with contextlib.suppress(OSError):
+                os.ftruncate(self._fd, self._size)
+            self.close()
+            kept = (f"the {self.pieces} pieces of {self.what} written before are kept in it, whole" if self.pieces
+                    else f"no {self.what} were written")
+            raise write_error(self.path, exc, kept) from None
+        self._size += len(data)
+        self.pieces += 1
+
+    def close(self) -> None:
+        """Close (and so unlock) the file."""
+        if self._fd is not None:
+            with contextlib.suppress(OSError):
+                os.close(self._fd)
+            self._fd = None
