@@ -194,17 +194,20 @@ def test_baseline_cli_bad_input_is_one_line(tmp_path, capsys):
     assert code == 2 and err.count("\n") == 1 and "missing.yaml" in err
 
 
-def test_study_runner_writes_figure_and_table(tmp_path, capsys):
+def test_study_writes_its_tables_and_figure_into_out_and_nothing_else(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
     study = tmp_path / "tiny.yaml"
     study.write_text(
-        f"study: control_period\nbase: {PAPER}\noverrides: {{duration: 1.0}}\nengines: [kinematic]\n"
-        "values: {control_period: [0.002, 0.05]}\nrefine: 2\n"
+        f"study: monte_carlo\nbase: {PAPER}\nlaws: {SCENARIOS / 'studies' / 'laws.yaml'}\nduration: 0.5\n"
+        "set: {engine: kinematic}\npopulation: {n: 3, seed: 1, phi_hat0: [[0.3, 0.3], [0.9, 0.9]]}\n"
+        "blocks:\n  - {kind: rate, name: nominal, laws: [ppc, constant_gain_peak_kappa]}\n"
     )
-    fig, table = tmp_path / "tiny.png", tmp_path / "tiny.csv"
-    code = main(["study", str(study), "--figure", str(fig), "--table", str(table), "-q"])
+    code = main(["study", str(study), "--out", str(tmp_path / "out"), "-q"])
     printed = capsys.readouterr()
     assert code == 0, printed.err
-    assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    lines = table.read_text().splitlines()
-    assert lines[0].startswith("engine,control_period,status") and len(lines) == 1 + 2 + 2
-    assert "kinematic: {last_held: 0.002" in printed.out
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["tiny.png", "tiny_nominal.csv"]
+    assert (tmp_path / "out" / "tiny.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    lines = (tmp_path / "out" / "tiny_nominal.csv").read_text().splitlines()
+    assert len(lines) == 1 + 2 * 3  # a row per law and draw
+    assert "ppc: 0/3 = 0.0 %" in printed.out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "tiny.yaml"]  # nothing else written (no runs/)

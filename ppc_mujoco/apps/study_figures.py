@@ -377,7 +377,10 @@ def _monte_carlo(sf, runner, tables, path: Path) -> Path:
                     ls=["-", "--", ":", "-.", "--"][j], label=f"{law} ({len(times)})")
     ax.set(xlabel="first crossing of the bound t [s]", ylabel="broken draws per 0.1 s",
            title=f"(d) when the broken draws left the bound ({sf.duration:g} s runs)")
-    ax.legend(loc="upper right", fontsize=5.5)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="upper right", fontsize=5.5)
+    else:
+        ax.text(0.5, 0.5, "no draw broke", transform=ax.transAxes, ha="center", va="center")
     return _finish(fig, path)
 
 
