@@ -76,11 +76,12 @@ def _threshold_values(rows: Sequence[dict], condition: str) -> list[float]:
 
 
 def _paper_line(ax, rows: Sequence[dict], condition: str, *, label: str, colour: str, factor: float = 1.0,
-                ls: str = ":") -> None:
-    """A vertical line at the threshold of the paper's own start (condition with draw -1)."""
+                ls: str = ":", unit: str = "") -> None:
+    """A vertical line at the threshold of the paper's own start (condition with draw -1),
+    its value (times ``factor``, in ``unit``) in the legend."""
     values = [v for v in _threshold_values(rows, condition) if math.isfinite(v)]
     if values:
-        ax.axvline(values[0] * factor, color=colour, ls=ls, lw=0.9, label=f"{label}: {values[0] * factor:.4g}")
+        ax.axvline(values[0] * factor, color=colour, ls=ls, lw=0.9, label=f"{label} = {values[0] * factor:.4g}{' ' + unit if unit else ''}")
 
 
 def _finish(fig, path: Path) -> Path:
@@ -101,11 +102,12 @@ def _control_period(sf, runner, tables, path: Path) -> Path:
     paired = {r["draw"] for r in th if r["condition"] == "ppc, MuJoCo (first 200 draws)"}
     ecdf(ax, _threshold_values([r for r in th if r["draw"] in paired], "ppc, kinematic engine"),
          label="kinematic, the same 200 draws", colour=RED, ls=":", factor=1e3)
-    _paper_line(ax, th, "paper start, MuJoCo", label="paper start, MuJoCo [ms]", colour=BLUE)
-    _paper_line(ax, th, "paper start, kinematic", label="paper start, kinematic [ms]", colour=RED, ls="-.")
+    _paper_line(ax, th, "paper start, MuJoCo", label="paper start, MuJoCo: T*", colour=BLUE, factor=1e3, unit="ms")
+    _paper_line(ax, th, "paper start, kinematic", label="paper start, kinematic: T*", colour=RED, ls="-.", factor=1e3,
+                unit="ms")
     ax.set(xlabel="control period T [ms]", ylabel="fraction of draws broken at T (T* ≤ T)",
            title="(a) T* over starts, paper gains, both engines")
-    ax.legend(loc="upper left", fontsize=6)
+    ax.legend(loc="lower right", fontsize=6)
     ax = axes[0, 1]
     others = [c.label for c in block.conditions if c.label not in styles and c.start == "draws" and c.first is None]
     colours = [SERIES[0], ORANGE, SERIES[2], SERIES[3], GREY, RED]
@@ -140,7 +142,7 @@ def _control_period(sf, runner, tables, path: Path) -> Path:
            ylabel="measured T* [ms] (±1.5 % jitter)", title="(d) sampled-data bound against the measured T*")
     plain_log(ax, "x")
     plain_log(ax, "y")
-    ax.legend(loc="upper left", fontsize=6)
+    ax.legend(loc="lower right", fontsize=6)
     return _finish(fig, path)
 
 
@@ -148,7 +150,7 @@ def _servo(sf, runner, tables, path: Path) -> Path:
     fig, axes = figure(2, 2, width=PAGE_WIDTH, row_height=2.5)
     ax = axes[0, 0]
     ecdf(ax, _threshold_values(tables["kv"], "ppc"), label="ppc, over starts", colour=BLUE, falling=True)
-    _paper_line(ax, tables["kv"], "paper start", label="paper start", colour=RED)
+    _paper_line(ax, tables["kv"], "paper start", label="paper start: kv*/nominal", colour=RED)
     ax.set(xscale="log", xlabel="servo gain kv / nominal (2000, 600 N m s/rad)",
            ylabel="fraction of draws broken at kv (kv* ≥ kv)", title="(a) servo-gain threshold kv*")
     plain_log(ax)
@@ -156,7 +158,7 @@ def _servo(sf, runner, tables, path: Path) -> Path:
     ax = axes[0, 1]
     tq = tables["torque"]
     ecdf(ax, _threshold_values(tq, "ppc"), label="ppc: broken at ±τ_max (τ* ≥ τ_max)", colour=BLUE, falling=True)
-    _paper_line(ax, tq, "paper start", label="paper start, τ* [N m]", colour=RED)
+    _paper_line(ax, tq, "paper start", label="paper start: τ*", colour=RED, unit="N m")
     rs = [r for r in tq if r["condition"] == "ppc"]
     ecdf(ax, [max(r["base_tau_acting_peak_1"], r["base_tau_acting_peak_2"]) for r in rs],
          label="peak |τ_acting| without a limit (fraction ≤)", colour=ORANGE, ls="--")
@@ -229,9 +231,10 @@ def _camera(sf, runner, tables, path: Path) -> Path:
     ecdf(ax, _threshold_values(tables["latency"], "ppc"), label="ppc, kinematic engine", colour=RED, factor=1e3)
     ecdf(ax, _threshold_values(tables["latency"], "ppc, MuJoCo (first 200 draws)"), label="ppc, MuJoCo (first 200 draws)",
          colour=BLUE, ls="--", factor=1e3)
-    _paper_line(ax, tables["latency"], "paper start", label="paper start, kinematic [ms]", colour=RED, factor=1e3)
-    _paper_line(ax, tables["latency"], "paper start, MuJoCo", label="paper start, MuJoCo [ms]", colour=BLUE, factor=1e3,
-                ls="-.")
+    _paper_line(ax, tables["latency"], "paper start", label="paper start, kinematic: latency*", colour=RED, factor=1e3,
+                unit="ms")
+    _paper_line(ax, tables["latency"], "paper start, MuJoCo", label="paper start, MuJoCo: latency*", colour=BLUE,
+                factor=1e3, ls="-.", unit="ms")
     ax.set(xlabel="camera latency [ms]", ylabel="fraction of draws broken at the latency",
            title="(b) latency threshold (no noise)")
     ax.legend(loc="lower right", fontsize=6)
@@ -368,7 +371,7 @@ def _monte_carlo(sf, runner, tables, path: Path) -> Path:
     ax.axvline(0.0, color="k", lw=0.6)
     ax.set(xlabel="margin 1 − max|e|/Δ (< 0: broke; clipped at −0.5)", ylabel="fraction of draws ≤ margin",
            title="(c) margin over starts")
-    ax.legend(loc="upper left", fontsize=5.5)
+    ax.legend(loc="lower right", fontsize=5.5)
     ax = axes[1, 1]
     for j, law in enumerate(shown):
         times = [r["first_crossing"] for r in rows if r["law"] == law and not r["held"]]
