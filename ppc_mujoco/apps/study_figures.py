@@ -221,23 +221,29 @@ def _camera(sf, runner, tables, path: Path) -> Path:
     block = next(b for b in sf.blocks if b.name == "noise")
     colours = [RED, BLUE, "k", ORANGE, SERIES[2]]
     for i, cond in enumerate(block.conditions):
-        ecdf(ax, _threshold_values(tables["noise"], cond.label), label=cond.label, colour=colours[i % 5],
+        short = cond.label.replace("no latency, MuJoCo (first 200 draws)", "MuJoCo, 200 draws")  # the legend fits left of the curves
+        ecdf(ax, _threshold_values(tables["noise"], cond.label), label=short, colour=colours[i % 5],
              ls=["-", "--", ":", "-.", (0, (3, 1, 1, 1))][i % 5], factor=1e3)
     ax.set(xscale="log", xlabel="camera noise σ [mm] (both axes)", ylabel="fraction of draws broken at σ (σ* ≤ σ)",
            title="(a) noise threshold σ*, with and without latency")
     plain_log(ax)
-    ax.legend(loc="lower right", fontsize=6)
+    ax.legend(loc="upper left", fontsize=5.5, handlelength=1.6)
     ax = axes[0, 1]
     ecdf(ax, _threshold_values(tables["latency"], "ppc"), label="ppc, kinematic engine", colour=RED, factor=1e3)
     ecdf(ax, _threshold_values(tables["latency"], "ppc, MuJoCo (first 200 draws)"), label="ppc, MuJoCo (first 200 draws)",
          colour=BLUE, ls="--", factor=1e3)
-    _paper_line(ax, tables["latency"], "paper start", label="paper start, kinematic: latency*", colour=RED, factor=1e3,
-                unit="ms")
-    _paper_line(ax, tables["latency"], "paper start, MuJoCo", label="paper start, MuJoCo: latency*", colour=BLUE,
-                factor=1e3, ls="-.", unit="ms")
+    kin, muj = (_threshold_values(tables["latency"], c) for c in ("paper start", "paper start, MuJoCo"))
+    if kin == muj:  # one line for both engines (two would hide each other)
+        _paper_line(ax, tables["latency"], "paper start", label="paper start, both engines: latency*", colour="k",
+                    factor=1e3, unit="ms")
+    else:
+        _paper_line(ax, tables["latency"], "paper start", label="paper start, kinematic: latency*", colour=RED,
+                    factor=1e3, unit="ms")
+        _paper_line(ax, tables["latency"], "paper start, MuJoCo", label="paper start, MuJoCo: latency*", colour=BLUE,
+                    factor=1e3, ls="-.", unit="ms")
     ax.set(xlabel="camera latency [ms]", ylabel="fraction of draws broken at the latency",
            title="(b) latency threshold (no noise)")
-    ax.legend(loc="lower right", fontsize=6)
+    ax.legend(loc="upper left", fontsize=6)
     rate_block = next(b for b in sf.blocks if b.name == "camera_rates")
     _grouped_bars(axes[1, 0], [(tables["camera_rates"], rate_block)], runner, title="(c) every law at one σ and one latency")
     _pole_trace(axes[1, 1], sf, runner, rate_block)
@@ -268,19 +274,21 @@ def _pole_trace(ax, sf, runner, rate_block) -> None:
     centre = t[hit[0]] if hit.size else t[len(t) // 2]
     w = (t > centre - 0.12) & (t < centre + 0.02)
     d = 1e3 * delta[axis]
-    ax.plot(t[w], 1e3 * e[w, axis], color=GREY, lw=0.6, label=f"measured e{axis + 1} (what the law sees)")
+    ax.plot(t[w], 1e3 * e[w, axis], color=GREY, lw=0.6, label=f"measured e{axis + 1} (the law's input)")
     ax.plot(t[w], 1e3 * e_true[w, axis], color=BLUE, lw=1.0, label=f"true e{axis + 1}")
     ax.axhline(d, color=RED, lw=0.8, ls="--", label=f"±Δ{axis + 1}")
     ax.axhline(-d, color=RED, lw=0.8, ls="--")
-    ax.set_ylim(-1.8 * d, 1.8 * d)
+    ax.set_ylim(-1.8 * d, 3.6 * d)  # the top third for the legend
     twin = ax.twinx()
-    twin.plot(t[w], kappa[w, axis], color=ORANGE, lw=0.7, label=f"κ{axis + 1} (right axis)")
+    twin.plot(t[w], kappa[w, axis], color=ORANGE, lw=0.7, label=f"κ{axis + 1} (right)")
     twin.set_yscale("log")
+    k_lo, k_hi = float(np.min(kappa[w, axis])), float(np.max(kappa[w, axis]))
+    twin.set_ylim(0.5 * k_lo, k_hi * (k_hi / (0.5 * k_lo)) ** 0.5)  # κ in the lower two thirds
     twin.set_ylabel(f"κ{axis + 1} [1/s]")
     twin.grid(False)
     handles = ax.get_legend_handles_labels()
     extra = twin.get_legend_handles_labels()
-    ax.legend(handles[0] + extra[0], handles[1] + extra[1], loc="center left", fontsize=6, frameon=True, framealpha=0.9)
+    ax.legend(handles[0] + extra[0], handles[1] + extra[1], loc="upper left", ncol=2, fontsize=6, frameon=True, framealpha=0.9)
     value = KNOBS[knob].show(KNOBS[knob].value(level, runner.values))
     ax.set(xlabel="time t [s]", ylabel=f"e{axis + 1} [mm]", title=f"(d) paper start, σ = {value}, seed {seed}: the crossing")
 
@@ -305,10 +313,12 @@ def _baseline(sf, runner, tables, path: Path) -> Path:
                 label="constant gain κ = c k (c marked)")
         for xv, yv, c in pts:
             ax.annotate(f"{c:g}", (xv, yv), textcoords="offset points", xytext=(3, 3), fontsize=5)
-        for law in block.laws:
+        # hollow markers, largest first, so that laws at the same point nest instead of hiding each other
+        sizes = np.linspace(8.0, 3.5, max(1, len(block.laws)))
+        for law, size in zip(block.laws, sizes):
             rs = [r for r in rows if r["law"] == law]
             ax.plot(quantiles([r[x] for r in rs])[1], 100 * rate_of(rs)["p"], law_marker(law), color=law_colour(law),
-                    ms=5, mfc="none" if law != "ppc" else law_colour(law), label=law)
+                    ms=size, mfc="none", mew=1.0, label=law, zorder=3)
         ax.set(xscale="log", xlabel=xlabel, ylabel="P(break) over starts [%]")
         plain_log(ax)
         ax.legend(loc="upper right" if x == "chatter" else "center left", fontsize=5.5)
