@@ -59,6 +59,7 @@ from .study_data import (
     KNOBS,
     Knob,
     estimate_mismatch,
+    median_interval,
     parse_cell,
     planar_curvature,
     quantiles,
@@ -517,8 +518,11 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                 above = sum(r["where"] == ABOVE for r in rs)
                 # the first level that breaks; a draw that holds at the highest level counts as above
                 # it (inf), one broken at the lowest level at the lowest
-                q = quantiles([r["broken_value"] if r["where"] != ABOVE else math.inf for r in rs])
-                lines.append(f"  {cond.label}: n = {len(rs)}; breaks from {knob.name} = {_show_q(knob, q)}; "
+                thresholds = [r["broken_value"] if r["where"] != ABOVE else math.inf for r in rs]
+                q = quantiles(thresholds)
+                mid = median_interval(thresholds)
+                lines.append(f"  {cond.label}: n = {len(rs)}; breaks from {knob.name} = {_show_q(knob, q)} (median's 95 % "
+                             f"interval {_show_q(knob, (mid[0], q[1], mid[1]))}); "
                              f"{below} break at the lowest level, {above} hold at the highest; "
                              "first crossing at the first broken level "
                              f"{_fmt_q(quantiles([r['broken_first_crossing'] for r in inside]))} s")
@@ -533,8 +537,15 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                     lines.append(f"    sampled-data bound min(T_barrier, T_adaptation) = {_fmt_q(quantiles(t_b), 1e3)} ms; "
                                  f"T*/bound = {_fmt_q(quantiles(ratio))}; draws with T* <= bound: "
                                  f"{sum(v <= 1.0 for v in ratio)} of {len(ratio)}")
+                    barrier = sum(r["t_barrier"] < r["t_adaptation"] for r in rs)
+                    lines.append(f"    T_barrier < T_adaptation on {barrier} of {len(rs)} draws; T*/T_adaptation = "
+                                 f"{_fmt_q(quantiles([r['broken_value'] / r['t_adaptation'] for r in inside]))}")
                     tk = [r["held_value"] * max(r["held_kappa_peak_1"], r["held_kappa_peak_2"]) for r in inside]
-                    lines.append(f"    T kappa_peak at the last held T: {_fmt_q(quantiles(tk))}")
+                    # the incremental gain g = κ (1 + 2π ξ² tan(π ξ²/2)) at the run's peak ξ = max |e|/Δ
+                    xi2 = [(1.0 - r["held_margin_min"]) ** 2 for r in inside]
+                    tg = [v * (1.0 + 2.0 * math.pi * x * math.tan(0.5 * math.pi * x)) for v, x in zip(tk, xi2)]
+                    lines.append(f"    at the last held T: T kappa_peak = {_fmt_q(quantiles(tk))}; T g at the peak ratio "
+                                 f"(g = kappa (1 + 2 pi xi^2 tan(pi xi^2 / 2))) = {_fmt_q(quantiles(tg))}")
             for a, b in block.paired:
                 lines.append(f"  paired: {_paired(knob, rows, a, b)}")
         elif isinstance(block, RateBlock):

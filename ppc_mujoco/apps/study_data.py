@@ -18,8 +18,8 @@ import numpy as np
 from ..maths.stats import wilson_interval
 
 __all__ = ["Knob", "KNOBS", "GRID", "TORQUE_GRID", "COLUMNS", "KEY_COLUMNS", "table_text", "parse_cell", "quantiles",
-           "rate_of", "incremental_gain", "barrier_feedback", "planar_jacobians", "planar_curvature", "estimate_mismatch",
-           "regressor_norm2", "sampled_data_bound"]
+           "median_interval", "rate_of", "incremental_gain", "barrier_feedback", "planar_jacobians", "planar_curvature",
+           "estimate_mismatch", "regressor_norm2", "sampled_data_bound"]
 
 
 # -- knobs: integer levels, harsher as they rise ------------------------------------------
@@ -136,6 +136,19 @@ def quantiles(values: Sequence[float]) -> tuple[float, float, float]:
         return (math.nan, math.nan, math.nan)
     q = np.quantile(v, [0.05, 0.5, 0.95], method="inverted_cdf")
     return float(q[0]), float(q[1]), float(q[2])
+
+
+def median_interval(values: Sequence[float], z: float = 1.959963984540054) -> tuple[float, float]:
+    """A distribution-free 95 % interval of the median of ``values`` (NaN dropped; ``inf``
+    kept, as a value beyond the range): the order statistics of ranks ``n/2 ∓ z √n / 2``
+    (the binomial(n, 1/2) count of values below the median, normal approximation)."""
+    v = np.sort(np.asarray([x for x in values if not math.isnan(x)], dtype=float))
+    n = v.size
+    if n == 0:
+        return (math.nan, math.nan)
+    lo = max(0, int(math.floor(n / 2 - z * math.sqrt(n) / 2)) - 1)
+    hi = min(n - 1, int(math.ceil(n / 2 + z * math.sqrt(n) / 2)) - 1)
+    return float(v[lo]), float(v[hi])
 
 
 def rate_of(rows: Sequence[dict]) -> dict[str, Any]:
