@@ -10,6 +10,7 @@ import math
 import pytest
 
 from ppc_mujoco.apps.bisection import ABOVE, BELOW, INSIDE, bisect_levels
+from ppc_mujoco.apps.study_data import median_interval, quantiles
 
 
 def recording(threshold_of):
@@ -66,3 +67,16 @@ def test_bad_brackets_and_draws_are_refused():
             bisect_levels(evaluate, [0], lo, hi)
     with pytest.raises(ValueError):
         bisect_levels(evaluate, [0, 0], 1, 4)
+
+
+@pytest.mark.parametrize("n", [11, 200, 1000])
+def test_the_median_interval_of_thresholds_covers_the_median_95_percent_of_the_time(n):
+    """The interval ``[v(j), v(k)]`` of ``median_interval`` holds the population median when
+    between j and k − 1 of the n draws fall below it: binomial(n, 1/2), exactly."""
+    values = [float(v) for v in range(n)]
+    lo, hi = median_interval(values)
+    j, k = int(lo) + 1, int(hi) + 1  # 1-based ranks of the interval's ends
+    coverage = sum(math.comb(n, i) for i in range(j, k)) / 2**n
+    assert 0.95 <= coverage < 0.99 and lo <= quantiles(values)[1] <= hi
+    assert median_interval([*values, math.nan]) == (lo, hi)  # NaN (no threshold) is dropped
+    assert median_interval([math.inf] * n)[1] == math.inf  # held beyond the range counts as above it
