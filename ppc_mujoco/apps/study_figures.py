@@ -25,7 +25,7 @@ __all__ = ["draw_study", "FIGURES"]
 # -- pieces -------------------------------------------------------------------------------
 
 def ecdf(ax, values: Sequence[float], *, label: str, colour: str, ls: Any = "-", factor: float = 1.0,
-         falling: bool = False) -> None:
+         falling: bool = False, show_n: bool = True) -> None:
     """The fraction of draws that break at each level: the empirical distribution of the
     thresholds ``values`` (a knob that breaks as it rises: ``P(x* ≤ x)``), or its complement
     for a knob that breaks as it falls (servo gain, torque limit: ``P(x* ≥ x)``). inf: beyond
@@ -38,11 +38,11 @@ def ecdf(ax, values: Sequence[float], *, label: str, colour: str, ls: Any = "-",
     if falling:  # P(x* >= x): 1 at the lowest thresholds, falling as x rises past them
         y = (finite.size - np.arange(finite.size)) / n
         ax.step(np.concatenate([finite, [finite[-1]]]), np.concatenate([y, [0.0]]), where="post", color=colour, ls=ls,
-                label=f"{label} (n = {n})")
+                label=f"{label} (n = {n})" if show_n else label)
         return
     y = np.arange(1, finite.size + 1) / n
     ax.step(np.concatenate([[finite[0]], finite]), np.concatenate([[0.0], y]), where="post", color=colour, ls=ls,
-            label=f"{label} (n = {n})")
+            label=f"{label} (n = {n})" if show_n else label)
 
 
 def rate_bars(ax, entries: Sequence[tuple[str, dict]], *, title: str) -> None:
@@ -76,12 +76,16 @@ def _threshold_values(rows: Sequence[dict], condition: str) -> list[float]:
 
 
 def _paper_line(ax, rows: Sequence[dict], condition: str, *, label: str, colour: str, factor: float = 1.0,
-                ls: str = ":", unit: str = "") -> None:
+                unit: str = "") -> None:
     """A vertical line at the threshold of the paper's own start (condition with draw -1),
     its value (times ``factor``, in ``unit``) in the legend."""
     values = [v for v in _threshold_values(rows, condition) if math.isfinite(v)]
     if values:
-        ax.axvline(values[0] * factor, color=colour, ls=ls, lw=0.9, label=f"{label} = {values[0] * factor:.4g}{' ' + unit if unit else ''}")
+        # a marker on the top edge, not a line across the data: a threshold shared with a
+        # distribution's step would hide it
+        ax.plot([values[0] * factor], [1.0], marker="v", ms=6, color=colour, ls="none", clip_on=False, zorder=5,
+                transform=ax.get_xaxis_transform(),
+                label=f"{label} = {values[0] * factor:.4g}{' ' + unit if unit else ''}")
 
 
 def _finish(fig, path: Path) -> Path:
@@ -103,11 +107,11 @@ def _control_period(sf, runner, tables, path: Path) -> Path:
     ecdf(ax, _threshold_values([r for r in th if r["draw"] in paired], "ppc, kinematic engine"),
          label="kinematic, the same 200 draws", colour=RED, ls=":", factor=1e3)
     _paper_line(ax, th, "paper start, MuJoCo", label="paper start, MuJoCo: T*", colour=BLUE, factor=1e3, unit="ms")
-    _paper_line(ax, th, "paper start, kinematic", label="paper start, kinematic: T*", colour=RED, ls="-.", factor=1e3,
+    _paper_line(ax, th, "paper start, kinematic", label="paper start, kinematic: T*", colour=RED, factor=1e3,
                 unit="ms")
     ax.set(xlabel="control period T [ms]", ylabel="fraction of draws broken at T (T* ≤ T)",
            title="(a) T* over starts, paper gains, both engines")
-    ax.legend(loc="lower right", fontsize=6)
+    ax.legend(loc="center left", bbox_to_anchor=(0.0, 0.7), fontsize=6)
     ax = axes[0, 1]
     others = [c.label for c in block.conditions if c.label not in styles and c.start == "draws" and c.first is None]
     colours = [SERIES[0], ORANGE, SERIES[2], SERIES[3], GREY, RED]
@@ -157,17 +161,17 @@ def _servo(sf, runner, tables, path: Path) -> Path:
     ax.legend(loc="upper right")
     ax = axes[0, 1]
     tq = tables["torque"]
-    ecdf(ax, _threshold_values(tq, "ppc"), label="ppc: broken at ±τ_max (τ* ≥ τ_max)", colour=BLUE, falling=True)
+    ecdf(ax, _threshold_values(tq, "ppc"), label="ppc: broken at ±τ_max, P(τ* ≥ τ_max)", colour=BLUE, falling=True)
     _paper_line(ax, tq, "paper start", label="paper start: τ*", colour=RED, unit="N m")
     rs = [r for r in tq if r["condition"] == "ppc"]
     ecdf(ax, [max(r["base_tau_acting_peak_1"], r["base_tau_acting_peak_2"]) for r in rs],
-         label="peak |τ_acting| without a limit (fraction ≤)", colour=ORANGE, ls="--")
+         label="peak |τ_acting|, no limit: P(≤)", colour=ORANGE, ls="--")
     ecdf(ax, [max(r["base_tau_acting_rms_1"], r["base_tau_acting_rms_2"]) for r in rs],
-         label="RMS τ_acting without a limit (fraction ≤)", colour=SERIES[2], ls=":")
-    ax.set(xscale="log", xlabel="torque [N m]", ylabel="fraction of draws",
+         label="RMS τ_acting, no limit: P(≤)", colour=SERIES[2], ls=":")
+    ax.set(xscale="log", xlabel="torque [N m] (the larger joint's)", ylabel="fraction of draws",
            title="(b) torque-limit threshold τ* and the force that acts")
     plain_log(ax)
-    ax.legend(loc="center right", fontsize=5.5)
+    ax.legend(loc="center", bbox_to_anchor=(0.6, 0.55), fontsize=5.5)
     groups = [(tables[name], next(b for b in sf.blocks if b.name == name)) for name in ("kv_rates", "torque_rates")]
     _grouped_bars(axes[1, 0], groups, runner, title="(c) the laws at one kv and at one τ_max")
     ax = axes[1, 1]
@@ -240,7 +244,7 @@ def _camera(sf, runner, tables, path: Path) -> Path:
         _paper_line(ax, tables["latency"], "paper start", label="paper start, kinematic: latency*", colour=RED,
                     factor=1e3, unit="ms")
         _paper_line(ax, tables["latency"], "paper start, MuJoCo", label="paper start, MuJoCo: latency*", colour=BLUE,
-                    factor=1e3, ls="-.", unit="ms")
+                    factor=1e3, unit="ms")
     ax.set(xlabel="camera latency [ms]", ylabel="fraction of draws broken at the latency",
            title="(b) latency threshold (no noise)")
     ax.legend(loc="upper left", fontsize=6)
@@ -377,11 +381,12 @@ def _monte_carlo(sf, runner, tables, path: Path) -> Path:
     for j, law in enumerate(shown):
         rs = [r for r in rows if r["law"] == law]
         ecdf(ax, [max(r["margin_min"], -0.5) for r in rs], label=law, colour=law_colour(law),
-             ls=["-", "--", ":", "-.", "--"][j])
+             ls=["-", "--", ":", "-.", "--"][j], show_n=False)
     ax.axvline(0.0, color="k", lw=0.6)
     ax.set(xlabel="margin 1 − max|e|/Δ (< 0: broke; clipped at −0.5)", ylabel="fraction of draws ≤ margin",
-           title="(c) margin over starts")
-    ax.legend(loc="lower right", fontsize=5.5)
+           title=f"(c) margin over starts (n = {len({r['draw'] for r in rows})} each)")
+    ax.set_xlim(-0.8, 0.9)  # room for the legend left of the curves, above the clipped broken draws
+    ax.legend(loc="upper left", fontsize=5.5)
     ax = axes[1, 1]
     for j, law in enumerate(shown):
         times = [r["first_crossing"] for r in rows if r["law"] == law and not r["held"]]
