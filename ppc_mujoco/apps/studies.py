@@ -526,6 +526,11 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                              f"{below} break at the lowest level, {above} hold at the highest; "
                              "first crossing at the first broken level "
                              f"{_fmt_q(quantiles([r['broken_first_crossing'] for r in inside]))} s")
+                peaks = [max(r["base_tau_acting_peak_1"], r["base_tau_acting_peak_2"]) for r in rs]
+                if any(v > 0 for v in peaks):  # a servo (MuJoCo): the force that acts at the lowest level
+                    lines.append(f"    force that acts at level {block.levels[0]} (larger joint): peak |tau_acting| "
+                                 f"{_fmt_q(quantiles(peaks))} N m, RMS "
+                                 f"{_fmt_q(quantiles([max(r['base_tau_acting_rms_1'], r['base_tau_acting_rms_2']) for r in rs]))} N m")
                 longs = [r.get("held_long", math.nan) for r in rs]
                 longs = [v for v in longs if not math.isnan(v)]
                 if longs:
@@ -586,7 +591,8 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                              f"chatter {r['chatter']:.3g} rad/s, RMS e ({1e3 * r['rms_e_1']:.3g}, {1e3 * r['rms_e_2']:.3g}) mm, "
                              f"phi_hat - phi ({1e3 * r['phi_err_1']:.3g}, {1e3 * r['phi_err_2']:.3g}) mm, peak tau acting "
                              f"({r['tau_acting_peak_1']:.3g}, {r['tau_acting_peak_2']:.3g}) / servo "
-                             f"({r['tau_servo_peak_1']:.3g}, {r['tau_servo_peak_2']:.3g}) N m")
+                             f"({r['tau_servo_peak_1']:.3g}, {r['tau_servo_peak_2']:.3g}) N m, RMS tau acting "
+                             f"({r['tau_acting_rms_1']:.3g}, {r['tau_acting_rms_2']:.3g}) N m")
     return lines
 
 
