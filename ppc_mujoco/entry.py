@@ -41,6 +41,9 @@ def entry() -> None:
     Every file has been closed and every thread joined when ``main`` returns, so tearing the
     interpreter down (numba's LLVM, Rerun's and MuJoCo's libraries) only costs time: about
     0.3 s measured after a run, a quarter of a short run's wall time."""
+    # The command never renders with MuJoCo: without this, importing mujoco loads GLFW
+    # (0.1 s here) for a GL context nothing uses. A value the user set is kept.
+    os.environ.setdefault("MUJOCO_GL", "disable")
     try:
         for s in (signal.SIGINT, signal.SIGTERM):
             signal.signal(s, _interrupt)
