@@ -19,10 +19,10 @@ import re
 from dataclasses import dataclass
 from typing import Any, Literal, Optional, Union
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ..numbers import Real
-from .physics import as_list, as_pairs
+from .physics import OrderedRange, PositivePerJoint
 
 __all__ = ["EndEffectorFile", "EndEffector", "ServoFile", "HOLD_ALL", "parse_hold", "parse_start_offset",
            "START_PATTERN", "DEFAULT_SITE"]
@@ -33,9 +33,6 @@ DEFAULT_SITE = "end_effector"
 HOLD_ALL = "all"
 #: ``start``, ``start + [dx, dy]``, ``start - [dx, dy, dz]``.
 START_PATTERN = re.compile(r"^\s*start\s*(?:([+-])\s*\[([^\]]*)\])?\s*$")
-
-PerJoint = Union[float, list[float]]
-Range = Union[tuple[float, float], list[tuple[float, float]]]
 
 
 class _Strict(BaseModel):
@@ -81,25 +78,11 @@ class ServoFile(_Strict):
     per joint in the order of ``joints``)."""
 
     type: Literal["velocity"] = Field("velocity", description="velocity servo: force = kv (u - qdot) at the joint")
-    kv: PerJoint = Field(..., description="servo gain per joint [N m s/rad, or N s/m for a slide]")
-    forcerange: Optional[Range] = Field(None, description="force limit [lo, hi] [N m or N], or one pair per joint")
-    ctrlrange: Optional[Range] = Field(None, description="command limit [lo, hi] [rad/s or m/s], or one pair per joint")
+    kv: PositivePerJoint = Field(..., description="servo gain per joint [N m s/rad, or N s/m for a slide]")
+    forcerange: Optional[OrderedRange] = Field(None, description="force limit [lo, hi] [N m or N], or one pair per joint")
+    ctrlrange: Optional[OrderedRange] = Field(None, description="command limit [lo, hi] [rad/s or m/s], or one pair per joint")
 
-    @field_validator("kv")
-    @classmethod
-    def _positive(cls, v):
-        for x in as_list(v):
-            if not x > 0:
-                raise ValueError(f"must be positive, got {x}")
-        return v
 
-    @field_validator("forcerange", "ctrlrange")
-    @classmethod
-    def _ranges(cls, v):
-        for lo, hi in as_pairs(v):
-            if not lo < hi:
-                raise ValueError(f"needs lo < hi, got [{lo}, {hi}]")
-        return v
 
 
 def parse_hold(value: Any) -> Union[str, tuple[str, ...]]:

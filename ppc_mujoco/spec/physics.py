@@ -27,16 +27,45 @@ engine has servos, so these change nothing under ``--engine kinematic``.
 
 from __future__ import annotations
 
-from typing import Literal, Optional, Union
+from typing import Annotated, Literal, Optional, Union
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator
 
 from ..numbers import Real
 
-__all__ = ["PhysicsFile", "as_list", "as_pairs"]
+__all__ = ["PhysicsFile", "as_list", "as_pairs", "PositivePerJoint", "NonNegativePerJoint", "OrderedRange"]
 
 PerJoint = Union[float, list[float]]
 Range = Union[tuple[float, float], list[tuple[float, float]]]
+
+
+def _each_positive(v: PerJoint) -> PerJoint:
+    for x in as_list(v):
+        if not x > 0:
+            raise ValueError(f"must be positive, got {x}")
+    return v
+
+
+def _each_non_negative(v: PerJoint) -> PerJoint:
+    for x in as_list(v):
+        if x < 0:
+            raise ValueError(f"must be >= 0, got {x}")
+    return v
+
+
+def _each_ordered(v: Range) -> Range:
+    for lo, hi in as_pairs(v):
+        if not lo < hi:
+            raise ValueError(f"needs lo < hi, got [{lo}, {hi}]")
+    return v
+
+
+#: One value for every joint or one per joint, each > 0 (servo gains).
+PositivePerJoint = Annotated[PerJoint, AfterValidator(_each_positive)]
+#: One value for every joint or one per joint, each >= 0 (damping, friction).
+NonNegativePerJoint = Annotated[PerJoint, AfterValidator(_each_non_negative)]
+#: One [lo, hi] pair for every joint or one per joint, each with lo < hi (force and command limits).
+OrderedRange = Annotated[Range, AfterValidator(_each_ordered)]
 
 
 class PhysicsFile(BaseModel):
@@ -44,11 +73,11 @@ class PhysicsFile(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    kv: Optional[PerJoint] = Field(None, description="velocity-servo gain per joint [N m s/rad]")
-    forcerange: Optional[Range] = Field(None, description="servo torque limit [lo, hi] [N m], or one pair per joint")
-    ctrlrange: Optional[Range] = Field(None, description="command limit [lo, hi] [rad/s], or one pair per joint")
-    damping: Optional[PerJoint] = Field(None, description="joint damping [N m s/rad]")
-    frictionloss: Optional[PerJoint] = Field(None, description="joint dry friction [N m]")
+    kv: Optional[PositivePerJoint] = Field(None, description="velocity-servo gain per joint [N m s/rad]")
+    forcerange: Optional[OrderedRange] = Field(None, description="servo torque limit [lo, hi] [N m], or one pair per joint")
+    ctrlrange: Optional[OrderedRange] = Field(None, description="command limit [lo, hi] [rad/s], or one pair per joint")
+    damping: Optional[NonNegativePerJoint] = Field(None, description="joint damping [N m s/rad]")
+    frictionloss: Optional[NonNegativePerJoint] = Field(None, description="joint dry friction [N m]")
     masses: Optional[dict[str, float]] = Field(None, description="{body name: mass [kg]}")
     command_delay: float = Field(0.0, ge=0, description="servo command latency [s], a multiple of timestep")
     integrator: Optional[Literal["euler", "implicit", "implicitfast", "rk4"]] = Field(
@@ -56,29 +85,8 @@ class PhysicsFile(BaseModel):
     gravity: Optional[tuple[Real, Real, Real]] = Field(None, description="override of the model's gravity [m/s^2]")
     contacts: Optional[bool] = Field(None, description="override: contacts on (true) or off (false)")
 
-    @field_validator("kv")
-    @classmethod
-    def _positive(cls, v):
-        for x in as_list(v):
-            if not x > 0:
-                raise ValueError(f"must be positive, got {x}")
-        return v
 
-    @field_validator("damping", "frictionloss")
-    @classmethod
-    def _non_negative(cls, v):
-        for x in as_list(v):
-            if x < 0:
-                raise ValueError(f"must be >= 0, got {x}")
-        return v
 
-    @field_validator("forcerange", "ctrlrange")
-    @classmethod
-    def _ranges(cls, v):
-        for lo, hi in as_pairs(v):
-            if not lo < hi:
-                raise ValueError(f"needs lo < hi, got [{lo}, {hi}]")
-        return v
 
     @field_validator("masses")
     @classmethod
