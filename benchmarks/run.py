@@ -153,13 +153,15 @@ def bench_live(steps: int, repeat: int) -> dict:
             "live_only_us": only / steps * 1e6}
 
 
-def bench_process(repeat: int) -> dict:
+def bench_process(repeat: int, python: str = sys.executable) -> dict:
+    """``python``: the interpreter of both processes (another environment's, e.g. a virtualenv
+    holding only ppc-mujoco's own dependencies, as a user's install does)."""
     tmp = Path(tempfile.mkdtemp())
     text = (SCENARIOS / "paper.yaml").read_text().replace("duration: 20.0", "duration: 200.0")
     text = text.replace("model: ../models/two_link.xml", f"model: {ROOT / 'models' / 'two_link.xml'}")
     scen = tmp / "paper200.yaml"
     scen.write_text(text)
-    ours_cmd = [sys.executable, "-m", "ppc_mujoco", "run", str(scen), "--out", str(tmp), "-q"]
+    ours_cmd = [python, "-m", "ppc_mujoco", "run", str(scen), "--out", str(tmp), "-q"]
     bare_src = (
         "import mujoco\n"
         f"m = mujoco.MjModel.from_xml_path({str(ROOT / 'models' / 'two_link.xml')!r})\n"
@@ -167,7 +169,7 @@ def bench_process(repeat: int) -> dict:
         "for _ in range(200000):\n"
         "    mujoco.mj_step1(m, d); d.ctrl[:] = 0.1; mujoco.mj_step2(m, d)\n"
     )
-    bare_cmd = [sys.executable, "-c", bare_src]
+    bare_cmd = [python, "-c", bare_src]
     subprocess.run(ours_cmd, check=True, cwd=ROOT)  # the cache is filled
     bare, ours, ratio = _paired(partial(subprocess.run, bare_cmd, check=True),
                                 partial(subprocess.run, ours_cmd, check=True, cwd=ROOT), repeat)
@@ -239,6 +241,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--threads", type=int, default=os.cpu_count() or 1)
     p.add_argument("--repeat", type=int, default=5, help="rounds of bare and ours, alternately; medians (default 5)")
     p.add_argument("--ray-cpus", type=int, help="executors: CPUs of the private Ray instance (default: all)")
+    p.add_argument("--python", default=sys.executable,
+                   help="process: the interpreter of both processes (default: this one), e.g. a virtualenv's")
     a = p.parse_args(argv)
     print(f"machine: {machine()}\n")
     for part, sinks in (("loop", False), ("full", True)):
@@ -258,8 +262,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| streamed live only (`run --serve-web --no-mcap --no-rrd`) | {r['live_only_us']:.2f} |")
         print(f"\nlive / files: **{r['ratio']:.2f}** (median of rounds)\n")
     if a.what in ("process", "all"):
-        r = bench_process(a.repeat)
-        print("## process: `ppc-mujoco run` of paper.yaml for 200 s (MCAP + .rrd), whole process\n")
+        r = bench_process(a.repeat, a.python)
+        print(f"## process: `ppc-mujoco run` of paper.yaml for 200 s (MCAP + .rrd), whole process ({a.python})\n")
         print("| | wall [s] |\n| --- | --- |")
         print(f"| bare process (import mujoco, 200,000 mj_step1/mj_step2) | {r['bare_s']:.2f} |")
         print(f"| ppc-mujoco run | {r['ours_s']:.2f} |")
