@@ -211,3 +211,23 @@ def test_study_writes_its_tables_and_figure_into_out_and_nothing_else(tmp_path, 
     assert len(lines) == 1 + 2 * 3  # a row per law and draw
     assert "ppc: 0/3 = 0.0 %" in printed.out
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "tiny.yaml"]  # nothing else written (no runs/)
+
+
+def test_golden_update_studies_rewrites_the_committed_tables_and_figure_of_a_checkout(tmp_path, monkeypatch, capsys):
+    """The one way to rewrite committed study tables: ``golden update --studies`` re-runs the
+    checkout's study file into ``recordings/studies/`` and its figure into ``docs/figures/``."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "recordings").mkdir()
+    studies = tmp_path / "scenarios" / "studies"
+    studies.mkdir(parents=True)
+    (studies / "monte_carlo.yaml").write_text(
+        f"study: monte_carlo\nbase: {PAPER}\nlaws: {SCENARIOS / 'studies' / 'laws.yaml'}\nduration: 0.3\n"
+        "set: {engine: kinematic}\npopulation: {n: 2, seed: 1}\nblocks:\n  - {kind: rate, name: nominal, laws: [ppc]}\n"
+    )
+    assert main(["golden", "update", "monte_carlo", "--studies", "--root", str(tmp_path)]) == 0
+    table = tmp_path / "recordings" / "studies" / "monte_carlo_nominal.csv"
+    assert table.is_file() and (tmp_path / "docs" / "figures" / "monte_carlo.png").is_file()
+    assert f"{table}: new" in capsys.readouterr().out
+    assert main(["golden", "update", "monte_carlo", "--studies", "--root", str(tmp_path)]) == 0
+    assert f"{table}: unchanged" in capsys.readouterr().out
+    assert main(["golden", "update", "no_such_study", "--studies", "--root", str(tmp_path)]) == 2
