@@ -526,6 +526,10 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                              f"{below} break at the lowest level, {above} hold at the highest; "
                              "first crossing at the first broken level "
                              f"{_fmt_q(quantiles([r['broken_first_crossing'] for r in inside]))} s")
+                if inside:  # the distributions are lumpy: how many draws share the commonest threshold
+                    values = [r["broken_value"] for r in inside]
+                    mode = max(sorted(set(values)), key=values.count)
+                    lines.append(f"    commonest threshold {knob.show(mode)} on {values.count(mode)} of {len(rs)} draws")
                 peaks = [max(r["base_tau_acting_peak_1"], r["base_tau_acting_peak_2"]) for r in rs]
                 if any(v > 0 for v in peaks):  # a servo (MuJoCo): the force that acts at the lowest level
                     lines.append(f"    force that acts at level {block.levels[0]} (larger joint): peak |tau_acting| "
