@@ -20,7 +20,7 @@ import threading
 import time
 import webbrowser
 from pathlib import Path
-from typing import Optional
+from typing import NoReturn, Optional
 
 from tqdm import tqdm
 
@@ -31,12 +31,21 @@ from .apps.plots import plot_recordings
 from .apps.studies import STUDIES, run_study
 from .apps.summary import format_summary
 from .apps.sweep import format_aggregate, load_sweep, run_sweep
-from .apps.viewer import WebViewer, has_display, open_native, serve_web, spawn_native, verify_rrd, wait_for_stop
+from .apps.viewer import (
+    WebViewer,
+    check_viewer_url,
+    has_display,
+    open_native,
+    serve_web,
+    spawn_native,
+    verify_rrd,
+    wait_for_stop,
+)
 from .errors import PpcError, RecordingError, WriteError
 from .simulation.engine import Sink, simulate
 from .simulation.prepare import prepare
 from .sinks.compare import DEFAULT_ATOL, DEFAULT_RTOL, Tolerance, ToleranceError, Tolerances, compare_recordings, parse_tolerance
-from .sinks.files import atomic_write
+from .sinks.files import atomic_write, writing
 from .sinks.mcap import ROS2_MESSAGES, McapSink, read_recording
 from .sinks.replay import check_recording, interrupted, write_rrd
 from .sinks.rerun import RerunSink
@@ -119,6 +128,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 def _live_viewer(args: argparse.Namespace) -> tuple[list[str], Optional[WebViewer]]:
     """The viewers ``run`` streams to (``--spawn``, ``--connect``, ``--serve-web``): their
     gRPC URLs, and the web viewer this process serves (None if none)."""
+    for url in args.connect:
+        check_viewer_url(url)
     live = list(args.connect)
     if args.spawn:
         live.append(spawn_native())
@@ -144,7 +155,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
             setup = prepare(scenario)
         except PpcError as exc:
             failed += 1
-            print(f"ppc-mujoco: error: {exc}", file=sys.stderr)
+            _say_error(exc)
             continue
         if not args.quiet:
             scenario = setup.scenario
@@ -172,6 +183,7 @@ def cmd_schema(args: argparse.Namespace) -> int:
     if args.output:
         with atomic_write(args.output) as f:
             f.write(text)
+        print(f"wrote {args.output}")
     else:
         sys.stdout.write(text)
     return EXIT_OK
@@ -374,8 +386,9 @@ def _add_recording_commands(sub) -> None:
     v.set_defaults(func=cmd_view)
 
     pl = sub.add_parser("plot", help="the paper's figures (PNG and PDF) from one or two MCAP recordings")
-    pl.add_argument("recordings", nargs="+", metavar="RECORDING", help="MCAP recording(s); two: side by side (e.g. PPC and constant gain)")
-    pl.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    pl.add_argument("recordings", nargs="+", metavar="RECORDING",
+                    help="MCAP recording(s); several: side by side, a column each (e.g. PPC and constant gain)")
+    pl.add_argument("--out", default="runs/figures", metavar="DIR", help="output directory (default: runs/figures)")
     pl.set_defaults(func=cmd_plot)
 
 
@@ -428,7 +441,8 @@ def cmd_study(args: argparse.Namespace) -> int:
 
 def cmd_init(args: argparse.Namespace) -> int:
     """Copy the shipped scenarios (with studies and sweeps) and models into DIR, to edit."""
-    written = shipped.copy_out(Path(args.dir), force=args.force)
+    with writing(args.dir):
+        written = shipped.copy_out(Path(args.dir), force=args.force)
     print(f"copied {len(written)} files into {args.dir}/scenarios and {args.dir}/models; "
           f"run one with: cd {args.dir} && ppc-mujoco run scenarios/paper.yaml (or: ppc-mujoco run paper)")
     return EXIT_OK
@@ -450,8 +464,22 @@ def cmd_golden(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the tool's one-line errors: ``ppc-mujoco run: error: argument --engine:
+    invalid choice: 'mujuco' (choose from mujoco, kinematic); see ppc-mujoco run --help``."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}; see {self.prog} --help\n")
+
+
+def _say_error(exc: Exception) -> None:
+    """``ppc-mujoco: error: ...`` on stderr, on every line of a message that lists several problems."""
+    for line in str(exc).splitlines() or [""]:
+        print(f"ppc-mujoco: error: {line}", file=sys.stderr)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="ppc-mujoco",
         description="Kinematic (joint-velocity) controllers with MuJoCo in the loop, logged to MCAP and Rerun.",
     )
@@ -518,7 +546,7 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("baseline", help="constant-gain baseline matched to a reference run (same peak kappa or same effort)")
     b.add_argument("scenario", help="reference scenario YAML file or shipped name (normally a ppc scenario)")
     b.add_argument("--match", choices=["peak_kappa", "effort"], default="effort",
-                   help="peak_kappa: kappa_i = max_t kappa_i of the reference; effort: same int |u|^2 dt (bisection)")
+                   help="peak_kappa: kappa_i = max_t kappa_i of the reference; effort (default): same int |u|^2 dt (bisection)")
     b.add_argument("--engine", choices=["mujoco", "kinematic"], help="override the scenario's engine")
     b.add_argument("--out", metavar="DIR", help="output directory (default: the scenario's output.dir)")
     b.add_argument("--write", metavar="FILE", help="where to write the matched scenario (default: DIR/<name>_matched_<match>.yaml)")
@@ -564,10 +592,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except WriteError as exc:  # disk full, file too large, no permission, folder removed
-        print(f"ppc-mujoco: error: {exc}", file=sys.stderr)
+        _say_error(exc)
         return EXIT_WRITE_FAILED
     except PpcError as exc:
-        print(f"ppc-mujoco: error: {exc}", file=sys.stderr)
+        _say_error(exc)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:  # before or after the run's loop (which handles its own)
         print("ppc-mujoco: interrupted", file=sys.stderr)

@@ -167,9 +167,9 @@ def test_several_problems_one_line_each(tmp_path, capsys):
     lines = capsys.readouterr().err.splitlines()
     assert lines == [
         f"ppc-mujoco: error: {path}: duration: expected a number > 0, got -2",
-        f"{path}: bounds.Delta_: unknown key; did you mean 'Delta'? (valid here: Delta, rho0, rho_inf, l, lower)",
-        f"{path}: controller.k[1]: expected a number > 0, got 0",
-    ]
+        f"ppc-mujoco: error: {path}: bounds.Delta_: unknown key; did you mean 'Delta'? (valid here: Delta, rho0, rho_inf, l, lower)",
+        f"ppc-mujoco: error: {path}: controller.k[1]: expected a number > 0, got 0",
+    ]  # each line says what it is, so that a grep for "error:" finds every problem
 
 
 def test_run_on_bad_input_exits_2_and_writes_nothing(cases_dir, capsys):

@@ -13,6 +13,18 @@ from ..simulation.results import NEAR_BOUND, Metrics, RunResult
 __all__ = ["format_summary", "format_metrics"]
 
 
+def _against(x: float, edge: float, sign: str = "", digits: int = 3) -> str:
+    """``x`` with ``digits`` decimals, or as many more as it takes (up to 9) not to print the
+    ``edge`` it is not: a held bound at max/Delta 0.99996 is not shown as 1.000, nor its
+    margin as +0.000."""
+    x = float(x)
+    text = f"{x:{sign}.{digits}f}"
+    while digits < 9 and x != edge and float(text) == edge:
+        digits += 1
+        text = f"{x:{sign}.{digits}f}"
+    return text
+
+
 def format_summary(result: RunResult, outputs: Sequence[str] = ()) -> str:
     m = result.metrics
     sc = result.scenario
@@ -29,7 +41,7 @@ def format_summary(result: RunResult, outputs: Sequence[str] = ()) -> str:
     for i in range(len(bounds.rho0)):
         fc = "-" if np.isnan(m.first_crossing[i]) else f"{m.first_crossing[i]:.3f} s"
         lines.append(
-            f"  e{i + 1:<4}{m.max_abs_e[i]:>12.5f}{bounds.rho0[i]:>11.4g}{m.max_ratio[i]:>11.3f}"
+            f"  e{i + 1:<4}{m.max_abs_e[i]:>12.5f}{bounds.rho0[i]:>11.4g}{_against(m.max_ratio[i], 1.0):>11}"
             f"{'held' if m.held[i] else 'LEFT':>8}{fc:>16}{m.rms_e[i]:>12.2e}{m.final_e[i]:>13.2e}"
         )
     if bounds.time_varying or not bounds.symmetric:
@@ -73,7 +85,7 @@ def format_metrics(m: Metrics, *, sensing: bool = False) -> list[str]:
     lines = [
         f"  effort: peak |u| {_vec(m.u_peak, '.4g')} rad/s, RMS u {_vec(m.u_rms, '.4g')} rad/s, "
         f"int |u|^2 dt {float(m.effort):.4g} rad^2/s, peak kappa {_vec(m.kappa_peak, '.4g')} 1/s",
-        f"  margin: min 1 - max|e|/bound {float(m.margin_min):+.3f} {_vec(m.margin, '+.3f')}, "
+        f"  margin: min 1 - max|e|/bound {_against(m.margin_min, 0.0, '+')} ({', '.join(_against(x, 0.0, '+') for x in m.margin)}), "
         f"time with |e| >= {NEAR_BOUND:.0%} of its bound {_vec(m.time_near_bound, '.3f')} s",
     ]
     if sensing:

@@ -31,7 +31,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
-from urllib.parse import quote
+from urllib.parse import quote, urlsplit
 
 from ..errors import ViewerError
 
@@ -60,11 +60,40 @@ def rerun_command() -> list[str]:
 
 
 def free_port(host: str = "127.0.0.1") -> int:
-    """A TCP port free on ``host`` now (the OS picks it)."""
+    """A TCP port free on ``host`` now (the OS picks it); ``ViewerError`` if ``host`` is not an
+    address of this machine."""
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
     with socket.socket(family, socket.SOCK_STREAM) as s:
-        s.bind((host, 0))
+        try:
+            s.bind((host, 0))
+        except OSError as exc:
+            raise ViewerError(f"--bind {host}: {exc.strerror or exc} (an address of this machine, e.g. 127.0.0.1 "
+                              "or 0.0.0.0 for every interface)") from None
         return int(s.getsockname()[1])
+
+
+#: The URL schemes of a Rerun viewer's gRPC endpoint, and their default ports.
+VIEWER_SCHEMES = {"rerun://": 9876, "rerun+http://": 9876, "rerun+https://": 443}
+
+
+def check_viewer_url(url: str, timeout: float = 2.0) -> None:
+    """A URL given to ``run --connect``: a Rerun gRPC endpoint that something listens at, or a
+    one-line ``ViewerError`` (checked before the run, so that the run does not end midway)."""
+    scheme = next((s for s in VIEWER_SCHEMES if url.startswith(s)), None)
+    if scheme is None:
+        raise ViewerError(f"--connect {url}: not a Rerun viewer URL (expected e.g. rerun+http://127.0.0.1:9876/proxy)")
+    parts = urlsplit("http://" + url[len(scheme):])
+    try:
+        host, port = parts.hostname, parts.port or VIEWER_SCHEMES[scheme]
+    except ValueError as exc:  # a port that is not a number
+        raise ViewerError(f"--connect {url}: {exc}") from None
+    if not host:
+        raise ViewerError(f"--connect {url}: no host in the URL (expected e.g. rerun+http://127.0.0.1:9876/proxy)")
+    try:
+        socket.create_connection((host, port), timeout=timeout).close()
+    except OSError as exc:
+        raise ViewerError(f"--connect {url}: no viewer answers at {host}:{port} ({exc.strerror or exc}); start one "
+                          "(`rerun`), or let the run start its own (--spawn, --serve-web)") from None
 
 
 def _url_host(bind: str) -> str:

@@ -45,7 +45,10 @@ def write_error(path: str | Path, exc: OSError, note: str = "") -> WriteError:
         return exc.noted(note) if note else exc
     path = Path(path)
     cause = exc.strerror or str(exc) or type(exc).__name__
-    if isinstance(exc, FileNotFoundError) and not path.parent.is_dir():
+    blocker = next((p for p in (path, *path.parents) if p.exists() and not p.is_dir()), None)
+    if isinstance(exc, (FileExistsError, NotADirectoryError)) and blocker is not None:
+        cause = f"{blocker} is a file, not a folder"
+    elif isinstance(exc, FileNotFoundError) and not path.parent.is_dir():
         cause = f"its folder {path.parent} is gone (removed while it was being written?)"
     return WriteError(path, cause, note)
 

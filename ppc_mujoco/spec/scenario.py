@@ -666,7 +666,8 @@ def load_scenario(path: str | Path) -> Scenario:
     except OSError as exc:
         raise ScenarioError(f"cannot read: {exc.strerror or exc}", path=str(path)) from None
     except UnicodeDecodeError as exc:
-        raise ScenarioError(f"cannot read: not UTF-8 text ({exc.reason} at byte {exc.start})", path=str(path)) from None
+        raise ScenarioError(f"not a scenario file (YAML text): it is not UTF-8 ({exc.reason} at byte {exc.start})",
+                            path=str(path)) from None
     return loads_scenario(text, path=path)
 
 

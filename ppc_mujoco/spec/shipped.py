@@ -63,7 +63,16 @@ def find(name_or_path: str | Path, kind: str = "scenario", *, cwd: Optional[Path
 
     Raises ``ScenarioError`` listing the shipped names when a bare name is found nowhere."""
     path = Path(name_or_path)
-    if path.exists() or not looks_like_name(name_or_path):
+    if path.exists():
+        return path
+    if not looks_like_name(name_or_path):
+        if path.suffix == ".yaml" and path.parent == Path(".") and looks_like_name(path.stem):
+            # `run paper.yaml` from the repository's root: the file is in scenarios/
+            where = [f"scenarios/{path.name}"] if (_folder(Path.cwd() if cwd is None else cwd, kind) / path.name).is_file() else []
+            if (_folder(data_root(), kind) / path.name).is_file():
+                where.append(f"the shipped {kind} '{path.stem}'")
+            if where:
+                raise ScenarioError(f"no such file (did you mean {' or '.join(where)}?)", path=str(name_or_path))
         return path
     here = _folder(Path.cwd() if cwd is None else cwd, kind) / f"{path.name}.yaml"
     if here.is_file():
@@ -81,6 +90,8 @@ def copy_out(target: Path, *, force: bool = False) -> list[Path]:
     ``target``, to edit; an existing file is kept unless ``force``. Returns the files written."""
     root = data_root()
     target = Path(target)
+    if target.exists() and not target.is_dir():
+        raise ScenarioError("not a folder (init copies the shipped scenarios and models into a folder)", path=str(target))
     todo = []
     for folder in ("scenarios", "models"):
         for src in sorted((root / folder).rglob("*")):
