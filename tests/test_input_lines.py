@@ -1,0 +1,112 @@
+"""Bad input on the command line: one line naming what is wrong (the option, the file, the
+key), exit code 2 (4 for an output that cannot be written), no traceback, nothing run.
+Each case was a traceback, a several-line message or a misleading cause before."""
+
+from __future__ import annotations
+
+import socket
+
+import pytest
+
+from ppc_mujoco.apps.summary import format_summary
+from ppc_mujoco.cli import main
+from ppc_mujoco.simulation.engine import simulate
+from ppc_mujoco.spec.scenario import load_scenario
+
+from .conftest import ROOT, SCENARIOS
+
+
+def one_line(capsys) -> str:
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err + captured.out
+    lines = captured.err.splitlines()
+    assert len(lines) == 1, captured.err
+    return lines[0]
+
+
+def run_main(*argv) -> int:
+    try:
+        return main(list(argv))
+    except SystemExit as exc:  # argparse exits
+        return int(exc.code or 0)
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["run", "paper", "--engine", "mujuco"], "argument --engine: invalid choice: 'mujuco'"),
+    (["run", "paper", "--every", "0"], "argument --every: expected a whole number >= 1, got '0'"),
+    (["run"], "the following arguments are required: scenario"),
+    (["validate", "paper", "--engine", "kinemat"], "argument --engine: invalid choice"),
+])
+def test_an_option_argparse_refuses_is_one_line_pointing_to_help(capsys, argv, words):
+    assert run_main(*argv) == 2
+    line = one_line(capsys)
+    assert line.startswith(f"ppc-mujoco {argv[0]}: error: ") and words in line
+    assert line.endswith(f"see ppc-mujoco {argv[0]} --help")
+
+
+def _closed_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])  # free, and closed again: nothing listens there
+
+
+@pytest.mark.parametrize("url, words", [
+    ("foo", "not a Rerun viewer URL"),
+    ("rerun+http://127.0.0.1:{port}/proxy", "no viewer answers at 127.0.0.1:{port}"),
+])
+def test_connect_to_no_viewer_is_refused_before_the_run(capsys, tmp_path, url, words):
+    port = _closed_port()
+    url, words = url.format(port=port), words.format(port=port)
+    assert run_main("run", "paper", "--connect", url, "--out", str(tmp_path / "out")) == 2
+    line = one_line(capsys)
+    assert line.startswith(f"ppc-mujoco: error: --connect {url}: ") and words in line
+    assert not (tmp_path / "out").exists()  # nothing ran
+
+
+def test_bind_to_an_address_not_of_this_machine(capsys, tmp_path):
+    assert run_main("run", "paper", "--serve-web", "--no-open", "--bind", "10.255.255.1", "--out", str(tmp_path / "out")) == 2
+    assert one_line(capsys).startswith("ppc-mujoco: error: --bind 10.255.255.1: ")
+
+
+def test_init_into_a_file(capsys, tmp_path):
+    target = tmp_path / "afile"
+    target.write_text("")
+    assert run_main("init", str(target)) == 2
+    assert one_line(capsys) == f"ppc-mujoco: error: {target}: not a folder (init copies the shipped scenarios and models into a folder)"
+
+
+def test_an_out_that_is_a_file_says_so(capsys, tmp_path):
+    target = tmp_path / "afile"
+    target.write_text("")
+    assert run_main("run", "paper", "--out", str(target), "-q") == 4
+    assert f"{target} is a file, not a folder; nothing was run" in one_line(capsys)
+    assert run_main("plot", str(ROOT / "recordings" / "paper.mcap"), "--out", str(target)) == 4
+    assert one_line(capsys) == f"ppc-mujoco: error: cannot write {target}: {target} is a file, not a folder"
+
+
+def test_a_recording_given_as_a_scenario(capsys):
+    mcap = ROOT / "recordings" / "paper.mcap"
+    assert run_main("check", str(mcap), "--against", str(mcap)) == 2
+    assert one_line(capsys).startswith(f"ppc-mujoco: error: {mcap}: not a scenario file (YAML text): it is not UTF-8")
+
+
+def test_a_scenario_named_by_its_file_name_from_the_root(capsys, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    assert run_main("run", "paper.yaml") == 2
+    assert one_line(capsys) == ("ppc-mujoco: error: paper.yaml: no such file "
+                                "(did you mean scenarios/paper.yaml or the shipped scenario 'paper'?)")
+
+
+def test_a_bound_held_by_a_hair_is_not_printed_as_reached(tmp_path):
+    # soft servos with the estimate projected into a box: e2 peaks at 0.9999 of its bound
+    text = (SCENARIOS / "soft_servo.yaml").read_text()
+    path = tmp_path / "soft_projected.yaml"
+    path.write_text(text.replace("  # phi_bounds:", "  phi_bounds:").replace("model: ../models/", f"model: {ROOT / 'models'}/"))
+    result = simulate(load_scenario(path), keep_log=False)
+    ratio = float(result.metrics.max_ratio[1])
+    assert result.metrics.held[1] and 0.9995 <= ratio < 1.0, ratio
+    summary = format_summary(result)
+    row = next(line for line in summary.splitlines() if line.strip().startswith("e2"))
+    assert "1.000 " not in row and f"{ratio:.4f}" in row and "held" in row
+    margin = next(line for line in summary.splitlines() if "margin:" in line)
+    assert "+0.000 " not in margin and "+0.000," not in margin and "+0.000)" not in margin
