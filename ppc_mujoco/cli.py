@@ -30,7 +30,7 @@ from .apps.golden import RECORDINGS, goldens, update_recordings, update_studies
 from .apps.plots import plot_recordings
 from .apps.studies import STUDIES, run_study
 from .apps.summary import format_summary
-from .apps.sweep import format_aggregate, load_sweep, run_sweep
+from .apps.sweep import check_options, format_aggregate, load_sweep, resumable, run_sweep
 from .apps.viewer import WebViewer, has_display, open_native, serve_web, spawn_native, verify_rrd, wait_for_stop
 from .errors import PpcError, RecordingError, WriteError
 from .simulation.engine import Sink, simulate
@@ -186,15 +186,15 @@ def _sweep_executor(args: argparse.Namespace) -> Executor:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    if args.record and not (args.record.startswith("worst") or all(v.strip().isdigit() for v in args.record.split(","))):
-        raise PpcError(f"--record: expected worst, worst:K or run numbers like 0,5, got {args.record!r}")
     sweep = load_sweep(shipped.find(args.sweep, "sweep"))
+    check_options(sweep, batch=args.batch, threads=args.threads, record=args.record)  # before a Ray cluster starts
     if args.resume:
-        resume = Path(args.resume)
-        rows_path = resume / f"{sweep.name}.csv" if resume.is_dir() else resume
-        if args.rows and Path(args.rows) != rows_path:
-            raise PpcError(f"--rows {args.rows} and --resume {args.resume}: the rows go to the file resumed; give one of them")
-        out = Path(args.out) if args.out else rows_path.parent
+        rows_path = resumable(args.resume).csv
+        for option, value in (("--rows", args.rows), ("--out", args.out)):
+            if value:
+                raise PpcError(f"{option} {value} and --resume {args.resume}: a resumed sweep continues in the file "
+                               "resumed (its recordings go beside it); give one of them")
+        out = rows_path.parent
     else:
         out = Path(args.out) if args.out else Path(sweep.out_dir)
         rows_path = Path(args.rows) if args.rows else out / f"{sweep.name}.csv"
@@ -506,9 +506,10 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--address", metavar="ADDR",
                    help="Ray cluster to join: auto, HOST:PORT or ray://HOST:PORT (default: $RAY_ADDRESS, else a "
                         "private Ray instance on this machine)")
-    w.add_argument("--resume", metavar="OUT",
-                   help="continue the sweep whose rows are in OUT (its CSV, or the directory holding <name>.csv): "
-                        "only the missing runs are computed; refused if the sweep's files changed since")
+    w.add_argument("--resume", metavar="ROWS",
+                   help="continue the sweep whose rows are in the CSV file ROWS (written by an earlier run of it): only "
+                        "the missing runs are computed, in that file, --record's MCAPs beside it; refused if the sweep's "
+                        "files changed since, and with --out or --rows")
     w.add_argument("--record", metavar="WHICH", help="also write the full MCAP of runs: worst, worst:K, or I,J,...")
     w.add_argument("--progress", action="store_true", help="show the progress bar even when stderr is not a terminal")
     w.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no table")

@@ -12,11 +12,13 @@ import time
 import numpy as np
 import pytest
 
-from ppc_mujoco.apps.sweep import load_sweep, row_of, run_sweep, scenario_of, scenarios
+from ppc_mujoco.apps.sweep import ResumeError, load_sweep, parse_record, record_choice, row_of, run_sweep, scenario_of, scenarios
+from ppc_mujoco.apps.sweep_files import SweepPaths
 from ppc_mujoco.errors import ScenarioError
 from ppc_mujoco.maths.stats import wilson_interval
 from ppc_mujoco.simulation.engine import group_key, run_scenarios, simulate
 from ppc_mujoco.simulation.prepare import prepare
+from ppc_mujoco.spec.scenario import loads_scenario
 
 from .conftest import ROOT, SCENARIOS
 
@@ -140,7 +142,7 @@ def test_a_scalar_draw_applies_to_every_component(tmp_path):
 
 @pytest.mark.parametrize("body, key", [
     ("vary:\n  controller.k: uniform(1)\n", "vary.controller.k"),
-    ("vary:\n  controller.kk: [1, 2]\n", "controller"),
+    ("vary:\n  controller.kk: [1, 2]\n", "vary.controller.kk"),
     ("n: 5\nvary:\n  controller.k: [1, 2]\n", "n"),
     ("bogus: 1\n", "bogus"),
 ])
@@ -230,3 +232,130 @@ def test_signal_in_the_last_block_of_a_batch_still_ends_the_sweep(tmp_path):
     assert seen == [1, 1]  # the signal was sent after the first batch's second (last) block, and nothing ran after it
     assert res.interrupted and res.signum == signal.SIGINT, (res.interrupted, len(res.rows))
     assert [r["run"] for r in res.rows] == [0, 1]  # the batch's finished runs, and no other
+
+
+# -- bad sweep input: one line naming the sweep file and the key, before anything runs or is written
+
+TINY = "set: {duration: 0.2}\nvary:\n  controller.k: [1, 2]\n"
+
+
+def sweep_error(tmp_path, body, name="s") -> str:
+    with pytest.raises(ScenarioError) as exc:
+        load_sweep(write_sweep(tmp_path, body, name=name))
+    text = str(exc.value)
+    assert "\n" not in text and text.startswith(f"{tmp_path / name}.yaml: "), text
+    return text.removeprefix(f"{tmp_path / name}.yaml: ")
+
+
+def main_sweep(capsys, *argv) -> tuple[int, str]:
+    from ppc_mujoco import cli as cli_module
+
+    code = cli_module.main(["sweep", *map(str, argv), "-q"])
+    err = capsys.readouterr().err
+    return code, err
+
+
+@pytest.mark.parametrize("draw, words", [
+    ("uniform([1.0, 1.0], [0.1, 0.1])", "uniform(lo, hi): lo[0] = 1 is above hi[0] = 0.1"),
+    ("uniform(0.5, 0.1)", "uniform(lo, hi): lo = 0.5 is above hi = 0.1"),
+    ("normal([0.5, 0.5], [-0.1, 0.1])", "normal(mean, std): std[0] = -0.1 is negative"),
+    ("normal([0.5, 0.5], [0.1, 0.1, 0.1])", "mean has 2 values, std 3"),
+    ("uniform([0.1, 0.1], [1, .inf])", "hi must be finite"),
+    ("normal(a, 0.1)", "mean must be a number or a list of numbers"),
+    ("uniform([0.1, 0.1, 0.1], [1, 1, 1])", "run 0 draws [0."),  # a draw of the wrong size: the scenario's own check
+])
+def test_every_draw_is_checked_at_load(tmp_path, draw, words):
+    msg = sweep_error(tmp_path, f"n: 2\nvary:\n  controller.phi_hat0: {draw}\n")
+    assert msg.startswith("vary.controller.phi_hat0: ") and words in msg, msg
+
+
+@pytest.mark.parametrize("body", ["vary: {}\n", "set: {duration: 0.2}\n", "vary:\n"])
+def test_a_sweep_that_varies_nothing_is_refused(tmp_path, body):
+    assert sweep_error(tmp_path, body).startswith("vary: nothing varies; ")
+
+
+def test_yaml_syntax_error_is_the_scenario_loaders_line(tmp_path):
+    msg = sweep_error(tmp_path, "vary:\n  controller.k: [1, 2\n")
+    assert msg.startswith("YAML syntax error: line ") and "<unicode string>" not in msg, msg
+    with pytest.raises(ScenarioError) as exc:  # the very line the scenario loader gives for the same text
+        loads_scenario(write_sweep(tmp_path, "vary:\n  controller.k: [1, 2\n").read_text(), path="x.yaml")
+    assert str(exc.value) == f"x.yaml: {msg}"
+
+
+@pytest.mark.parametrize("body, line", [
+    ("set: {duraton: 0.2}\nvary: {controller.k: [1, 2]}\n", "set.duraton: unknown key; did you mean 'duration'?"),
+    # the typo first, though n: 2 repeats identical runs
+    ("n: 2\nvary: {controller.Gama: [1, 2]}\n", "vary.controller.Gama: unknown key; did you mean 'Gamma'?"),
+    ("vary: {physic.kv: [[20, 6]]}\n", "vary.physic.kv: physic: unknown key; did you mean 'physics'?"),
+    ("set: {duration: -1}\nvary: {controller.k: [1, 2]}\n", "set.duration: expected a number > 0, got -1 (base paper.yaml)"),
+    ("set: {duration: 0.2}\nvary: {controller.k: [1, -2]}\n", "vary.controller.k[1]: expected a number > 0, got -2 (run 1, base "),
+    ("vary:\n  controller.k: [1, 2]\n  physics.kv: [[2000, 600], [20, -6]]\n", "vary.physics.kv[1]: "),
+    ("vary: {model: [../models/two_link.xml, nothere.xml]}\n", "vary.model[1]: no such model file "),
+])
+def test_sweep_keys_are_set_and_vary_paths(tmp_path, body, line):
+    msg = sweep_error(tmp_path, body)
+    assert msg.startswith(line), msg
+
+
+def test_bad_grid_value_one_line_naming_its_index_nothing_written(tmp_path, capsys):
+    # run 0 is valid, run 1 is not: refused at load, before the rows file is opened
+    path = write_sweep(tmp_path, "set: {duration: 0.2}\nvary: {controller.k: [1, -2]}\n", name="bad_val")
+    code, err = main_sweep(capsys, path, "--out", tmp_path / "out")
+    assert code == 2 and err.count("\n") == 1, err
+    assert f"{path}: vary.controller.k[1]: expected a number > 0, got -2 (run 1, base paper.yaml)" in err
+    assert "k[0]" not in err and "bad_val-00001.yaml" not in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_model_refused_by_the_engine_leaves_no_files(tmp_path, capsys):
+    # a model file that is there but does not compile is found when the batch is prepared: no rows, no files
+    bad = tmp_path / "bad.xml"
+    bad.write_text("<mujoco><worldbody><body><joint name='j1' type='hinge'/></body></worldbody></mujoco>\n")
+    path = write_sweep(tmp_path, f"set: {{duration: 0.2}}\nvary: {{model: [{ROOT / 'models' / 'two_link.xml'}, {bad}]}}\n")
+    code, err = main_sweep(capsys, path, "--out", tmp_path / "out", "--threads", 1)
+    assert code == 2 and err.count("\n") == 1, err
+    assert err.startswith(f"ppc-mujoco: error: {path}: vary.model[1]: MJCF {bad} does not compile: ") and "(run 1, " in err, err
+    assert list((tmp_path / "out").glob("*")) == []
+
+
+@pytest.mark.parametrize("option", [
+    ("--batch", -1), ("--batch", 0), ("--threads", -2),
+    ("--record", "worstt"), ("--record", "worst:0"), ("--record", "worst:-1"), ("--record", "worst:3"),
+    ("--record", "99"), ("--record", "0,2"), ("--record", "0,,1"),
+])
+def test_bad_sweep_options_are_refused_before_running(tmp_path, capsys, option):
+    code, err = main_sweep(capsys, write_sweep(tmp_path, TINY), "--out", tmp_path / "out", *option)
+    assert code == 2 and err.count("\n") == 1 and err.startswith(f"ppc-mujoco: error: {option[0]}"), err
+    assert not (tmp_path / "out").exists()
+
+
+def test_record_choices():
+    rows = [{"run": i, "max_ratio": r} for i, r in enumerate([0.5, 0.9, 0.1, 0.7])]
+    assert record_choice("worst", rows) == [1]
+    assert record_choice("worst:2", rows) == [1, 3]
+    assert record_choice("3,0,3", rows) == [3, 0]
+    assert parse_record("worst:4", 4) == (4, [])
+
+
+@pytest.mark.parametrize("resume", ["nowhere/", "nowhere", "folder", "folder/", "notrows.csv"])
+def test_resume_needs_a_rows_file_a_sweep_wrote(tmp_path, capsys, resume):
+    (tmp_path / "folder").mkdir()
+    (tmp_path / "notrows.csv").write_text("a,b\n1,2\n")
+    before = sorted(tmp_path.rglob("*"))
+    path = write_sweep(tmp_path, TINY)
+    code, err = main_sweep(capsys, path, "--resume", f"{tmp_path}/{resume}")
+    assert code == 2 and err.count("\n") == 1 and f"--resume {tmp_path}/{resume}: " in err, err
+    assert sorted(tmp_path.rglob("*")) == sorted([*before, path])  # nothing written
+    with pytest.raises(ResumeError):
+        run_sweep(load_sweep(path), rows_path=tmp_path / resume, out=tmp_path, resume=True)
+
+
+def test_resume_with_out_or_rows_is_refused(tmp_path, capsys):
+    path = write_sweep(tmp_path, TINY)
+    rows = tmp_path / "rows.csv"
+    rows.write_text("")
+    SweepPaths.of(rows).provenance.write_text("{}")
+    for option in ("--out", "--rows"):
+        code, err = main_sweep(capsys, path, "--resume", rows, option, tmp_path / "elsewhere")
+        assert code == 2 and err.count("\n") == 1 and err.startswith(f"ppc-mujoco: error: {option} "), err
+    assert not (tmp_path / "elsewhere").exists()

@@ -57,12 +57,14 @@ from ..simulation.results import RunResult
 from ..simulation.signals import Interruption, interruptions
 from ..sinks.mcap import McapSink
 from ..spec.scenario import Scenario, parse_scenario
+from ..spec.validation import parse_yaml, show, suggest
 from ..version import __version__
 from .executors import Executor, ExecutorError, LocalExecutor
 from .sweep_files import RowsJournal, SweepPaths, cell, read_journal, read_provenance, write_final
 
 __all__ = ["Sweep", "SweepResult", "load_sweep", "scenario_of", "scenarios", "row_of", "aggregate", "format_aggregate",
-           "run_sweep", "run_batch", "record_choice", "provenance", "input_digests", "versions", "ResumeError"]
+           "run_sweep", "run_batch", "record_choice", "parse_record", "check_options", "resumable", "provenance",
+           "input_digests", "versions", "ResumeError"]
 
 SWEEP_KEYS = ("name", "description", "base", "seed", "n", "set", "vary", "batch", "output")
 _DRAW = re.compile(r"^\s*(uniform|normal)\s*\((.*)\)\s*$")
@@ -127,69 +129,112 @@ def _assign(doc: dict, key: str, value) -> None:
     node[parts[-1]] = value
 
 
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _draw(path: Path, where: str, text: str) -> Draw:
+    """``uniform(lo, hi)`` or ``normal(mean, std)`` checked: numbers or lists of numbers
+    (finite), lists of one length, ``lo <= hi`` and ``std >= 0`` component by component."""
+    m = _DRAW.match(text)
+    if not m:
+        raise _err(path, where, f"a draw is uniform(lo, hi) or normal(mean, std), got {text!r}")
+    kind = m.group(1)
+    names = ("lo", "hi") if kind == "uniform" else ("mean", "std")
+    signature = f"{kind}({', '.join(names)})"
+    try:
+        args = yaml.safe_load(f"[{m.group(2)}]")
+    except yaml.YAMLError:
+        args = None
+    if not isinstance(args, list) or len(args) != 2:
+        raise _err(path, where, f"{signature} takes two arguments, got {m.group(2)!r}")
+    for name, arg in zip(names, args):
+        if not (_is_number(arg) or (isinstance(arg, list) and arg and all(_is_number(v) for v in arg))):
+            raise _err(path, where, f"{signature}: {name} must be a number or a list of numbers, got {show(arg)}")
+        if not np.all(np.isfinite(np.asarray(arg, float))):
+            raise _err(path, where, f"{signature}: {name} must be finite, got {show(arg)}")
+    a, b = args
+    if isinstance(a, list) and isinstance(b, list) and len(a) != len(b):
+        raise _err(path, where, f"{signature}: {names[0]} has {len(a)} values, {names[1]} {len(b)} "
+                                "(give lists of one length, or a number for every component)")
+    lo, hi = np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float))
+    for j in np.ndindex(lo.shape):
+        at = f"[{j[0]}]" if j else ""
+        if kind == "uniform" and not lo[j] <= hi[j]:
+            raise _err(path, where, f"{signature}: lo{at} = {lo[j]:g} is above hi{at} = {hi[j]:g}")
+        if kind == "normal" and not hi[j] >= 0:
+            raise _err(path, where, f"{signature}: std{at} = {hi[j]:g} is negative")
+    return Draw(kind, a, b)
+
+
 def load_sweep(path: str | Path) -> Sweep:
-    """Read and check a sweep file; its base scenario is validated too."""
+    """Read and check a sweep file: its keys, its draws, and every run's scenario (each an
+    ordinary scenario of the base file with ``set`` and the run's ``vary`` values), so that a
+    sweep that loads runs from its first run to its last. A problem is one ``ScenarioError``
+    line naming the sweep file and the key (``set.duration``, ``vary.controller.k[1]``); a
+    misspelt key is reported first."""
     path = Path(path)
     try:
         text = path.read_text()
-        doc = yaml.safe_load(text)
     except FileNotFoundError:
         raise _err(path, None, "no such file") from None
-    except yaml.YAMLError as exc:
-        raise _err(path, None, f"YAML error: {' '.join(str(exc).split())}") from None
+    except IsADirectoryError:
+        raise _err(path, None, "is a directory; expected a sweep YAML file") from None
+    except OSError as exc:
+        raise _err(path, None, f"cannot read: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise _err(path, None, f"cannot read: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    doc = parse_yaml(text, path=path)
     if not isinstance(doc, dict):
-        raise _err(path, None, "a sweep must be a mapping of keys")
+        raise _err(path, None, "a sweep must be a mapping of keys (base, set, vary, ...)")
     for key in doc:
         if key not in SWEEP_KEYS:
-            raise _err(path, key, f"unknown key (valid: {', '.join(SWEEP_KEYS)})")
+            raise _err(path, str(key), f"unknown key{suggest(str(key), SWEEP_KEYS)} (valid: {', '.join(SWEEP_KEYS)})")
     if "base" not in doc:
         raise _err(path, "base", "missing: the scenario file this sweep varies")
     base_path = (path.parent / str(doc["base"])).resolve()
     try:
         base_text = base_path.read_text()
-    except OSError:
+    except (OSError, UnicodeDecodeError):
         raise _err(path, "base", f"cannot read the base scenario {base_path}") from None
-    base = yaml.safe_load(base_text)
+    try:
+        base = parse_yaml(base_text, path=base_path)
+    except ScenarioError as exc:
+        raise _err(path, "base", str(exc)) from None
     if not isinstance(base, dict):
         raise _err(path, "base", f"{base_path} is not a scenario mapping")
-    fixed = doc.get("set") or {}
-    vary = doc.get("vary") or {}
+    fixed = doc.get("set")
+    fixed = {} if fixed is None else fixed
+    vary = doc.get("vary")
     for key, block in (("set", fixed), ("vary", vary)):
-        if not isinstance(block, dict):
-            raise _err(path, key, "must be a mapping of dotted scenario keys")
+        if block is not None and not isinstance(block, dict):
+            raise _err(path, key, f"must be a mapping of dotted scenario keys, got {show(block)}")
+    if not vary:
+        raise _err(path, "vary", "nothing varies; give a grid (KEY: [a, b, ...]) or a draw (KEY: uniform(lo, hi) or "
+                                 "normal(mean, std)); one scenario alone is `ppc-mujoco run`")
+    for block, keys in (("set", fixed), ("vary", vary)):
+        for key in keys:
+            if not isinstance(key, str) or not key:
+                raise _err(path, block, f"keys are dotted scenario keys, got {show(key)}")
     grid, draws = {}, {}
     for key, value in vary.items():
         where = f"vary.{key}"
         if isinstance(value, str):
-            m = _DRAW.match(value)
-            if not m:
-                raise _err(path, where, f"a draw is uniform(lo, hi) or normal(mean, std), got {value!r}")
-            try:
-                args = yaml.safe_load(f"[{m.group(2)}]")
-            except yaml.YAMLError:
-                args = None
-            if not isinstance(args, list) or len(args) != 2:
-                raise _err(path, where, f"{m.group(1)} takes two arguments, got {m.group(2)!r}")
-            try:
-                np.broadcast_shapes(np.shape(np.asarray(args[0], float)), np.shape(np.asarray(args[1], float)))
-            except (ValueError, TypeError):
-                raise _err(path, where, f"{m.group(1)} needs numbers or lists of numbers of one length") from None
-            draws[key] = Draw(m.group(1), args[0], args[1])
+            draws[key] = _draw(path, where, value)
         elif isinstance(value, list) and value:
             grid[key] = value
         else:
-            raise _err(path, where, "a grid is a non-empty list of values, a draw uniform(...) or normal(...)")
+            raise _err(path, where, "a grid is a non-empty list of values, a draw uniform(...) or normal(...), "
+                                    f"got {show(value)}")
     n = doc.get("n", 1)
-    if not isinstance(n, int) or n < 1:
-        raise _err(path, "n", f"must be a positive integer, got {n!r}")
-    if n > 1 and not draws:
-        raise _err(path, "n", "n > 1 repeats identical runs: vary something with uniform(...) or normal(...)")
+    if not isinstance(n, int) or isinstance(n, bool) or n < 1:
+        raise _err(path, "n", f"must be a positive integer, got {show(n)}")
     seed = doc.get("seed", 0)
-    if not isinstance(seed, int):
-        raise _err(path, "seed", f"must be an integer, got {seed!r}")
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        raise _err(path, "seed", f"must be an integer >= 0, got {show(seed)}")
     batch = doc.get("batch", 1000)
-    if not isinstance(batch, int) or batch < 1:
-        raise _err(path, "batch", f"must be a positive integer, got {batch!r}")
+    if not isinstance(batch, int) or isinstance(batch, bool) or batch < 1:
+        raise _err(path, "batch", f"must be a positive integer, got {show(batch)}")
     output = doc.get("output") or {}
     if not isinstance(output, dict) or set(output) - {"dir"}:
         raise _err(path, "output", "only output.dir is allowed")
@@ -198,8 +243,22 @@ def load_sweep(path: str | Path) -> Sweep:
         base_path=base_path, base=base, fixed=fixed, grid=grid, draws=draws, n=n, seed=seed, batch=batch,
         out_dir=str(output.get("dir", "runs")), text=text, base_text=base_text,
     )
-    scenario_of(sweep, 0)  # the first run must be a valid scenario
+    _check_runs(sweep)
     return sweep
+
+
+def _check_runs(sweep: Sweep) -> None:
+    """Every run a valid scenario, its model file there (run 0 first: a misspelt key shows
+    there; then ``n``, then the other runs)."""
+    models: set[Path] = set()
+    for i, values in enumerate(_parameters(sweep)):
+        scenario = _scenario(sweep, i, values)
+        if scenario.model_path not in models:
+            models.add(scenario.model_path)
+            if not scenario.model_path.is_file():
+                raise _run_error(sweep, i, values, [("model", f"no such model file {scenario.model_path}")])
+        if i == 0 and sweep.n > 1 and not sweep.draws:
+            raise _err(sweep.path, "n", "n > 1 repeats identical runs: vary something with uniform(...) or normal(...)")
 
 
 def _parameters(sweep: Sweep) -> Iterator[dict]:
@@ -214,17 +273,58 @@ def _parameters(sweep: Sweep) -> Iterator[dict]:
             yield values
 
 
+def _grid_index(sweep: Sweep, i: int, key: str) -> int:
+    """The position in ``vary.KEY``'s list of run ``i``'s value (the grids' product, the last
+    grid fastest, ``n`` runs at each point)."""
+    shape = tuple(len(v) for v in sweep.grid.values())
+    return int(np.unravel_index(i // sweep.n, shape)[list(sweep.grid).index(key)])
+
+
+def _owner(sweep: Sweep, key: str) -> Optional[tuple[str, str]]:
+    """``("vary" | "set", KEY)``: the sweep key that put the scenario key ``key`` (or a key
+    inside it, or around it) into the run; None: the base scenario's own."""
+    for block, keys in (("vary", list(sweep.varied)), ("set", list(sweep.fixed))):
+        for k in keys:
+            if key == k or key.startswith((f"{k}.", f"{k}[")) or k.startswith(f"{key}."):
+                return block, k
+    return None
+
+
+def _run_error(sweep: Sweep, i: int, values: dict, problems: list[tuple[Optional[str], str]]) -> ScenarioError:
+    """One line for run ``i``'s scenario problems (a misspelt key first): the sweep file, the
+    ``set.`` or ``vary.`` key (with the grid position, ``vary.controller.k[1]``), the run."""
+    key, msg = sorted(problems, key=lambda p: not p[1].startswith("unknown key"))[0]
+    key = key or ""
+    base = sweep.base_path.name
+    owner = _owner(sweep, key) if key else None
+    if owner is None:
+        run = f"run {i}, " if len(sweep.varied) else ""
+        return _err(sweep.path, "base", f"{base}: {key + ': ' if key else ''}{msg} ({run}with this sweep's set and vary)")
+    block, k = owner
+    typo = msg.startswith("unknown key")
+    around = not key.startswith(k)  # physic in physic.kv: the sweep's key is misspelt there
+    inner = "" if around else key[len(k):]
+    if around:
+        msg = f"{key}: {msg}"
+    if block == "set":
+        return _err(sweep.path, f"set.{k}{inner}", msg if typo else f"{msg} (base {base})")
+    if typo and not inner:
+        return _err(sweep.path, f"vary.{k}", msg)
+    if k in sweep.draws:
+        return _err(sweep.path, f"vary.{k}", f"run {i} draws {show(values[k])}: {key}: {msg}")
+    if inner.startswith("[") and not isinstance(values[k], list):  # a number given to every component
+        inner = ""
+    return _err(sweep.path, f"vary.{k}[{_grid_index(sweep, i, k)}]{inner}", f"{msg} (run {i}, base {base})")
+
+
 def _scenario(sweep: Sweep, i: int, values: dict, *, with_text: bool = False) -> Scenario:
     doc = copy.deepcopy(sweep.base)
-    where = "set"
-    try:
-        for key, value in sweep.fixed.items():
-            _assign(doc, key, value)
-        where = "vary"
-        for key, value in values.items():
-            _assign(doc, key, value)
-    except ValueError as exc:
-        raise _err(sweep.path, where, str(exc)) from None
+    for block, pairs in (("set", sweep.fixed.items()), ("vary", values.items())):
+        for key, value in pairs:
+            try:
+                _assign(doc, key, value)
+            except ValueError as exc:
+                raise _err(sweep.path, f"{block}.{key}", f"{exc} in the base scenario {sweep.base_path.name}") from None
     doc["name"] = f"{sweep.name}-{i:05d}"
     # The YAML text (for a recording's attachment) only where a recording is made.
     text = yaml.safe_dump(doc, sort_keys=False) if with_text else ""
@@ -233,8 +333,7 @@ def _scenario(sweep: Sweep, i: int, values: dict, *, with_text: bool = False) ->
     try:
         return parse_scenario(doc, path=anchor, text=text)
     except ScenarioError as exc:
-        msg = str(exc).removeprefix(f"{anchor}: ").removeprefix(f"{exc.key}: " if exc.key else "")
-        raise ScenarioError(f"run {i} (base {sweep.base_path.name}): {msg}", path=str(sweep.path), key=exc.key) from None
+        raise _run_error(sweep, i, values, exc.problems) from None
 
 
 def scenarios(sweep: Sweep) -> Iterator[tuple[int, dict, Scenario]]:
@@ -395,9 +494,15 @@ def run_batch(shared: tuple[Sweep, dict[str, str]], runs: list[tuple[int, dict]]
         if progress is not None and total:
             progress(len(runs) * advanced / total)
 
-    rows = [row_of(runs[j][0], runs[j][1], result)
-            for j, result in run_scenarios(batch, threads=threads, batch=len(batch), progress=steps, interruption=interruption)
-            if result.status != "interrupted"]
+    try:
+        rows = [row_of(runs[j][0], runs[j][1], result)
+                for j, result in run_scenarios(batch, threads=threads, batch=len(batch), progress=steps, interruption=interruption)
+                if result.status != "interrupted"]
+    except ScenarioError as exc:  # found as the engine prepares a run (the model, the start): named in the sweep file
+        for (i, values), s in zip(runs, batch):
+            if exc.path == str(s.source_path):
+                raise _run_error(sweep, i, values, exc.problems) from None
+        raise
     if progress is not None and not total:
         progress(len(rows))
     rows.sort(key=lambda r: r["run"])
@@ -548,12 +653,65 @@ class SweepResult:
         return len(self.rows) - self.resumed
 
 
-def record_choice(text: str, rows: list[dict]) -> list[int]:
-    """``worst``, ``worst:K`` or ``I,J,...``: run indices whose full MCAP to record."""
+_RECORD = re.compile(r"worst(?::([0-9]+))?|[0-9]+(?:,[0-9]+)*")
+
+
+def parse_record(text: str, n_runs: int) -> tuple[int, list[int]]:
+    """``--record``: ``worst`` (``(1, [])``), ``worst:K`` (``(K, [])``) or run numbers
+    ``I,J,...`` (``(0, [I, J, ...])``) of a sweep of ``n_runs`` runs; anything else, ``K < 1``,
+    ``K`` or a run number beyond the sweep's runs raises ``PpcError`` (one line)."""
+    m = _RECORD.fullmatch(text.replace(" ", ""))
+    if m is None:
+        raise PpcError(f"--record: expected worst, worst:K (K >= 1) or run numbers like 0,5, got {text!r}")
     if text.startswith("worst"):
-        k = int(text.split(":", 1)[1]) if ":" in text else 1
-        return [int(r["run"]) for r in sorted(rows, key=lambda r: -r["max_ratio"])[:k]]
-    return [int(v) for v in text.split(",") if v.strip()]
+        k = int(m.group(1)) if m.group(1) is not None else 1
+        if not 1 <= k <= n_runs:
+            raise PpcError(f"--record {text}: K must be 1 to {n_runs} (the sweep's runs), got {k}")
+        return k, []
+    runs = list(dict.fromkeys(int(v) for v in text.replace(" ", "").split(",")))
+    beyond = [i for i in runs if i >= n_runs]
+    if beyond:
+        raise PpcError(f"--record {text}: the sweep has {n_runs} runs (0 to {n_runs - 1}), no run {beyond[0]}")
+    return 0, runs
+
+
+def record_choice(text: str, rows: list[dict]) -> list[int]:
+    """``worst``, ``worst:K`` or ``I,J,...`` (``parse_record``): run indices whose full MCAP to record."""
+    worst, runs = parse_record(text, max((int(r["run"]) + 1 for r in rows), default=0))
+    if worst:
+        return [int(r["run"]) for r in sorted(rows, key=lambda r: -r["max_ratio"])[:worst]]
+    return runs
+
+
+def check_options(sweep: Sweep, *, batch: Optional[int] = None, threads: int = 0, record: Optional[str] = None) -> None:
+    """``run_sweep``'s options, before anything runs: ``batch >= 1``, ``threads >= 0`` (0: one
+    per CPU), ``record`` (``parse_record``); ``PpcError`` naming the option otherwise."""
+    if batch is not None and (not isinstance(batch, int) or isinstance(batch, bool) or batch < 1):
+        raise PpcError(f"--batch: expected a whole number >= 1 (runs in flight at once), got {batch!r}")
+    if not isinstance(threads, int) or isinstance(threads, bool) or threads < 0:
+        raise PpcError(f"--threads: expected a whole number >= 1, or 0 for one per CPU, got {threads!r}")
+    if record is not None:
+        parse_record(record, sweep.n_runs)
+
+
+def resumable(rows_path: str | Path) -> SweepPaths:
+    """The files of the rows ``--resume`` names: an existing rows CSV a sweep wrote (its
+    ``<stem>.sweep.json`` beside it); a folder, a missing file or rows without their
+    provenance raise ``ResumeError`` (one line)."""
+    p = Path(rows_path)
+    if p.is_dir() or str(rows_path).endswith("/"):
+        found = sorted(f.name for f in p.glob("*.csv") if SweepPaths.of(f).provenance.is_file()) if p.is_dir() else []
+        raise ResumeError(f"--resume {rows_path}: " + ("a folder" if p.is_dir() else "names a folder (no such folder either)")
+                          + "; --resume takes the rows CSV an earlier run of the sweep wrote"
+                          + (f" ({', '.join(found)} there)" if found else ""))
+    paths = SweepPaths.of(p)
+    if not p.is_file():
+        raise ResumeError(f"--resume {rows_path}: no such file; --resume takes the rows CSV an earlier run of the sweep "
+                          "wrote (without --resume the sweep starts afresh)")
+    if not paths.provenance.is_file():
+        raise ResumeError(f"--resume {rows_path}: no {paths.provenance.name} beside it, so nothing says which sweep made "
+                          "these rows: not a sweep's rows file, or run the sweep afresh (without --resume)")
+    return paths
 
 
 def run_sweep(sweep: Sweep, *, rows_path: Path, out: Path, executor: Optional[Executor] = None, threads: int = 0,
@@ -571,7 +729,8 @@ def run_sweep(sweep: Sweep, *, rows_path: Path, out: Path, executor: Optional[Ex
     flight are cancelled): the finished rows stay in the CSV, and ``resume=True`` computes
     the rest. A resume refuses (``ResumeError``) rows made from other sweep, scenario or
     model files, or by other versions."""
-    paths = SweepPaths.of(rows_path)
+    check_options(sweep, batch=batch, threads=threads, record=record)
+    paths = resumable(rows_path) if resume else SweepPaths.of(rows_path)
     prov = provenance(sweep)
     found = _resume(sweep, paths, prov) if resume else None
     done, journal, in_order = found if found is not None else ({}, RowsJournal.start(paths, prov), True)
@@ -611,6 +770,10 @@ def run_sweep(sweep: Sweep, *, rows_path: Path, out: Path, executor: Optional[Ex
                         tally.finish(key, sizes.pop(key))
                 finally:
                     batches.close()
+    except PpcError as exc:
+        if found is None and journal.columns is None and not isinstance(exc, WriteError):
+            journal.discard()  # refused before its first row (a model that does not compile, ...): no files left
+        raise
     finally:
         journal.close()
     wall = time.perf_counter() - wall0

@@ -169,6 +169,13 @@ class RowsJournal:
     def close(self) -> None:
         self._file.close()
 
+    def discard(self) -> None:
+        """Close, and remove the rows file and the provenance ``start`` made (a sweep refused
+        before its first row leaves no files)."""
+        self.close()
+        remove(self.paths.csv)
+        remove(self.paths.provenance)
+
 
 def write_final(paths: SweepPaths, rows: list[dict], provenance: dict[str, Any], *, rewrite_csv: bool) -> None:
     """The finished sweep: the CSV in run order (``rewrite_csv``: only where it is not in run

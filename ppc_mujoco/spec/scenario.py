@@ -15,7 +15,6 @@ from pathlib import Path
 from typing import Annotated, Any, Literal, Optional, Union
 
 import numpy as np
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, field_validator, model_validator
 
 from ..errors import PendingError, RegistryError, ScenarioError
@@ -25,7 +24,7 @@ from .model_keys import DEFAULT_SITE, HOLD_ALL, EndEffector, EndEffectorFile, Se
 from .physics import PhysicsFile
 from .sensing import SensingFile, SensingSpec, resolve_sensing
 from .trajectories import Trajectory, get_trajectory_class, registered_trajectories
-from .validation import NAME_PATTERN, Problem, UniqueKeyLoader, key_path, problems_from, show, suggest
+from .validation import NAME_PATTERN, Problem, key_path, parse_yaml, problems_from, show, suggest
 
 __all__ = ["Scenario", "PerformanceBounds", "load_scenario", "loads_scenario", "parse_scenario", "ScenarioFile", "ENGINES"]
 
@@ -672,13 +671,5 @@ def load_scenario(path: str | Path) -> Scenario:
 
 def loads_scenario(text: str, *, path: str | Path = "<scenario>") -> Scenario:
     """Validate scenario YAML text; ``path`` names it in messages and anchors ``model``."""
-    try:
-        data = yaml.load(text, Loader=UniqueKeyLoader)
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
-        context = f" ({exc.context})" if exc.context and exc.problem_mark is not None else ""
-        raise ScenarioError(f"YAML syntax error: {where}{exc.problem}{context}", path=str(path)) from None
-    except (yaml.YAMLError, ValueError, TypeError, RecursionError) as exc:  # e.g. a timestamp out of range
-        raise ScenarioError(f"YAML error: {' '.join(str(exc).split())}", path=str(path)) from None
+    data = parse_yaml(text, path=path)
     return parse_scenario(data, path=path, text=text)

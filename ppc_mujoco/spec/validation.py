@@ -13,10 +13,13 @@ import difflib
 import re
 import typing
 from collections.abc import Iterable, Mapping
+from pathlib import Path
 from typing import Any
 
 import yaml
 from pydantic import BaseModel, ValidationError
+
+from ..errors import ScenarioError
 
 __all__ = [
     "Problem",
@@ -26,6 +29,7 @@ __all__ = [
     "suggest",
     "problems_from",
     "UniqueKeyLoader",
+    "parse_yaml",
 ]
 
 Problem = tuple[str, str]
@@ -197,3 +201,18 @@ class UniqueKeyLoader(yaml.SafeLoader):
                 )
             seen[key] = key_node.start_mark
         return super().construct_mapping(node, deep=deep)
+
+
+def parse_yaml(text: str, *, path: str | Path) -> Any:
+    """The YAML document ``text`` (duplicate keys refused), for every file the package reads
+    (scenario, sweep, study); a syntax error is one ``ScenarioError`` line naming ``path``
+    and where it is (``YAML syntax error: line 4, column 17: expected ',' or ']' ...``)."""
+    try:
+        return yaml.load(text, Loader=UniqueKeyLoader)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
+        context = f" ({exc.context})" if exc.context and exc.problem_mark is not None else ""
+        raise ScenarioError(f"YAML syntax error: {where}{exc.problem}{context}", path=str(path)) from None
+    except (yaml.YAMLError, ValueError, TypeError, RecursionError) as exc:  # e.g. a timestamp out of range
+        raise ScenarioError(f"YAML error: {' '.join(str(exc).split())}", path=str(path)) from None
