@@ -191,7 +191,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.resume:
         rows_path = resumable(args.resume).csv
         for option, value in (("--rows", args.rows), ("--out", args.out)):
-            if value:
+            if value and not (option == "--rows" and Path(value) == rows_path):
                 raise PpcError(f"{option} {value} and --resume {args.resume}: a resumed sweep continues in the file "
                                "resumed (its recordings go beside it); give one of them")
         out = rows_path.parent
