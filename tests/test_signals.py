@@ -80,7 +80,7 @@ def test_signal_finalises_mcap_and_rrd_with_every_step(short_scenario, tmp_path,
 def test_sigkill_leaves_partial_mcap_whose_complete_chunks_stream(short_scenario, tmp_path):
     proc, partial = start_long_run(short_scenario, tmp_path, "--no-rrd")
     deadline = time.monotonic() + 60
-    while partial.stat().st_size < 400_000:  # a few complete 1 MiB (uncompressed) chunks
+    while partial.stat().st_size < 2_000_000:  # complete chunks: 1 MiB uncompressed is about 0.8 MB in the file (LZ4)
         assert proc.poll() is None and time.monotonic() < deadline
         time.sleep(0.05)
     proc.kill()
