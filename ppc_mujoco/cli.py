@@ -26,7 +26,7 @@ from tqdm import tqdm
 
 from .apps.baseline import MATCHES, format_comparison, match_baseline, write_matched
 from .apps.executors import Executor, LocalExecutor, RayExecutor
-from .apps.golden import RECORDINGS, goldens, update_recordings, update_studies
+from .apps.golden import RECORDINGS, goldens, study_references, update_recordings, update_studies
 from .apps.plots import plot_recordings
 from .apps.studies import OUT_DIR, draw_figure, load_study, read_tables, run_study, study_names, summarise
 from .apps.summary import format_summary
@@ -461,8 +461,15 @@ def cmd_golden(args: argparse.Namespace) -> int:
     if not (root / RECORDINGS).is_dir():
         raise RecordingError(f"{root / RECORDINGS}: no such folder (golden works in a checkout of ppc-mujoco; --root DIR)")
     if args.action == "list":
-        for g in goldens(root, args.names):
-            print(f"{g.path}: from {g.scenario} ({g.engine} engine)")
+        if args.studies:
+            for ref in study_references(root, args.names):
+                n = len(ref.tables)
+                print(f"{ref.name}: {n} table{'s' if n != 1 else ''} ({ref.tables[0].parent}/{ref.name}_*.csv) and {ref.figure}, "
+                      f"from {ref.study}")
+        else:
+            for g in goldens(root, args.names):
+                print(f"{g.path}: from {g.scenario} ({g.engine} engine)")
+            print("(the study tables: golden list --studies)")
         return EXIT_OK
     if args.studies:
         update_studies(root, args.names)
@@ -585,7 +592,7 @@ def build_parser() -> argparse.ArgumentParser:
     g = sub.add_parser("golden", help="list or rewrite the committed references (recordings/*.mcap, study tables)")
     g.add_argument("action", choices=["list", "update"], help="list: the goldens and their scenarios; update: re-run and rewrite them")
     g.add_argument("names", nargs="*", metavar="NAME", help="only these (recording or study names; default: all)")
-    g.add_argument("--studies", action="store_true", help="update the study tables and figures instead of the recordings")
+    g.add_argument("--studies", action="store_true", help="the study tables and figures instead of the recordings")
     g.add_argument("--root", default=".", metavar="DIR", help="the checkout (default: the working directory)")
     g.set_defaults(func=cmd_golden)
     return p

@@ -41,7 +41,7 @@ class ScenarioError(PpcError, ValueError):
 
 class PendingError(PpcError, RuntimeError):
     """A scenario value that comes from the model was asked for before the model was read
-    (a programming error: use the scenario of ``run.prepare``)."""
+    (a programming error: use the scenario of ``simulation.prepare``)."""
 
 
 class ModelError(PpcError, ValueError):

@@ -70,7 +70,7 @@ BOUNDS = PerformanceBounds(np.array([0.06, 0.08]), np.array([0.005, 0.005]), np.
 
 
 def funnel_obs(t, e, q, xdd, bounds=BOUNDS):
-    """What the loop observes at t (the bounds as ``run.loop`` evaluates them)."""
+    """What the loop observes at t (the bounds as ``simulation.loop`` evaluates them)."""
     up = np.array([upper_bound(t, bounds.rho0[i], bounds.rho_inf[i], bounds.rate[i]) for i in range(bounds.size)])
     rate = np.array([bound_rate(t, bounds.rho0[i], bounds.rho_inf[i], bounds.rate[i]) for i in range(bounds.size)])
     return observation(q=q, e=e, xdot_d=xdd, upper=up, lower=bounds.lower * up, rate=rate, steady_upper=bounds.rho_inf,

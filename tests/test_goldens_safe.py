@@ -65,6 +65,15 @@ def test_golden_update_is_the_one_way_to_change_a_reference(checkout):
     assert unknown.returncode == 2 and "no golden recording nothing" in unknown.stderr
 
 
+def test_golden_list_names_the_study_tables_too():
+    listed = run_cli("golden", "list", "--studies", cwd=ROOT)
+    assert listed.returncode == 0, listed.stderr
+    lines = listed.stdout.splitlines()
+    for table in sorted((ROOT / "recordings" / "studies").glob("*.csv")):  # every committed table is some study's
+        name = next(n for n in ("control_period", "monte_carlo", "baseline", "camera", "servo") if table.name.startswith(n + "_"))
+        assert any(line.startswith(f"{name}: ") and f"recordings/studies/{name}_*.csv" in line for line in lines), table
+
+
 def test_shipped_files_by_name_and_init(tmp_path):
     proc = run_cli("validate", "paper", "funnel", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr

@@ -110,3 +110,12 @@ def test_a_bound_held_by_a_hair_is_not_printed_as_reached(tmp_path):
     assert "1.000 " not in row and f"{ratio:.4f}" in row and "held" in row
     margin = next(line for line in summary.splitlines() if "margin:" in line)
     assert "+0.000 " not in margin and "+0.000," not in margin and "+0.000)" not in margin
+
+
+def test_a_study_file_with_a_misspelt_key(capsys, tmp_path):
+    path = tmp_path / "camera.yaml"
+    path.write_text((SCENARIOS / "studies" / "camera.yaml").read_text().replace("population:", "populaton:", 1))
+    assert run_main("study", str(path), "--out", str(tmp_path / "out")) == 2
+    line = one_line(capsys)  # the typo, with its nearest key; not the "missing" line of that key
+    assert line.startswith(f"ppc-mujoco: error: {path}: populaton: unknown key; did you mean 'population'?"), line
+    assert not (tmp_path / "out").exists()

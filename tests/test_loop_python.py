@@ -1,4 +1,4 @@
-"""The one compiled loop (``run.loop``) against itself run as plain Python
+"""The one compiled loop (``simulation.loop``) against itself run as plain Python
 (``NUMBA_DISABLE_JIT=1``, what a user steps through in a debugger), the Rerun sink's
 block-wise poses against ``mj_kinematics``, and the row of a step whose force is never
 computed.
@@ -100,7 +100,7 @@ def test_a_step_whose_force_is_never_computed_is_kept_with_zero_force():
 
 def test_rerun_poses_equal_mj_kinematics_per_row(tmp_path):
     """The sink draws the arm from poses computed for a whole block at once
-    (``run.poses.PoseSampler``): each row is what ``mj_kinematics`` gives at that q."""
+    (``simulation.poses.PoseSampler``): each row is what ``mj_kinematics`` gives at that q."""
     s = dataclasses.replace(load_scenario(SCENARIOS / "paper.yaml"), duration=1.2)
     result = simulate(s)
     sink = RerunSink(tmp_path / "a.rrd")

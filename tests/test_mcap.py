@@ -48,7 +48,7 @@ def test_bulk_encoder_matches_reference_encoder_byte_for_byte(sizes):
 
 
 def test_step_schema_is_generated_from_the_field_table():
-    """One line per field of ``run.record.STEP_FIELDS``, in order, typed by its size, with
+    """One line per field of ``simulation.record.STEP_FIELDS``, in order, typed by its size, with
     its unit; the standard decoder reads exactly those fields."""
     lines = [line for line in STEP_SCHEMA.splitlines() if line.strip() and not line.startswith("#")]
     assert [tuple(line.split("#")[0].split()) for line in lines] == [

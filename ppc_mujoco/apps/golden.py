@@ -24,7 +24,7 @@ from ..sinks.mcap import McapSink, read_recording
 from ..spec.scenario import load_scenario
 from .studies import COMMITTED_FIGURE_DIR, COMMITTED_TABLE_DIR, load_study, run_study, study_names
 
-__all__ = ["RECORDINGS", "Golden", "goldens", "update_recordings", "update_studies"]
+__all__ = ["RECORDINGS", "Golden", "goldens", "StudyReference", "study_references", "update_recordings", "update_studies"]
 
 #: The golden recordings' folder, relative to the checkout's root.
 RECORDINGS = Path("recordings")
@@ -64,6 +64,31 @@ def goldens(root: Path, only: Sequence[str] = ()) -> list[Golden]:
     return out
 
 
+@dataclass(frozen=True)
+class StudyReference:
+    """A study's committed tables and figure, and the study file they are made from."""
+
+    name: str
+    tables: list[Path]
+    figure: Path
+    study: Path
+
+
+def study_references(root: Path, only: Sequence[str] = ()) -> list[StudyReference]:
+    """The committed study tables and figures of the checkout ``root`` (or of the studies in ``only``)."""
+    root = Path(root)
+    known = study_names()
+    unknown = sorted(set(only) - set(known))
+    if unknown:
+        raise RecordingError(f"no study {', '.join(unknown)} (studies: {', '.join(known)})")
+    out = []
+    for name in only or known:
+        sf, path = load_study(root / "scenarios" / "studies" / f"{name}.yaml")
+        tables = [root / COMMITTED_TABLE_DIR / f"{name}_{block.name}.csv" for block in sf.blocks]
+        out.append(StudyReference(name, tables, root / COMMITTED_FIGURE_DIR / f"{name}.png", path))
+    return out
+
+
 def update_recordings(root: Path, only: Sequence[str] = (), *, say: Callable[[str], None] = print) -> list[Path]:
     """Re-run every golden (or those in ``only``) from its scenario file and rewrite it;
     say for each whether it changed (and where it first differs)."""
@@ -99,21 +124,15 @@ def update_studies(root: Path, names: Sequence[str] = (), *, threads: int = 2,
     tables (``recordings/studies/NAME_BLOCK.csv``) and figures (``docs/figures/NAME.png``);
     say for each table whether it changed."""
     root = Path(root)
-    known = study_names()
-    unknown = sorted(set(names) - set(known))
-    if unknown:
-        raise RecordingError(f"no study {', '.join(unknown)} (studies: {', '.join(known)})")
     written = []
-    for name in names or known:
-        sf, path = load_study(root / "scenarios" / "studies" / f"{name}.yaml")
-        tables = [root / COMMITTED_TABLE_DIR / f"{name}_{block.name}.csv" for block in sf.blocks]
-        before = {t: t.read_bytes() if t.is_file() else None for t in tables}
-        res = run_study(path, root / COMMITTED_TABLE_DIR, figure_dir=root / COMMITTED_FIGURE_DIR, threads=threads,
+    for ref in study_references(root, names):
+        before = {t: t.read_bytes() if t.is_file() else None for t in ref.tables}
+        res = run_study(ref.study, root / COMMITTED_TABLE_DIR, figure_dir=root / COMMITTED_FIGURE_DIR, threads=threads,
                         say=lambda line: None)
-        for t in tables:
+        for t in ref.tables:
             old = before[t]
             verdict = "unchanged" if t.read_bytes() == old else ("new" if old is None else "changed")
             say(f"{t}: {verdict}")
-        say(f"{name}: figure {root / COMMITTED_FIGURE_DIR / f'{name}.png'}")
+        say(f"{ref.name}: figure {ref.figure}")
         written += res.files
     return written

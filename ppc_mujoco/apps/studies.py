@@ -39,8 +39,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal, Optional, Union
 
 import numpy as np
-import yaml
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from ..arm.model import load_arm
 from ..errors import ScenarioError
@@ -50,6 +49,7 @@ from ..simulation.results import RunResult
 from ..sinks.files import atomic_write
 from ..spec import shipped
 from ..spec.scenario import Scenario, parse_scenario
+from ..spec.validation import parse_yaml, problems_from
 from ..spec.variants import load_document, set_key
 from .baseline import constant_gain_overrides, match_baseline
 from .bisection import ABOVE, BELOW, INSIDE, bisect_levels
@@ -231,9 +231,10 @@ class Runner:
         self.anchor = self.base_path.parent / f"{self.base_path.stem}-study.yaml"
         laws_path = (path.parent / sf.laws).resolve()
         try:
-            laws = yaml.safe_load(laws_path.read_text())
-        except (OSError, yaml.YAMLError) as exc:
+            text = laws_path.read_text()
+        except (OSError, UnicodeDecodeError) as exc:
             raise ScenarioError(f"cannot read the laws file: {exc}", path=str(laws_path)) from None
+        laws = parse_yaml(text, path=laws_path)
         if not isinstance(laws, dict) or not all(isinstance(v, dict) for v in laws.values()):
             raise ScenarioError("expected a mapping of law labels to scenario keys", path=str(laws_path))
         self.laws: dict[str, dict] = laws
@@ -637,9 +638,14 @@ def load_study(name_or_path: str | Path) -> tuple[StudyFile, Path]:
     if not path.is_file():
         raise ScenarioError(f"no study file (shipped studies: {', '.join(study_names())})", path=str(path))
     try:
-        sf = StudyFile.model_validate(yaml.safe_load(path.read_text()))
-    except Exception as exc:  # pydantic ValidationError or YAML error: one line
-        raise ScenarioError(" ".join(str(exc).split())[:300], path=str(path)) from None
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"cannot read it as a study file (YAML text): {exc}", path=str(path)) from None
+    try:
+        sf = StudyFile.model_validate(parse_yaml(text, path=path))
+    except ValidationError as exc:  # one line per problem, each naming its key
+        (key, message), *more = problems_from(exc, StudyFile)
+        raise ScenarioError(message, path=str(path), key=key, more=more) from None
     for block in sf.blocks:
         knobs = [block.knob] if isinstance(block, ThresholdBlock) else [k for k, _ in block.at] if isinstance(block, RateBlock) else []
         for knob in knobs:

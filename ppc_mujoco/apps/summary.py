@@ -1,6 +1,6 @@
 """The summary printed after a run: how the true error compared with the bounds active at
 each step, where the estimates ended, the effort and margin, how fast it ran. Everything is
-read from the run's figures (``run.results.Metrics``), which the loop keeps as it goes."""
+read from the run's figures (``simulation.results.Metrics``), which the loop keeps as it goes."""
 
 from __future__ import annotations
 

@@ -24,7 +24,7 @@ the figures of ``ppc-mujoco run`` on it, bit for bit.
 
 ``run_sweep`` cuts the runs into batches, has an executor run them (``apps.executors``: in
 this process, or as Ray tasks on a cluster; either way each batch is one call of the batched
-engine, ``run.engine.run_scenarios``, in ``run_batch``) and appends each finished batch's
+engine, ``simulation.engine.run_scenarios``, in ``run_batch``) and appends each finished batch's
 rows to the rows file (``apps.sweep_files``: CSV, then Parquet, and the provenance a resume
 checks). Rows do not depend on how runs are batched nor where: a resumed or a Ray sweep
 ends with the rows of an uninterrupted local one, bit for bit, in run order.

@@ -1,13 +1,13 @@
 """The engine: runs made ready (``prepare``) stepped by the one compiled loop
-(``run.loop.run_rows``), a block of ``BLOCK`` control steps at a time.
+(``simulation.loop.run_rows``), a block of ``BLOCK`` control steps at a time.
 
 A single run is a batch of one: ``simulate(scenario, sinks=...)`` and a sweep's
 ``run_scenarios(scenarios)`` both go through ``Batch``. Between blocks the engine, in
 Python: evaluates the desired paths of the block (NumPy, each trajectory's ``evaluate``),
-draws the block's sensing noise (``run.sensing``), turns the loop's event records into
+draws the block's sensing noise (``simulation.sensing``), turns the loop's event records into
 ``Event`` objects, hands the recorded steps to the sinks (each on a thread of its own, so
 that encoding uses the other core while the next block is stepped), reports progress, and ends
-the run cleanly on SIGINT or SIGTERM (``run.signals``).
+the run cleanly on SIGINT or SIGTERM (``simulation.signals``).
 
 Engines: ``mujoco`` (physics: ``mj_step1`` → law → ``ctrl`` → ``mj_step2``, then
 ``substeps − 1`` further ``mj_step`` with the command held) and ``kinematic`` (the
@@ -72,7 +72,7 @@ STATE_SPEC = int(mujoco.mjtState.mjSTATE_INTEGRATION)
 
 class Sink(Protocol):
     """Receives a run as it goes: ``begin`` before the first step, ``write`` each block of
-    recorded steps (``{field: (R,) or (R, w)}`` per ``run.record.STEP_FIELDS``; the steps
+    recorded steps (``{field: (R,) or (R, w)}`` per ``simulation.record.STEP_FIELDS``; the steps
     ``k`` with ``k mod record_every = 0``), ``event`` each event (before the block it happened
     in), ``end`` with the result.
 
@@ -304,7 +304,7 @@ class Batch:
         ``recorded``); ``keep_log``: runs whose steps are also kept in memory
         (``RunResult.log``); ``progress(steps)`` after each block with the control steps
         advanced since the last call. ``interruption``: the note of SIGINT and SIGTERM the
-        caller keeps (``run.signals.interruptions``); without one the batch keeps its own
+        caller keeps (``simulation.signals.interruptions``); without one the batch keeps its own
         while it runs and until its sinks have ended. A signal ends the runs after the block
         it arrived in; every result then carries ``signum`` (runs that had finished keep
         their status, the others are ``interrupted``).

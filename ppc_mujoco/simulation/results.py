@@ -1,5 +1,5 @@
 """What a run gives back: its events, its figures (``Metrics``, from the running figures the
-loop keeps, ``run.record.FIGURE_FIELDS``), and, when asked for, its step log.
+loop keeps, ``simulation.record.FIGURE_FIELDS``), and, when asked for, its step log.
 
 Every figure is judged on the true error ``e_true`` against the bound active at that step
 (the upper bound where ``e ≥ 0``, the lower below; a funnel's value at t, not at 0).
@@ -157,7 +157,7 @@ def metrics_of(figures: np.ndarray, lay: R.Layout, period: float) -> Metrics:
 
 
 class StepLog:
-    """A run's recorded steps in memory: one attribute per field of ``run.record.STEP_FIELDS``
+    """A run's recorded steps in memory: one attribute per field of ``simulation.record.STEP_FIELDS``
     (``t (N,)``, ``q (N, n)``, ...), ``count`` rows; ``column(name)``, ``columns()``."""
 
     def __init__(self, blocks: Sequence[dict[str, np.ndarray]], widths: dict[str, int]):
@@ -190,7 +190,7 @@ class RunResult:
       status: ``completed`` (every step run), ``stopped`` (by the scenario's rule or a fault)
         or ``interrupted`` (a signal, ``signum``).
       message: why it ended, in words; reason: the kind of the event that stopped it ("" if none).
-      events: the run's events, the first ``run.engine.EVENTS_KEPT`` of them (and the
+      events: the run's events, the first ``simulation.engine.EVENTS_KEPT`` of them (and the
         ``interrupted`` one); empty for runs of a sweep. ``event_counts`` counts every event
         by kind, ``event_total`` in all (the sinks received each one).
       metrics: its figures, over every control step; log: its recorded steps (when asked for;

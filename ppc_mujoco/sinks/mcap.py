@@ -88,7 +88,7 @@ def _schema_line(name: str, size: str, unit: str, doc: str) -> str:
     return f"{kind + ' ' + name:<18} # {doc}" + (f" [{unit}]" if unit else "")
 
 
-#: The ROS 2 message definition of a step, generated from ``run.record.STEP_FIELDS``.
+#: The ROS 2 message definition of a step, generated from ``simulation.record.STEP_FIELDS``.
 STEP_SCHEMA = "# One control step of a ppc-mujoco run (SI units).\n" + "".join(
     _schema_line(f.name, f.size, f.unit, f.doc) + "\n" for f in STEP_FIELDS)
 

@@ -276,7 +276,7 @@ class Scenario:
 
     What only the model can give (its timestep when the file gives none, a start from its
     keyframe, a trajectory placed relative to the end effector's start) is ``pending``
-    until ``run.prepare`` resolves it (``with_timing``, ``with_q0``, ``with_start``); the
+    until ``simulation.prepare`` resolves it (``with_timing``, ``with_q0``, ``with_start``); the
     scenario of a ``RunSetup`` has nothing pending. ``timestep``, ``control_period`` and
     ``q0`` raise ``PendingError`` while pending.
 
