@@ -164,7 +164,7 @@ def test_view_web_shows_the_recording_at_the_printed_url_and_sigterm_stops_the_s
     titles = view_names(blueprint(2).root_container)
     assert len(titles) == 10  # arm, path, events, e1, e2, phi_hat, u, tau, kappa, V
     # the titles that do not depend on the data (tau and kappa carry the clipped range)
-    fixed = [t for t in titles if not t.startswith(("Servo force", "Barrier gain", "V"))]
+    fixed = [t for t in titles if not t.startswith(("Joint force", "Barrier gain", "V"))]
     missing = titles_on_screen(fixed, text)
     assert not missing, f"view titles not on screen: {missing}; OCR text in artifacts/rerun_viewer.txt"
     # the recording's own names: its series and its events (16 bound crossings and re-entries)

@@ -161,7 +161,7 @@ def blueprint(n_task: int, lyapunov_title: str = "V (eq. 14)", settings: ViewSet
 
     right = [series(COMMAND, "Fig. 5: u [rad/s]", "u")]
     if st.tau:
-        right.append(series(TAU, "Joint force acting over the step, tau_acting [N m]", "tau"))
+        right.append(series(TAU, "Joint force tau_acting [N m]", "tau"))
     right += [series(KAPPA, "Barrier gain kappa [1/s]", "kappa"),
               rrb.TimeSeriesView(origin=LYAPUNOV, name=f"{lyapunov_title} of {st.controller}" if st.controller else lyapunov_title)]
     middle = [*errors, rrb.TimeSeriesView(origin=PHI_HAT.rsplit("/", 1)[0], name="Fig. 4: φ̂ [m] vs true lengths (grey)",
