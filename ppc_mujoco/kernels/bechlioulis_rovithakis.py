@@ -26,18 +26,14 @@ from ..maths.jit import njit
 from .adaptive import (
     STOP,
     AdaptiveArrays,
-    AdaptiveState,
     adapt,
-    check_adaptive,
-    check_invertible_start,
     estimate_potential,
     law_error,
-    pack_adaptive,
     singular_guard,
     square_command,
 )
-from .base import Controller, register_controller
-from .ppc import PPCParams, check_gains, pack_barrier
+from .base import register_controller
+from .ppc import GainPerAxisController, PPCParams
 
 __all__ = ["BechlioulisRovithakisParams", "BechlioulisRovithakisArrays", "BechlioulisRovithakis", "log_error_gains"]
 
@@ -92,7 +88,7 @@ def br_lyapunov(par, st, b, obs, out, phi_true):
 
 
 @register_controller
-class BechlioulisRovithakis(Controller):
+class BechlioulisRovithakis(GainPerAxisController):
     """``u = Ĵ⁻¹(ẋ_d + (k b/2) ε)`` with ``ε = ln((1 + e/b)/(1 − e/b))`` (see the module)."""
 
     name = "bechlioulis_rovithakis"
@@ -102,17 +98,3 @@ class BechlioulisRovithakis(Controller):
     lyapunov = br_lyapunov
     lyapunov_title = "V = Σ k β² ε² / 8 + ½ φ̃ᵀΓ⁻¹φ̃"
 
-    @classmethod
-    def check(cls, params, dims):
-        check_adaptive(params, dims)
-        check_gains(params, dims)
-
-    @classmethod
-    def pack(cls, params, dims) -> tuple[BechlioulisRovithakisArrays, AdaptiveState]:
-        adaptive, state = pack_adaptive(params, dims)
-        k, cap = pack_barrier(params, dims)
-        return BechlioulisRovithakisArrays(adaptive, k, cap), state
-
-    @classmethod
-    def initial_check(cls, params, dims, q0):
-        check_invertible_start(params, dims, q0, square=True)

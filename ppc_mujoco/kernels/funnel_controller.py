@@ -24,18 +24,14 @@ from ..maths.jit import njit
 from .adaptive import (
     STOP,
     AdaptiveArrays,
-    AdaptiveState,
     adapt,
-    check_adaptive,
-    check_invertible_start,
     estimate_potential,
     law_error,
-    pack_adaptive,
     singular_guard,
     square_command,
 )
-from .base import Controller, register_controller
-from .ppc import PPCParams, check_gains, pack_barrier
+from .base import register_controller
+from .ppc import GainPerAxisController, PPCParams
 
 __all__ = ["FunnelControllerParams", "FunnelControllerArrays", "FunnelController", "funnel_gains"]
 
@@ -91,7 +87,7 @@ def funnel_lyapunov(par, st, b, obs, out, phi_true):
 
 
 @register_controller
-class FunnelController(Controller):
+class FunnelController(GainPerAxisController):
     """``u = Ĵ⁻¹(ẋ_d + κe)`` with the funnel gain ``κ = k b / (b − |e|)`` (see the module)."""
 
     name = "funnel_controller"
@@ -101,17 +97,3 @@ class FunnelController(Controller):
     lyapunov = funnel_lyapunov
     lyapunov_title = "V = Σ k β² (−|ξ| − ln(1 − |ξ|)) + ½ φ̃ᵀΓ⁻¹φ̃"
 
-    @classmethod
-    def check(cls, params, dims):
-        check_adaptive(params, dims)
-        check_gains(params, dims)
-
-    @classmethod
-    def pack(cls, params, dims) -> tuple[FunnelControllerArrays, AdaptiveState]:
-        adaptive, state = pack_adaptive(params, dims)
-        k, cap = pack_barrier(params, dims)
-        return FunnelControllerArrays(adaptive, k, cap), state
-
-    @classmethod
-    def initial_check(cls, params, dims, q0):
-        check_invertible_start(params, dims, q0, square=True)

@@ -40,7 +40,7 @@ from .adaptive import (
 )
 from .base import Controller, Dims, register_controller
 
-__all__ = ["PPCParams", "PPCArrays", "PPC", "barrier_gains", "barrier_gains_of", "barrier_lyapunov", "check_gains",
+__all__ = ["PPCParams", "PPCArrays", "PPC", "GainPerAxisController", "barrier_gains", "barrier_gains_of", "barrier_lyapunov", "check_gains",
            "pack_barrier"]
 
 
@@ -130,8 +130,30 @@ def ppc_lyapunov(par, st, b, obs, out, phi_true):
     return barrier_lyapunov(par.k[b], par.adapt.gamma[b], obs, out.phi_used, phi_true)
 
 
+class GainPerAxisController(Controller):
+    """The square adaptive laws with a gain ``k`` per axis and its cap ``kappa_max`` (``ppc`` and
+    the rivals that replace only its gain, ``funnel_controller`` and ``bechlioulis_rovithakis``):
+    their parameters checked, packed into ``Arrays(adapt, k, kappa_max)`` and their start checked
+    the same way. A subclass sets ``name``, ``Params``, ``Arrays``, ``step`` and ``lyapunov``."""
+
+    @classmethod
+    def check(cls, params, dims):
+        check_adaptive(params, dims)
+        check_gains(params, dims)
+
+    @classmethod
+    def pack(cls, params, dims) -> tuple[NamedTuple, AdaptiveState]:
+        adaptive, state = pack_adaptive(params, dims)
+        k, cap = pack_barrier(params, dims)
+        return cls.Arrays(adaptive, k, cap), state
+
+    @classmethod
+    def initial_check(cls, params, dims, q0):
+        check_invertible_start(params, dims, q0, square=True)
+
+
 @register_controller
-class PPC(Controller):
+class PPC(GainPerAxisController):
     """``u = Ĵ⁻¹(ẋ_d + κe)`` with the barrier gain of eq. 7 (see the module)."""
 
     name = "ppc"
@@ -141,17 +163,3 @@ class PPC(Controller):
     lyapunov = ppc_lyapunov
     lyapunov_title = "V (eq. 14)"
 
-    @classmethod
-    def check(cls, params, dims):
-        check_adaptive(params, dims)
-        check_gains(params, dims)
-
-    @classmethod
-    def pack(cls, params, dims) -> tuple[PPCArrays, AdaptiveState]:
-        adaptive, state = pack_adaptive(params, dims)
-        k, cap = pack_barrier(params, dims)
-        return PPCArrays(adaptive, k, cap), state
-
-    @classmethod
-    def initial_check(cls, params, dims, q0):
-        check_invertible_start(params, dims, q0, square=True)
