@@ -57,32 +57,37 @@ def looks_like_name(text: str | Path) -> bool:
     return bool(s) and "/" not in s and "\\" not in s and not Path(s).suffix
 
 
+def _named(name: str, kind: str, cwd: Optional[Path]) -> tuple[Path, Path]:
+    """Where a bare ``name`` is looked for, in order: ``./scenarios/[sub/]NAME.yaml`` (under
+    ``cwd``, default the working directory), then the shipped one."""
+    return (_folder(Path.cwd() if cwd is None else cwd, kind) / f"{name}.yaml",
+            _folder(data_root(), kind) / f"{name}.yaml")
+
+
 def find(name_or_path: str | Path, kind: str = "scenario", *, cwd: Optional[Path] = None) -> Path:
     """The file ``name_or_path`` names: a path as it is (if it exists, or is not a bare name),
     else ``./scenarios/[sub/]NAME.yaml`` if there is one, else the shipped one.
 
-    Raises ``ScenarioError`` listing the shipped names when a bare name is found nowhere."""
+    Raises ``ScenarioError`` listing the shipped names when a bare name is found nowhere, and
+    one naming the right path or name when a file name (``paper.yaml``) is given from the
+    folder above ``scenarios/``."""
     path = Path(name_or_path)
     if path.exists():
         return path
-    if not looks_like_name(name_or_path):
-        if path.suffix == ".yaml" and path.parent == Path(".") and looks_like_name(path.stem):
-            # `run paper.yaml` from the repository's root: the file is in scenarios/
-            where = [f"scenarios/{path.name}"] if (_folder(Path.cwd() if cwd is None else cwd, kind) / path.name).is_file() else []
-            if (_folder(data_root(), kind) / path.name).is_file():
-                where.append(f"the shipped {kind} '{path.stem}'")
-            if where:
-                raise ScenarioError(f"no such file (did you mean {' or '.join(where)}?)", path=str(name_or_path))
-        return path
-    here = _folder(Path.cwd() if cwd is None else cwd, kind) / f"{path.name}.yaml"
-    if here.is_file():
-        return here
-    shipped = _folder(data_root(), kind) / f"{path.name}.yaml"
-    if shipped.is_file():
-        return shipped
-    label = {"scenario": "scenario", "study": "study", "sweep": "sweep"}[kind]
-    raise ScenarioError(f"no such file, and no shipped {label} of that name (shipped: {', '.join(names(kind))})",
-                        path=str(name_or_path))
+    if looks_like_name(name_or_path):
+        found = next((p for p in _named(path.name, kind, cwd) if p.is_file()), None)
+        if found is not None:
+            return found
+        raise ScenarioError(f"no such file, and no shipped {kind} of that name (shipped: {', '.join(names(kind))})",
+                            path=str(name_or_path))
+    if path.suffix == ".yaml" and path.parent == Path(".") and looks_like_name(path.stem):
+        here, shipped = _named(path.stem, kind, cwd)
+        where = [str(_folder(Path(), kind) / path.name)] if here.is_file() else []
+        if shipped.is_file():
+            where.append(f"the shipped {kind} '{path.stem}'")
+        if where:
+            raise ScenarioError(f"no such file (did you mean {' or '.join(where)}?)", path=str(name_or_path))
+    return path
 
 
 def copy_out(target: Path, *, force: bool = False) -> list[Path]:
