@@ -45,6 +45,7 @@ from .events import PHI_PROJECTED, PHI_RELEASED, SINGULAR_HOLD, SINGULAR_RELEASE
 __all__ = [
     "KINEMATICS", "AdaptiveParams", "AdaptiveArrays", "AdaptiveState", "check_adaptive", "pack_adaptive",
     "check_invertible_start", "estimate_potential", "law_error", "square_command", "redundant_command", "singular_guard", "adapt",
+    "guarded_adapt",
     "parameter_error", "LAW", "HOLD", "STOP",
 ]
 
@@ -334,3 +335,14 @@ def adapt(ad, st, b, k, obs, e, work, drive, out, ev):
         phi[j] = wanted
     for j in range(out.u.shape[0]):
         st.u_last[b, j] = out.u[j]
+
+
+@njit(inline=True)
+def guarded_adapt(ad, st, b, k, obs, e, conditioning, work, out, ev):
+    """The end of every adaptive law's step, once its command ``out.u`` is made with the
+    given ``conditioning``: the singular guard (1: the run stops), then the estimate's update
+    with the law's drive ``work.drive`` (0: the step is done)."""
+    if singular_guard(ad, st, b, k, conditioning, out.u, ev) == STOP:
+        return 1
+    adapt(ad, st, b, k, obs, e, work, work.drive, out, ev)
+    return 0

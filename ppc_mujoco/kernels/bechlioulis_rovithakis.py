@@ -24,12 +24,10 @@ from ..maths.barrier import log_error_drive, log_error_gain, log_error_potential
 from ..maths.bounds import active_bound
 from ..maths.jit import njit
 from .adaptive import (
-    STOP,
     AdaptiveArrays,
-    adapt,
     estimate_potential,
+    guarded_adapt,
     law_error,
-    singular_guard,
     square_command,
 )
 from .base import register_controller
@@ -71,10 +69,7 @@ def br_step(par, st, b, k, t, obs, work, out, ev):
     e = law_error(par.adapt, st, b, k, obs, work.e_law)
     log_error_gains(par.k[b], par.kappa_max[b], obs, e, out.kappa, work.kappa_u, work.drive)
     conditioning = square_command(par.adapt, st, b, obs, e, work, work.kappa_u, out)
-    if singular_guard(par.adapt, st, b, k, conditioning, out.u, ev) == STOP:
-        return 1
-    adapt(par.adapt, st, b, k, obs, e, work, work.drive, out, ev)
-    return 0
+    return guarded_adapt(par.adapt, st, b, k, obs, e, conditioning, work, out, ev)
 
 
 @njit(inline=True)

@@ -15,16 +15,14 @@ from pydantic import Field
 from ..maths.jit import njit
 from ..numbers import PositiveReal
 from .adaptive import (
-    STOP,
     AdaptiveArrays,
     AdaptiveParams,
     AdaptiveState,
-    adapt,
     check_adaptive,
     check_invertible_start,
+    guarded_adapt,
     law_error,
     pack_adaptive,
-    singular_guard,
     square_command,
 )
 from .base import Controller, register_controller
@@ -51,10 +49,7 @@ def constant_gain_step(par, st, b, k, t, obs, work, out, ev):
         out.kappa[i] = par.kappa[b, i]
         work.drive[i] = par.kappa[b, i] * e[i]
     conditioning = square_command(par.adapt, st, b, obs, e, work, out.kappa, out)
-    if singular_guard(par.adapt, st, b, k, conditioning, out.u, ev) == STOP:
-        return 1
-    adapt(par.adapt, st, b, k, obs, e, work, work.drive, out, ev)
-    return 0
+    return guarded_adapt(par.adapt, st, b, k, obs, e, conditioning, work, out, ev)
 
 
 @njit(inline=True)

@@ -22,12 +22,10 @@ from ..maths.barrier import funnel_gain, funnel_potential
 from ..maths.bounds import active_bound
 from ..maths.jit import njit
 from .adaptive import (
-    STOP,
     AdaptiveArrays,
-    adapt,
     estimate_potential,
+    guarded_adapt,
     law_error,
-    singular_guard,
     square_command,
 )
 from .base import register_controller
@@ -70,10 +68,7 @@ def funnel_step(par, st, b, k, t, obs, work, out, ev):
     e = law_error(par.adapt, st, b, k, obs, work.e_law)
     funnel_gains(par.k[b], par.kappa_max[b], obs, e, out.kappa, work.kappa_u, work.drive)
     conditioning = square_command(par.adapt, st, b, obs, e, work, work.kappa_u, out)
-    if singular_guard(par.adapt, st, b, k, conditioning, out.u, ev) == STOP:
-        return 1
-    adapt(par.adapt, st, b, k, obs, e, work, work.drive, out, ev)
-    return 0
+    return guarded_adapt(par.adapt, st, b, k, obs, e, conditioning, work, out, ev)
 
 
 @njit(inline=True)

@@ -25,17 +25,15 @@ from ..maths.bounds import active_bound
 from ..maths.jit import njit
 from ..numbers import PositiveReal
 from .adaptive import (
-    STOP,
     AdaptiveArrays,
     AdaptiveParams,
     AdaptiveState,
-    adapt,
     check_adaptive,
     check_invertible_start,
     estimate_potential,
+    guarded_adapt,
     law_error,
     pack_adaptive,
-    singular_guard,
     square_command,
 )
 from .base import Controller, Dims, register_controller
@@ -119,10 +117,7 @@ def ppc_step(par, st, b, k, t, obs, work, out, ev):
     e = law_error(par.adapt, st, b, k, obs, work.e_law)
     barrier_gains_of(par.k[b], par.kappa_max[b], obs, e, out.kappa, work.kappa_u, work.drive)
     conditioning = square_command(par.adapt, st, b, obs, e, work, work.kappa_u, out)
-    if singular_guard(par.adapt, st, b, k, conditioning, out.u, ev) == STOP:
-        return 1
-    adapt(par.adapt, st, b, k, obs, e, work, work.drive, out, ev)
-    return 0
+    return guarded_adapt(par.adapt, st, b, k, obs, e, conditioning, work, out, ev)
 
 
 @njit(inline=True)

@@ -20,16 +20,14 @@ from ..errors import ScenarioError
 from ..maths.jit import njit
 from ..maths.redundancy import joint_limit_gradient, posture_gradient
 from .adaptive import (
-    STOP,
     AdaptiveArrays,
     AdaptiveState,
-    adapt,
     check_adaptive,
     check_invertible_start,
+    guarded_adapt,
     law_error,
     pack_adaptive,
     redundant_command,
-    singular_guard,
 )
 from .base import Controller, register_controller
 from .ppc import PPCParams, barrier_gains_of, barrier_lyapunov, check_gains, pack_barrier
@@ -84,10 +82,7 @@ def redundant_step(par, st, b, k, t, obs, work, out, ev):
             work.z[j] = 0.0
     conditioning = redundant_command(par.adapt, st, b, obs, e, work, work.kappa_u, work.z, par.sigma_min[b],
                                      par.damping[b], out)
-    if singular_guard(par.adapt, st, b, k, conditioning, out.u, ev) == STOP:
-        return 1
-    adapt(par.adapt, st, b, k, obs, e, work, work.drive, out, ev)
-    return 0
+    return guarded_adapt(par.adapt, st, b, k, obs, e, conditioning, work, out, ev)
 
 
 @njit(inline=True)
