@@ -92,7 +92,9 @@ def barrier_gains_of(k, kappa_max, obs, e, kappa, kappa_u, drive):
 @njit(inline=True)
 def barrier_gains(k, kappa_max, obs, kappa, kappa_u, kappa_w):
     """The gains of eq. 7 per axis at the measured error: ``kappa`` (logged), ``kappa_u =
-    κ − ρ̇/ρ`` (command) and ``kappa_w = (β/b)² κ`` (adaptation: its drive is ``kappa_w e``)."""
+    κ − ρ̇/ρ`` (command) and ``kappa_w = (β/b)² κ`` (adaptation: its drive is ``kappa_w e``).
+    For a caller that wants ``kappa_w`` itself (the tests of the funnel's weight); the laws
+    call ``barrier_gains_of``, which gives the drive directly."""
     barrier_gains_of(k, kappa_max, obs, obs.e, kappa, kappa_u, kappa_w)
     for i in range(obs.e.shape[0]):
         e = obs.e[i]
