@@ -4,14 +4,15 @@ Each case was a traceback, a several-line message or a misleading cause before."
 
 from __future__ import annotations
 
+import dataclasses
 import socket
 
 import pytest
 
+from ppc_mujoco.api import load_scenario as api_load_scenario
 from ppc_mujoco.apps.summary import format_summary
 from ppc_mujoco.cli import main
 from ppc_mujoco.simulation.engine import simulate
-from ppc_mujoco.spec.scenario import load_scenario
 
 from .conftest import ROOT, SCENARIOS
 
@@ -97,19 +98,34 @@ def test_a_scenario_named_by_its_file_name_from_the_root(capsys, monkeypatch):
                                 "(did you mean scenarios/paper.yaml or the shipped scenario 'paper'?)")
 
 
-def test_a_bound_held_by_a_hair_is_not_printed_as_reached(tmp_path):
-    # soft servos with the estimate projected into a box: e2 peaks at 0.9999 of its bound
-    text = (SCENARIOS / "soft_servo.yaml").read_text()
-    path = tmp_path / "soft_projected.yaml"
-    path.write_text(text.replace("  # phi_bounds:", "  phi_bounds:").replace("model: ../models/", f"model: {ROOT / 'models'}/"))
-    result = simulate(load_scenario(path), keep_log=False)
-    ratio = float(result.metrics.max_ratio[1])
-    assert result.metrics.held[1] and 0.9995 <= ratio < 1.0, ratio
-    summary = format_summary(result)
+@pytest.mark.parametrize("ratio", [0.9995, 0.99996, 0.9999999, 1.0 - 2e-9])
+def test_a_bound_held_by_a_hair_is_not_printed_as_reached(ratio):
+    # The printing logic on a constructed value: a real run that lands this close to its bound
+    # is balanced on a chaotic hair (which MuJoCo version, which CPU), so the run is a short real
+    # one and its figures are set to a bound held by a hair on e2.
+    result = simulate(api_load_scenario("paper", {"duration": 0.05}), keep_log=False)
+    m = result.metrics
+    max_ratio = m.max_ratio.copy()
+    max_ratio[1] = ratio
+    metrics = dataclasses.replace(m, max_ratio=max_ratio, margin=1.0 - max_ratio)
+    assert metrics.held[1]
+    summary = format_summary(dataclasses.replace(result, metrics=metrics))
     row = next(line for line in summary.splitlines() if line.strip().startswith("e2"))
-    assert "1.000 " not in row and f"{ratio:.4f}" in row and "held" in row
+    assert "1.000 " not in row and "held" in row, row
+    shown = row.split()[3]
+    assert float(shown) < 1.0 and abs(float(shown) - ratio) <= 10 ** -(len(shown.split(".")[1])), (shown, ratio)
     margin = next(line for line in summary.splitlines() if "margin:" in line)
-    assert "+0.000 " not in margin and "+0.000," not in margin and "+0.000)" not in margin
+    assert "+0.000 " not in margin and "+0.000," not in margin and "+0.000)" not in margin, margin
+
+
+def test_a_bound_reached_exactly_is_printed_as_reached():
+    result = simulate(api_load_scenario("paper", {"duration": 0.05}), keep_log=False)
+    m = result.metrics
+    max_ratio = m.max_ratio.copy()
+    max_ratio[1] = 1.0
+    summary = format_summary(dataclasses.replace(result, metrics=dataclasses.replace(m, max_ratio=max_ratio, margin=1.0 - max_ratio)))
+    row = next(line for line in summary.splitlines() if line.strip().startswith("e2"))
+    assert row.split()[3] == "1.000", row
 
 
 def test_a_study_file_with_a_misspelt_key(capsys, tmp_path):

@@ -34,6 +34,8 @@ def format_summary(result: RunResult, outputs: Sequence[str] = ()) -> str:
         f"{sc.name}: {sc.controller_name} controller, {sc.engine} engine: {result.status} "
         f"({m.steps} steps, {sc.control_period * m.steps:.3f} s simulated, {result.wall_time:.2f} s wall, "
         f"{rate:,.0f} steps/s)",
+        *([f"  (before the first step, the control loop was compiled in {result.loop_ready.seconds:.1f} s: "
+           "once, later runs load it from the cache)"] if result.loop_ready.compiled else []),
         "",
         f"  {'axis':<5}{'max|e| [m]':>12}{'Delta [m]':>11}{'max/Delta':>11}{'bound':>8}{'first crossing':>16}"
         f"{'RMS e [m]':>12}{'final e [m]':>13}",
@@ -41,7 +43,7 @@ def format_summary(result: RunResult, outputs: Sequence[str] = ()) -> str:
     for i in range(len(bounds.rho0)):
         fc = "-" if np.isnan(m.first_crossing[i]) else f"{m.first_crossing[i]:.3f} s"
         lines.append(
-            f"  e{i + 1:<4}{m.max_abs_e[i]:>12.5f}{bounds.rho0[i]:>11.4g}{_against(m.max_ratio[i], 1.0):>11}"
+            f"  e{i + 1:<4}{m.max_abs_e[i]:>12.5f}{bounds.rho0[i]:>11.4g} {_against(m.max_ratio[i], 1.0):>10}"
             f"{'held' if m.held[i] else 'LEFT':>8}{fc:>16}{m.rms_e[i]:>12.2e}{m.final_e[i]:>13.2e}"
         )
     if bounds.time_varying or not bounds.symmetric:
