@@ -144,8 +144,11 @@ def invalid_scenarios(draw):
     if kind == "non_number":
         if "radius" not in data["trajectory"]:
             data["trajectory"]["radius"] = 1.0  # unknown for a point: also invalid
-        value = draw(st.one_of(st.text(max_size=5), st.booleans(), st.none(), st.lists(st.integers(), max_size=2)))
-        return set_at(data, draw(st.sampled_from(NUMBER_PATHS)), value)
+        path = draw(st.sampled_from(NUMBER_PATHS))
+        optional = path == ("timestep",)  # null: the model's own timestep, a valid choice
+        value = draw(st.one_of(st.text(max_size=5), st.booleans(), st.lists(st.integers(), max_size=2),
+                               *(() if optional else (st.none(),))))
+        return set_at(data, path, value)
     if kind == "non_positive":
         return set_at(data, draw(st.sampled_from(POSITIVE_PATHS)), draw(st.floats(max_value=0, allow_nan=False)))
     if kind == "non_finite":
