@@ -40,6 +40,17 @@ def start_long_run(short_scenario, out, *extra):
     return proc, found[0]
 
 
+def wait_for_steps(proc, partial, size=200_000, timeout=120):
+    """Wait until the run has written its first chunk of steps (the ``.partial`` MCAP has
+    grown past ``size`` bytes: a chunk is about 0.8 MB after LZ4), so that a signal lands in the
+    stepping, not in the start-up (the loop compiles or loads before the first step)."""
+    deadline = time.monotonic() + timeout
+    while not partial.exists() or partial.stat().st_size < size:
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "the run wrote no steps"
+        time.sleep(0.02)
+
+
 def read_steps(path):
     return read_generic(path)
 
@@ -53,7 +64,7 @@ def assert_contiguous_from_zero(stamps):
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_signal_finalises_mcap_and_rrd_with_every_step(short_scenario, tmp_path, signum, code):
     proc, partial = start_long_run(short_scenario, tmp_path)
-    time.sleep(1.0)
+    wait_for_steps(proc, partial)
     proc.send_signal(signum)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == code, stderr
