@@ -108,6 +108,21 @@ def error_of(arm_dir, **changes) -> str:
     return str(exc.value)
 
 
+def test_a_held_base_does_not_start_colliding_with_its_first_link(arm_dir):
+    # Holding base_free welds the base to the world, and MuJoCo's parent filter never applies
+    # to the world: without the <exclude> the hold adds, link1's capsule (inside the base box)
+    # collides with the base, 7 cm deep (one contact on MuJoCo 4.0, two on 4.2).
+    setup = prepare(scenario(arm_dir))
+    m = setup.arm.model
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "home"))
+    mujoco.mj_forward(m, d)
+    bodies = {frozenset(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[g])) for g in (c.geom1, c.geom2))
+              for c in d.contact[:d.ncon]}
+    assert frozenset({"base", "link1"}) not in bodies, bodies
+    assert any("'base' and 'link1' excluded" in note for note in setup.notes), setup.notes
+
+
 def test_servo_installation_read_back_from_the_compiled_model(arm_dir):
     base = mujoco.MjModel.from_xml_string(ARM)
     setup = prepare(scenario(arm_dir))

@@ -110,7 +110,58 @@ def hold_joints(spec: mujoco.MjSpec, base: mujoco.MjModel, held: list[int], star
     names = ", ".join(_joint(base, j) for j in held)
     where = "the start state" if moved else "the reference pose"
     notes.insert(0, f"held (welded at {where}): {names}")
+    kept = _keep_parent_filter(spec, base, held_set)
+    if kept:
+        notes.append(f"contacts between {kept} excluded, as before the hold (MuJoCo filters parent-child contacts "
+                     "except with bodies welded to the world)")
     return notes
+
+
+def _weld_ids(model, held: set[int]) -> np.ndarray:
+    """``(nbody,)`` each body's weld body (``body_weldid``) once the ``held`` joints are removed:
+    the nearest body at or above it that keeps a joint, 0 (the world) if none does."""
+    moves = np.zeros(model.nbody, dtype=bool)
+    for j in range(model.njnt):
+        if j not in held:
+            moves[int(model.jnt_bodyid[j])] = True
+    weld = np.zeros(model.nbody, dtype=np.int64)
+    for b in range(1, model.nbody):  # parents come before their children
+        weld[b] = b if moves[b] else weld[int(model.body_parentid[b])]
+    return weld
+
+
+def _filtered(model, weld: np.ndarray, b1: int, b2: int) -> bool:
+    """MuJoCo's body filter (``mj_collision``): bodies of one weld never collide, nor a weld
+    with its parent weld, unless one of them is the world's."""
+    w1, w2 = int(weld[b1]), int(weld[b2])
+    if w1 == w2:
+        return True
+    parent1, parent2 = int(weld[int(model.body_parentid[w1])]), int(weld[int(model.body_parentid[w2])])
+    return (w1 == parent2 or w2 == parent1) and w1 != 0 and w2 != 0
+
+
+def _keep_parent_filter(spec: mujoco.MjSpec, base: mujoco.MjModel, held: set[int]) -> str:
+    """Holding a chain's first joint welds its body to the world, and MuJoCo's parent filter
+    never applies to the world: the held body and the next link of the chain (often
+    overlapping, as a base and its first link do) would start colliding. Each pair of bodies
+    whose contacts the filter excluded before the hold gets an ``<exclude>``; their names, or ""."""
+    if base.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_FILTERPARENT):
+        return ""
+    before, after = np.asarray(base.body_weldid, dtype=np.int64), _weld_ids(base, held)
+    colliding = {int(base.geom_bodyid[g]) for g in range(base.ngeom) if base.geom_contype[g] or base.geom_conaffinity[g]}
+    excluded = {(int(s) >> 16, int(s) & 0xFFFF) for s in base.exclude_signature}
+    bodies = list(spec.bodies)
+    pairs = []
+    for b1 in sorted(colliding):
+        for b2 in sorted(colliding):
+            if b1 < b2 and _filtered(base, before, b1, b2) and not _filtered(base, after, b1, b2) \
+                    and (b1, b2) not in excluded and (b2, b1) not in excluded:
+                for b in (b1, b2):
+                    if not bodies[b].name:
+                        bodies[b].name = f"ppc_body_{b}"
+                spec.add_exclude(bodyname1=bodies[b1].name, bodyname2=bodies[b2].name)
+                pairs.append(f"{bodies[b1].name!r} and {bodies[b2].name!r}")
+    return ", ".join(pairs)
 
 
 def actuator_name(model, a: int) -> str:
