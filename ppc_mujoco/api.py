@@ -19,6 +19,7 @@ does. Nothing is written unless ``out`` is given.
 from __future__ import annotations
 
 import copy
+import signal
 import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -28,6 +29,7 @@ from typing import Any, Optional
 import numpy as np
 import yaml
 
+from .apps.notices import compile_notice
 from .apps.sweep import Sweep, SweepResult, load_sweep, run_sweep
 from .errors import ScenarioError
 from .simulation.engine import Sink, simulate
@@ -206,7 +208,9 @@ def run(scenario: str | Path | Scenario, overrides: Optional[Mapping[str, Any]] 
 
     Raises ``ScenarioError`` for a bad scenario or override (one line per problem, naming the
     file and the key). A run that leaves its bounds or stops on a fault is not an error: see
-    ``Result.status`` and ``Result.events``.
+    ``Result.status`` and ``Result.events``. Ctrl-C (SIGINT) ends the run after the block it
+    arrived in, finishes its files, then raises ``KeyboardInterrupt`` (SIGTERM: the signal is
+    delivered again, to the handler the caller had).
     """
     sc = load_scenario(scenario, overrides, engine=engine)
     sinks: list[Sink] = []
@@ -220,10 +224,21 @@ def run(scenario: str | Path | Scenario, overrides: Optional[Mapping[str, Any]] 
             files.append(folder / f"{sc.name}.rrd")
     if (out is not None and rrd) or live:
         sinks.append(RerunSink(files[-1] if out is not None and rrd else None, live=live))
-    result = simulate(sc, sinks=sinks, keep_log=True)
+    result = simulate(sc, sinks=sinks, keep_log=True, compiling=compile_notice())
+    _pass_on_signal(result.signum)
     log = result.kept_log()
     return Result(scenario=sc, status=result.status, message=result.message, events=tuple(result.events),
                   metrics=result.metrics, steps=log.columns(), files=tuple(files), run=result)
+
+
+def _pass_on_signal(signum: Optional[int]) -> None:
+    """A run or sweep that a signal ended (its files finished) passes the signal on to the
+    caller: raised again, with the handlers the caller had (SIGINT: ``KeyboardInterrupt``)."""
+    if signum is None:
+        return
+    if signum == signal.SIGINT and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        raise KeyboardInterrupt
+    signal.raise_signal(signum)
 
 
 @dataclass(frozen=True)
@@ -237,6 +252,13 @@ class SweepRows:
     aggregate: dict
     path: Optional[Path]
     result: SweepResult
+
+    def __repr__(self) -> str:  # the dataclass's would print every row
+        agg = self.aggregate
+        lo, hi = agg.get("ci", (float("nan"), float("nan")))
+        where = f", {str(self.path)!r}" if self.path is not None else ""
+        return (f"SweepRows({self.sweep.name!r}, {len(self.rows)} of {self.sweep.n_runs} runs, bound left in "
+                f"{agg.get('violations', 0)} (rate {agg.get('rate', float('nan')):.3f}, 95 % CI [{lo:.3f}, {hi:.3f}]){where})")
 
     def to_pandas(self):
         import pandas as pd  # noqa: PLC0415 (optional dependency)
@@ -253,13 +275,17 @@ def sweep(sweep_file: str | Path, *, out: Optional[str | Path] = None, threads: 
           record: Optional[str] = None) -> SweepRows:
     """Run a sweep file (or a shipped sweep by name: ``phi_hat0``, ``kv_period``) on the
     batched engine. ``out``: folder for ``NAME.csv`` (and the MCAP of the runs ``record``
-    names: ``worst``, ``worst:K``, ``I,J``); None: the rows are only returned."""
+    names: ``worst``, ``worst:K``, ``I,J``); None: the rows are only returned. Ctrl-C ends the
+    sweep after the runs in flight, keeps the rows written so far (``--resume`` them with the
+    command line), then raises ``KeyboardInterrupt``."""
     sw = load_sweep(shipped.find(sweep_file, "sweep"))
     if out is None:
         with tempfile.TemporaryDirectory(prefix="ppc-sweep-") as tmp:
             res = run_sweep(sw, rows_path=Path(tmp) / f"{sw.name}.csv", out=Path(tmp), threads=threads, batch=batch,
                             record=None)
+        _pass_on_signal(res.signum)
         return SweepRows(sw, res.rows, res.aggregate, None, res)
     folder = Path(out)
     res = run_sweep(sw, rows_path=folder / f"{sw.name}.csv", out=folder, threads=threads, batch=batch, record=record)
+    _pass_on_signal(res.signum)
     return SweepRows(sw, res.rows, res.aggregate, res.rows_path, res)

@@ -27,6 +27,7 @@ from tqdm import tqdm
 from .apps.baseline import MATCHES, format_comparison, match_baseline, write_matched
 from .apps.executors import Executor, LocalExecutor, RayExecutor
 from .apps.golden import RECORDINGS, goldens, study_references, update_recordings, update_studies
+from .apps.notices import compile_notice
 from .apps.plots import plot_recordings
 from .apps.studies import OUT_DIR, draw_figure, load_study, read_tables, run_study, study_names, summarise
 from .apps.summary import format_summary
@@ -52,7 +53,7 @@ from .sinks.rerun import RerunSink
 from .spec import shipped
 from .spec.scenario import load_scenario
 from .spec.schema import schema_text
-from .version import __version__
+from .version import DEPENDENCIES, __version__, version_differences
 
 EXIT_OK, EXIT_DRIFT, EXIT_BAD_INPUT, EXIT_RUN_FAILED, EXIT_WRITE_FAILED = 0, 1, 2, 3, 4
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143
@@ -108,7 +109,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         sinks.append(RerunSink(paths[-1] if rrd else None, live=live))
     bar = _bar(scenario.n_steps, scenario.name, args.quiet)
     try:
-        result = simulate(scenario, sinks=sinks, progress=bar.update if bar is not None else None, keep_log=False)
+        result = simulate(scenario, sinks=sinks, progress=bar.update if bar is not None else None, keep_log=False,
+                          compiling=None if args.quiet else compile_notice(bar=bar))
     except BaseException:
         if viewer is not None:
             viewer.stop()
@@ -251,6 +253,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     tol = _tolerances(args)
     res = check_recording(args.recording, against=args.against, tolerances=tol)
     rec, cmp = res.recording, res.comparison
+    _print_versions(rec, "re-run")
     if interrupted(rec) and not rec.damage:
         planned = rec.info.get("planned_steps", "?")
         t_last = f"{rec.steps['t'][-1]:.3f} s" if rec.n_steps and "t" in rec.steps else "its start"
@@ -274,6 +277,18 @@ def cmd_check(args: argparse.Namespace) -> int:
     return EXIT_DRIFT
 
 
+def _print_versions(rec, what: str, other=None) -> None:
+    """A line before the verdict when the recording was made with other versions of what
+    decides its bits (MuJoCo, numba, NumPy): a drift may be theirs, not the code's."""
+    differences = version_differences(rec.dependency_versions()) if other is None else [
+        f"{label} {rec.dependency_versions()[name]} against {other.dependency_versions()[name]}"
+        for name, label in DEPENDENCIES.items()
+        if name in rec.dependency_versions() and name in other.dependency_versions()
+        and rec.dependency_versions()[name] != other.dependency_versions()[name]]
+    if differences:
+        print(f"note: {rec.path} was recorded with other versions than the {what}: {'; '.join(differences)}")
+
+
 def _print_deviations(cmp, quiet: bool) -> None:
     if quiet:
         return
@@ -289,6 +304,7 @@ def cmd_diff(args: argparse.Namespace) -> int:
     for rec in (a, b):
         if rec.damage:
             raise RecordingError(f"{rec.path}: {rec.damage}")
+    _print_versions(a, "other recording", other=b)
     cmp = compare_recordings(a, b, tol)
     if cmp.ok:
         print(f"PASS: {args.b} matches {args.a} within {tol.default} |recorded| ({a.describe()})")

@@ -101,6 +101,9 @@ def _check_installed(venv: Path, elsewhere: Path, timings: dict) -> None:
     timings["run paper"] = time.perf_counter() - t0
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "paper: ppc controller, mujoco engine: completed (20000 steps" in proc.stdout
+    # a new install path compiles the loop: the first line says so, the summary times it apart
+    assert proc.stderr.startswith("ppc-mujoco: compiling the control loop once"), proc.stderr
+    assert "the control loop was compiled in" in proc.stdout, proc.stdout
     assert (elsewhere / "runs" / "paper.mcap").stat().st_size > 1_000_000 and (elsewhere / "runs" / "paper.rrd").is_file()
     for args in (["validate", "funnel", "three_dof", "soft_servo"], ["init", "mine"]):
         other = subprocess.run([str(exe), *args], capture_output=True, text=True, cwd=elsewhere, env=env, timeout=300)

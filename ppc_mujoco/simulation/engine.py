@@ -43,6 +43,7 @@ from .loop import (
     STOPPED,
     BoundArrays,
     DesiredPath,
+    LoopReady,
     Plant,
     Progress,
     Record,
@@ -50,6 +51,7 @@ from .loop import (
     ThreadData,
     loop_function,
     new_scratch,
+    ready_loop,
 )
 from .prepare import RunSetup, prepare
 from .results import Event, RunResult, StepLog, metrics_of
@@ -68,6 +70,10 @@ EVENT_CAPACITY = 256
 EVENTS_KEPT = 1000
 #: The MuJoCo state a run carries from one block to the next (``mj_getState``).
 STATE_SPEC = int(mujoco.mjtState.mjSTATE_INTEGRATION)
+
+
+#: ``compiling(expected)``: a context manager entered while the loop compiles (``loop.ready_loop``).
+Compiling = Callable[[bool], contextlib.AbstractContextManager]
 
 
 class Sink(Protocol):
@@ -271,6 +277,7 @@ class Batch:
             event_room=max_per_step(m, p),
         )
         self.events = new_event_buffer(B, EVENT_CAPACITY)
+        self.loop_ready = LoopReady(0.0, False)
         self._rows = [np.arange(t, B, self.threads, dtype=np.int64) for t in range(self.threads)]
 
     # -- one block --------------------------------------------------------------------------
@@ -283,12 +290,16 @@ class Batch:
         if self.sensing.on.any():
             self.streams.draw(k0, BLOCK, self.sensing.camera_draw, self.sensing.dropout_draw, self.sensing.encoder_draw)
 
+    def _arguments(self, t: int, k0: int, k1: int) -> tuple:
+        """``run_rows``'s arguments for thread ``t`` and the steps ``k0`` to ``k1``."""
+        return (self._rows[t], k0, k1, self.plant, self._views[t], self.path, self.bounds, self.sensing, self.par,
+                self.st, self.record, self.progress, self._work[t], self._scratch[t], self.events)
+
     def _step(self, k0: int, k1: int, pool: Optional[ThreadPoolExecutor]) -> None:
         run_rows = loop_function()
 
         def call(t: int) -> None:
-            run_rows(self._rows[t], k0, k1, self.plant, self._views[t], self.path, self.bounds, self.sensing, self.par,
-                     self.st, self.record, self.progress, self._work[t], self._scratch[t], self.events)
+            run_rows(*self._arguments(t, k0, k1))
 
         if pool is None:
             call(0)
@@ -296,8 +307,8 @@ class Batch:
             list(pool.map(call, range(self.threads)))
 
     def run(self, *, sinks: Optional[dict[int, list[Sink]]] = None, keep_log: Iterable[int] = (),
-            progress: Optional[Callable[[int], None]] = None, interruption: Optional[Interruption] = None
-            ) -> list[RunResult]:
+            progress: Optional[Callable[[int], None]] = None, interruption: Optional[Interruption] = None,
+            compiling: Optional[Compiling] = None) -> list[RunResult]:
         """Step every run to its end (or until SIGINT / SIGTERM); return their results in order.
 
         ``sinks[b]`` receive run ``b``'s steps and events (runs given to the constructor as
@@ -308,14 +319,19 @@ class Batch:
         while it runs and until its sinks have ended. A signal ends the runs after the block
         it arrived in; every result then carries ``signum`` (runs that had finished keep
         their status, the others are ``interrupted``).
+
+        The loop is made ready for the batch's types first (``loop.ready_loop``: compiled, or
+        loaded from the cache), apart from the run's time (``RunResult.wall_time``); the time it
+        took is each result's ``loop_ready``. ``compiling(expected)`` gives a context manager
+        entered while the loop compiles (to tell the user: see ``ready_loop``).
         """
         if interruption is None:
             with interruptions() as flag:
-                return self._run(sinks or {}, set(keep_log), progress, flag)
-        return self._run(sinks or {}, set(keep_log), progress, interruption)
+                return self._run(sinks or {}, set(keep_log), progress, flag, compiling)
+        return self._run(sinks or {}, set(keep_log), progress, interruption, compiling)
 
     def _run(self, sinks: dict[int, list[Sink]], keep: set[int], progress: Optional[Callable[[int], None]],
-             flag: Interruption) -> list[RunResult]:
+             flag: Interruption, compiling: Optional[Compiling] = None) -> list[RunResult]:
         B = len(self.setups)
         events: list[list[Event]] = [[] for _ in range(B)]
         counts: list[dict[str, int]] = [{} for _ in range(B)]
@@ -326,9 +342,10 @@ class Batch:
         worker = _Workers(workers) if workers else None
         pool = ThreadPoolExecutor(self.threads, thread_name_prefix="ppc-mujoco step") if self.threads > 1 else None
         stop = self.progress
-        wall0 = _time.perf_counter()
         finished = False
         try:
+            self.loop_ready = ready_loop(self._arguments(0, 0, 0), compiling)
+            wall0 = _time.perf_counter()
             for k0 in range(0, int(self.plant.steps.max()), BLOCK):
                 if flag or not np.any(stop.status == RUNNING):
                     break
@@ -442,7 +459,8 @@ class Batch:
         if blocks is not None:
             widths = {f.name: int(w) for f, w in zip(self.layout.fields, self.layout.widths)}
             log = StepLog(blocks, widths)
-        return RunResult(setup, status, message, reason, events, dict(counts), metrics, wall, log, flag.signum)
+        return RunResult(setup, status, message, reason, events, dict(counts), metrics, wall, log, flag.signum,
+                         self.loop_ready)
 
 
 def abort(sinks: Iterable[Sink]) -> None:
@@ -470,14 +488,14 @@ def _begin(sinks: Sequence[Sink], setup: RunSetup) -> None:
 
 
 def simulate(scenario: Scenario, *, sinks: Sequence[Sink] = (), progress: Optional[Callable[[int], None]] = None,
-             keep_log: bool = True) -> RunResult:
+             keep_log: bool = True, compiling: Optional[Compiling] = None) -> RunResult:
     """Run ``scenario`` (a batch of one); feed its steps and events to ``sinks`` as it goes.
 
     ``progress(steps)`` is called after each block with the control steps advanced;
     ``keep_log=False`` keeps no steps in memory (the result's figures are computed as the
     run goes; memory is then set by the block, not the duration). SIGINT or SIGTERM ends
     the run after the current block: the sinks receive every step and an ``interrupted``
-    event, and ``RunResult.signum`` says which signal it was.
+    event, and ``RunResult.signum`` says which signal it was. ``compiling``: see ``Batch.run``.
     """
     setup = prepare(scenario)
     sinks = list(sinks)
@@ -488,7 +506,8 @@ def simulate(scenario: Scenario, *, sinks: Sequence[Sink] = (), progress: Option
         except BaseException:
             abort(sinks)
             raise
-        return batch.run(sinks={0: sinks}, keep_log=[0] if keep_log else [], progress=progress, interruption=flag)[0]
+        return batch.run(sinks={0: sinks}, keep_log=[0] if keep_log else [], progress=progress, interruption=flag,
+                         compiling=compiling)[0]
 
 
 @dataclass
@@ -503,8 +522,8 @@ class _ArmCache:
 
 
 def run_scenarios(scenarios: Iterable[Scenario], *, threads: int = 0, batch: int = 1000,
-                  progress: Optional[Callable[[int], None]] = None, interruption: Optional[Interruption] = None
-                  ) -> Iterator[tuple[int, RunResult]]:
+                  progress: Optional[Callable[[int], None]] = None, interruption: Optional[Interruption] = None,
+                  compiling: Optional[Compiling] = None) -> Iterator[tuple[int, RunResult]]:
     """Run many scenarios, ``batch`` at a time, grouped into batches that share a model and a
     controller; yield ``(index, result)`` for each (in run order within a batch). Runs keep
     no steps and no events (their counts and the one that stopped them). ``threads = 0``:
@@ -512,7 +531,7 @@ def run_scenarios(scenarios: Iterable[Scenario], *, threads: int = 0, batch: int
 
     SIGINT or SIGTERM (noted in ``interruption`` if the caller keeps one, else by each batch
     while it runs) ends the runs after the block it arrived in: that batch's results carry
-    ``signum``, and no later batch starts."""
+    ``signum``, and no later batch starts. ``compiling``: see ``Batch.run``."""
     threads = threads or os.cpu_count() or 1
     cache = _ArmCache({})
     chunk: list[tuple[int, Scenario]] = []
@@ -529,7 +548,7 @@ def run_scenarios(scenarios: Iterable[Scenario], *, threads: int = 0, batch: int
             if stopped:
                 return
             results = Batch([st for _, st in members], threads=threads, keep_events=False).run(
-                progress=progress, interruption=interruption)
+                progress=progress, interruption=interruption, compiling=compiling)
             yield from zip((i for i, _ in members), results)
             stopped = any(r.signum is not None for r in results)
 

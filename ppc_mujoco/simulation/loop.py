@@ -31,9 +31,15 @@ Python (``maths.jit``).
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
 import math
-from typing import NamedTuple
+import threading
+import time
+from pathlib import Path
+from typing import NamedTuple, Optional
 
+import numba
 import numpy as np
 
 from ..kernels import Observation, Output, controller_files, controller_lyapunov, controller_step
@@ -45,7 +51,7 @@ from .natives import get_state, mj_kinematics, mj_step1, mj_step2, mul_inertia, 
 
 __all__ = ["Plant", "ThreadData", "DesiredPath", "BoundArrays", "Sensing", "Record", "Progress", "run_rows",
            "RUNNING", "COMPLETED", "STOPPED", "NEAR_BOUND", "MAX_VALUE", "Scratch", "new_scratch",
-           "loop_function"]
+           "loop_function", "ready_loop", "LoopReady"]
 
 #: Status of a run.
 RUNNING, COMPLETED, STOPPED = 0, 1, 2
@@ -488,5 +494,87 @@ def loop_function():
     their steps are compiled into it, so their source files are part of its cache key
     (``maths.jit.compiled_cache_dir``), and an edit of theirs takes effect too."""
     if "run_rows" not in _COMPILED:
-        _COMPILED["run_rows"] = njit(run_rows, cache_dir=compiled_cache_dir(controller_files()))
+        cache_dir = compiled_cache_dir(controller_files())
+        _COMPILED["run_rows"] = njit(run_rows, cache_dir=cache_dir)
+        _COMPILED["cache_dir"] = cache_dir
     return _COMPILED["run_rows"]
+
+
+class LoopReady(NamedTuple):
+    """How the loop was made ready for a batch's argument types: ``seconds`` it took,
+    ``compiled`` True if numba compiled it (False: loaded from the cache, or already in the
+    process, or run as Python under ``NUMBA_DISABLE_JIT``)."""
+
+    seconds: float
+    compiled: bool
+
+
+#: Seconds a load from the cache may take before ``ready_loop`` says that it is compiling after all.
+LATE_NOTICE = 3.0
+
+
+def ready_loop(args: tuple, compiling=None) -> LoopReady:
+    """Compile ``run_rows`` for the types of ``args`` (its arguments), or load it from the
+    cache, before the first block, so that the run's own time does not include it.
+
+    ``compiling``: a callable ``compiling(expected)`` returning a context manager, entered
+    while the loop is compiled: at once (``expected=True``) when this cache has never held
+    the loop for these types (a marker file beside numba's, written after each compilation),
+    or after ``LATE_NOTICE`` s of a load that turns out to compile (``expected=False``)."""
+    function = loop_function()
+    compile_for = getattr(function, "compile", None)
+    if compile_for is None:  # NUMBA_DISABLE_JIT: the plain Python function
+        return LoopReady(0.0, False)
+    signature = tuple(numba.typeof(a) for a in args)
+    if signature in function.overloads:
+        return LoopReady(0.0, False)
+    marker = _marker(signature)
+    misses = function.stats.cache_misses.get(signature, 0)
+    start = time.perf_counter()
+    expected = marker is not None and not marker.exists()
+    with _notice(compiling, expected):
+        compile_for(signature)
+    compiled = function.stats.cache_misses.get(signature, 0) > misses
+    if compiled and marker is not None:
+        with contextlib.suppress(OSError):
+            marker.write_text(str(signature))
+    return LoopReady(time.perf_counter() - start, compiled)
+
+
+def _marker(signature: tuple) -> Optional[Path]:
+    cache_dir = str(_COMPILED.get("cache_dir") or "")
+    if not cache_dir:
+        return None
+    # numba keys its cache by the source file's path too: a new install path compiles afresh
+    digest = hashlib.sha256(f"{__file__}\n{signature}".encode()).hexdigest()[:16]
+    return Path(cache_dir) / f"run_rows-{digest}.compiled"
+
+
+@contextlib.contextmanager
+def _notice(compiling, expected: bool):
+    """Enter ``compiling(True)`` now if expected, else ``compiling(False)`` after ``LATE_NOTICE`` s."""
+    if compiling is None:
+        yield
+        return
+    if expected:
+        with compiling(True):
+            yield
+        return
+    done = threading.Event()
+    entered: list = []
+
+    def late() -> None:
+        if not done.wait(LATE_NOTICE):
+            manager = compiling(False)
+            manager.__enter__()
+            entered.append(manager)
+
+    watcher = threading.Thread(target=late, name="ppc-mujoco compile notice", daemon=True)
+    watcher.start()
+    try:
+        yield
+    finally:
+        done.set()
+        watcher.join()
+        for manager in entered:
+            manager.__exit__(None, None, None)

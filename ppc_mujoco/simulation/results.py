@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Optional
 import numpy as np
 
 from . import record as R
-from .loop import NEAR_BOUND
+from .loop import NEAR_BOUND, LoopReady
 
 if TYPE_CHECKING:  # pragma: no cover
     from .prepare import RunSetup
@@ -194,7 +194,8 @@ class RunResult:
         ``interrupted`` one); empty for runs of a sweep. ``event_counts`` counts every event
         by kind, ``event_total`` in all (the sinks received each one).
       metrics: its figures, over every control step; log: its recorded steps (when asked for;
-        every ``scenario.record_every``-th step); wall_time [s].
+        every ``scenario.record_every``-th step); wall_time [s] of the steps (not of
+        ``loop_ready``: the loop compiled, or loaded from the cache, before the first step).
     """
 
     setup: RunSetup
@@ -207,6 +208,7 @@ class RunResult:
     wall_time: float
     log: Optional[StepLog] = None
     signum: Optional[int] = None
+    loop_ready: LoopReady = LoopReady(0.0, False)
 
     @property
     def success(self) -> bool:

@@ -66,8 +66,13 @@ def temporary_path(path: str | Path) -> Path:
     """A new, empty file beside ``path`` that no other writer uses (its folder is made if
     missing); raises ``WriteError`` if it cannot be made."""
     path = Path(path)
-    with writing(path):
+    try:
         path.parent.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError) as exc:
+        raise write_error(path, exc) from None
+    except OSError as exc:  # /proc/x, a read-only mount: the folder cannot be made (it was never there)
+        raise WriteError(path, f"cannot make its folder {path.parent}: {exc.strerror or exc}") from None
+    with writing(path):
         while True:
             tmp = path.with_name(f"{path.stem}.{os.getpid()}-{secrets.token_hex(4)}{path.suffix}{PARTIAL}")
             try:

@@ -45,7 +45,7 @@ from ..errors import RecordingError
 from ..simulation.prepare import RunSetup
 from ..simulation.record import STEP_FIELDS, STEP_NAMES
 from ..simulation.results import Event, RunResult
-from ..version import __version__
+from ..version import DEPENDENCIES, __version__, dependency_versions
 from .files import commit, remove, temporary_path, writing
 
 __all__ = [
@@ -287,6 +287,8 @@ def run_metadata(ctx: RunSetup) -> dict[str, str]:
         "package": "ppc-mujoco",
         "package_version": __version__,
         "mujoco_version": mujoco.__version__,
+        "numba_version": dependency_versions()["numba"],
+        "numpy_version": np.__version__,
         "python_version": platform.python_version(),
         "engine": s.engine,
         "scenario_name": s.name,
@@ -459,6 +461,15 @@ class Recording:
             raise RecordingError(f"{self.path}: no {role} attachment (not written by ppc-mujoco run?)")
         return name, self.attachments[name]
 
+    def dependency_versions(self) -> dict[str, str]:
+        """The versions of MuJoCo, numba and NumPy the run was recorded with (``{"mujoco":
+        "4.0.1", ...}``; a recording older than contract 4's numba/NumPy entries names MuJoCo only)."""
+        return {name: self.info[f"{name}_version"] for name in DEPENDENCIES if self.info.get(f"{name}_version")}
+
+    def __repr__(self) -> str:  # the dataclass's would print every array and attachment
+        damage = f", damaged: {self.damage}" if self.damage else ""
+        return f"Recording({str(self.path)!r}, {self.describe()}, fields {', '.join(self.steps)}{damage})"
+
     def describe(self) -> str:
         """``'20000 steps, 0 events, 0.000-19.999 s'``."""
         span = f", {self.steps['t'][0]:.3f}-{self.steps['t'][-1]:.3f} s" if self.n_steps and "t" in self.steps else ""
@@ -483,6 +494,10 @@ def _recovered(n_chunks: int, steps: list) -> str:
     return f"recovered {len(steps)} steps from {n_chunks} complete chunk{'s' if n_chunks != 1 else ''}"
 
 
+#: The first bytes of a Rerun ``.rrd`` file.
+RRD_MAGIC = b"RRF2"
+
+
 def read_recording(path: str | Path) -> Recording:
     """Read an MCAP recording of a run; raise ``RecordingError`` (one line) if unusable.
 
@@ -500,6 +515,11 @@ def read_recording(path: str | Path) -> Recording:
     if not raw:
         raise RecordingError(f"{path}: empty file, not an MCAP recording")
     if not raw.startswith(MCAP_MAGIC):
+        if raw.startswith(RRD_MAGIC) or path.suffix == ".rrd":
+            beside = path.with_suffix(".mcap")
+            hint = f"{beside}, written with it" if beside.is_file() else "the .mcap file written with it"
+            raise RecordingError(f"{path}: a Rerun file, not an MCAP recording: check, diff and plot read the MCAP ({hint}); "
+                                 "view opens either")
         raise RecordingError(f"{path}: not an MCAP file (it does not start with the MCAP magic bytes)")
 
     schemas: dict[int, Schema] = {}

@@ -22,6 +22,7 @@ from ..errors import PpcError, RecordingError
 from ..simulation.engine import BLOCK, simulate
 from ..simulation.prepare import prepare
 from ..simulation.record import STEP_FIELDS, layout
+from ..spec import shipped
 from ..spec.scenario import Scenario, load_scenario, loads_scenario
 from .compare import Comparison, Tolerances, compare_recordings
 from .mcap import RESULT_METADATA_NAME, McapSink, Recording, read_recording
@@ -116,7 +117,7 @@ def check_recording(path: str | Path, *, against: Optional[str | Path] = None,
     with tempfile.TemporaryDirectory(prefix="ppc-check-") as tmp_name:
         tmp = Path(tmp_name)
         if against is not None:
-            scenario = load_scenario(against)
+            scenario = load_scenario(shipped.find(against))
             engine = rec.info.get("engine")
             if engine and engine != scenario.engine:
                 scenario = scenario.with_engine(engine)

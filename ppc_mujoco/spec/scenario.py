@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import math
+import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Annotated, Any, Literal, Optional, Union
@@ -667,6 +668,9 @@ def load_scenario(path: str | Path) -> Scenario:
     except UnicodeDecodeError as exc:
         raise ScenarioError(f"not a scenario file (YAML text): it is not UTF-8 ({exc.reason} at byte {exc.start})",
                             path=str(path)) from None
+    if re.match(r"\s*(<\?xml[^>]*>\s*)?(<!--.*?-->\s*)*<mujoco\b", text, re.DOTALL):
+        raise ScenarioError(f"is an MJCF model, not a scenario: a scenario names it (model: {path}); "
+                            "ppc-mujoco init DIR copies the shipped scenarios to start from", path=str(path))
     return loads_scenario(text, path=path)
 
 

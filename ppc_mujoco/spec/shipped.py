@@ -70,7 +70,8 @@ def find(name_or_path: str | Path, kind: str = "scenario", *, cwd: Optional[Path
 
     Raises ``ScenarioError`` listing the shipped names when a bare name is found nowhere, and
     one naming the right path or name when a file name (``paper.yaml``) is given from the
-    folder above ``scenarios/``."""
+    folder above ``scenarios/``, or a missing path (``scenarios/paper.yaml`` from another
+    folder) ends in the name of a shipped file."""
     path = Path(name_or_path)
     if path.exists():
         return path
@@ -80,9 +81,9 @@ def find(name_or_path: str | Path, kind: str = "scenario", *, cwd: Optional[Path
             return found
         raise ScenarioError(f"no such file, and no shipped {kind} of that name (shipped: {', '.join(names(kind))})",
                             path=str(name_or_path))
-    if path.suffix == ".yaml" and path.parent == Path(".") and looks_like_name(path.stem):
+    if path.suffix == ".yaml" and looks_like_name(path.stem):  # paper.yaml from the root, scenarios/paper.yaml from elsewhere
         here, shipped = _named(path.stem, kind, cwd)
-        where = [str(_folder(Path(), kind) / path.name)] if here.is_file() else []
+        where = [str(_folder(Path(), kind) / path.name)] if here.is_file() and path.parent == Path(".") else []
         if shipped.is_file():
             where.append(f"the shipped {kind} '{path.stem}'")
         if where:
