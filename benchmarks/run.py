@@ -29,6 +29,8 @@ import argparse
 import dataclasses
 import os
 import platform
+import re
+import resource
 import subprocess
 import sys
 import tempfile
@@ -214,14 +216,32 @@ def bench_sweep(runs: int, steps: int, threads: int, repeat: int) -> list[dict]:
     return rows
 
 
-def bench_startup() -> dict:
+def _timed_process(cmd: list[str], env: dict) -> dict:
+    """Wall and CPU seconds (user + system, from the kernel's rusage of the child) of one
+    process, and the loop's compile time that its summary reports (0 if it loaded it)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, check=True, env=env, cwd=ROOT, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    found = re.search(r"the control loop was compiled in ([0-9.]+) s", proc.stdout)
+    ran = re.search(r", ([0-9.]+) s wall,", proc.stdout)
+    return {"wall": wall, "cpu": cpu, "compile": float(found.group(1)) if found else 0.0,
+            "steps": float(ran.group(1)) if ran else float("nan"), "first_line": (proc.stderr or proc.stdout).splitlines()[0]}
+
+
+def bench_startup(repeat: int = 3) -> dict:
+    """``ppc-mujoco run`` of the paper scenario (MCAP and ``.rrd``) with an empty compilation
+    cache, then ``repeat`` times with it filled: wall, CPU, the compilation and the steps."""
     cache = Path(tempfile.mkdtemp())
     out = Path(tempfile.mkdtemp())
     env = dict(os.environ, PPC_MUJOCO_CACHE_DIR=str(cache))
-    cmd = [sys.executable, "-m", "ppc_mujoco", "run", str(SCENARIOS / "paper.yaml"), "--out", str(out), "-q"]
-    first = _best(partial(subprocess.run, cmd, check=True, env=env, cwd=ROOT), 1)
-    later = _best(partial(subprocess.run, cmd, check=True, env=env, cwd=ROOT), 3)
-    return {"first_s": first, "later_s": later}
+    cmd = [sys.executable, "-m", "ppc_mujoco", "run", str(SCENARIOS / "paper.yaml"), "--out", str(out)]
+    first = _timed_process(cmd, env)
+    later = [_timed_process(cmd, env) for _ in range(repeat)]
+    best = min(later, key=lambda r: r["wall"])
+    return {"first": first, "later": best}
 
 
 def machine() -> str:
@@ -278,9 +298,13 @@ def main(argv: list[str] | None = None) -> int:
     if a.what in ("executors", "all"):
         print_executors(bench_executors(a.repeat, a.ray_cpus))
     if a.what in ("startup", "all"):
-        r = bench_startup()
-        print("## startup: `ppc-mujoco run scenarios/paper.yaml`, wall seconds\n")
-        print(f"| first run, empty cache (compilation included) | {r['first_s']:.1f} s |\n| later run | {r['later_s']:.2f} s |\n")
+        r = bench_startup(a.repeat)
+        print("## startup: `ppc-mujoco run scenarios/paper.yaml` (MCAP + .rrd), whole process\n")
+        print("| | wall [s] | CPU [s] | loop compiled [s] | 20,000 steps [s] |\n| --- | --- | --- | --- | --- |")
+        for label, key in (("first run, empty cache", "first"), (f"later run (best of {a.repeat})", "later")):
+            x = r[key]
+            print(f"| {label} | {x['wall']:.2f} | {x['cpu']:.2f} | {x['compile']:.1f} | {x['steps']:.2f} |")
+        print(f"\nthe first line a user sees: `{r['first']['first_line']}`\n")
     return 0
 
 
