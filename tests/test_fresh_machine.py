@@ -191,3 +191,15 @@ def test_ci_runs_exactly_the_readme_test_command():
     ci = (ROOT / ".ci" / "run").read_text()
     command = next(line.strip() for line in readme.splitlines() if "pip install -e '.[test]'" in line and "pytest" in line)
     assert command.replace("pip install", "pip install -q") in ci, (command, ci)
+
+
+def test_view_with_a_stale_display_is_one_line(tmp_path):
+    # a DISPLAY that no X server answers: the native viewer fails; Rerun's own log lines
+    # (INFO, the container warning) came before our line
+    env = dict(os.environ, DISPLAY=":97", WAYLAND_DISPLAY="")
+    env.pop("WAYLAND_DISPLAY")
+    proc = subprocess.run([sys.executable, "-m", "ppc_mujoco", "view", str(ROOT / "recordings" / "paper.mcap")],
+                          capture_output=True, text=True, env=env, cwd=tmp_path, timeout=300)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.splitlines() == ["ppc-mujoco: error: the native viewer could not open a window (no usable display or GPU "
+                                        "here): use --web to serve the web viewer and open the printed URL"], proc.stderr

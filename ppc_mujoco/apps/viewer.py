@@ -349,14 +349,21 @@ def wait_for_stop(viewer: WebViewer, say: Callable[[str], None] = print) -> int:
     return 0
 
 
+#: Lines of the native viewer's log that are not the user's business: its INFO and lower
+#: lines (start-up, the gRPC listener) and its warning about running inside a container.
+_CHATTER = re.compile(r"^\S*\s+(INFO|DEBUG|TRACE)\b|inside a Docker container")
+
+
 def _forward(proc: subprocess.Popen, lines: list[str]) -> None:
-    """Pass the viewer's error output on (it may matter to the user) and keep its end."""
+    """Pass the viewer's warnings and errors on (they may matter to the user), not its
+    chatter nor what says it has no window (``open_native`` says that in one line), and keep
+    the log's end."""
     assert proc.stderr is not None
     for line in proc.stderr:
         lines.append(line)
         del lines[:-50]
         low = line.lower()
-        if not any(k in low for k in _NO_WINDOW):
+        if not any(k in low for k in _NO_WINDOW) and not _CHATTER.search(_plain(line)):
             sys.stderr.write(line)
 
 
