@@ -1,6 +1,6 @@
 """Time-varying, asymmetric bounds (docs/funnel.md): the performance function
 (``maths.bounds``), the Lyapunov derivative of the funnel law (``kernels/ppc.py``:
-``barrier_gains``, ``barrier_lyapunov``), the scenario keys, and runs in both engines."""
+``barrier_gains_of``, ``barrier_lyapunov``), the scenario keys, and runs in both engines."""
 
 import dataclasses
 import re
@@ -12,7 +12,7 @@ import pytest
 
 from ppc_mujoco.errors import ScenarioError
 from ppc_mujoco.kernels import PPC
-from ppc_mujoco.kernels.ppc import barrier_gains, barrier_lyapunov
+from ppc_mujoco.kernels.ppc import barrier_gains_of, barrier_lyapunov
 from ppc_mujoco.maths.adaptation import adaptation_step
 from ppc_mujoco.maths.barrier import barrier_gain
 from ppc_mujoco.maths.bounds import active_bound, bound_rate, bound_ratio, upper_bound
@@ -92,13 +92,13 @@ def test_funnel_lyapunov_derivative():
         e = np.where(e < 0, e * BOUNDS.lower, e)
         xdd = rng.normal(scale=0.1, size=2)
         obs = funnel_obs(t, e, q, xdd)
-        kappa, kappa_u, kappa_w = np.zeros(2), np.zeros(2), np.zeros(2)
-        barrier_gains(k, 1e3, obs, kappa, kappa_u, kappa_w)
+        kappa, kappa_u, drive = np.zeros(2), np.zeros(2), np.zeros(2)
+        barrier_gains_of(k, 1e3, obs, obs.e, kappa, kappa_u, drive)
         b = np.array([active_bound(e[i], obs.upper[i], obs.lower[i]) for i in range(2)])
         beta = np.array([active_bound(e[i], BOUNDS.rho_inf[i], BOUNDS.lower[i] * BOUNDS.rho_inf[i]) for i in range(2)])
         np.testing.assert_allclose(kappa, [barrier_gain(e[i], k[i], b[i]) for i in range(2)], rtol=1e-15)
         np.testing.assert_allclose(kappa_u, kappa - obs.rate, rtol=1e-15)
-        np.testing.assert_allclose(kappa_w, (beta / b) ** 2 * kappa, rtol=1e-14)
+        np.testing.assert_allclose(drive, (beta / b) ** 2 * kappa * e, rtol=1e-14)
         # the command: u = Ĵ⁻¹(ẋ_d + (κ − ρ̇/ρ) e), as the ppc step computes it
         u = np.zeros(2)
         solve(jacobian(CHAIN, q, phi_hat), xdd + kappa_u * e, np.zeros((2, 2)), u)
@@ -108,7 +108,7 @@ def test_funnel_lyapunov_derivative():
         np.testing.assert_array_equal(run.out.kappa, kappa)
         e_dot = xdd - jacobian(CHAIN, q, PHI) @ u
         ph_dot = np.zeros(2)
-        adaptation_step(np.zeros(2), regressor(CHAIN, q, u), kappa_w * e, gamma, 1.0, 1.0, 0.0, np.zeros(2), ph_dot)
+        adaptation_step(np.zeros(2), regressor(CHAIN, q, u), drive, gamma, 1.0, 1.0, 0.0, np.zeros(2), ph_dot)
 
         def v(e, ph, t, q=q, xdd=xdd):
             return barrier_lyapunov(k, gamma, funnel_obs(t, e, q, xdd), ph, PHI)
@@ -132,12 +132,12 @@ def test_constant_bounds_give_the_paper_law_exactly():
         obs = funnel_obs(rng.uniform(0, 10), e, q, xdd, PerformanceBounds.constant(delta))
         np.testing.assert_array_equal(obs.upper, delta)
         np.testing.assert_array_equal(obs.rate, 0.0)
-        kappa, kappa_u, kappa_w = np.zeros(2), np.zeros(2), np.zeros(2)
-        barrier_gains(k, 1e3, obs, kappa, kappa_u, kappa_w)
+        kappa, kappa_u, drive = np.zeros(2), np.zeros(2), np.zeros(2)
+        barrier_gains_of(k, 1e3, obs, obs.e, kappa, kappa_u, drive)
         eq7 = k * (1 + np.tan(np.pi * e**2 / (2 * delta**2)) ** 2)
         np.testing.assert_allclose(kappa, eq7, rtol=1e-13)
         np.testing.assert_array_equal(kappa_u, kappa)
-        np.testing.assert_array_equal(kappa_w, kappa)
+        np.testing.assert_array_equal(drive, kappa * e)
         near = funnel_obs(0.0, e, q, xdd, PerformanceBounds.constant(delta, [1.0, 1.0 - 1e-16]))
         assert paper.step(obs) == 0 and asym.step(near) == 0
         # one ulp of the bound, amplified by the barrier near it (d ln κ / d ln b ≈ 16 at 0.9 Δ)

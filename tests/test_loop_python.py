@@ -31,6 +31,9 @@ CASES = {
     "paper_kinematic": ("paper.yaml", {"duration": 0.3, "engine": "kinematic"}),
     "three_link_redundant": ("three_link_redundant.yaml", {"duration": 0.3}),
     "funnel": ("funnel.yaml", {"duration": 0.3}),
+    # the rivals share ppc's Arrays type: the law is picked by the name in it, in Python too
+    "funnel_bechlioulis_rovithakis": ("funnel.yaml", {"duration": 0.3, "controller.name": "bechlioulis_rovithakis"}),
+    "paper_funnel_controller": ("paper.yaml", {"duration": 0.3, "controller.name": "funnel_controller"}),
     "constant_gain_stop": ("paper_constant_gain.yaml", {"duration": 3.0, "on_violation": "stop"}),
 }
 

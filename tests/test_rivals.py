@@ -7,15 +7,22 @@ increases under the ideal engine, and each runs the paper's scenario inside the 
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
-from ppc_mujoco.kernels import PPC, BechlioulisRovithakis, FunnelController
+from ppc_mujoco.apps import style
+from ppc_mujoco.kernels import PPC, BechlioulisRovithakis, FunnelController, get_controller_class, registered_controllers
+from ppc_mujoco.kernels.gain_law import GainArrays, GainLaw
 from ppc_mujoco.maths.kinematics import planar_two_link
 from ppc_mujoco.simulation.engine import simulate
 from ppc_mujoco.spec.variants import variant
 
-from .conftest import SCENARIOS
+from .conftest import ROOT, SCENARIOS
 from .kernel_helpers import OneRun, observation
 
 CHAIN = planar_two_link()
@@ -155,3 +162,95 @@ def test_each_rival_keeps_the_bound_and_its_v_never_rises_under_the_ideal_engine
     assert r.status == "completed" and np.all(r.metrics.held)
     assert r.metrics.v_max_rise < 1e-5 * v[0], (r.metrics.v_max_rise, v[0])  # integration error (ppc: 1e-6)
     assert v[-1] < 0.2 * v[0]
+
+
+def gain_laws() -> list[type[GainLaw]]:
+    """The registered laws given by their triple (gain, drive, potential)."""
+    classes = [get_controller_class(name) for name in registered_controllers()]
+    return [cls for cls in classes if isinstance(cls, type) and issubclass(cls, GainLaw)]
+
+
+def test_the_gain_laws_share_one_arrays_type_and_step_with_their_own_gain():
+    """One skeleton: every gain law packs into ``GainArrays`` (its name in ``tag``), and the
+    step of each one computes its own κ (capped), drive and V from its own functions."""
+    laws = gain_laws()
+    assert {PPC, BechlioulisRovithakis, FunnelController} <= set(laws)
+    rng = np.random.default_rng(31)
+    q, e, upper, lower, xdd, _ = random_state(rng, inside=0.9)
+    for cls in laws:
+        run = run_of(cls, kappa_max=50.0)
+        assert type(run.par) is GainArrays and run.par.tag.name == cls.name
+        assert run.step(observation(q=q, e=e, xdot_d=xdd, upper=upper, lower=lower)) == 0
+        b = np.where(e >= 0, upper, lower)
+        k = np.array([1.3, 0.7])
+        kappa = np.minimum([cls.gain(e[i], k[i], b[i]) for i in range(2)], 50.0)
+        np.testing.assert_allclose(run.out.kappa, kappa, rtol=1e-15)
+        np.testing.assert_allclose(run.work.drive, [cls.drive(e[i], k[i], kappa[i], b[i], b[i]) for i in range(2)],
+                                   rtol=1e-15)
+        phi = np.array([0.6, 0.4])
+        v = run.lyapunov(observation(q=q, e=e, xdot_d=xdd, upper=upper, lower=lower), run.out.phi_used, phi)
+        tilde = phi - run.out.phi_used
+        expected = sum(cls.potential(e[i], k[i], b[i], b[i]) for i in range(2)) + 0.5 * np.sum(tilde**2 / [30.0, 20.0])
+        np.testing.assert_allclose(v, expected, rtol=1e-14)
+
+
+def test_each_gain_laws_drive_is_the_derivative_of_its_potential():
+    """What makes V fall (``docs/rivals.md``): ``dP/de = s`` with the law's own (uncapped) gain,
+    and P grows on the way to the bound; checked for every registered law of this kind."""
+    rng = np.random.default_rng(32)
+    for cls in gain_laws():
+        for _ in range(20):
+            k, bound = rng.uniform(0.5, 2.0), rng.uniform(0.005, 0.03)
+            steady = bound * rng.uniform(0.3, 1.0)
+            e = bound * rng.uniform(-0.95, 0.95)
+            h = 1e-7 * bound
+            numeric = (cls.potential(e + h, k, bound, steady) - cls.potential(e - h, k, bound, steady)) / (2 * h)
+            drive = cls.drive(e, k, cls.gain(e, k, bound), bound, steady)
+            np.testing.assert_allclose(numeric, drive, rtol=1e-5, atol=1e-12, err_msg=cls.name)
+        near = [cls.potential(f * 0.01, 1.0, 0.01, 0.01) for f in (0.0, 0.5, 0.9, 0.99, 0.999999)]
+        assert near[0] == 0.0 and np.all(np.diff(near) > 0) and near[-1] > 5 * near[2], (cls.name, near)
+
+
+def test_the_engine_steps_each_gain_law_by_its_tag():
+    """The compiled loop picks each law's step by the name in its arrays (they share one
+    type): the logged κ of a short ideal run is that law's gain of the logged error."""
+    for cls in gain_laws():
+        scenario = variant(SCENARIOS / "paper.yaml", {"duration": 0.05, "engine": "kinematic", "controller.name": cls.name})
+        log = simulate(scenario).kept_log()
+        e, kappa = log.column("e"), log.column("kappa")
+        delta, k = (0.02, 0.01), (1.0, 1.0)
+        want = np.minimum([[cls.gain(row[i], k[i], delta[i]) for i in range(2)] for row in e], 1.0 / scenario.control_period)
+        np.testing.assert_allclose(kappa, want, rtol=1e-15, err_msg=cls.name)
+
+
+def test_every_registered_law_has_its_own_colour(monkeypatch):
+    """A law the figure style does not name (here one registered on the fly) is never coloured as ppc."""
+    names = [*registered_controllers(), "tanh_barrier"]
+    monkeypatch.setattr(style, "registered_controllers", lambda: names)
+    laws = [n for n in names if not n.startswith("ppc")]
+    colours = [style.law_colour(n) for n in laws]
+    assert style.law_colour("ppc") not in colours and len(set(colours)) == len(laws)
+    assert style.law_marker("tanh_barrier_k2") == style.law_marker("tanh_barrier") != style.law_marker("ppc")
+
+
+CACHED = """
+import json
+from ppc_mujoco.simulation.engine import simulate
+from ppc_mujoco.simulation.loop import loop_function
+from ppc_mujoco.spec.variants import variant
+for name in ("ppc", "funnel_controller"):
+    simulate(variant(%r, {"duration": 0.01, "engine": "kinematic", "controller.name": name}))
+stats = loop_function().stats
+print(json.dumps({"hits": sum(stats.cache_hits.values()), "misses": sum(stats.cache_misses.values())}))
+"""
+
+
+def test_a_second_process_loads_the_compiled_loop_from_the_cache():
+    """The laws share one Arrays type but not one numba type (the tag's type is the law's
+    name): each has its own entry of the cached loop, which the next process loads."""
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_DISABLE_JIT"}
+    code = CACHED % str(SCENARIOS / "paper.yaml")
+    for _ in range(2):
+        out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, check=True)
+    stats = json.loads(out.stdout.splitlines()[-1])
+    assert stats == {"hits": 2, "misses": 0}, stats

@@ -6,10 +6,14 @@ import numpy as np
 import pytest
 
 from ppc_mujoco.errors import ScenarioError
+from ppc_mujoco.kernels import registered_controllers
 from ppc_mujoco.simulation.prepare import prepare
 from ppc_mujoco.spec.scenario import load_scenario, loads_scenario
 
 from .conftest import ROOT, SCENARIOS, short_scenario_text
+
+#: The registered controllers as the messages list them (a new law is one more name here).
+REGISTERED = ", ".join(registered_controllers())
 
 
 def load_text(text, tmp_path, name="s.yaml"):
@@ -39,7 +43,7 @@ def test_paper_scenario_values():
         ("  k: [1.0, 1.0]", "  k: [1.0, -1.0]", "controller.k[1]", "expected a number > 0, got -1.0"),
         ("  Delta: [0.02, 0.01]", "  Delta: [0.02, 0.0]", "bounds.Delta[1]", "expected a number > 0, got 0.0"),
         ("control_period: 0.001", "control_period: 0.0015", "control_period", "whole multiple of timestep"),
-        ("  name: ppc ", "  name: pcc ", "controller.name", "did you mean 'ppc'? (registered: bechlioulis_rovithakis, constant_gain, funnel_controller, ppc, ppc_redundant)"),
+        ("  name: ppc ", "  name: pcc ", "controller.name", f"did you mean 'ppc'? (registered: {REGISTERED})"),
         ("  name: paper_circle", "  name: spiral", "trajectory.name", "paper_circle"),
         ("  Gamma: [30.0, 30.0]", "  Gamma: [30.0]", "controller.Gamma", "expected 2 values (L1, L2), got 1"),
         ("q0: [0.135, 1.82]", "q0: [0.135, abc]", "q0[1]", "expected a number, got 'abc'"),

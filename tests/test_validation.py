@@ -12,9 +12,13 @@ import pytest
 import yaml
 
 from ppc_mujoco.cli import main
+from ppc_mujoco.kernels import registered_controllers
 from ppc_mujoco.spec.schema import scenario_schema, schema_text
 
 from .conftest import ROOT, SCENARIOS
+
+#: The registered controllers as the messages list them (a new law is one more name here).
+REGISTERED = ", ".join(registered_controllers())
 
 MODEL = str(ROOT / "models" / "two_link.xml")
 BASE = (SCENARIOS / "paper.yaml").read_text().replace("duration: 20.0", "duration: 2.0").replace("../models/two_link.xml", MODEL)
@@ -71,8 +75,8 @@ CASES = [
     ("engine", edit("engine: mujoco", "engine: bullet"), "engine", "expected one of 'mujoco' or 'kinematic', got 'bullet'"),
     ("on_violation", edit("on_violation: continue", "on_violation: abort"), "on_violation", "expected one of 'continue' or 'stop', got 'abort'"),
     ("singular_mode", edit("  k: [1.0, 1.0]", "  k: [1.0, 1.0]\n  singular: ignore"), "controller.singular", "expected one of 'stop' or 'hold', got 'ignore'"),
-    ("controller", edit("  name: ppc ", "  name: pcc "), "controller.name", "unknown controller 'pcc'; did you mean 'ppc'? (registered: bechlioulis_rovithakis, constant_gain, funnel_controller, ppc, ppc_redundant)"),
-    ("controller_missing_name", edit("  name: ppc ", "  #"), "controller.name", "required key is missing (registered controllers: bechlioulis_rovithakis, constant_gain, funnel_controller, ppc, ppc_redundant)"),
+    ("controller", edit("  name: ppc ", "  name: pcc "), "controller.name", f"unknown controller 'pcc'; did you mean 'ppc'? (registered: {REGISTERED})"),
+    ("controller_missing_name", edit("  name: ppc ", "  #"), "controller.name", f"required key is missing (registered controllers: {REGISTERED})"),
     ("trajectory", edit("  name: paper_circle", "  name: spiral"), "trajectory.name", "unknown trajectory 'spiral' (registered: circle, circle3d, paper_circle, point)"),
     ("kinematics", edit("  kinematics: planar_two_link", "  kinematics: planar_2link"), "controller.kinematics",
      "expected one of 'planar_two_link' or 'mjcf', got 'planar_2link'"),
@@ -221,7 +225,7 @@ def test_schema_rejects_what_the_loader_rejects(validator, name):
 
 def test_schema_offers_each_controllers_parameters_by_name(validator):
     ctrl = scenario_schema()["properties"]["controller"]
-    assert ctrl["properties"]["name"]["enum"] == ["bechlioulis_rovithakis", "constant_gain", "funnel_controller", "ppc", "ppc_redundant"]
+    assert ctrl["properties"]["name"]["enum"] == registered_controllers()
     defs = scenario_schema()["$defs"]
     assert "kappa" in defs["controller_constant_gain"]["properties"] and "k" in defs["controller_ppc"]["properties"]
     data = yaml.safe_load((SCENARIOS / "paper.yaml").read_text())

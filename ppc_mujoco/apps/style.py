@@ -15,10 +15,12 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from ..kernels import registered_controllers
 from ..sinks.files import atomic_write
 
 __all__ = ["STYLE", "COLUMN_WIDTH", "PAGE_WIDTH", "BLUE", "RED", "ORANGE", "GREEN", "PURPLE", "GREY", "SERIES",
-           "LAW_COLOURS", "LAW_MARKERS", "law_colour", "law_marker", "styled", "figure", "save", "plain_log", "subscript"]
+           "LAW_COLOURS", "LAW_MARKERS", "EXTRA_COLOURS", "EXTRA_MARKERS", "law_colour", "law_marker", "styled", "figure",
+           "save", "plain_log", "subscript"]
 
 #: Width of one journal column and of a full page [in].
 COLUMN_WIDTH = 3.5
@@ -50,7 +52,9 @@ BLUE, RED, ORANGE, GREEN, PURPLE, GREY = "#1f5fbf", "#c82828", "#e08a00", "#2a9d
 #: Components of a vector (e1, e2; u1, u2; L1, L2), in order.
 SERIES = [BLUE, ORANGE, GREEN, PURPLE]
 
-#: Each law the studies compare, one colour and one marker, in every figure.
+#: Each law the studies compare, one colour and one marker, in every figure. A registered law
+#: not named here takes one of ``EXTRA_COLOURS`` / ``EXTRA_MARKERS`` by its place among those
+#: (never ppc's).
 LAW_COLOURS = {
     "ppc": BLUE,
     "constant_gain": RED,
@@ -61,13 +65,21 @@ LAW_COLOURS = {
 }
 LAW_MARKERS = {"ppc": "o", "constant_gain": "s", "bechlioulis_rovithakis": "^", "funnel_controller": "D",
                "robust": "v", "mitigation": "P"}
+EXTRA_COLOURS = ["#b8860b", "#d6489b", "#1aa3c4", "#8c564b", GREY]
+EXTRA_MARKERS = ["X", "h", "*", "p", "<"]
+
+
+def _laws() -> list[str]:
+    """The registered controllers that are a family of their own (``ppc`` and its variants,
+    ``ppc_*``, are ppc's: robust or mitigation)."""
+    return [name for name in registered_controllers() if not name.startswith("ppc")]
 
 
 def _family(label: str) -> str:
-    """The law family of a study label: ``ppc``, ``constant_gain``, the two rivals, a robust
-    modification of ppc (sigma, dead zone, normalised, projection) or a mitigation (filter,
-    freezing, slowing)."""
-    for name in ("constant_gain", "bechlioulis_rovithakis", "funnel_controller"):
+    """The law family of a study label: ``ppc``, a registered law the label starts with
+    (``constant_gain``, the rivals), a robust modification of ppc (sigma, dead zone,
+    normalised, projection) or a mitigation (filter, freezing, slowing)."""
+    for name in sorted(_laws(), key=len, reverse=True):
         if label.startswith(name):
             return name
     if any(word in label for word in ("filter", "freeze", "slow")):
@@ -77,12 +89,19 @@ def _family(label: str) -> str:
     return "ppc"
 
 
+def _of_family(family: str, table: dict[str, str], extra: list[str]) -> str:
+    if family in table:
+        return table[family]
+    others = [name for name in _laws() if name not in table]
+    return extra[others.index(family) % len(extra)]
+
+
 def law_colour(label: str) -> str:
-    return LAW_COLOURS[_family(label)]
+    return _of_family(_family(label), LAW_COLOURS, EXTRA_COLOURS)
 
 
 def law_marker(label: str) -> str:
-    return LAW_MARKERS[_family(label)]
+    return _of_family(_family(label), LAW_MARKERS, EXTRA_MARKERS)
 
 
 @contextmanager

@@ -1,5 +1,9 @@
 """Controllers: each one's step, composed from ``ppc_mujoco.maths`` (the only place a law is
-composed), and the registry of controllers by name."""
+composed), and the registry of controllers by name. Every module of this package is imported
+here, so a controller's file registers it (``@register_controller``) without being named."""
+
+import importlib
+import pkgutil
 
 from .base import (
     ENTRY_POINT_GROUP,
@@ -22,6 +26,9 @@ from .constant_gain import ConstantGain
 from .funnel_controller import FunnelController
 from .ppc import PPC
 from .ppc_redundant import RedundantPPC
+
+for _module in pkgutil.iter_modules(__path__):
+    importlib.import_module(f"{__name__}.{_module.name}")
 
 __all__ = [
     "ENTRY_POINT_GROUP", "Controller", "ControllerParams", "Dims", "Observation", "Output", "Work", "new_work",

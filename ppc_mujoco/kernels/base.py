@@ -14,7 +14,9 @@ signals for the log (``Output``), ``ev`` the run's event buffer (``events.emit``
 ``lyapunov(par, st, b, obs, out, phi_true)`` gives the controller's V for the log (with
 the true parameters, which only the engine knows). Both are compiled (``maths.jit.njit``);
 the engine's loop calls them through ``controller_step`` / ``controller_lyapunov``, which
-pick a controller's functions by the type of its ``Arrays``, at compile time.
+pick a controller's functions at compile time: by the name in the field ``tag`` of its
+``Arrays`` (a ``ControllerTag``: controllers that share one ``Arrays`` type, the gain laws of
+``kernels.gain_law``), else by the type of its ``Arrays``.
 
 The Python side of a controller (classmethods, no instances): ``check`` the parameters
 against the arm (``Dims``), ``pack`` the parameters of B runs into ``Arrays`` and their
@@ -32,7 +34,9 @@ from importlib.metadata import entry_points
 from typing import Any, ClassVar, NamedTuple, Optional, TypeVar
 
 import numpy as np
-from numba.extending import overload
+from numba.core import types
+from numba.core.imputils import lower_constant
+from numba.extending import NativeValue, models, overload, register_model, typeof_impl, unbox
 from pydantic import BaseModel, ConfigDict
 
 from ..errors import RegistryError
@@ -42,10 +46,68 @@ from ..maths.kinematics import Chain, Pose, new_pose
 __all__ = [
     "ENTRY_POINT_GROUP", "Dims", "Observation", "Output", "Work", "new_work", "ControllerParams", "Controller",
     "register_controller", "registered_controllers", "get_controller_class", "controller_step", "controller_lyapunov",
-    "controller_files",
+    "controller_files", "ControllerTag", "ControllerTagType",
 ]
 
 ENTRY_POINT_GROUP = "ppc_mujoco.controllers"
+
+
+class ControllerTag:
+    """A registered controller's name carried in its ``Arrays`` (the field ``tag``), so that
+    controllers sharing one ``Arrays`` type are told apart at compile time: its numba type
+    (``ControllerTagType``) is the name, and holds no data."""
+
+    __slots__ = ("name",)
+
+    def __init__(self, name: str):
+        self.name = name
+
+    def __repr__(self) -> str:
+        return f"ControllerTag({self.name!r})"
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, ControllerTag) and other.name == self.name
+
+    def __hash__(self) -> int:
+        return hash(self.name)
+
+    def __reduce__(self) -> tuple[type, tuple[str]]:
+        return ControllerTag, (self.name,)
+
+
+class ControllerTagType(types.Type):
+    """numba's type of a ``ControllerTag``: one type per controller name (compiled code is
+    specialised on it and cached by it)."""
+
+    def __init__(self, controller: str):
+        self.controller = controller
+        super().__init__(name=f"ControllerTag({controller})")
+
+    @property
+    def key(self) -> str:
+        return self.controller
+
+
+@typeof_impl.register(ControllerTag)
+def _typeof_tag(val: ControllerTag, c: Any) -> ControllerTagType:
+    return ControllerTagType(val.name)
+
+
+register_model(ControllerTagType)(models.OpaqueModel)
+
+
+@unbox(ControllerTagType)
+def _unbox_tag(typ: ControllerTagType, obj: Any, c: Any) -> NativeValue:
+    return NativeValue(c.context.get_dummy_value())
+
+
+@lower_constant(ControllerTagType)
+def _constant_tag(context: Any, builder: Any, ty: ControllerTagType, pyval: ControllerTag) -> Any:
+    return context.get_dummy_value()
+
+
+def _tagged(arrays_type: type) -> bool:
+    return "tag" in getattr(arrays_type, "_fields", ())
 
 
 class ControllerParams(BaseModel):
@@ -188,11 +250,13 @@ def register_controller(cls: C) -> C:
     taken = _REGISTRY.get(cls.name)
     if taken is not None and taken is not cls:
         raise RegistryError(f"controller name {cls.name!r} is already taken by {taken.__module__}.{taken.__qualname__}")
-    other = _BY_ARRAYS.get(cls.Arrays)
-    if other is not None and other is not cls:
-        raise RegistryError(f"controller {cls.name!r} reuses the Arrays type of {other.name!r}; each needs its own")
+    if not _tagged(cls.Arrays):
+        other = _BY_ARRAYS.get(cls.Arrays)
+        if other is not None and other is not cls:
+            raise RegistryError(f"controller {cls.name!r} reuses the Arrays type of {other.name!r}; each needs its own "
+                                "(or a field 'tag', a ControllerTag)")
+        _BY_ARRAYS[cls.Arrays] = cls
     _REGISTRY[cls.name] = cls
-    _BY_ARRAYS[cls.Arrays] = cls
     return cls
 
 
@@ -246,19 +310,34 @@ def _by_arrays(arrays_type: type) -> type[Controller]:
         raise RegistryError(f"no registered controller has parameter arrays of type {arrays_type.__name__}") from None
 
 
+def _of_value(par: Any) -> type[Controller]:
+    tag = getattr(par, "tag", None)
+    return get_controller_class(tag.name) if isinstance(tag, ControllerTag) else _by_arrays(type(par))
+
+
+def _of_type(par: Any) -> type[Controller]:
+    """The controller of the numba type of its ``Arrays`` (a named tuple type)."""
+    fields = tuple(getattr(par, "fields", ()))
+    if "tag" in fields:
+        tag = par.types[fields.index("tag")]
+        if isinstance(tag, ControllerTagType):
+            return get_controller_class(tag.controller)
+    return _by_arrays(par.instance_class)
+
+
 def controller_step(par, st, b, k, t, obs, work, out, ev):
     """The step of the controller whose parameters are ``par`` (see the module)."""
-    return _by_arrays(type(par)).step(par, st, b, k, t, obs, work, out, ev)
+    return _of_value(par).step(par, st, b, k, t, obs, work, out, ev)
 
 
 def controller_lyapunov(par, st, b, obs, out, phi_true):
     """The V of the controller whose parameters are ``par``."""
-    return _by_arrays(type(par)).lyapunov(par, st, b, obs, out, phi_true)
+    return _of_value(par).lyapunov(par, st, b, obs, out, phi_true)
 
 
 @overload(controller_step, inline="always")
 def _compiled_step(par, st, b, k, t, obs, work, out, ev):
-    impl = _by_arrays(par.instance_class).step
+    impl = _of_type(par).step
 
     def call(par, st, b, k, t, obs, work, out, ev):
         return impl(par, st, b, k, t, obs, work, out, ev)
@@ -268,7 +347,7 @@ def _compiled_step(par, st, b, k, t, obs, work, out, ev):
 
 @overload(controller_lyapunov, inline="always")
 def _compiled_lyapunov(par, st, b, obs, out, phi_true):
-    impl = _by_arrays(par.instance_class).lyapunov
+    impl = _of_type(par).lyapunov
 
     def call(par, st, b, obs, out, phi_true):
         return impl(par, st, b, obs, out, phi_true)

@@ -16,80 +16,32 @@ bound) and the bound holds. ``κ`` is capped at ``kappa_max`` (default 1/T), as 
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
-import numpy as np
-
 from ..maths.barrier import log_error_drive, log_error_gain, log_error_potential
-from ..maths.bounds import active_bound
 from ..maths.jit import njit
-from .adaptive import (
-    AdaptiveArrays,
-    estimate_potential,
-    guarded_adapt,
-    law_error,
-    square_command,
-)
 from .base import register_controller
-from .ppc import GainPerAxisController, PPCParams
+from .gain_law import GainLaw
+from .ppc import PPCParams
 
-__all__ = ["BechlioulisRovithakisParams", "BechlioulisRovithakisArrays", "BechlioulisRovithakis", "log_error_gains"]
+__all__ = ["BechlioulisRovithakisParams", "BechlioulisRovithakis", "br_drive"]
 
 
 class BechlioulisRovithakisParams(PPCParams):
     """The ``ppc`` block: ``k`` (the gain at ``e = 0``), ``kappa_max``, the adaptation and its options."""
 
 
-class BechlioulisRovithakisArrays(NamedTuple):
-    """``adapt`` (the shared part), ``k (B, m)``, ``kappa_max (B,)``."""
-
-    adapt: AdaptiveArrays
-    k: np.ndarray
-    kappa_max: np.ndarray
-
-
 @njit(inline=True)
-def log_error_gains(k, kappa_max, obs, e, kappa, kappa_u, drive):
-    """Per axis for the error ``e (m,)``: ``kappa = k artanh(ξ)/ξ`` (logged, capped),
-    ``kappa_u = κ − ρ̇/ρ`` (command) and the drive ``s`` of the adaptive law."""
-    for i in range(e.shape[0]):
-        ei = e[i]
-        bound = active_bound(ei, obs.upper[i], obs.lower[i])
-        steady = active_bound(ei, obs.steady_upper[i], obs.steady_lower[i])
-        gain = log_error_gain(ei, k[i], bound)
-        if gain > kappa_max:
-            gain = kappa_max
-        kappa[i] = gain
-        kappa_u[i] = gain - obs.rate[i]
-        drive[i] = log_error_drive(ei, k[i], bound, steady)
-
-
-@njit(inline=True)
-def br_step(par, st, b, k, t, obs, work, out, ev):
-    e = law_error(par.adapt, st, b, k, obs, work.e_law)
-    log_error_gains(par.k[b], par.kappa_max[b], obs, e, out.kappa, work.kappa_u, work.drive)
-    conditioning = square_command(par.adapt, st, b, obs, e, work, work.kappa_u, out)
-    return guarded_adapt(par.adapt, st, b, k, obs, e, conditioning, work, out, ev)
-
-
-@njit(inline=True)
-def br_lyapunov(par, st, b, obs, out, phi_true):
-    v = 0.0
-    for i in range(obs.e_true.shape[0]):
-        e = obs.e_true[i]
-        v += log_error_potential(e, par.k[b, i], active_bound(e, obs.upper[i], obs.lower[i]),
-                                 active_bound(e, obs.steady_upper[i], obs.steady_lower[i]))
-    return v + estimate_potential(par.adapt.gamma[b], out.phi_used, phi_true)
+def br_drive(e, k, gain, bound, steady):
+    """The drive ``s`` of the log transformation (the derivative of its own barrier, not ``κ e``)."""
+    return log_error_drive(e, k, bound, steady)
 
 
 @register_controller
-class BechlioulisRovithakis(GainPerAxisController):
+class BechlioulisRovithakis(GainLaw):
     """``u = Ĵ⁻¹(ẋ_d + (k b/2) ε)`` with ``ε = ln((1 + e/b)/(1 − e/b))`` (see the module)."""
 
     name = "bechlioulis_rovithakis"
     Params = BechlioulisRovithakisParams
-    Arrays = BechlioulisRovithakisArrays
-    step = br_step
-    lyapunov = br_lyapunov
+    gain = log_error_gain
+    drive = br_drive
+    potential = log_error_potential
     lyapunov_title = "V = Σ k β² ε² / 8 + ½ φ̃ᵀΓ⁻¹φ̃"
-

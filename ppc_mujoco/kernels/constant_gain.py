@@ -26,7 +26,7 @@ from .adaptive import (
     square_command,
 )
 from .base import Controller, register_controller
-from .ppc import check_gains
+from .gain_law import check_gains
 
 __all__ = ["ConstantGainParams", "ConstantGainArrays", "ConstantGain"]
 

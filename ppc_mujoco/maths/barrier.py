@@ -26,7 +26,7 @@ import math
 from .jit import njit
 
 __all__ = ["RATIO_MAX", "FRACTION_MAX", "barrier_ratio", "barrier_gain", "barrier_potential", "bound_fraction",
-           "log_error", "log_error_gain", "log_error_drive", "log_error_potential", "funnel_gain", "funnel_potential"]
+           "log_error_gain", "log_error_drive", "log_error_potential", "funnel_gain", "funnel_potential"]
 
 #: Largest value of ``e_i² / b_i²`` fed to the barrier. The pole is at 1 and ``tan`` is
 #: periodic past it, so outside the envelope (``|e_i| ≥ b_i``, possible only when the
@@ -66,13 +66,6 @@ def bound_fraction(e, bound):
     if x < -FRACTION_MAX:
         return -FRACTION_MAX
     return x
-
-
-@njit
-def log_error(e, bound):
-    """The Bechlioulis–Rovithakis transformed error ``ε = ln((1 + ξ)/(1 − ξ))`` [-]."""
-    x = bound_fraction(e, bound)
-    return math.log((1.0 + x) / (1.0 - x))
 
 
 @njit
