@@ -16,9 +16,9 @@ def vec(values) -> np.ndarray:
     return np.ascontiguousarray(values, dtype=float).reshape(-1)
 
 
-def observation(*, q, e, xdot_d, upper, lower=None, rate=None, steady_upper=None, steady_lower=None, x=None, x_d=None,
+def observation(*, q, e, xdot_d, upper, lower=None, log_rate=None, steady_upper=None, steady_lower=None, x=None, x_d=None,
                 e_true=None) -> Observation:
-    """An ``Observation``; defaults: constant symmetric bounds (``lower = upper``, ``rate = 0``,
+    """An ``Observation``; defaults: constant symmetric bounds (``lower = upper``, ``log_rate = 0``,
     steady values equal to the bounds), ``x_d = x + e`` about ``x = 0``, ``e_true = e``."""
     e = vec(e)
     upper = vec(upper)
@@ -27,7 +27,7 @@ def observation(*, q, e, xdot_d, upper, lower=None, rate=None, steady_upper=None
     return Observation(
         q=vec(q), x=x, x_d=x + e if x_d is None else vec(x_d), xdot_d=vec(xdot_d), e=e,
         e_true=e.copy() if e_true is None else vec(e_true), upper=upper, lower=lower,
-        rate=np.zeros_like(e) if rate is None else vec(rate),
+        log_rate=np.zeros_like(e) if log_rate is None else vec(log_rate),
         steady_upper=upper.copy() if steady_upper is None else vec(steady_upper),
         steady_lower=lower.copy() if steady_lower is None else vec(steady_lower),
     )

@@ -73,7 +73,7 @@ def funnel_obs(t, e, q, xdd, bounds=BOUNDS):
     """What the loop observes at t (the bounds as ``simulation.loop`` evaluates them)."""
     up = np.array([upper_bound(t, bounds.rho0[i], bounds.rho_inf[i], bounds.rate[i]) for i in range(bounds.size)])
     rate = np.array([bound_rate(t, bounds.rho0[i], bounds.rho_inf[i], bounds.rate[i]) for i in range(bounds.size)])
-    return observation(q=q, e=e, xdot_d=xdd, upper=up, lower=bounds.lower * up, rate=rate, steady_upper=bounds.rho_inf,
+    return observation(q=q, e=e, xdot_d=xdd, upper=up, lower=bounds.lower * up, log_rate=rate, steady_upper=bounds.rho_inf,
                        steady_lower=bounds.lower * bounds.rho_inf)
 
 
@@ -97,7 +97,7 @@ def test_funnel_lyapunov_derivative():
         b = np.array([active_bound(e[i], obs.upper[i], obs.lower[i]) for i in range(2)])
         beta = np.array([active_bound(e[i], BOUNDS.rho_inf[i], BOUNDS.lower[i] * BOUNDS.rho_inf[i]) for i in range(2)])
         np.testing.assert_allclose(kappa, [barrier_gain(e[i], k[i], b[i]) for i in range(2)], rtol=1e-15)
-        np.testing.assert_allclose(kappa_u, kappa - obs.rate, rtol=1e-15)
+        np.testing.assert_allclose(kappa_u, kappa - obs.log_rate, rtol=1e-15)
         np.testing.assert_allclose(drive, (beta / b) ** 2 * kappa * e, rtol=1e-14)
         # the command: u = Ĵ⁻¹(ẋ_d + (κ − ρ̇/ρ) e), as the ppc step computes it
         u = np.zeros(2)
@@ -131,7 +131,7 @@ def test_constant_bounds_give_the_paper_law_exactly():
         q, xdd = np.array([0.135, 1.82]) + rng.normal(scale=0.1, size=2), rng.normal(scale=0.1, size=2)
         obs = funnel_obs(rng.uniform(0, 10), e, q, xdd, PerformanceBounds.constant(delta))
         np.testing.assert_array_equal(obs.upper, delta)
-        np.testing.assert_array_equal(obs.rate, 0.0)
+        np.testing.assert_array_equal(obs.log_rate, 0.0)
         kappa, kappa_u, drive = np.zeros(2), np.zeros(2), np.zeros(2)
         barrier_gains_of(k, 1e3, obs, obs.e, kappa, kappa_u, drive)
         eq7 = k * (1 + np.tan(np.pi * e**2 / (2 * delta**2)) ** 2)

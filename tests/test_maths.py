@@ -317,15 +317,21 @@ def test_a_controller_name_already_taken_is_refused():
     class Impostor(PPC):
         name = "ppc"
 
-    class Careless(PPC):  # a new name, but PPC's Arrays: the compiled dispatch could not tell them apart
-        name = "ppc_careless"
+    class Careless(ConstantGain):  # a new name, but its Arrays untagged and taken: the compiled dispatch could not tell them apart
+        name = "constant_gain_careless"
+
+    class Tagged(PPC):  # a new name on ppc's Arrays, whose tag names the law: fine
+        name = "ppc_tagged"
 
     try:
         with pytest.raises(RegistryError, match="controller name 'ppc' is already taken by ppc_mujoco.kernels.ppc.PPC"):
             register_controller(Impostor)
-        with pytest.raises(RegistryError, match="'ppc_careless' reuses the Arrays type of 'ppc'"):
+        with pytest.raises(RegistryError, match="'constant_gain_careless' reuses the Arrays type of 'constant_gain'"):
             register_controller(Careless)
         assert base._REGISTRY == names and base._BY_ARRAYS == arrays
+        assert register_controller(Tagged) is Tagged and get_controller_class("ppc_tagged") is Tagged
+        assert base._BY_ARRAYS == arrays
+        base._REGISTRY.pop("ppc_tagged")
         assert get_controller_class("ppc") is PPC
         assert register_controller(PPC) is PPC  # the same class again is not a clash
         assert base._REGISTRY == names and base._BY_ARRAYS == arrays

@@ -65,7 +65,7 @@ def test_bechlioulis_rovithakis_command_and_adaptation_are_their_formulas(funnel
         steady_u, steady_l = (0.5 * upper, 0.5 * lower) if funnel else (upper, lower)
         run = run_of(BechlioulisRovithakis)
         run.phi_hat[:] = phi_hat
-        obs = observation(q=q, e=e, xdot_d=xdd, upper=upper, lower=lower, rate=rate, steady_upper=steady_u,
+        obs = observation(q=q, e=e, xdot_d=xdd, upper=upper, lower=lower, log_rate=rate, steady_upper=steady_u,
                           steady_lower=steady_l)
         assert run.step(obs) == 0
         b = np.where(e >= 0, upper, lower)

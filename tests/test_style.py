@@ -1,6 +1,6 @@
 """The code's own rules, checked as part of the suite (so the README's test command checks
 them too): ruff's lint, mypy's types, and the direction of imports between the layers
-(maths ← kernels ← spec ← arm ← run ← sinks ← apps ← cli; import-linter, configured in
+(maths ← kernels ← spec ← arm ← simulation ← sinks ← apps ← cli, api; import-linter, configured in
 pyproject.toml)."""
 
 from __future__ import annotations

@@ -38,19 +38,16 @@ from ..maths.bounds import active_bound
 from ..maths.jit import njit
 from ..maths.kinematics import chain_pose, jacobian, pose_jacobian, pose_regressor
 from ..maths.linalg import damped_least_squares, determinant, gram, solve
-from ..numbers import NonNegativeReal, PositiveReal, Real
+from ..reals import NonNegativeReal, PositiveReal, Real
 from .base import ControllerParams, Dims
 from .events import PHI_PROJECTED, PHI_RELEASED, SINGULAR_HOLD, SINGULAR_RELEASED, SINGULAR_STOP, emit
 
 __all__ = [
-    "KINEMATICS", "AdaptiveParams", "AdaptiveArrays", "AdaptiveState", "check_adaptive", "pack_adaptive",
+    "AdaptiveParams", "AdaptiveArrays", "AdaptiveState", "check_adaptive", "pack_adaptive",
     "check_invertible_start", "estimate_potential", "law_error", "square_command", "redundant_command", "singular_guard", "adapt",
     "guarded_adapt",
     "parameter_error", "LAW", "HOLD", "STOP",
 ]
-
-#: Kinematic structures the estimate enters: the paper's arm (eqs. 23–26) or the chain read from the MJCF.
-KINEMATICS = ("planar_two_link", "mjcf")
 
 
 class AdaptiveParams(ControllerParams):
@@ -138,12 +135,12 @@ def check_adaptive(params: AdaptiveParams, dims: Dims) -> None:
         for side, values in (("lower", lo), ("upper", hi)):
             if len(values) != dims.p:
                 raise parameter_error(f"expected [lower, upper] with {wanted} each, got {len(values)} {side}", "phi_bounds")
-        for i, (a, b) in enumerate(zip(lo, hi)):
-            if a > b:
-                raise parameter_error(f"expected lower <= upper, got lower {a:g} > upper {b:g}", f"phi_bounds[0][{i}]")
-        for i, (v, a, b) in enumerate(zip(params.phi_hat0, lo, hi)):
-            if not a <= v <= b:
-                raise parameter_error(f"expected a value inside phi_bounds [{a:g}, {b:g}], got {v:g}", f"phi_hat0[{i}]")
+        for i, (lo_i, hi_i) in enumerate(zip(lo, hi)):
+            if lo_i > hi_i:
+                raise parameter_error(f"expected lower <= upper, got lower {lo_i:g} > upper {hi_i:g}", f"phi_bounds[0][{i}]")
+        for i, (v, lo_i, hi_i) in enumerate(zip(params.phi_hat0, lo, hi)):
+            if not lo_i <= v <= hi_i:
+                raise parameter_error(f"expected a value inside phi_bounds [{lo_i:g}, {hi_i:g}], got {v:g}", f"phi_hat0[{i}]")
 
 
 def pack_adaptive(params: Sequence[AdaptiveParams], dims: Sequence[Dims]) -> tuple[AdaptiveArrays, AdaptiveState]:

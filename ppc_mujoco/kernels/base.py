@@ -144,7 +144,8 @@ class Observation(NamedTuple):
     ``q (n,)`` measured joint angles [rad]; ``x x_d xdot_d e (m,)`` measured position,
     desired position and velocity, ``e = x_d − x`` [m, m/s]; ``e_true (m,)`` the plant's
     error (for V only); ``upper lower (m,)`` the bound above and below e at t (magnitudes),
-    ``rate (m,)`` ``ρ̇/ρ`` [1/s], ``steady_upper steady_lower (m,)`` their values as t → ∞.
+    ``log_rate (m,)`` ``ρ̇/ρ = d ln ρ / dt`` [1/s], ``steady_upper steady_lower (m,)`` their
+    values as t → ∞.
     """
 
     q: np.ndarray
@@ -155,7 +156,7 @@ class Observation(NamedTuple):
     e_true: np.ndarray
     upper: np.ndarray
     lower: np.ndarray
-    rate: np.ndarray
+    log_rate: np.ndarray
     steady_upper: np.ndarray
     steady_lower: np.ndarray
 

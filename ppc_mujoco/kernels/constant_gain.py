@@ -13,7 +13,7 @@ import numpy as np
 from pydantic import Field
 
 from ..maths.jit import njit
-from ..numbers import PositiveReal
+from ..reals import PositiveReal
 from .adaptive import (
     AdaptiveArrays,
     AdaptiveParams,

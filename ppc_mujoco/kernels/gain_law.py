@@ -30,7 +30,7 @@ from pydantic import Field
 from ..errors import ScenarioError
 from ..maths.bounds import active_bound
 from ..maths.jit import njit
-from ..numbers import PositiveReal
+from ..reals import PositiveReal
 from .adaptive import (
     AdaptiveArrays,
     AdaptiveParams,
@@ -139,28 +139,29 @@ def _compiled_potential(tag, e, k, bound, steady):
 
 
 @njit(inline=True)
-def axis_gains(tag, k, kappa_max, obs, e, kappa, kappa_u, drive):
-    """The law's gains per axis for the error ``e (m,)``: ``kappa`` (logged, capped at
+def axis_gains(tag, gains, kappa_max, obs, e, kappa, kappa_u, drive):
+    """The law's gains per axis for the error ``e (m,)`` with its constants ``gains (m,)`` (``k``):
+    ``kappa`` (logged, capped at
     ``kappa_max``), ``kappa_u = κ − ρ̇/ρ`` (command) and the adaptation's ``drive``."""
     for i in range(e.shape[0]):
         ei = e[i]
         bound = active_bound(ei, obs.upper[i], obs.lower[i])
         steady = active_bound(ei, obs.steady_upper[i], obs.steady_lower[i])
-        gain = law_gain(tag, ei, k[i], bound)
+        gain = law_gain(tag, ei, gains[i], bound)
         if gain > kappa_max:
             gain = kappa_max
         kappa[i] = gain
-        kappa_u[i] = gain - obs.rate[i]
-        drive[i] = law_drive(tag, ei, k[i], gain, bound, steady)
+        kappa_u[i] = gain - obs.log_rate[i]
+        drive[i] = law_drive(tag, ei, gains[i], gain, bound, steady)
 
 
 @njit(inline=True)
-def axis_potential(tag, k, gamma, obs, phi_used, phi_true):
+def axis_potential(tag, gains, gamma, obs, phi_used, phi_true):
     """V on the true error with the active bound (finite outside the envelope)."""
     v = 0.0
     for i in range(obs.e_true.shape[0]):
         e = obs.e_true[i]
-        v += law_potential(tag, e, k[i], active_bound(e, obs.upper[i], obs.lower[i]),
+        v += law_potential(tag, e, gains[i], active_bound(e, obs.upper[i], obs.lower[i]),
                            active_bound(e, obs.steady_upper[i], obs.steady_lower[i]))
     return v + estimate_potential(gamma, phi_used, phi_true)
 

@@ -32,16 +32,16 @@ _PPC = ControllerTag("ppc")
 
 
 @njit(inline=True)
-def barrier_gains_of(k, kappa_max, obs, e, kappa, kappa_u, drive):
+def barrier_gains_of(gains, kappa_max, obs, e, kappa, kappa_u, drive):
     """The gains of eq. 7 per axis for the error ``e (m,)``: ``kappa`` (logged), ``kappa_u =
     κ − ρ̇/ρ`` (command) and the adaptation's drive ``(β/b)² κ e``."""
-    axis_gains(_PPC, k, kappa_max, obs, e, kappa, kappa_u, drive)
+    axis_gains(_PPC, gains, kappa_max, obs, e, kappa, kappa_u, drive)
 
 
 @njit(inline=True)
-def barrier_lyapunov(k, gamma, obs, phi_used, phi_true):
+def barrier_lyapunov(gains, gamma, obs, phi_used, phi_true):
     """Eq. 14 on the true error, with the active bound (finite outside the envelope)."""
-    return axis_potential(_PPC, k, gamma, obs, phi_used, phi_true)
+    return axis_potential(_PPC, gains, gamma, obs, phi_used, phi_true)
 
 
 @register_controller

@@ -15,7 +15,7 @@ else ``~/.cache/ppc-mujoco``; ``compiled_cache_dir(extra)`` gives the directory 
 that also depends on other files (a third-party controller's module).
 
 ``NUMBA_DISABLE_JIT=1`` runs every function as the plain Python it is written in (for a
-debugger); ``python_only(f)`` gives the Python function of one compiled function.
+debugger).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from typing import Any
 import numba
 from numba.core import config as numba_config
 
-__all__ = ["njit", "compiled_cache_dir", "python_only", "source_digest"]
+__all__ = ["njit", "compiled_cache_dir", "source_digest"]
 
 #: The package's folders whose modules hold compiled code (their sources key the cache).
 COMPILED_FOLDERS = ("maths", "kernels", "simulation")
@@ -97,7 +97,3 @@ def njit(fn: Callable[..., Any] | None = None, *, inline: bool = False, allocate
     finally:
         numba_config.CACHE_DIR = previous  # type: ignore[attr-defined]
 
-
-def python_only(fn: Any) -> Callable[..., Any]:
-    """The plain Python function behind a compiled one (itself when JIT is disabled)."""
-    return getattr(fn, "py_func", fn)

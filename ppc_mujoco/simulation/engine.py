@@ -10,7 +10,7 @@ that encoding uses the other core while the next block is stepped), reports prog
 the run cleanly on SIGINT or SIGTERM (``simulation.signals``).
 
 Engines: ``mujoco`` (physics: ``mj_step1`` → law → ``ctrl`` → ``mj_step2``, then
-``substeps − 1`` further ``mj_step`` with the command held) and ``kinematic`` (the
+``substeps − 1`` further ``mj_step1`` / ``mj_step2`` with the command held) and ``kinematic`` (the
 paper's ideal plant ``q̇ = u``: ``q(t+T) = q(t) + T u`` exactly under the zero-order hold,
 ``x`` the model's site at ``q``). Runs of either engine may share a batch.
 """
@@ -222,7 +222,7 @@ class Batch:
         # Bounds and desired paths.
         bounds = [s.scenario.bounds for s in setups]
         self.bounds = BoundArrays(*(np.array([getattr(bd, f) for bd in bounds], dtype=float).reshape(B, m)
-                                    for f in ("rho0", "rho_inf", "rate", "lower")))
+                                    for f in ("rho0", "rho_inf", "rate", "lower")))  # decay, lower_factor
         paths: dict[tuple, int] = {}
         of = np.zeros(B, dtype=np.int64)
         self._path_of: list[tuple] = []
@@ -259,7 +259,7 @@ class Batch:
         self.recorded = sorted(set(recorded))
         slot = np.full(B, -1, dtype=np.int64)
         slot[self.recorded] = np.arange(len(self.recorded))
-        self.record = Record(np.zeros((len(self.recorded), BLOCK, self.layout.width)), slot, self.layout.offsets)
+        self.record = Record(np.zeros((len(self.recorded), BLOCK, self.layout.width)), slot, self.layout.named)
         self.record_every = np.array([s.scenario.record_every for s in setups], dtype=np.int64)
         self.figure_layout = R.figure_layout(n, m, p)
         self.progress = Progress(
@@ -267,7 +267,7 @@ class Batch:
             outside=np.zeros((B, m), dtype=np.bool_),
             stop_on_violation=np.array([s.scenario.on_violation == "stop" for s in setups], dtype=np.bool_),
             phi_true=np.array([s.phi_true for s in setups], dtype=float).reshape(B, p),
-            figures=R.new_figures(B, self.figure_layout), figure_offsets=self.figure_layout.offsets,
+            figures=R.new_figures(B, self.figure_layout), figure_offsets=self.figure_layout.named,
             event_room=max_per_step(m, p),
         )
         self.events = new_event_buffer(B, EVENT_CAPACITY)

@@ -40,7 +40,6 @@ from ..kernels import Observation, Output, controller_files, controller_lyapunov
 from ..kernels.events import BOUND_CROSSED, BOUND_REENTERED, NON_FINITE_COMMAND, RUN_STOPPED, UNSTABLE, emit
 from ..maths.bounds import active_bound, bound_rate, bound_ratio, steady_bound, upper_bound
 from ..maths.jit import compiled_cache_dir, njit
-from . import record as R
 from .natives import get_state, mj_kinematics, mj_step1, mj_step2, mul_inertia, set_state
 
 __all__ = ["Plant", "ThreadData", "DesiredPath", "BoundArrays", "Sensing", "Record", "Progress", "run_rows",
@@ -114,12 +113,14 @@ class DesiredPath(NamedTuple):
 
 
 class BoundArrays(NamedTuple):
-    """``rho0 rho_inf rate lower (B, m)`` of ``−lower ρ(t) < e < ρ(t)``."""
+    """``rho0 rho_inf decay lower_factor (B, m)`` of ``−lower_factor ρ(t) < e < ρ(t)`` with
+    ``ρ(t) = (rho0 − rho_inf) e^(−decay t) + rho_inf`` (the scenario's ``bounds.rate`` and
+    ``bounds.lower``)."""
 
     rho0: np.ndarray
     rho_inf: np.ndarray
-    rate: np.ndarray
-    lower: np.ndarray
+    decay: np.ndarray
+    lower_factor: np.ndarray
 
 
 class Sensing(NamedTuple):
@@ -146,17 +147,19 @@ class Sensing(NamedTuple):
 
 class Record(NamedTuple):
     """``rows (R, block, width)`` step records of the recorded runs; ``slot (B,)`` a run's
-    index in ``rows`` (-1: not recorded); ``offsets (F,)`` of the step fields."""
+    index in ``rows`` (-1: not recorded); ``offsets`` of the step fields by name
+    (``record.StepOffsets``)."""
 
     rows: np.ndarray
     slot: np.ndarray
-    offsets: np.ndarray
+    offsets: tuple
 
 
 class Progress(NamedTuple):
     """``k_next (B,)`` the next step; ``status (B,)``; ``outside (B, m)`` the bounds' state;
     ``stop_on_violation (B,)``; ``phi_true (B, p)`` the model's parameters (for V);
-    ``figures (B, W)`` at ``figure_offsets (F,)``; ``event_room`` records a step may need."""
+    ``figures (B, W)`` at ``figure_offsets`` (by name, ``record.FigureOffsets``);
+    ``event_room`` records a step may need."""
 
     k_next: np.ndarray
     status: np.ndarray
@@ -164,13 +167,12 @@ class Progress(NamedTuple):
     stop_on_violation: np.ndarray
     phi_true: np.ndarray
     figures: np.ndarray
-    figure_offsets: np.ndarray
+    figure_offsets: tuple
     event_room: int
 
 
 @njit
-def _put(row, offsets, field, values):
-    o = offsets[field]
+def _put(row, o, values):
     for i in range(values.shape[0]):
         row[o + i] = values[i]
 
@@ -252,6 +254,133 @@ def _acting_force(model, d, data, plant, h, weight, tau_acting):
         tau_acting[j] += weight * (data.force[v] + data.qfrc_bias[v] - data.qfrc_passive[v])
 
 
+@njit(inline=True)
+def _record_row(row, o, t, obs, qdot, out, v, q_true, x_true):
+    """Write the step into ``row`` at the offsets ``o`` of the step table (the forces 0 until
+    the plant's step gives them)."""
+    row[o.t] = t
+    _put(row, o.q, obs.q)
+    _put(row, o.qdot, qdot)
+    _put(row, o.x, obs.x)
+    _put(row, o.x_d, obs.x_d)
+    _put(row, o.xdot_d, obs.xdot_d)
+    _put(row, o.e, obs.e)
+    _put(row, o.delta, obs.upper)
+    _put(row, o.kappa, out.kappa)
+    _put(row, o.u, out.u)
+    _put(row, o.phi_hat, out.phi_used)
+    row[o.lyapunov] = v
+    for j in range(qdot.shape[0]):
+        row[o.tau_servo + j] = 0.0
+        row[o.tau_acting + j] = 0.0
+    _put(row, o.q_true, q_true)
+    _put(row, o.x_true, x_true)
+    _put(row, o.e_true, obs.e_true)
+
+
+@njit(inline=True)
+def _update_figures(fig, fo, k, tail_from, obs, out, v):
+    """The running figures of the step (``record.FIGURE_FIELDS``) at the offsets ``fo``."""
+    m = obs.e.shape[0]
+    rows_before = fig[fo.rows]
+    fig[fo.rows] = rows_before + 1.0
+    near_any = False
+    at_pole = False
+    for i in range(m):
+        e = obs.e_true[i]
+        ratio = bound_ratio(e, obs.upper[i], obs.lower[i])
+        if abs(e) > fig[fo.max_abs_e + i]:
+            fig[fo.max_abs_e + i] = abs(e)
+        if ratio > fig[fo.max_ratio + i]:
+            fig[fo.max_ratio + i] = ratio
+        fig[fo.sumsq_e + i] += e * e
+        if ratio >= 1.0 and fig[fo.first_crossing + i] < 0.0:
+            fig[fo.first_crossing + i] = k
+        fig[fo.final_e + i] = e
+        if ratio >= NEAR_BOUND:
+            fig[fo.near + i] += 1.0
+            near_any = True
+        if out.kappa[i] > fig[fo.peak_kappa + i]:
+            fig[fo.peak_kappa + i] = out.kappa[i]
+        kappa_e = abs(out.kappa[i] * obs.e[i])
+        if kappa_e > fig[fo.peak_kappa_e + i]:
+            fig[fo.peak_kappa_e + i] = kappa_e
+        if bound_ratio(obs.e[i], obs.upper[i], obs.lower[i]) >= 1.0:
+            at_pole = True
+    if k >= tail_from:
+        fig[fo.tail_rows] += 1.0
+        for i in range(m):
+            fig[fo.sumsq_e_tail + i] += obs.e_true[i] * obs.e_true[i]
+    if near_any:
+        fig[fo.near_any] += 1.0
+    if at_pole:
+        fig[fo.at_pole] += 1.0
+    norm2 = 0.0
+    feedback2 = 0.0
+    change2 = 0.0
+    for j in range(out.u.shape[0]):
+        u = out.u[j]
+        if abs(u) > fig[fo.peak_u + j]:
+            fig[fo.peak_u + j] = abs(u)
+        fig[fo.sumsq_u + j] += u * u
+        norm2 += u * u
+        fb = u - out.u_feedforward[j]
+        feedback2 += fb * fb
+        du = u - fig[fo.u_last + j]
+        change2 += du * du
+        fig[fo.u_last + j] = u
+    fig[fo.sumsq_u_norm] += norm2
+    fig[fo.sumsq_u_feedback] += feedback2
+    if rows_before > 0.0:
+        fig[fo.sumsq_du] += change2
+    for j in range(out.phi_used.shape[0]):
+        fig[fo.phi_final + j] = out.phi_used[j]
+    if rows_before > 0.0 and v - fig[fo.v_last] > fig[fo.v_rise]:
+        fig[fo.v_rise] = v - fig[fo.v_last]
+    fig[fo.v_last] = v
+
+
+@njit(inline=True)
+def _update_force_figures(fig, fo, tau_servo, tau_acting):
+    """The running figures of the forces of the plant's step."""
+    for j in range(tau_servo.shape[0]):
+        a = abs(tau_servo[j])
+        if a > fig[fo.peak_tau_servo + j]:
+            fig[fo.peak_tau_servo + j] = a
+        fig[fo.sumsq_tau_servo + j] += tau_servo[j] * tau_servo[j]
+        a = abs(tau_acting[j])
+        if a > fig[fo.peak_tau_acting + j]:
+            fig[fo.peak_tau_acting + j] = a
+        fig[fo.sumsq_tau_acting + j] += tau_acting[j] * tau_acting[j]
+
+
+@njit(inline=True)
+def _apply_bound_events(ev, progress, b, k, obs, outside):
+    """Bound events of the step on the true error: crossings first, then re-entries
+    (``outside (m,)`` scratch). True when the run stops on it (``on_violation: stop``)."""
+    m = obs.e_true.shape[0]
+    changed = False
+    now_out = False
+    for i in range(m):
+        e = obs.e_true[i]
+        out_i = e >= obs.upper[i] or e <= -obs.lower[i]
+        outside[i] = 1.0 if out_i else 0.0
+        now_out = now_out or out_i
+        if out_i and not progress.outside[b, i]:
+            emit(ev, b, BOUND_CROSSED, k, i, abs(e), active_bound(e, obs.upper[i], obs.lower[i]))
+            changed = True
+    for i in range(m):
+        e = obs.e_true[i]
+        if progress.outside[b, i] and outside[i] == 0.0:
+            emit(ev, b, BOUND_REENTERED, k, i, abs(e), active_bound(e, obs.upper[i], obs.lower[i]))
+            changed = True
+        progress.outside[b, i] = outside[i] != 0.0
+    if changed and now_out and progress.stop_on_violation[b]:
+        emit(ev, b, RUN_STOPPED, k, 0, 0.0, 0.0)
+        return True
+    return False
+
+
 def run_rows(rows, k0, k1, plant, data, path, bounds, sensing, par, st, record, progress, work, scratch, ev):
     """Advance the runs ``rows`` (an ``int64`` array of batch indices) over the block
     ``[k0, k1)`` on one thread (``data``, ``work``, ``scratch``); see the module for one step.
@@ -274,7 +403,6 @@ def run_rows(rows, k0, k1, plant, data, path, bounds, sensing, par, st, record, 
         period = plant.period[b]
         n = plant.qpos_adr.shape[0]
         m = plant.task_axes.shape[0]
-        fo = progress.figure_offsets
         fig = progress.figures[b]
         slot = record.slot[b]
         g = path.of[b]
@@ -302,13 +430,13 @@ def run_rows(rows, k0, k1, plant, data, path, bounds, sensing, par, st, record, 
             _measure(sensing, b, k, k0, x_true, q_true, obs.x, obs.q)
             # 3. bounds and errors
             for i in range(m):
-                up = upper_bound(t, bounds.rho0[b, i], bounds.rho_inf[b, i], bounds.rate[b, i])
+                up = upper_bound(t, bounds.rho0[b, i], bounds.rho_inf[b, i], bounds.decay[b, i])
                 obs.upper[i] = up
-                obs.lower[i] = bounds.lower[b, i] * up
-                obs.rate[i] = bound_rate(t, bounds.rho0[b, i], bounds.rho_inf[b, i], bounds.rate[b, i])
-                steady = steady_bound(bounds.rho0[b, i], bounds.rho_inf[b, i], bounds.rate[b, i])
+                obs.lower[i] = bounds.lower_factor[b, i] * up
+                obs.log_rate[i] = bound_rate(t, bounds.rho0[b, i], bounds.rho_inf[b, i], bounds.decay[b, i])
+                steady = steady_bound(bounds.rho0[b, i], bounds.rho_inf[b, i], bounds.decay[b, i])
                 obs.steady_upper[i] = steady
-                obs.steady_lower[i] = bounds.lower[b, i] * steady
+                obs.steady_lower[i] = bounds.lower_factor[b, i] * steady
                 obs.x_d[i] = path.x_d[g, r, i]
                 obs.xdot_d[i] = path.xdot_d[g, r, i]
                 obs.e[i] = obs.x_d[i] - obs.x[i]
@@ -334,101 +462,10 @@ def run_rows(rows, k0, k1, plant, data, path, bounds, sensing, par, st, record, 
             # 5. record, V, running figures
             v = controller_lyapunov(par, st, b, obs, out, progress.phi_true[b])
             if slot >= 0:
-                row = record.rows[slot, r]
-                o = record.offsets
-                row[o[R.T]] = t
-                _put(row, o, R.Q, obs.q)
-                _put(row, o, R.QDOT, qdot)
-                _put(row, o, R.X, obs.x)
-                _put(row, o, R.X_D, obs.x_d)
-                _put(row, o, R.XDOT_D, obs.xdot_d)
-                _put(row, o, R.E, obs.e)
-                _put(row, o, R.DELTA, obs.upper)
-                _put(row, o, R.KAPPA, out.kappa)
-                _put(row, o, R.U, out.u)
-                _put(row, o, R.PHI_HAT, out.phi_used)
-                row[o[R.LYAPUNOV]] = v
-                for j in range(n):
-                    row[o[R.TAU_SERVO] + j] = 0.0
-                    row[o[R.TAU_ACTING] + j] = 0.0
-                _put(row, o, R.Q_TRUE, q_true)
-                _put(row, o, R.X_TRUE, x_true)
-                _put(row, o, R.E_TRUE, obs.e_true)
-            rows_before = fig[fo[R.ROWS]]
-            fig[fo[R.ROWS]] = rows_before + 1.0
-            near_any = False
-            at_pole = False
-            for i in range(m):
-                e = obs.e_true[i]
-                ratio = bound_ratio(e, obs.upper[i], obs.lower[i])
-                if abs(e) > fig[fo[R.MAX_ABS_E] + i]:
-                    fig[fo[R.MAX_ABS_E] + i] = abs(e)
-                if ratio > fig[fo[R.MAX_RATIO] + i]:
-                    fig[fo[R.MAX_RATIO] + i] = ratio
-                fig[fo[R.SUMSQ_E] + i] += e * e
-                if ratio >= 1.0 and fig[fo[R.FIRST_CROSSING] + i] < 0.0:
-                    fig[fo[R.FIRST_CROSSING] + i] = k
-                fig[fo[R.FINAL_E] + i] = e
-                if ratio >= NEAR_BOUND:
-                    fig[fo[R.NEAR] + i] += 1.0
-                    near_any = True
-                if out.kappa[i] > fig[fo[R.PEAK_KAPPA] + i]:
-                    fig[fo[R.PEAK_KAPPA] + i] = out.kappa[i]
-                kappa_e = abs(out.kappa[i] * obs.e[i])
-                if kappa_e > fig[fo[R.PEAK_KAPPA_E] + i]:
-                    fig[fo[R.PEAK_KAPPA_E] + i] = kappa_e
-                if bound_ratio(obs.e[i], obs.upper[i], obs.lower[i]) >= 1.0:
-                    at_pole = True
-            if k >= tail_from:
-                fig[fo[R.TAIL_ROWS]] += 1.0
-                for i in range(m):
-                    fig[fo[R.SUMSQ_E_TAIL] + i] += obs.e_true[i] * obs.e_true[i]
-            if near_any:
-                fig[fo[R.NEAR_ANY]] += 1.0
-            if at_pole:
-                fig[fo[R.AT_POLE]] += 1.0
-            norm2 = 0.0
-            feedback2 = 0.0
-            change2 = 0.0
-            for j in range(n):
-                u = out.u[j]
-                if abs(u) > fig[fo[R.PEAK_U] + j]:
-                    fig[fo[R.PEAK_U] + j] = abs(u)
-                fig[fo[R.SUMSQ_U] + j] += u * u
-                norm2 += u * u
-                fb = u - out.u_feedforward[j]
-                feedback2 += fb * fb
-                du = u - fig[fo[R.U_LAST] + j]
-                change2 += du * du
-                fig[fo[R.U_LAST] + j] = u
-            fig[fo[R.SUMSQ_U_NORM]] += norm2
-            fig[fo[R.SUMSQ_U_FEEDBACK]] += feedback2
-            if rows_before > 0.0:
-                fig[fo[R.SUMSQ_DU]] += change2
-            for j in range(out.phi_used.shape[0]):
-                fig[fo[R.PHI_FINAL] + j] = out.phi_used[j]
-            if rows_before > 0.0 and v - fig[fo[R.V_LAST]] > fig[fo[R.V_RISE]]:
-                fig[fo[R.V_RISE]] = v - fig[fo[R.V_LAST]]
-            fig[fo[R.V_LAST]] = v
-            # 6. bound events on the true error: crossings first, then re-entries
-            changed = False
-            now_out = False
-            for i in range(m):
-                e = obs.e_true[i]
-                out_i = e >= obs.upper[i] or e <= -obs.lower[i]
-                scratch_m[i] = 1.0 if out_i else 0.0
-                now_out = now_out or out_i
-                if out_i and not progress.outside[b, i]:
-                    emit(ev, b, BOUND_CROSSED, k, i, abs(e), active_bound(e, obs.upper[i], obs.lower[i]))
-                    changed = True
-            for i in range(m):
-                e = obs.e_true[i]
-                if progress.outside[b, i] and scratch_m[i] == 0.0:
-                    emit(ev, b, BOUND_REENTERED, k, i, abs(e), active_bound(e, obs.upper[i], obs.lower[i]))
-                    changed = True
-                progress.outside[b, i] = scratch_m[i] != 0.0
-            if changed and now_out and progress.stop_on_violation[b]:
-                emit(ev, b, RUN_STOPPED, k, 0, 0.0, 0.0)
+                _record_row(record.rows[slot, r], record.offsets, t, obs, qdot, out, v, q_true, x_true)
+            _update_figures(fig, progress.figure_offsets, k, tail_from, obs, out, v)
+            # 6. bound events on the true error
+            if _apply_bound_events(ev, progress, b, k, obs, scratch_m):
                 progress.status[b] = STOPPED
                 k += 1  # the step is recorded; u is not applied
                 break
@@ -449,20 +486,11 @@ def run_rows(rows, k0, k1, plant, data, path, bounds, sensing, par, st, record, 
                         for j in range(n):
                             tau_servo[j] = plant.gear[b, j] * data.actuator_force[plant.actuator[j]]
                     _acting_force(model, d, data, plant, h, 1.0 / substeps, tau_acting)
-                for j in range(n):
-                    a = abs(tau_servo[j])
-                    if a > fig[fo[R.PEAK_TAU_SERVO] + j]:
-                        fig[fo[R.PEAK_TAU_SERVO] + j] = a
-                    fig[fo[R.SUMSQ_TAU_SERVO] + j] += tau_servo[j] * tau_servo[j]
-                    a = abs(tau_acting[j])
-                    if a > fig[fo[R.PEAK_TAU_ACTING] + j]:
-                        fig[fo[R.PEAK_TAU_ACTING] + j] = a
-                    fig[fo[R.SUMSQ_TAU_ACTING] + j] += tau_acting[j] * tau_acting[j]
+                _update_force_figures(fig, progress.figure_offsets, tau_servo, tau_acting)
                 if slot >= 0:
                     row = record.rows[slot, r]
-                    for j in range(n):
-                        row[record.offsets[R.TAU_SERVO] + j] = tau_servo[j]
-                        row[record.offsets[R.TAU_ACTING] + j] = tau_acting[j]
+                    _put(row, record.offsets.tau_servo, tau_servo)
+                    _put(row, record.offsets.tau_acting, tau_acting)
                 if _unstable(data):
                     emit(ev, b, UNSTABLE, k, 0, 0.0, 0.0)
                     progress.status[b] = STOPPED

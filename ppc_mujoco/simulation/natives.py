@@ -18,7 +18,7 @@ import mujoco
 from numba import types
 from numba.extending import overload
 
-__all__ = ["LIBRARY", "mj_step1", "mj_step2", "mj_step", "mj_kinematics", "mul_inertia", "set_state", "get_state"]
+__all__ = ["LIBRARY", "mj_step1", "mj_step2", "mj_kinematics", "mul_inertia", "set_state", "get_state"]
 
 
 def _library() -> Path:
@@ -43,7 +43,6 @@ def _ctypes(name: str, *args):
 _P = ctypes.c_void_p
 _c_step1 = _ctypes("mj_step1", _P, _P)
 _c_step2 = _ctypes("mj_step2", _P, _P)
-_c_step = _ctypes("mj_step", _P, _P)
 _c_kinematics = _ctypes("mj_kinematics", _P, _P)
 _c_set_state = _ctypes("mj_setState", _P, _P, _P, ctypes.c_int)
 _c_get_state = _ctypes("mj_getState", _P, _P, _P, ctypes.c_int)
@@ -52,7 +51,6 @@ _c_mul_m = _ctypes("mj_mulM", _P, _P, _P, _P)
 _two = types.void(types.intp, types.intp)
 _x_step1 = types.ExternalFunction("mj_step1", _two)
 _x_step2 = types.ExternalFunction("mj_step2", _two)
-_x_step = types.ExternalFunction("mj_step", _two)
 _x_kinematics = types.ExternalFunction("mj_kinematics", _two)
 _state_sig = types.void(types.intp, types.intp, types.intp, types.intc)
 _x_set_state = types.ExternalFunction("mj_setState", _state_sig)
@@ -68,10 +66,6 @@ def mj_step1(model: int, data: int) -> None:
 def mj_step2(model: int, data: int) -> None:
     """Actuation, acceleration and integration: the rest of ``mj_step``."""
     _c_step2(int(model), int(data))
-
-
-def mj_step(model: int, data: int) -> None:
-    _c_step(int(model), int(data))
 
 
 def mj_kinematics(model: int, data: int) -> None:
@@ -103,11 +97,6 @@ def _ol_step1(model, data):
 @overload(mj_step2)
 def _ol_step2(model, data):
     return lambda model, data: _x_step2(model, data)
-
-
-@overload(mj_step)
-def _ol_step(model, data):
-    return lambda model, data: _x_step(model, data)
 
 
 @overload(mj_kinematics)

@@ -12,13 +12,15 @@ Sizes: ``"1"`` a scalar, ``"n"`` per joint, ``"m"`` per task axis, ``"p"`` per p
 
 from __future__ import annotations
 
+from collections import namedtuple
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 __all__ = [
-    "Field", "STEP_FIELDS", "STEP_NAMES", "FIGURE_FIELDS", "Layout", "layout", "figure_layout", "columns_of",
-    "new_figures",
+    "Field", "STEP_FIELDS", "STEP_NAMES", "FIGURE_FIELDS", "StepOffsets", "FigureOffsets", "Layout", "layout",
+    "figure_layout", "columns_of", "new_figures",
 ]
 
 
@@ -56,12 +58,6 @@ STEP_FIELDS: tuple[Field, ...] = (
 )
 STEP_NAMES = tuple(f.name for f in STEP_FIELDS)
 
-# Field indices for compiled code (numba reads module-level integers as constants).
-(T, Q, QDOT, X, X_D, XDOT_D, E, DELTA, KAPPA, U, PHI_HAT, LYAPUNOV, TAU_SERVO, TAU_ACTING, Q_TRUE, X_TRUE,
- E_TRUE) = range(17)
-assert STEP_NAMES == ("t", "q", "qdot", "x", "x_d", "xdot_d", "e", "delta", "kappa", "u", "phi_hat", "lyapunov",
-                      "tau_servo", "tau_acting", "q_true", "x_true", "e_true")
-
 #: What a run keeps while it goes (reset at t = 0; a first crossing is a step index, -1 for none).
 FIGURE_FIELDS: tuple[Field, ...] = (
     Field("rows", "1", "", "control steps run (each one counts in the figures, however few are recorded)"),
@@ -92,41 +88,48 @@ FIGURE_FIELDS: tuple[Field, ...] = (
     Field("sumsq_tau_acting", "n", "N^2 m^2", "sum of tau_acting^2"),
 )
 
-(ROWS, MAX_ABS_E, MAX_RATIO, SUMSQ_E, FIRST_CROSSING, FINAL_E, PEAK_U, SUMSQ_U, SUMSQ_U_NORM, PEAK_KAPPA, NEAR,
- NEAR_ANY, AT_POLE, PHI_FINAL, V_RISE, V_LAST, TAIL_ROWS, SUMSQ_E_TAIL, SUMSQ_U_FEEDBACK, PEAK_KAPPA_E, SUMSQ_DU, U_LAST,
- PEAK_TAU_SERVO, SUMSQ_TAU_SERVO, PEAK_TAU_ACTING, SUMSQ_TAU_ACTING) = range(26)
-assert len(FIGURE_FIELDS) == 26 and FIGURE_FIELDS[SUMSQ_TAU_ACTING].name == "sumsq_tau_acting"
+
+def _offsets_of(name: str, fields: tuple[Field, ...]) -> Any:
+    return namedtuple(name, [f.name for f in fields], module=__name__)
+
+
+#: Where each field of a table starts in a flat row, by the field's name: the compiled loop
+#: writes ``row[o.t]``, ``fig[o.peak_u + j]`` (a named tuple of integers: constants to numba).
+StepOffsets = _offsets_of("StepOffsets", STEP_FIELDS)
+FigureOffsets = _offsets_of("FigureOffsets", FIGURE_FIELDS)
 
 
 @dataclass(frozen=True)
 class Layout:
-    """Where each field sits in a flat row: ``offsets`` and ``widths`` ``(F,)``, row ``width``."""
+    """Where each field sits in a flat row: ``offsets`` and ``widths`` ``(F,)``, row ``width``;
+    ``named`` the offsets by field name (``StepOffsets`` or ``FigureOffsets``)."""
 
     fields: tuple[Field, ...]
     offsets: np.ndarray
     widths: np.ndarray
     width: int
+    named: Any
 
     def slice(self, name: str) -> slice:
         i = [f.name for f in self.fields].index(name)
         return slice(int(self.offsets[i]), int(self.offsets[i] + self.widths[i]))
 
 
-def _layout(fields: tuple[Field, ...], n: int, m: int, p: int) -> Layout:
+def _layout(fields: tuple[Field, ...], named: Any, n: int, m: int, p: int) -> Layout:
     sizes = {"1": 1, "n": n, "m": m, "p": p}
     widths = np.array([sizes[f.size] for f in fields], dtype=np.int64)
     offsets = np.concatenate([[0], np.cumsum(widths)[:-1]]).astype(np.int64)
-    return Layout(fields, offsets, widths, int(widths.sum()))
+    return Layout(fields, offsets, widths, int(widths.sum()), named(*(int(o) for o in offsets)))
 
 
 def layout(n: int, m: int, p: int) -> Layout:
     """The step record's layout for ``n`` joints, ``m`` task axes, ``p`` parameters."""
-    return _layout(STEP_FIELDS, n, m, p)
+    return _layout(STEP_FIELDS, StepOffsets, n, m, p)
 
 
 def figure_layout(n: int, m: int, p: int) -> Layout:
     """The running figures' layout."""
-    return _layout(FIGURE_FIELDS, n, m, p)
+    return _layout(FIGURE_FIELDS, FigureOffsets, n, m, p)
 
 
 def new_figures(runs: int, lay: Layout) -> np.ndarray:

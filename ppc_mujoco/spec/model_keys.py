@@ -21,7 +21,7 @@ from typing import Any, Literal, Optional, Union
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from ..numbers import Real
+from ..reals import Real
 from .physics import OrderedRange, PositivePerJoint
 
 __all__ = ["EndEffectorFile", "EndEffector", "ServoFile", "HOLD_ALL", "parse_hold", "parse_start_offset",

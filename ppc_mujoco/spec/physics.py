@@ -31,7 +31,7 @@ from typing import Annotated, Literal, Optional, Union
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator
 
-from ..numbers import Real
+from ..reals import Real
 
 __all__ = ["PhysicsFile", "as_list", "as_pairs", "PositivePerJoint", "NonNegativePerJoint", "OrderedRange"]
 

@@ -19,7 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, fiel
 
 from ..errors import PendingError, RegistryError, ScenarioError
 from ..kernels import Controller, ControllerParams, Dims, get_controller_class, registered_controllers
-from ..numbers import NonNegativeReal, PositiveReal, Real
+from ..reals import NonNegativeReal, PositiveReal, Real
 from .model_keys import DEFAULT_SITE, HOLD_ALL, EndEffector, EndEffectorFile, ServoFile, parse_hold, parse_start_offset
 from .physics import PhysicsFile
 from .sensing import SensingFile, SensingSpec, resolve_sensing

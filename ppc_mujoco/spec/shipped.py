@@ -17,13 +17,12 @@ from __future__ import annotations
 
 import shutil
 from pathlib import Path
-from typing import Literal, Optional
+from typing import Optional
 
 from ..errors import ScenarioError
 
 __all__ = ["KINDS", "data_root", "find", "looks_like_name", "names", "copy_out"]
 
-Kind = Literal["scenario", "study", "sweep"]
 #: Where each kind of file lives under ``scenarios/``.
 KINDS: dict[str, str] = {"scenario": "", "study": "studies", "sweep": "sweeps"}
 

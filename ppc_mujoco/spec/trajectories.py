@@ -15,7 +15,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ..errors import RegistryError
-from ..numbers import PositiveReal, Real
+from ..reals import PositiveReal, Real
 
 __all__ = [
     "Trajectory",

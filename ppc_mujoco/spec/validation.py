@@ -1,6 +1,6 @@
 """Building blocks of scenario validation: pydantic errors turned into one uniform line per
 problem, and a YAML loader that refuses duplicate keys (the strict number types of the
-parameter models are in ``ppc_mujoco.numbers``).
+parameter models are in ``ppc_mujoco.reals``).
 
 Every problem is a ``(key, message)`` pair: ``key`` is the path in the file
 (``bounds.Delta[1]``), ``message`` says what was expected and what was found

@@ -25,7 +25,7 @@ from ppc_mujoco.kernels import Controller, ControllerParams
 from ppc_mujoco.maths.jit import njit
 from ppc_mujoco.maths.kinematics import Chain, chain_pose, pose_jacobian
 from ppc_mujoco.maths.linalg import damped_least_squares
-from ppc_mujoco.numbers import Real
+from ppc_mujoco.reals import Real
 
 __all__ = ["NominalJacobian", "NominalJacobianParams", "NominalJacobianArrays"]
 
