@@ -30,11 +30,11 @@ import yaml
 
 from .apps.sweep import Sweep, SweepResult, load_sweep, run_sweep
 from .errors import ScenarioError
-from .simulation.engine import Sink, simulate
+from .simulation.engine import simulate
 from .simulation.record import STEP_FIELDS, STEP_NAMES
 from .simulation.results import Event, Metrics, RunResult
-from .sinks.mcap import McapSink, read_recording
-from .sinks.rerun import RerunSink
+from .sinks.mcap import read_recording
+from .sinks.outputs import run_sinks
 from .spec import shipped
 from .spec.scenario import Scenario, parse_scenario
 from .spec.scenario import load_scenario as _load_file
@@ -209,17 +209,7 @@ def run(scenario: str | Path | Scenario, overrides: Optional[Mapping[str, Any]] 
     ``Result.status`` and ``Result.events``.
     """
     sc = load_scenario(scenario, overrides, engine=engine)
-    sinks: list[Sink] = []
-    files: list[Path] = []
-    if out is not None:
-        folder = Path(out)
-        if mcap:
-            files.append(folder / f"{sc.name}.mcap")
-            sinks.append(McapSink(files[-1]))
-        if rrd:
-            files.append(folder / f"{sc.name}.rrd")
-    if (out is not None and rrd) or live:
-        sinks.append(RerunSink(files[-1] if out is not None and rrd else None, live=live))
+    sinks, files = run_sinks(Path(out) if out is not None else None, sc.name, mcap=mcap, rrd=rrd, live=live)
     result = simulate(sc, sinks=sinks, keep_log=True)
     log = result.kept_log()
     return Result(scenario=sc, status=result.status, message=result.message, events=tuple(result.events),

@@ -42,13 +42,13 @@ from .apps.viewer import (
     wait_for_stop,
 )
 from .errors import PpcError, RecordingError, WriteError
-from .simulation.engine import Sink, simulate
+from .simulation.engine import simulate
 from .simulation.prepare import prepare
 from .sinks.compare import DEFAULT_ATOL, DEFAULT_RTOL, Tolerance, ToleranceError, Tolerances, compare_recordings, parse_tolerance
 from .sinks.files import atomic_write, writing
-from .sinks.mcap import ROS2_MESSAGES, McapSink, read_recording
+from .sinks.mcap import ROS2_MESSAGES, read_recording
+from .sinks.outputs import run_sinks
 from .sinks.replay import check_recording, interrupted, write_rrd
-from .sinks.rerun import RerunSink
 from .spec import shipped
 from .spec.scenario import load_scenario
 from .spec.schema import schema_text
@@ -95,17 +95,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = prepare(scenario).scenario  # what comes from the model (timestep, q0, ...) filled in; bad input before any file or viewer
     out = Path(args.out) if args.out else Path(scenario.output.dir)
     stem = f"{scenario.name}_{scenario.engine}" if args.suffix_engine else scenario.name
-    sinks: list[Sink] = []
-    paths: list[Path] = []
-    if scenario.output.mcap and not args.no_mcap:
-        paths.append(out / f"{stem}.mcap")
-        sinks.append(McapSink(paths[-1]))
     live, viewer = _live_viewer(args)
-    rrd = scenario.output.rrd and not args.no_rrd
-    if rrd:
-        paths.append(out / f"{stem}.rrd")
-    if rrd or live:
-        sinks.append(RerunSink(paths[-1] if rrd else None, live=live))
+    sinks, paths = run_sinks(out, stem, mcap=scenario.output.mcap and not args.no_mcap,
+                             rrd=scenario.output.rrd and not args.no_rrd, live=live)
     bar = _bar(scenario.n_steps, scenario.name, args.quiet)
     try:
         result = simulate(scenario, sinks=sinks, progress=bar.update if bar is not None else None, keep_log=False)
@@ -401,14 +393,7 @@ def cmd_baseline(args: argparse.Namespace) -> int:
     b = match_baseline(base, args.match, engine=args.engine, log=say)
     target = Path(args.write) if args.write else out / f"{ref.name}_matched_{args.match}.yaml"
     matched = write_matched(b, base, target)
-    sinks: list[Sink] = []
-    paths: list[Path] = []
-    if not args.no_mcap:
-        paths.append(out / f"{matched.name}.mcap")
-        sinks.append(McapSink(paths[-1]))
-    if not args.no_rrd:
-        paths.append(out / f"{matched.name}.rrd")
-        sinks.append(RerunSink(paths[-1]))
+    sinks, paths = run_sinks(out, matched.name, mcap=not args.no_mcap, rrd=not args.no_rrd)
     result = simulate(matched.with_engine(args.engine) if args.engine else matched, sinks=sinks, keep_log=False)
     if not args.quiet:
         print(format_summary(result, [_size(p) for p in paths if p.exists()] + [str(target)]))

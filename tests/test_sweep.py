@@ -291,6 +291,9 @@ def test_yaml_syntax_error_is_the_scenario_loaders_line(tmp_path):
     ("set: {duration: 0.2}\nvary: {controller.k: [1, -2]}\n", "vary.controller.k[1]: expected a number > 0, got -2 (run 1, base "),
     ("vary:\n  controller.k: [1, 2]\n  physics.kv: [[2000, 600], [20, -6]]\n", "vary.physics.kv[1]: "),
     ("vary: {model: [../models/two_link.xml, nothere.xml]}\n", "vary.model[1]: no such model file "),
+    # through a value that is not a mapping: the message of the one dotted-key setter (spec.variants.set_key)
+    ("set: {duration.x: 1}\nvary: {controller.k: [1, 2]}\n",
+     "set.duration.x: cannot set 'duration.x': 'duration' is not a mapping in the base scenario paper.yaml"),
 ])
 def test_sweep_keys_are_set_and_vary_paths(tmp_path, body, line):
     msg = sweep_error(tmp_path, body)

@@ -58,6 +58,7 @@ from ..simulation.signals import Interruption, interruptions
 from ..sinks.mcap import McapSink
 from ..spec.scenario import Scenario, parse_scenario
 from ..spec.validation import parse_yaml, show, suggest
+from ..spec.variants import set_key
 from ..version import __version__
 from .executors import Executor, ExecutorError, LocalExecutor
 from .sweep_files import RowsJournal, SweepPaths, cell, read_journal, read_provenance, write_final
@@ -114,19 +115,6 @@ class Sweep:
 
 def _err(path, key, msg):
     return ScenarioError(msg, path=str(path), key=key)
-
-
-def _assign(doc: dict, key: str, value) -> None:
-    parts = key.split(".")
-    node = doc
-    for part in parts[:-1]:
-        node = node.setdefault(part, {})
-        if not isinstance(node, dict):
-            raise ValueError(f"{part} is not a mapping")
-    base = node.get(parts[-1])
-    if isinstance(base, list) and not isinstance(value, list):
-        value = [value] * len(base)
-    node[parts[-1]] = value
 
 
 def _is_number(v: Any) -> bool:
@@ -322,9 +310,9 @@ def _scenario(sweep: Sweep, i: int, values: dict, *, with_text: bool = False) ->
     for block, pairs in (("set", sweep.fixed.items()), ("vary", values.items())):
         for key, value in pairs:
             try:
-                _assign(doc, key, value)
-            except ValueError as exc:
-                raise _err(sweep.path, f"{block}.{key}", f"{exc} in the base scenario {sweep.base_path.name}") from None
+                set_key(doc, key, value, broadcast=True)
+            except ScenarioError as exc:
+                raise _err(sweep.path, f"{block}.{key}", f"{exc.problems[0][1]} in the base scenario {sweep.base_path.name}") from None
     doc["name"] = f"{sweep.name}-{i:05d}"
     # The YAML text (for a recording's attachment) only where a recording is made.
     text = yaml.safe_dump(doc, sort_keys=False) if with_text else ""

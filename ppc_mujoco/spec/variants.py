@@ -47,9 +47,12 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def set_key(doc: dict, key: str, value: Any) -> None:
-    """``doc[a][b][c] = value`` for ``key = "a.b.c"``, creating mappings on the way;
-    ``value = None`` removes the key."""
+def set_key(doc: dict, key: str, value: Any, *, broadcast: bool = False) -> None:
+    """``doc[a][b][c] = value`` for ``key = "a.b.c"``, creating mappings on the way (the one
+    setter of dotted keys: variants, overrides, studies, sweeps); ``value = None`` removes the
+    key. ``broadcast``: a single value given for a list gives every component that value (a
+    sweep's ``controller.k: 2.0`` for ``k: [1.0, 1.0]``). ``ScenarioError`` (with ``key``) when
+    a part of the path is not a mapping."""
     parts = key.split(".")
     node = doc
     for p in parts[:-1]:
@@ -58,8 +61,12 @@ def set_key(doc: dict, key: str, value: Any) -> None:
             raise ScenarioError(f"cannot set {key!r}: {p!r} is not a mapping", key=key)
     if value is None:
         node.pop(parts[-1], None)
-    else:
-        node[parts[-1]] = _plain(value)
+        return
+    value = _plain(value)
+    base = node.get(parts[-1])
+    if broadcast and isinstance(base, list) and not isinstance(value, list):
+        value = [value] * len(base)
+    node[parts[-1]] = value
 
 
 def variant_text(base: str | Path, overrides: Mapping[str, Any], *, name: Optional[str] = None) -> str:
