@@ -26,7 +26,7 @@ def recording(threshold_of):
 
 @pytest.mark.parametrize("lo,hi", [(1, 2), (1, 64), (0, 40), (3, 17), (5, 8)])
 def test_every_threshold_in_the_bracket_is_found_exactly(lo, hi):
-    thresholds = {i: t for i, t in enumerate(range(lo - 2, hi + 3))}  # below, inside and above the bracket
+    thresholds = dict(enumerate(range(lo - 2, hi + 3)))  # below, inside and above the bracket
     evaluate, calls = recording(thresholds)
     found = bisect_levels(evaluate, list(thresholds), lo, hi)
     assert list(found) == list(thresholds)

@@ -52,7 +52,7 @@ def cli(args, extra_path=None, cwd=None):
 
 
 def test_installed_entry_point_controller_runs(installed, tmp_path):
-    src, target = installed
+    _src, target = installed
     proc = cli(["run", str(EXAMPLE / "scenario.yaml"), "--out", str(tmp_path)], extra_path=target)
     assert proc.returncode == 0, proc.stderr
     assert "nominal_jacobian controller, kinematic engine: completed (3000 steps" in proc.stdout

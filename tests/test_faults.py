@@ -3,6 +3,7 @@ singular estimated Jacobian, the projection of φ̂. Each occurrence is an event
 ends as the scenario says, and nothing non-finite reaches MuJoCo or the recording.
 And a controller that does not fit the arm is refused before the first step."""
 
+import itertools
 import shutil
 import subprocess
 import sys
@@ -139,7 +140,7 @@ def test_phi_projection_is_logged_on_entering_and_leaving_not_every_step(tmp_pat
     assert proj and len(proj) < result.log.count / 20
     for name in ("L1", "L2"):  # per parameter, projected and released alternate
         kinds = [e.kind for e in proj if f"estimate {name}" in e.message]
-        assert all(a != b for a, b in zip(kinds, kinds[1:])) and (not kinds or kinds[0] == "phi_projected")
+        assert all(a != b for a, b in itertools.pairwise(kinds)) and (not kinds or kinds[0] == "phi_projected")
     first = next(e for e in proj if e.kind == "phi_projected")
     assert f"at t = {first.t:.4f} s" in first.message
     steps, events, _ = read_recording(tmp_path / "b.mcap")
@@ -170,7 +171,7 @@ def test_singular_jacobian_hold_keeps_the_last_finite_command():
     assert result.status == "completed" and result.log.count == 1000
     kinds = [e.kind for e in result.events]
     assert kinds[0] == "singular_jacobian" and "singular_released" in kinds
-    assert all(a != b for a, b in zip(kinds, kinds[1:]))  # only on a change
+    assert all(a != b for a, b in itertools.pairwise(kinds))  # only on a change
     u = result.log.column("u")
     assert np.all(np.isfinite(u))
     k = int(round(result.events[0].t / 0.001))

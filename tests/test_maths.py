@@ -328,13 +328,13 @@ def test_a_controller_name_already_taken_is_refused():
             register_controller(Impostor)
         with pytest.raises(RegistryError, match="'constant_gain_careless' reuses the Arrays type of 'constant_gain'"):
             register_controller(Careless)
-        assert base._REGISTRY == names and base._BY_ARRAYS == arrays
+        assert names == base._REGISTRY and arrays == base._BY_ARRAYS
         assert register_controller(Tagged) is Tagged and get_controller_class("ppc_tagged") is Tagged
-        assert base._BY_ARRAYS == arrays
+        assert arrays == base._BY_ARRAYS
         base._REGISTRY.pop("ppc_tagged")
         assert get_controller_class("ppc") is PPC
         assert register_controller(PPC) is PPC  # the same class again is not a clash
-        assert base._REGISTRY == names and base._BY_ARRAYS == arrays
+        assert names == base._REGISTRY and arrays == base._BY_ARRAYS
     finally:  # never leave a test controller registered
         base._REGISTRY.clear()
         base._REGISTRY.update(names)

@@ -26,7 +26,7 @@ from ppc_mujoco.spec.scenario import load_scenario
 
 def random_columns(n_rows, n=2, m=2, p=2, seed=0):
     rng = np.random.default_rng(seed)
-    widths = dict(q=n, qdot=n, x=m, x_d=m, xdot_d=m, e=m, delta=m, kappa=m, u=n, phi_hat=p, tau_servo=n, tau_acting=n, q_true=n, x_true=m, e_true=m)
+    widths = {"q": n, "qdot": n, "x": m, "x_d": m, "xdot_d": m, "e": m, "delta": m, "kappa": m, "u": n, "phi_hat": p, "tau_servo": n, "tau_acting": n, "q_true": n, "x_true": m, "e_true": m}
     cols = {f: rng.normal(size=(n_rows, w)) for f, w in widths.items()}
     cols["t"] = rng.uniform(size=n_rows)
     cols["lyapunov"] = rng.uniform(size=n_rows)

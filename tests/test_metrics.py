@@ -63,7 +63,7 @@ EXACT = ("steps", "period", "max_abs_e", "final_e", "max_ratio", "margin", "firs
 def check_metrics(result) -> Metrics:
     m = result.metrics
     want = by_hand(result)
-    assert set(want) <= {f for f in Metrics.__dataclass_fields__}
+    assert set(want) <= set(Metrics.__dataclass_fields__)
     for name, value in want.items():
         got = getattr(m, name)
         if name in EXACT:  # maxima, last values, counts: the same numbers

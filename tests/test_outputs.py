@@ -155,10 +155,9 @@ def test_a_second_sweep_into_the_same_rows_is_refused_in_one_line(tmp_path):
 def test_a_table_written_at_once_appears_whole_or_not_at_all(tmp_path):
     table = tmp_path / "t.csv"
     table.write_text("earlier\n")
-    with pytest.raises(WriteError) as err:
-        with atomic_write(table) as f:
-            f.write("half a table")
-            raise OSError(28, "No space left on device")
+    with pytest.raises(WriteError) as err, atomic_write(table) as f:
+        f.write("half a table")
+        raise OSError(28, "No space left on device")
     assert str(err.value) == f"cannot write {table}: No space left on device; {table} is left as it was"
     assert table.read_text() == "earlier\n" and [p.name for p in tmp_path.iterdir()] == ["t.csv"]
     with atomic_write(table) as f:
@@ -269,6 +268,6 @@ def test_sigint_during_start_up_is_one_line_exit_130(tmp_path, loaded):
             pass
         time.sleep(0.002)
     proc.send_signal(signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=60)
+    _stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "Traceback" not in stderr, stderr
     assert stderr == "ppc-mujoco: interrupted\n" and not out.exists()

@@ -139,7 +139,7 @@ def invalid_scenarios(draw):
         return delete_at(data, path) if path[0] in data else data | {"duration": -1}
     if kind == "unknown":
         where = draw(st.sampled_from([(), ("bounds",), ("controller",), ("trajectory",)]))
-        key = draw(st.text(min_size=1, max_size=10).filter(lambda k: k not in ("name",) and not k.isidentifier() or k.startswith("zz")))
+        key = draw(st.text(min_size=1, max_size=10).filter(lambda k: (k not in ("name",) and not k.isidentifier()) or k.startswith("zz")))
         return set_at(data, (*where, key), 1) if where else {**data, key: 1}
     if kind == "non_number":
         if "radius" not in data["trajectory"]:

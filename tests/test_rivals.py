@@ -51,7 +51,7 @@ def random_state(rng, inside=0.97):
 
 
 def run_of(cls, **params):
-    base = dict(k=[1.3, 0.7], Gamma=[30.0, 20.0], phi_hat0=[0.4, 0.3])
+    base = {"k": [1.3, 0.7], "Gamma": [30.0, 20.0], "phi_hat0": [0.4, 0.3]}
     return OneRun(cls, cls.Params(**{**base, **params}), chain=CHAIN, n=2, m=2, p=2, period=T)
 
 

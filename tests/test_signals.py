@@ -52,7 +52,7 @@ def assert_contiguous_from_zero(stamps):
 
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_signal_finalises_mcap_and_rrd_with_every_step(short_scenario, tmp_path, signum, code):
-    proc, partial = start_long_run(short_scenario, tmp_path)
+    proc, _partial = start_long_run(short_scenario, tmp_path)
     time.sleep(1.0)
     proc.send_signal(signum)
     stdout, stderr = proc.communicate(timeout=120)
@@ -191,7 +191,7 @@ def test_signal_while_the_recordings_are_finished_loses_nothing(tmp_path, short_
     n = result.log.count
     assert n == scenario.n_steps or (result.status == "interrupted" and n % BLOCK == 0)
     assert not list(tmp_path.glob("*.partial")), "the MCAP was not finalised"
-    steps, events, meta = read_steps(tmp_path / "a.mcap")
+    steps, _events, meta = read_steps(tmp_path / "a.mcap")
     assert_contiguous_from_zero([s for s, _ in steps])
     assert len(steps) == n
     assert meta[RESULT_METADATA_NAME]["status"] == result.status

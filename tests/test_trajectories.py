@@ -67,10 +67,10 @@ def test_a_trajectory_name_already_taken_is_refused():
     try:
         with pytest.raises(RegistryError, match="trajectory name 'paper_circle' is already taken"):
             register_trajectory(Impostor)
-        assert T._REGISTRY == before and get_trajectory_class("paper_circle") is PaperCircle
+        assert before == T._REGISTRY and get_trajectory_class("paper_circle") is PaperCircle
         # registering the same class again is not a clash
         assert register_trajectory(PaperCircle) is PaperCircle
-        assert T._REGISTRY == before and "circle3d" in registered_trajectories()
+        assert before == T._REGISTRY and "circle3d" in registered_trajectories()
     finally:  # never leave the impostor registered
         T._REGISTRY.clear()
         T._REGISTRY.update(before)

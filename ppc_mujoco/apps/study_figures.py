@@ -312,7 +312,7 @@ def _baseline(sf, runner, tables, path: Path) -> Path:
         for c in block.gains:
             rs = [r for r in rows if r["law"] == "constant_gain" and r["gain_scale"] == c]
             pts.append((quantiles([r[x] for r in rs])[1], 100 * rate_of(rs)["p"], c))
-        xs, ys, cs = zip(*pts)
+        xs, ys, _cs = zip(*pts)
         ax.plot(xs, ys, "-", color=law_colour("constant_gain"), lw=0.8, marker=law_marker("constant_gain"), mfc="none",
                 label="constant gain κ = c k (c marked)")
         for xv, yv, c in pts:

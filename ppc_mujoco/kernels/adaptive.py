@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Literal, NamedTuple, Optional
+from typing import Any, Literal, NamedTuple, Optional
 
 import numpy as np
 from pydantic import Field
@@ -206,7 +206,7 @@ LAW, HOLD, STOP = 0, 1, 2
 
 
 @njit(inline=True)
-def estimate_potential(gamma, phi_used, phi_true):
+def estimate_potential(gamma: np.ndarray, phi_used: np.ndarray, phi_true: np.ndarray) -> float:
     """``½ φ̃ᵀ Γ⁻¹ φ̃`` with ``φ̃ = φ − φ̂`` (the estimate's term of V) [m²/s]."""
     a = 0.0
     for j in range(phi_used.shape[0]):
@@ -216,7 +216,7 @@ def estimate_potential(gamma, phi_used, phi_true):
 
 
 @njit(inline=True)
-def law_error(ad, st, b, k, obs, e):
+def law_error(ad: Any, st: Any, b: int, k: int, obs: Any, e: np.ndarray) -> np.ndarray:
     """The error the law uses, into ``e (m,)``: the measured ``obs.e``, or with
     ``error_filter`` its first-order low-pass (started at the measured value at step 0)."""
     if not ad.filtered[b]:
@@ -235,7 +235,7 @@ def law_error(ad, st, b, k, obs, e):
 
 
 @njit(inline=True)
-def square_command(ad, st, b, obs, e, work, kappa_u, out):
+def square_command(ad: Any, st: Any, b: int, obs: Any, e: np.ndarray, work: Any, kappa_u: np.ndarray, out: Any) -> float:
     """``u = Ĵ⁻¹(ẋ_d + κ_u e)`` (eq. 6) with ``Ĵ = J(q; φ̂)`` into ``out.u``, and its
     feedforward part ``Ĵ⁻¹ẋ_d`` into ``out.u_feedforward``; returns ``|det Ĵ|``."""
     chain_pose(ad.chain, obs.q, work.pose)
@@ -250,7 +250,8 @@ def square_command(ad, st, b, obs, e, work, kappa_u, out):
 
 
 @njit(inline=True)
-def redundant_command(ad, st, b, obs, e, work, kappa_u, z, sigma_min, damping, out):
+def redundant_command(ad: Any, st: Any, b: int, obs: Any, e: np.ndarray, work: Any, kappa_u: np.ndarray, z: np.ndarray,
+                      sigma_min: float, damping: float, out: Any) -> float:
     """``u = Ĵ⁺(ẋ_d + κ_u e) + (I − Ĵ⁺Ĵ) z`` with the damped pseudo-inverse into ``out.u``
     (and the same with ``e = 0`` into ``out.u_feedforward``); returns ``sqrt(det ĴĴᵀ)``.
     ``z (n,)``: the null-space task (zeros for none)."""
@@ -269,7 +270,7 @@ def redundant_command(ad, st, b, obs, e, work, kappa_u, z, sigma_min, damping, o
 
 
 @njit(inline=True)
-def singular_guard(ad, st, b, k, conditioning, u, ev):
+def singular_guard(ad: Any, st: Any, b: int, k: int, conditioning: float, u: np.ndarray, ev: Any) -> int:
     """``LAW`` when ``conditioning > min_det``; otherwise ``HOLD`` (``u`` replaced by the last
     command; an event when the hold starts) or ``STOP`` (an event). The end of a hold is an
     event too."""
@@ -290,7 +291,7 @@ def singular_guard(ad, st, b, k, conditioning, u, ev):
 
 
 @njit(inline=True)
-def adapt(ad, st, b, k, obs, e, work, drive, out, ev):
+def adapt(ad: Any, st: Any, b: int, k: int, obs: Any, e: np.ndarray, work: Any, drive: np.ndarray, out: Any, ev: Any) -> None:
     """After the command ``out.u``: log the estimate used, advance ``φ̂`` by eq. 12 with
     ``W(q, u)`` (at the pose of this step) and the drive ``drive (m,)`` (``κ_w e``), after the
     options (freeze near the pole, dead zone, limit on the adaptation gain, normalisation,
@@ -309,9 +310,7 @@ def adapt(ad, st, b, k, obs, e, work, drive, out, ev):
             if abs(e[i]) >= freeze * active_bound(e[i], obs.upper[i], obs.lower[i]):
                 frozen = True
     for i in range(e.shape[0]):
-        if frozen:
-            drive[i] = 0.0
-        elif dead > 0.0 and abs(e[i]) < dead * active_bound(e[i], obs.upper[i], obs.lower[i]):
+        if frozen or (dead > 0.0 and abs(e[i]) < dead * active_bound(e[i], obs.upper[i], obs.lower[i])):
             drive[i] = 0.0
         elif abs(drive[i]) > cap * abs(e[i]):
             drive[i] = cap * e[i]
@@ -335,7 +334,7 @@ def adapt(ad, st, b, k, obs, e, work, drive, out, ev):
 
 
 @njit(inline=True)
-def guarded_adapt(ad, st, b, k, obs, e, conditioning, work, out, ev):
+def guarded_adapt(ad: Any, st: Any, b: int, k: int, obs: Any, e: np.ndarray, conditioning: float, work: Any, out: Any, ev: Any) -> int:
     """The end of every adaptive law's step, once its command ``out.u`` is made with the
     given ``conditioning``: the singular guard (1: the run stops), then the estimate's update
     with the law's drive ``work.drive`` (0: the step is done)."""

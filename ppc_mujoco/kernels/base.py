@@ -28,7 +28,7 @@ the entry-point group ``ppc_mujoco.controllers`` (``name = "package.module:Class
 from __future__ import annotations
 
 import inspect
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from importlib.metadata import entry_points
 from typing import Any, ClassVar, NamedTuple, Optional, TypeVar
@@ -198,7 +198,7 @@ class Work(NamedTuple):
 
 
 @njit(allocates=True)
-def new_work(chain, n, m, p):
+def new_work(chain: Any, n: int, m: int, p: int) -> Work:
     """Scratch for a thread stepping runs of these sizes (allocates)."""
     return Work(new_pose(chain), np.zeros((m, n)), np.zeros((m, p)), np.zeros((n, n)), np.zeros((m, m)),
                 np.zeros((m, m)), np.zeros((m, m)), np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m),
@@ -326,31 +326,31 @@ def _of_type(par: Any) -> type[Controller]:
     return _by_arrays(par.instance_class)
 
 
-def controller_step(par, st, b, k, t, obs, work, out, ev):
+def controller_step(par: Any, st: Any, b: int, k: int, t: float, obs: Any, work: Any, out: Any, ev: Any) -> int:
     """The step of the controller whose parameters are ``par`` (see the module)."""
     return _of_value(par).step(par, st, b, k, t, obs, work, out, ev)
 
 
-def controller_lyapunov(par, st, b, obs, out, phi_true):
+def controller_lyapunov(par: Any, st: Any, b: int, obs: Any, out: Any, phi_true: np.ndarray) -> float:
     """The V of the controller whose parameters are ``par``."""
     return _of_value(par).lyapunov(par, st, b, obs, out, phi_true)
 
 
 @overload(controller_step, inline="always")
-def _compiled_step(par, st, b, k, t, obs, work, out, ev):
+def _compiled_step(par: Any, st: Any, b: int, k: int, t: float, obs: Any, work: Any, out: Any, ev: Any) -> Callable[..., int]:
     impl = _of_type(par).step
 
-    def call(par, st, b, k, t, obs, work, out, ev):
+    def call(par: Any, st: Any, b: int, k: int, t: float, obs: Any, work: Any, out: Any, ev: Any) -> Any:
         return impl(par, st, b, k, t, obs, work, out, ev)
 
     return call
 
 
 @overload(controller_lyapunov, inline="always")
-def _compiled_lyapunov(par, st, b, obs, out, phi_true):
+def _compiled_lyapunov(par: Any, st: Any, b: int, obs: Any, out: Any, phi_true: np.ndarray) -> Callable[..., float]:
     impl = _of_type(par).lyapunov
 
-    def call(par, st, b, obs, out, phi_true):
+    def call(par: Any, st: Any, b: int, obs: Any, out: Any, phi_true: np.ndarray) -> Any:
         return impl(par, st, b, obs, out, phi_true)
 
     return call

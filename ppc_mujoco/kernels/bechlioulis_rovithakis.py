@@ -30,7 +30,7 @@ class BechlioulisRovithakisParams(PPCParams):
 
 
 @njit(inline=True)
-def br_drive(e, k, gain, bound, steady):
+def br_drive(e: float, k: float, gain: float, bound: float, steady: float) -> float:
     """The drive ``s`` of the log transformation (the derivative of its own barrier, not ``κ e``)."""
     return log_error_drive(e, k, bound, steady)
 

@@ -7,7 +7,8 @@ whose derivative under ideal kinematics is ``−eᵀκ²e``, as eq. 19 is for th
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from collections.abc import Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 from pydantic import Field
@@ -25,7 +26,7 @@ from .adaptive import (
     pack_adaptive,
     square_command,
 )
-from .base import Controller, register_controller
+from .base import Controller, Dims, register_controller
 from .gain_law import check_gains
 
 __all__ = ["ConstantGainParams", "ConstantGainArrays", "ConstantGain"]
@@ -43,7 +44,7 @@ class ConstantGainArrays(NamedTuple):
 
 
 @njit(inline=True)
-def constant_gain_step(par, st, b, k, t, obs, work, out, ev):
+def constant_gain_step(par: Any, st: Any, b: int, k: int, t: float, obs: Any, work: Any, out: Any, ev: Any) -> int:
     e = law_error(par.adapt, st, b, k, obs, work.e_law)
     for i in range(e.shape[0]):
         out.kappa[i] = par.kappa[b, i]
@@ -53,7 +54,7 @@ def constant_gain_step(par, st, b, k, t, obs, work, out, ev):
 
 
 @njit(inline=True)
-def constant_gain_lyapunov(par, st, b, obs, out, phi_true):
+def constant_gain_lyapunov(par: Any, st: Any, b: int, obs: Any, out: Any, phi_true: np.ndarray) -> float:
     v = 0.0
     for i in range(obs.e_true.shape[0]):
         e = obs.e_true[i]
@@ -78,16 +79,16 @@ class ConstantGain(Controller):
     start_inside_bounds = False
 
     @classmethod
-    def check(cls, params, dims):
+    def check(cls, params: Any, dims: Dims) -> None:
         check_adaptive(params, dims)
         check_gains(params, dims, "kappa")
 
     @classmethod
-    def pack(cls, params, dims) -> tuple[ConstantGainArrays, AdaptiveState]:
+    def pack(cls, params: Sequence[Any], dims: Sequence[Dims]) -> tuple[ConstantGainArrays, AdaptiveState]:
         adaptive, state = pack_adaptive(params, dims)
         kappa = np.array([par.kappa for par in params], dtype=float).reshape(len(params), dims[0].m)
         return ConstantGainArrays(adaptive, kappa), state
 
     @classmethod
-    def initial_check(cls, params, dims, q0):
+    def initial_check(cls, params: Any, dims: Dims, q0: np.ndarray) -> None:
         check_invertible_start(params, dims, q0, square=True)

@@ -11,7 +11,7 @@ pauses a run whose buffer could not take that many.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -56,7 +56,7 @@ def max_per_step(m: int, p: int) -> int:
 
 
 @njit
-def emit(ev, b, code, k, index, a, c):
+def emit(ev: Any, b: int, code: int, k: int, index: int, a: float, c: float) -> None:
     """Append the record ``(code, k, index, a, c)`` to run ``b``'s buffer (dropped if full)."""
     i = ev.held[b]
     if i < ev.records.shape[1]:

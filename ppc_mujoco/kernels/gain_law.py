@@ -20,7 +20,7 @@ functions when numba is off).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, ClassVar, NamedTuple, Optional
 
 import numpy as np
@@ -81,7 +81,7 @@ def pack_gains(params: Sequence[GainLawParams], dims: Sequence[Dims]) -> tuple[n
 
 
 @njit(inline=True)
-def weighted_drive(e, k, gain, bound, steady):
+def weighted_drive(e: float, k: float, gain: float, bound: float, steady: float) -> float:
     """The drive ``(β/b)² κ e`` of eq. 12 with the funnel's weight (``ppc``, ``funnel_controller``):
     the derivative in ``e`` of a potential whose derivative in ``ξ = e/b`` is ``β² κ ξ``."""
     weight = steady / bound
@@ -93,53 +93,54 @@ def _law(tag: Any) -> Any:
     return get_controller_class(getattr(tag, "controller", None) or tag.name)
 
 
-def law_gain(tag, e, k, bound):
+def law_gain(tag: Any, e: float, k: float, bound: float) -> float:
     """``κ`` of the law named by ``tag`` (before the cap)."""
     return _law(tag).gain(e, k, bound)
 
 
-def law_drive(tag, e, k, gain, bound, steady):
+def law_drive(tag: Any, e: float, k: float, gain: float, bound: float, steady: float) -> float:
     """The drive ``s`` of the law named by ``tag``."""
     return _law(tag).drive(e, k, gain, bound, steady)
 
 
-def law_potential(tag, e, k, bound, steady):
+def law_potential(tag: Any, e: float, k: float, bound: float, steady: float) -> float:
     """The barrier's term ``P`` of V of the law named by ``tag``."""
     return _law(tag).potential(e, k, bound, steady)
 
 
 @overload(law_gain, inline="always")
-def _compiled_gain(tag, e, k, bound):
+def _compiled_gain(tag: Any, e: np.ndarray, k: int, bound: Any) -> Callable[..., float]:
     fn = _law(tag).gain
 
-    def call(tag, e, k, bound):
+    def call(tag: Any, e: float, k: float, bound: float) -> float:
         return fn(e, k, bound)
 
     return call
 
 
 @overload(law_drive, inline="always")
-def _compiled_drive(tag, e, k, gain, bound, steady):
+def _compiled_drive(tag: Any, e: np.ndarray, k: int, gain: Any, bound: Any, steady: Any) -> Callable[..., float]:
     fn = _law(tag).drive
 
-    def call(tag, e, k, gain, bound, steady):
+    def call(tag: Any, e: float, k: float, gain: float, bound: float, steady: float) -> float:
         return fn(e, k, gain, bound, steady)
 
     return call
 
 
 @overload(law_potential, inline="always")
-def _compiled_potential(tag, e, k, bound, steady):
+def _compiled_potential(tag: Any, e: np.ndarray, k: int, bound: Any, steady: Any) -> Callable[..., float]:
     fn = _law(tag).potential
 
-    def call(tag, e, k, bound, steady):
+    def call(tag: Any, e: float, k: float, bound: float, steady: float) -> float:
         return fn(e, k, bound, steady)
 
     return call
 
 
 @njit(inline=True)
-def axis_gains(tag, gains, kappa_max, obs, e, kappa, kappa_u, drive):
+def axis_gains(tag: Any, gains: np.ndarray, kappa_max: float, obs: Any, e: np.ndarray, kappa: np.ndarray,
+               kappa_u: np.ndarray, drive: np.ndarray) -> None:
     """The law's gains per axis for the error ``e (m,)`` with its constants ``gains (m,)`` (``k``):
     ``kappa`` (logged, capped at
     ``kappa_max``), ``kappa_u = κ − ρ̇/ρ`` (command) and the adaptation's ``drive``."""
@@ -156,7 +157,7 @@ def axis_gains(tag, gains, kappa_max, obs, e, kappa, kappa_u, drive):
 
 
 @njit(inline=True)
-def axis_potential(tag, gains, gamma, obs, phi_used, phi_true):
+def axis_potential(tag: Any, gains: np.ndarray, gamma: np.ndarray, obs: Any, phi_used: np.ndarray, phi_true: np.ndarray) -> float:
     """V on the true error with the active bound (finite outside the envelope)."""
     v = 0.0
     for i in range(obs.e_true.shape[0]):
@@ -167,7 +168,7 @@ def axis_potential(tag, gains, gamma, obs, phi_used, phi_true):
 
 
 @njit(inline=True)
-def gain_law_step(par, st, b, k, t, obs, work, out, ev):
+def gain_law_step(par: Any, st: Any, b: int, k: int, t: float, obs: Any, work: Any, out: Any, ev: Any) -> int:
     e = law_error(par.adapt, st, b, k, obs, work.e_law)
     axis_gains(par.tag, par.k[b], par.kappa_max[b], obs, e, out.kappa, work.kappa_u, work.drive)
     conditioning = square_command(par.adapt, st, b, obs, e, work, work.kappa_u, out)
@@ -175,7 +176,7 @@ def gain_law_step(par, st, b, k, t, obs, work, out, ev):
 
 
 @njit(inline=True)
-def gain_law_lyapunov(par, st, b, obs, out, phi_true):
+def gain_law_lyapunov(par: Any, st: Any, b: int, obs: Any, out: Any, phi_true: np.ndarray) -> float:
     return axis_potential(par.tag, par.k[b], par.adapt.gamma[b], obs, out.phi_used, phi_true)
 
 
@@ -193,16 +194,16 @@ class GainLaw(Controller):
     potential: ClassVar[Any]
 
     @classmethod
-    def check(cls, params, dims):
+    def check(cls, params: Any, dims: Dims) -> None:
         check_adaptive(params, dims)
         check_gains(params, dims)
 
     @classmethod
-    def pack(cls, params, dims) -> tuple[GainArrays, AdaptiveState]:
+    def pack(cls, params: Sequence[Any], dims: Sequence[Dims]) -> tuple[GainArrays, AdaptiveState]:
         adaptive, state = pack_adaptive(params, dims)
         k, cap = pack_gains(params, dims)
         return GainArrays(adaptive, k, cap, ControllerTag(cls.name)), state
 
     @classmethod
-    def initial_check(cls, params, dims, q0):
+    def initial_check(cls, params: Any, dims: Dims, q0: np.ndarray) -> None:
         check_invertible_start(params, dims, q0, square=True)

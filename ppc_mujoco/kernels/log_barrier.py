@@ -33,14 +33,14 @@ class LogBarrierParams(PPCParams):
 
 
 @njit
-def log_barrier_gain(e, k, bound):
+def log_barrier_gain(e: float, k: float, bound: float) -> float:
     """``κ = k / (1 − ξ²)`` [1/s]: ``k`` at ``e = 0``, without bound as ``|e| → b``."""
     x = bound_fraction(e, bound)
     return k / (1.0 - x * x)
 
 
 @njit
-def log_barrier_potential(e, k, bound, steady):
+def log_barrier_potential(e: float, k: float, bound: float, steady: float) -> float:
     """``(k β² / 2) ln(1 / (1 − ξ²))`` [m²/s], whose derivative in ``ξ`` is ``β² κ ξ``."""
     x = bound_fraction(e, bound)
     return -0.5 * k * steady * steady * math.log1p(-x * x)

@@ -13,6 +13,10 @@ paper's equations exactly; for a time-varying or asymmetric funnel (``docs/funne
 
 from __future__ import annotations
 
+from typing import Any
+
+import numpy as np
+
 from ..maths.barrier import barrier_gain, barrier_potential
 from ..maths.jit import njit
 from .base import ControllerTag, register_controller
@@ -32,14 +36,15 @@ _PPC = ControllerTag("ppc")
 
 
 @njit(inline=True)
-def barrier_gains_of(gains, kappa_max, obs, e, kappa, kappa_u, drive):
+def barrier_gains_of(gains: np.ndarray, kappa_max: float, obs: Any, e: np.ndarray, kappa: np.ndarray,
+                     kappa_u: np.ndarray, drive: np.ndarray) -> None:
     """The gains of eq. 7 per axis for the error ``e (m,)``: ``kappa`` (logged), ``kappa_u =
     κ − ρ̇/ρ`` (command) and the adaptation's drive ``(β/b)² κ e``."""
     axis_gains(_PPC, gains, kappa_max, obs, e, kappa, kappa_u, drive)
 
 
 @njit(inline=True)
-def barrier_lyapunov(gains, gamma, obs, phi_used, phi_true):
+def barrier_lyapunov(gains: np.ndarray, gamma: np.ndarray, obs: Any, phi_used: np.ndarray, phi_true: np.ndarray) -> float:
     """Eq. 14 on the true error, with the active bound (finite outside the envelope)."""
     return axis_potential(_PPC, gains, gamma, obs, phi_used, phi_true)
 

@@ -4,13 +4,16 @@ box (the paper's footnote 1)."""
 
 from __future__ import annotations
 
+import numpy as np
+
 from .jit import njit
 
 __all__ = ["adaptation_step", "clip", "regressor_norm2"]
 
 
 @njit
-def adaptation_step(phi, w, drive, gamma, period, scale, sigma, centre, out):
+def adaptation_step(phi: np.ndarray, w: np.ndarray, drive: np.ndarray, gamma: np.ndarray, period: float, scale: float,
+                    sigma: float, centre: np.ndarray, out: np.ndarray) -> None:
     """Explicit Euler over the control period T of
 
         dφ̂/dt = −scale Γ Wᵀ(q, u) s − σ Γ (φ̂ − φ_c)
@@ -31,7 +34,7 @@ def adaptation_step(phi, w, drive, gamma, period, scale, sigma, centre, out):
 
 
 @njit
-def regressor_norm2(w):
+def regressor_norm2(w: np.ndarray) -> float:
     """``‖W‖²`` (Frobenius) of ``w (m, p)`` [1/s²]."""
     s = 0.0
     for i in range(w.shape[0]):
@@ -41,7 +44,7 @@ def regressor_norm2(w):
 
 
 @njit
-def clip(value, lower, upper):
+def clip(value: float, lower: float, upper: float) -> float:
     """``value`` held inside ``[lower, upper]``."""
     if value < lower:
         return lower

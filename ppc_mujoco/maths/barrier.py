@@ -37,7 +37,7 @@ FRACTION_MAX = 1.0 - 1e-9
 
 
 @njit
-def barrier_ratio(e, bound):
+def barrier_ratio(e: float, bound: float) -> float:
     """``r = min(e² / b², RATIO_MAX)`` [-]: 0 on the desired path, just below 1 on the bound."""
     r = e / bound
     r = r * r
@@ -45,20 +45,20 @@ def barrier_ratio(e, bound):
 
 
 @njit
-def barrier_gain(e, k, bound):
+def barrier_gain(e: float, k: float, bound: float) -> float:
     """Eq. 7: ``κ = k (1 + tan²(π e² / (2 b²)))`` [1/s]; grows without bound as ``|e| → b``."""
     tan = math.tan(0.5 * math.pi * barrier_ratio(e, bound))
     return k * (1.0 + tan * tan)
 
 
 @njit
-def barrier_potential(e, k, bound, steady):
+def barrier_potential(e: float, k: float, bound: float, steady: float) -> float:
     """The barrier's term of V (eq. 14): ``(k β² / π) tan(π e² / (2 b²))`` [m²/s]."""
     return k * steady * steady / math.pi * math.tan(0.5 * math.pi * barrier_ratio(e, bound))
 
 
 @njit
-def bound_fraction(e, bound):
+def bound_fraction(e: float, bound: float) -> float:
     """``ξ = e / b`` held inside ``±FRACTION_MAX`` [-]."""
     x = e / bound
     if x > FRACTION_MAX:
@@ -69,7 +69,7 @@ def bound_fraction(e, bound):
 
 
 @njit
-def log_error_gain(e, k, bound):
+def log_error_gain(e: float, k: float, bound: float) -> float:
     """``κ = k artanh(ξ) / ξ`` [1/s] (``k`` at ``ξ = 0``), so that ``κ e = (k b / 2) ε``."""
     x = bound_fraction(e, bound)
     if x == 0.0:
@@ -78,7 +78,7 @@ def log_error_gain(e, k, bound):
 
 
 @njit
-def log_error_drive(e, k, bound, steady):
+def log_error_drive(e: float, k: float, bound: float, steady: float) -> float:
     """The drive of the log transformation's adaptive law, ``s = k β² artanh(ξ) / (b (1 − ξ²))``
     [m/s] (``(β/b)² k e`` near ``e = 0``)."""
     x = bound_fraction(e, bound)
@@ -86,20 +86,20 @@ def log_error_drive(e, k, bound, steady):
 
 
 @njit
-def log_error_potential(e, k, bound, steady):
+def log_error_potential(e: float, k: float, bound: float, steady: float) -> float:
     """``(k β² / 2) artanh² ξ`` [m²/s]."""
     a = math.atanh(bound_fraction(e, bound))
     return 0.5 * k * steady * steady * a * a
 
 
 @njit
-def funnel_gain(e, k, bound):
+def funnel_gain(e: float, k: float, bound: float) -> float:
     """``κ = k / (1 − |ξ|)`` [1/s]: ``k`` at ``e = 0``, without bound as ``|e| → b``."""
     return k / (1.0 - abs(bound_fraction(e, bound)))
 
 
 @njit
-def funnel_potential(e, k, bound, steady):
+def funnel_potential(e: float, k: float, bound: float, steady: float) -> float:
     """``k β² (−|ξ| − ln(1 − |ξ|))`` [m²/s], whose derivative in ``ξ`` is ``β² κ ξ``."""
     x = abs(bound_fraction(e, bound))
     return k * steady * steady * (-x - math.log1p(-x))

@@ -19,7 +19,7 @@ __all__ = ["upper_bound", "bound_rate", "steady_bound", "active_bound", "bound_r
 
 
 @njit
-def upper_bound(t, rho0, rho_inf, rate):
+def upper_bound(t: float, rho0: float, rho_inf: float, rate: float) -> float:
     """``ρ(t)`` [m] (``ρ0`` for all t when ``l = 0``: the bound does not shrink)."""
     if rate == 0.0:
         return rho0
@@ -27,7 +27,7 @@ def upper_bound(t, rho0, rho_inf, rate):
 
 
 @njit
-def bound_rate(t, rho0, rho_inf, rate):
+def bound_rate(t: float, rho0: float, rho_inf: float, rate: float) -> float:
     """``ρ̇(t) / ρ(t)`` [1/s]: ≤ 0 for a shrinking funnel, 0 for a constant bound."""
     if rate == 0.0:
         return 0.0
@@ -36,18 +36,18 @@ def bound_rate(t, rho0, rho_inf, rate):
 
 
 @njit
-def steady_bound(rho0, rho_inf, rate):
+def steady_bound(rho0: float, rho_inf: float, rate: float) -> float:
     """``ρ(t → ∞)`` [m]: ``ρ∞`` for a funnel that shrinks (``l > 0``), ``ρ0`` for one that does not."""
     return rho_inf if rate > 0.0 else rho0
 
 
 @njit
-def active_bound(e, upper, lower):
+def active_bound(e: float, upper: float, lower: float) -> float:
     """The bound on the side of ``e``: ``upper`` where ``e ≥ 0``, else ``lower`` (magnitudes)."""
     return upper if e >= 0.0 else lower
 
 
 @njit
-def bound_ratio(e, upper, lower):
+def bound_ratio(e: float, upper: float, lower: float) -> float:
     """``e / upper`` for ``e ≥ 0``, ``−e / lower`` below: 1 on the bound, > 1 outside."""
     return e / upper if e >= 0.0 else -e / lower

@@ -24,7 +24,7 @@ frames at one ``q``, computed once per control step and shared by ``J`` and ``W`
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -81,7 +81,8 @@ def _skew(w: np.ndarray) -> np.ndarray:
     return out
 
 
-def make_chain(is_slide, axes, q_ref, param_dirs, param_levels, const_vecs, const_levels, task_axes) -> Chain:
+def make_chain(is_slide: Any, axes: Any, q_ref: Any, param_dirs: Any, param_levels: Any, const_vecs: Any, const_levels: Any,
+               task_axes: Any) -> Chain:
     """A ``Chain`` from its parts (skew matrices computed, dtypes fixed)."""
     axes = np.ascontiguousarray(axes, dtype=float).reshape(-1, 3)
     k = _skew(axes)
@@ -107,7 +108,7 @@ def planar_two_link() -> Chain:
 
 
 @njit(allocates=True)
-def new_pose(chain):
+def new_pose(chain: Chain) -> Pose:
     """Scratch for ``chain_pose`` (allocates)."""
     n = chain.axes.shape[0]
     return Pose(np.zeros((n + 1, 3, 3)), np.zeros((n, 3)), np.zeros(n), np.zeros((chain.param_dirs.shape[0], 3)),
@@ -115,14 +116,14 @@ def new_pose(chain):
 
 
 @njit
-def _rotate(r, v, out, row):
+def _rotate(r: np.ndarray, v: np.ndarray, out: np.ndarray, row: int) -> None:
     """``out[row] = r v`` for ``r (3, 3)``, ``v (3,)``."""
     for i in range(3):
         out[row, i] = r[i, 0] * v[0] + r[i, 1] * v[1] + r[i, 2] * v[2]
 
 
 @njit
-def chain_pose(chain, q, pose):
+def chain_pose(chain: Chain, q: np.ndarray, pose: Pose) -> None:
     """Fill ``pose`` with the frames at ``q (n,)``."""
     n = chain.axes.shape[0]
     rc = pose.rc
@@ -159,7 +160,7 @@ def chain_pose(chain, q, pose):
 
 
 @njit
-def _cross_row(a, b, i):
+def _cross_row(a: np.ndarray, b: np.ndarray, i: int) -> float:
     """Component ``i`` of ``a × b`` (3-vectors)."""
     if i == 0:
         return a[1] * b[2] - a[2] * b[1]
@@ -169,7 +170,7 @@ def _cross_row(a, b, i):
 
 
 @njit
-def pose_forward(chain, pose, phi, x):
+def pose_forward(chain: Chain, pose: Pose, phi: np.ndarray, x: np.ndarray) -> None:
     """``x (m,) = f(q; φ)`` at the pose's ``q``, for ``phi (p,)`` [m]."""
     for r in range(chain.task_axes.shape[0]):
         i = chain.task_axes[r]
@@ -185,7 +186,7 @@ def pose_forward(chain, pose, phi, x):
 
 
 @njit
-def pose_jacobian(chain, pose, phi, jac):
+def pose_jacobian(chain: Chain, pose: Pose, phi: np.ndarray, jac: np.ndarray) -> None:
     """``jac (m, n) = J(q; φ)`` at the pose's ``q``."""
     n = chain.axes.shape[0]
     for r in range(chain.task_axes.shape[0]):
@@ -208,7 +209,7 @@ def pose_jacobian(chain, pose, phi, jac):
 
 
 @njit
-def pose_regressor(chain, pose, zeta, w):
+def pose_regressor(chain: Chain, pose: Pose, zeta: np.ndarray, w: np.ndarray) -> None:
     """``w (m, p) = W(q, ζ)`` at the pose's ``q``, for ``zeta (n,)``."""
     for r in range(chain.task_axes.shape[0]):
         i = chain.task_axes[r]
@@ -220,7 +221,7 @@ def pose_regressor(chain, pose, zeta, w):
 
 
 @njit(allocates=True)
-def forward(chain, q, phi):
+def forward(chain: Chain, q: np.ndarray, phi: np.ndarray) -> np.ndarray:
     """``f(q; φ)`` ``(m,)`` (allocates; the kernels use ``chain_pose`` and ``pose_forward``)."""
     pose = new_pose(chain)
     chain_pose(chain, q, pose)
@@ -230,7 +231,7 @@ def forward(chain, q, phi):
 
 
 @njit(allocates=True)
-def jacobian(chain, q, phi):
+def jacobian(chain: Chain, q: np.ndarray, phi: np.ndarray) -> np.ndarray:
     """``J(q; φ)`` ``(m, n)`` (allocates)."""
     pose = new_pose(chain)
     chain_pose(chain, q, pose)
@@ -240,7 +241,7 @@ def jacobian(chain, q, phi):
 
 
 @njit(allocates=True)
-def regressor(chain, q, zeta):
+def regressor(chain: Chain, q: np.ndarray, zeta: np.ndarray) -> np.ndarray:
     """``W(q, ζ)`` ``(m, p)`` (allocates)."""
     pose = new_pose(chain)
     chain_pose(chain, q, pose)

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from .jit import njit
 
 __all__ = ["solve", "determinant", "min_eigenvalue_sym", "damped_least_squares", "gram"]
@@ -21,7 +23,7 @@ JACOBI_SWEEPS = 60
 
 
 @njit
-def _eliminate(a, lu, x, with_rhs):
+def _eliminate(a: np.ndarray, lu: np.ndarray, x: np.ndarray, with_rhs: bool) -> float:
     """Gaussian elimination with partial pivoting of ``a`` into ``lu`` (and of the right-hand
     side ``x`` along with it, if ``with_rhs``); returns ``det a``."""
     n = a.shape[0]
@@ -60,7 +62,7 @@ def _eliminate(a, lu, x, with_rhs):
 
 
 @njit
-def solve(a, b, lu, x):
+def solve(a: np.ndarray, b: np.ndarray, lu: np.ndarray, x: np.ndarray) -> float:
     """``x = a⁻¹ b`` for ``a (n, n)``, ``b (n,)``; returns ``det a``.
 
     ``lu (n, n)`` is scratch (``a`` is left unchanged), ``x (n,)`` receives the solution.
@@ -79,13 +81,13 @@ def solve(a, b, lu, x):
 
 
 @njit
-def determinant(a, lu):
+def determinant(a: np.ndarray, lu: np.ndarray) -> float:
     """``det a`` of ``a (n, n)``; ``lu (n, n)`` is scratch."""
     return _eliminate(a, lu, lu[0], False)
 
 
 @njit
-def gram(j, out):
+def gram(j: np.ndarray, out: np.ndarray) -> None:
     """``out = j jᵀ`` ``(m, m)`` for ``j (m, n)``."""
     m, n = j.shape
     for r in range(m):
@@ -98,7 +100,7 @@ def gram(j, out):
 
 
 @njit
-def min_eigenvalue_sym(a, w):
+def min_eigenvalue_sym(a: np.ndarray, w: np.ndarray) -> float:
     """Smallest eigenvalue of the symmetric ``a (m, m)`` by cyclic Jacobi rotations;
     ``w (m, m)`` is scratch."""
     m = a.shape[0]
@@ -147,7 +149,8 @@ def min_eigenvalue_sym(a, w):
 
 
 @njit
-def damped_least_squares(j, v, z, sigma_min, damping, a, w, lu, rhs, y, u):
+def damped_least_squares(j: np.ndarray, v: np.ndarray, z: np.ndarray, sigma_min: float, damping: float, a: np.ndarray,
+                         w: np.ndarray, lu: np.ndarray, rhs: np.ndarray, y: np.ndarray, u: np.ndarray) -> float:
     """``u = z + J⁺(v − J z)`` with the damped pseudo-inverse ``J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹``;
     returns ``λ²``.
 

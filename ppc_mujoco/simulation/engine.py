@@ -26,7 +26,7 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import partial
-from typing import Optional, Protocol
+from typing import Any, Optional, Protocol
 
 import mujoco
 import numpy as np
@@ -240,7 +240,7 @@ class Batch:
         depth = max([sp.latency_steps for sp in specs if sp is not None] + [0]) + 1
         self.streams = SensingStreams(specs)
 
-        def per(getter, width, default):
+        def per(getter: Callable[[Any], Any], width: int, default: Any) -> np.ndarray:
             return np.array([getter(sp) if sp is not None else default for sp in specs], dtype=float).reshape(B, width)
 
         self.sensing = Sensing(
@@ -379,7 +379,7 @@ class Batch:
         at = f" after {done[0]} control steps (at t = {done[0] * period:.3f} s)" if len(done) == 1 else ""
         return f"the run ended{at} and its unfinished files were removed; earlier files are left as they were"
 
-    def _drain(self, events, counts, last, sinks, worker) -> None:
+    def _drain(self, events: Any, counts: Any, last: Any, sinks: Any, worker: Any) -> None:
         ev = self.events
         for b in np.flatnonzero(ev.held):
             setup = self.setups[b]
@@ -400,7 +400,7 @@ class Batch:
             last[b] = Event(k * period, *describe(int(code), k * period, int(index), a, c, setup.param_names))
             ev.held[b] = 0
 
-    def _hand_over(self, k0, written, sinks, blocks, worker) -> None:
+    def _hand_over(self, k0: int, written: Any, sinks: Any, blocks: Any, worker: Any) -> None:
         """Give the block's recorded steps (each run's every ``record_every``-th) to the sinks and
         the in-memory logs."""
         for b in self.recorded:
@@ -419,7 +419,7 @@ class Batch:
             if b in blocks:
                 blocks[b].append(block)
 
-    def _result(self, b, events, counts, last, blocks, wall, flag: Interruption) -> RunResult:
+    def _result(self, b: int, events: Any, counts: Any, last: Any, blocks: Any, wall: Any, flag: Interruption) -> RunResult:
         setup = self.setups[b]
         period = setup.scenario.control_period
         metrics = metrics_of(self.progress.figures[b], self.figure_layout, period)

@@ -32,7 +32,7 @@ Python (``maths.jit``).
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -172,13 +172,13 @@ class Progress(NamedTuple):
 
 
 @njit
-def _put(row, o, values):
+def _put(row: np.ndarray, o: int, values: np.ndarray) -> None:
     for i in range(values.shape[0]):
         row[o + i] = values[i]
 
 
 @njit
-def _unstable(data):
+def _unstable(data: Any) -> bool:
     for a in (data.qpos, data.qvel, data.qacc):
         for i in range(a.shape[0]):
             v = a[i]
@@ -188,7 +188,7 @@ def _unstable(data):
 
 
 @njit
-def _measure(sensing, b, k, k0, x_true, q_true, x, q):
+def _measure(sensing: Any, b: int, k: int, k0: int, x_true: np.ndarray, q_true: np.ndarray, x: np.ndarray, q: np.ndarray) -> None:
     """The measured ``x`` and ``q`` at step ``k`` from the true ones (see ``Sensing``)."""
     if not sensing.on[b]:
         for i in range(x.shape[0]):
@@ -241,7 +241,7 @@ def new_scratch(n: int, m: int, p: int) -> Scratch:
 
 
 @njit
-def _acting_force(model, d, data, plant, h, weight, tau_acting):
+def _acting_force(model: int, d: int, data: Any, plant: Any, h: float, weight: float, tau_acting: np.ndarray) -> None:
     """Add ``weight (M Δq̇/h + bias − passive)`` of the physics step just taken to ``tau_acting
     (n,)``: ``data.qvel_start`` holds q̇ before the step; ``M``, bias and passive forces are
     still those of its start (``mj_step2`` integrates without recomputing them)."""
@@ -255,7 +255,8 @@ def _acting_force(model, d, data, plant, h, weight, tau_acting):
 
 
 @njit(inline=True)
-def _record_row(row, o, t, obs, qdot, out, v, q_true, x_true):
+def _record_row(row: np.ndarray, o: Any, t: float, obs: Any, qdot: np.ndarray, out: Any, v: float, q_true: np.ndarray,
+                x_true: np.ndarray) -> None:
     """Write the step into ``row`` at the offsets ``o`` of the step table (the forces 0 until
     the plant's step gives them)."""
     row[o.t] = t
@@ -279,7 +280,7 @@ def _record_row(row, o, t, obs, qdot, out, v, q_true, x_true):
 
 
 @njit(inline=True)
-def _update_figures(fig, fo, k, tail_from, obs, out, v):
+def _update_figures(fig: np.ndarray, fo: Any, k: int, tail_from: int, obs: Any, out: Any, v: float) -> None:
     """The running figures of the step (``record.FIGURE_FIELDS``) at the offsets ``fo``."""
     m = obs.e.shape[0]
     rows_before = fig[fo.rows]
@@ -341,7 +342,7 @@ def _update_figures(fig, fo, k, tail_from, obs, out, v):
 
 
 @njit(inline=True)
-def _update_force_figures(fig, fo, tau_servo, tau_acting):
+def _update_force_figures(fig: np.ndarray, fo: Any, tau_servo: np.ndarray, tau_acting: np.ndarray) -> None:
     """The running figures of the forces of the plant's step."""
     for j in range(tau_servo.shape[0]):
         a = abs(tau_servo[j])
@@ -355,7 +356,7 @@ def _update_force_figures(fig, fo, tau_servo, tau_acting):
 
 
 @njit(inline=True)
-def _apply_bound_events(ev, progress, b, k, obs, outside):
+def _apply_bound_events(ev: Any, progress: Any, b: int, k: int, obs: Any, outside: np.ndarray) -> bool:
     """Bound events of the step on the true error: crossings first, then re-entries
     (``outside (m,)`` scratch). True when the run stops on it (``on_violation: stop``)."""
     m = obs.e_true.shape[0]
@@ -381,7 +382,8 @@ def _apply_bound_events(ev, progress, b, k, obs, outside):
     return False
 
 
-def run_rows(rows, k0, k1, plant, data, path, bounds, sensing, par, st, record, progress, work, scratch, ev):
+def run_rows(rows: np.ndarray, k0: int, k1: int, plant: Any, data: Any, path: Any, bounds: Any, sensing: Any, par: Any,
+             st: Any, record: Any, progress: Any, work: Any, scratch: Any, ev: Any) -> None:
     """Advance the runs ``rows`` (an ``int64`` array of batch indices) over the block
     ``[k0, k1)`` on one thread (``data``, ``work``, ``scratch``); see the module for one step.
 
@@ -509,7 +511,7 @@ def run_rows(rows, k0, k1, plant, data, path, bounds, sensing, par, st, record, 
 _COMPILED: dict[str, object] = {}
 
 
-def loop_function():
+def loop_function() -> Any:
     """``run_rows`` compiled (once per process; loaded from the cache when it can be).
 
     It is compiled on first use, after the controllers of other packages are registered:

@@ -11,10 +11,13 @@ called from Python (or with ``NUMBA_DISABLE_JIT=1``) the same functions go throu
 from __future__ import annotations
 
 import ctypes
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import llvmlite.binding as llvm
 import mujoco
+import numpy as np
 from numba import types
 from numba.extending import overload
 
@@ -33,7 +36,7 @@ llvm.load_library_permanently(str(LIBRARY))
 _LIB = ctypes.CDLL(str(LIBRARY))
 
 
-def _ctypes(name: str, *args):
+def _ctypes(name: str, *args: Any) -> Any:
     fn = getattr(_LIB, name)
     fn.argtypes = list(args)
     fn.restype = None
@@ -73,47 +76,47 @@ def mj_kinematics(model: int, data: int) -> None:
     _c_kinematics(int(model), int(data))
 
 
-def mul_inertia(model: int, data: int, res, vec) -> None:
+def mul_inertia(model: int, data: int, res: np.ndarray, vec: np.ndarray) -> None:
     """``res (nv,) = M vec`` with the joint-space inertia ``M`` the data holds (``mj_mulM``;
     after ``mj_step1``: ``M`` at the step's positions, which ``mj_step2`` leaves unchanged)."""
     _c_mul_m(int(model), int(data), res.ctypes.data, vec.ctypes.data)
 
 
-def set_state(model: int, data: int, row, spec: int) -> None:
+def set_state(model: int, data: int, row: np.ndarray, spec: int) -> None:
     """Load the state ``row`` (float64, ``mj_stateSize(spec)``) into the data."""
     _c_set_state(int(model), int(data), row.ctypes.data, int(spec))
 
 
-def get_state(model: int, data: int, row, spec: int) -> None:
+def get_state(model: int, data: int, row: np.ndarray, spec: int) -> None:
     """Save the data's state into ``row``."""
     _c_get_state(int(model), int(data), row.ctypes.data, int(spec))
 
 
 @overload(mj_step1)
-def _ol_step1(model, data):
+def _ol_step1(model: Any, data: Any) -> Callable[..., Any]:
     return lambda model, data: _x_step1(model, data)
 
 
 @overload(mj_step2)
-def _ol_step2(model, data):
+def _ol_step2(model: Any, data: Any) -> Callable[..., Any]:
     return lambda model, data: _x_step2(model, data)
 
 
 @overload(mj_kinematics)
-def _ol_kinematics(model, data):
+def _ol_kinematics(model: Any, data: Any) -> Callable[..., Any]:
     return lambda model, data: _x_kinematics(model, data)
 
 
 @overload(mul_inertia)
-def _ol_mul_inertia(model, data, res, vec):
+def _ol_mul_inertia(model: Any, data: Any, res: np.ndarray, vec: np.ndarray) -> Callable[..., Any]:
     return lambda model, data, res, vec: _x_mul_m(model, data, res.ctypes.data, vec.ctypes.data)
 
 
 @overload(set_state)
-def _ol_set_state(model, data, row, spec):
+def _ol_set_state(model: Any, data: Any, row: np.ndarray, spec: Any) -> Callable[..., Any]:
     return lambda model, data, row, spec: _x_set_state(model, data, row.ctypes.data, spec)
 
 
 @overload(get_state)
-def _ol_get_state(model, data, row, spec):
+def _ol_get_state(model: Any, data: Any, row: np.ndarray, spec: Any) -> Callable[..., Any]:
     return lambda model, data, row, spec: _x_get_state(model, data, row.ctypes.data, spec)

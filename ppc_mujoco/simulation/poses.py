@@ -3,6 +3,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 import mujoco
 import numpy as np
 
@@ -13,7 +16,8 @@ __all__ = ["PoseSampler"]
 
 
 @njit
-def _poses(model, data, qpos, xpos, xquat, site_xpos, qpos0, qpos_adr, q, bodies, site, out_pos, out_quat, out_site):
+def _poses(model: Any, data: Any, qpos: Any, xpos: Any, xquat: Any, site_xpos: Any, qpos0: Any, qpos_adr: Any,
+           q: np.ndarray, bodies: Any, site: int, out_pos: Any, out_quat: Any, out_site: Any) -> None:
     for r in range(q.shape[0]):
         for i in range(qpos0.shape[0]):
             qpos[i] = qpos0[i]
@@ -33,7 +37,7 @@ class PoseSampler:
     """Poses of ``bodies`` and of ``site`` of ``model`` at rows of joint angles (the joints at
     ``qpos_adr``; every other joint at the model's ``qpos0``); owns its ``MjData``."""
 
-    def __init__(self, model: mujoco.MjModel, qpos_adr: np.ndarray, bodies, site: int):
+    def __init__(self, model: mujoco.MjModel, qpos_adr: np.ndarray, bodies: Sequence[int], site: int):
         self.model = model
         self.data = mujoco.MjData(model)
         self.qpos_adr = np.ascontiguousarray(qpos_adr, dtype=np.int64)

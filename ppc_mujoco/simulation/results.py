@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Optional
+from typing import TYPE_CHECKING, Any, Optional
 
 import numpy as np
 
@@ -33,7 +33,7 @@ class Event:
     kind: str
     message: str
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         object.__setattr__(self, "t", float(self.t))
 
 
@@ -213,7 +213,7 @@ class RunResult:
         return self.status == "completed"
 
     @property
-    def scenario(self):
+    def scenario(self) -> Any:
         return self.setup.scenario
 
     @property

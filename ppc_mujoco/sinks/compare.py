@@ -181,7 +181,7 @@ class Comparison:
         for d in devs:
             name = f"{d.topic} {d.field}" + (f"[{d.component}]" if d.component is not None and d.max_abs > 0 else "")
             t = f"{d.t:.3f}" if d.t is not None and d.max_abs > 0 else "-"
-            lines.append(f"  {name:<20}{d.max_abs:>12.3g}{d.ratio:>10.3g}{t:>11}{str(d.tolerance):>26}")
+            lines.append(f"  {name:<20}{d.max_abs:>12.3g}{d.ratio:>10.3g}{t:>11}{d.tolerance!s:>26}")
         same = [d.field for d in self.deviations if d.max_abs == 0]
         if same:
             lines.append(f"  bit-identical: {', '.join(same)}")
