@@ -28,7 +28,7 @@ the entry-point group ``ppc_mujoco.controllers`` (``name = "package.module:Class
 from __future__ import annotations
 
 import inspect
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib.metadata import entry_points
 from typing import Any, ClassVar, NamedTuple, Optional, TypeVar
@@ -336,21 +336,23 @@ def controller_lyapunov(par: Any, st: Any, b: int, obs: Any, out: Any, phi_true:
     return _of_value(par).lyapunov(par, st, b, obs, out, phi_true)
 
 
+# numba requires a typing function and its implementation to have the same signature, annotations
+# included: the overloads below are left unannotated (hence the type: ignore).
 @overload(controller_step, inline="always")
-def _compiled_step(par: Any, st: Any, b: int, k: int, t: float, obs: Any, work: Any, out: Any, ev: Any) -> Callable[..., int]:
+def _compiled_step(par, st, b, k, t, obs, work, out, ev):  # type: ignore[no-untyped-def]
     impl = _of_type(par).step
 
-    def call(par: Any, st: Any, b: int, k: int, t: float, obs: Any, work: Any, out: Any, ev: Any) -> Any:
+    def call(par, st, b, k, t, obs, work, out, ev):  # type: ignore[no-untyped-def]
         return impl(par, st, b, k, t, obs, work, out, ev)
 
     return call
 
 
 @overload(controller_lyapunov, inline="always")
-def _compiled_lyapunov(par: Any, st: Any, b: int, obs: Any, out: Any, phi_true: np.ndarray) -> Callable[..., float]:
+def _compiled_lyapunov(par, st, b, obs, out, phi_true):  # type: ignore[no-untyped-def]
     impl = _of_type(par).lyapunov
 
-    def call(par: Any, st: Any, b: int, obs: Any, out: Any, phi_true: np.ndarray) -> Any:
+    def call(par, st, b, obs, out, phi_true):  # type: ignore[no-untyped-def]
         return impl(par, st, b, obs, out, phi_true)
 
     return call

@@ -20,7 +20,7 @@ functions when numba is off).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any, ClassVar, NamedTuple, Optional
 
 import numpy as np
@@ -108,31 +108,33 @@ def law_potential(tag: Any, e: float, k: float, bound: float, steady: float) -> 
     return _law(tag).potential(e, k, bound, steady)
 
 
+# numba requires a typing function and its implementation to have the same signature, annotations
+# included: the overloads below are left unannotated (hence the type: ignore).
 @overload(law_gain, inline="always")
-def _compiled_gain(tag: Any, e: np.ndarray, k: int, bound: Any) -> Callable[..., float]:
+def _compiled_gain(tag, e, k, bound):  # type: ignore[no-untyped-def]
     fn = _law(tag).gain
 
-    def call(tag: Any, e: float, k: float, bound: float) -> float:
+    def call(tag, e, k, bound):  # type: ignore[no-untyped-def]
         return fn(e, k, bound)
 
     return call
 
 
 @overload(law_drive, inline="always")
-def _compiled_drive(tag: Any, e: np.ndarray, k: int, gain: Any, bound: Any, steady: Any) -> Callable[..., float]:
+def _compiled_drive(tag, e, k, gain, bound, steady):  # type: ignore[no-untyped-def]
     fn = _law(tag).drive
 
-    def call(tag: Any, e: float, k: float, gain: float, bound: float, steady: float) -> float:
+    def call(tag, e, k, gain, bound, steady):  # type: ignore[no-untyped-def]
         return fn(e, k, gain, bound, steady)
 
     return call
 
 
 @overload(law_potential, inline="always")
-def _compiled_potential(tag: Any, e: np.ndarray, k: int, bound: Any, steady: Any) -> Callable[..., float]:
+def _compiled_potential(tag, e, k, bound, steady):  # type: ignore[no-untyped-def]
     fn = _law(tag).potential
 
-    def call(tag: Any, e: float, k: float, bound: float, steady: float) -> float:
+    def call(tag, e, k, bound, steady):  # type: ignore[no-untyped-def]
         return fn(e, k, bound, steady)
 
     return call

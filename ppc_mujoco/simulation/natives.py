@@ -11,7 +11,6 @@ called from Python (or with ``NUMBA_DISABLE_JIT=1``) the same functions go throu
 from __future__ import annotations
 
 import ctypes
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -92,31 +91,33 @@ def get_state(model: int, data: int, row: np.ndarray, spec: int) -> None:
     _c_get_state(int(model), int(data), row.ctypes.data, int(spec))
 
 
+# numba requires a typing function and its implementation to have the same signature, annotations
+# included: the overloads below are left unannotated (hence the type: ignore).
 @overload(mj_step1)
-def _ol_step1(model: Any, data: Any) -> Callable[..., Any]:
+def _ol_step1(model, data):  # type: ignore[no-untyped-def]
     return lambda model, data: _x_step1(model, data)
 
 
 @overload(mj_step2)
-def _ol_step2(model: Any, data: Any) -> Callable[..., Any]:
+def _ol_step2(model, data):  # type: ignore[no-untyped-def]
     return lambda model, data: _x_step2(model, data)
 
 
 @overload(mj_kinematics)
-def _ol_kinematics(model: Any, data: Any) -> Callable[..., Any]:
+def _ol_kinematics(model, data):  # type: ignore[no-untyped-def]
     return lambda model, data: _x_kinematics(model, data)
 
 
 @overload(mul_inertia)
-def _ol_mul_inertia(model: Any, data: Any, res: np.ndarray, vec: np.ndarray) -> Callable[..., Any]:
+def _ol_mul_inertia(model, data, res, vec):  # type: ignore[no-untyped-def]
     return lambda model, data, res, vec: _x_mul_m(model, data, res.ctypes.data, vec.ctypes.data)
 
 
 @overload(set_state)
-def _ol_set_state(model: Any, data: Any, row: np.ndarray, spec: Any) -> Callable[..., Any]:
+def _ol_set_state(model, data, row, spec):  # type: ignore[no-untyped-def]
     return lambda model, data, row, spec: _x_set_state(model, data, row.ctypes.data, spec)
 
 
 @overload(get_state)
-def _ol_get_state(model: Any, data: Any, row: np.ndarray, spec: Any) -> Callable[..., Any]:
+def _ol_get_state(model, data, row, spec):  # type: ignore[no-untyped-def]
     return lambda model, data, row, spec: _x_get_state(model, data, row.ctypes.data, spec)
