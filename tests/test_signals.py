@@ -202,7 +202,7 @@ def test_signal_while_the_recordings_are_finished_loses_nothing(tmp_path, short_
     n = result.log.count
     assert n == scenario.n_steps or (result.status == "interrupted" and n % BLOCK == 0)
     assert not list(tmp_path.glob("*.partial")), "the MCAP was not finalised"
-    steps, events, meta = read_steps(tmp_path / "a.mcap")
+    steps, _events, meta = read_steps(tmp_path / "a.mcap")
     assert_contiguous_from_zero([s for s, _ in steps])
     assert len(steps) == n
     assert meta[RESULT_METADATA_NAME]["status"] == result.status

@@ -14,7 +14,9 @@ signals for the log (``Output``), ``ev`` the run's event buffer (``events.emit``
 ``lyapunov(par, st, b, obs, out, phi_true)`` gives the controller's V for the log (with
 the true parameters, which only the engine knows). Both are compiled (``maths.jit.njit``);
 the engine's loop calls them through ``controller_step`` / ``controller_lyapunov``, which
-pick a controller's functions by the type of its ``Arrays``, at compile time.
+pick a controller's functions at compile time: by the name in the field ``tag`` of its
+``Arrays`` (a ``ControllerTag``: controllers that share one ``Arrays`` type, the gain laws of
+``kernels.gain_law``), else by the type of its ``Arrays``.
 
 The Python side of a controller (classmethods, no instances): ``check`` the parameters
 against the arm (``Dims``), ``pack`` the parameters of B runs into ``Arrays`` and their
@@ -32,7 +34,9 @@ from importlib.metadata import entry_points
 from typing import Any, ClassVar, NamedTuple, Optional, TypeVar
 
 import numpy as np
-from numba.extending import overload
+from numba.core import types
+from numba.core.imputils import lower_constant
+from numba.extending import NativeValue, models, overload, register_model, typeof_impl, unbox
 from pydantic import BaseModel, ConfigDict
 
 from ..errors import RegistryError
@@ -42,10 +46,68 @@ from ..maths.kinematics import Chain, Pose, new_pose
 __all__ = [
     "ENTRY_POINT_GROUP", "Dims", "Observation", "Output", "Work", "new_work", "ControllerParams", "Controller",
     "register_controller", "registered_controllers", "get_controller_class", "controller_step", "controller_lyapunov",
-    "controller_files",
+    "controller_files", "ControllerTag", "ControllerTagType",
 ]
 
 ENTRY_POINT_GROUP = "ppc_mujoco.controllers"
+
+
+class ControllerTag:
+    """A registered controller's name carried in its ``Arrays`` (the field ``tag``), so that
+    controllers sharing one ``Arrays`` type are told apart at compile time: its numba type
+    (``ControllerTagType``) is the name, and holds no data."""
+
+    __slots__ = ("name",)
+
+    def __init__(self, name: str):
+        self.name = name
+
+    def __repr__(self) -> str:
+        return f"ControllerTag({self.name!r})"
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, ControllerTag) and other.name == self.name
+
+    def __hash__(self) -> int:
+        return hash(self.name)
+
+    def __reduce__(self) -> tuple[type, tuple[str]]:
+        return ControllerTag, (self.name,)
+
+
+class ControllerTagType(types.Type):
+    """numba's type of a ``ControllerTag``: one type per controller name (compiled code is
+    specialised on it and cached by it)."""
+
+    def __init__(self, controller: str):
+        self.controller = controller
+        super().__init__(name=f"ControllerTag({controller})")
+
+    @property
+    def key(self) -> str:
+        return self.controller
+
+
+@typeof_impl.register(ControllerTag)
+def _typeof_tag(val: ControllerTag, c: Any) -> ControllerTagType:
+    return ControllerTagType(val.name)
+
+
+register_model(ControllerTagType)(models.OpaqueModel)
+
+
+@unbox(ControllerTagType)
+def _unbox_tag(typ: ControllerTagType, obj: Any, c: Any) -> NativeValue:
+    return NativeValue(c.context.get_dummy_value())
+
+
+@lower_constant(ControllerTagType)
+def _constant_tag(context: Any, builder: Any, ty: ControllerTagType, pyval: ControllerTag) -> Any:
+    return context.get_dummy_value()
+
+
+def _tagged(arrays_type: type) -> bool:
+    return "tag" in getattr(arrays_type, "_fields", ())
 
 
 class ControllerParams(BaseModel):
@@ -82,7 +144,8 @@ class Observation(NamedTuple):
     ``q (n,)`` measured joint angles [rad]; ``x x_d xdot_d e (m,)`` measured position,
     desired position and velocity, ``e = x_d − x`` [m, m/s]; ``e_true (m,)`` the plant's
     error (for V only); ``upper lower (m,)`` the bound above and below e at t (magnitudes),
-    ``rate (m,)`` ``ρ̇/ρ`` [1/s], ``steady_upper steady_lower (m,)`` their values as t → ∞.
+    ``log_rate (m,)`` ``ρ̇/ρ = d ln ρ / dt`` [1/s], ``steady_upper steady_lower (m,)`` their
+    values as t → ∞.
     """
 
     q: np.ndarray
@@ -93,7 +156,7 @@ class Observation(NamedTuple):
     e_true: np.ndarray
     upper: np.ndarray
     lower: np.ndarray
-    rate: np.ndarray
+    log_rate: np.ndarray
     steady_upper: np.ndarray
     steady_lower: np.ndarray
 
@@ -135,7 +198,7 @@ class Work(NamedTuple):
 
 
 @njit(allocates=True)
-def new_work(chain, n, m, p):
+def new_work(chain: Any, n: int, m: int, p: int) -> Work:
     """Scratch for a thread stepping runs of these sizes (allocates)."""
     return Work(new_pose(chain), np.zeros((m, n)), np.zeros((m, p)), np.zeros((n, n)), np.zeros((m, m)),
                 np.zeros((m, m)), np.zeros((m, m)), np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m),
@@ -188,11 +251,13 @@ def register_controller(cls: C) -> C:
     taken = _REGISTRY.get(cls.name)
     if taken is not None and taken is not cls:
         raise RegistryError(f"controller name {cls.name!r} is already taken by {taken.__module__}.{taken.__qualname__}")
-    other = _BY_ARRAYS.get(cls.Arrays)
-    if other is not None and other is not cls:
-        raise RegistryError(f"controller {cls.name!r} reuses the Arrays type of {other.name!r}; each needs its own")
+    if not _tagged(cls.Arrays):
+        other = _BY_ARRAYS.get(cls.Arrays)
+        if other is not None and other is not cls:
+            raise RegistryError(f"controller {cls.name!r} reuses the Arrays type of {other.name!r}; each needs its own "
+                                "(or a field 'tag', a ControllerTag)")
+        _BY_ARRAYS[cls.Arrays] = cls
     _REGISTRY[cls.name] = cls
-    _BY_ARRAYS[cls.Arrays] = cls
     return cls
 
 
@@ -246,31 +311,48 @@ def _by_arrays(arrays_type: type) -> type[Controller]:
         raise RegistryError(f"no registered controller has parameter arrays of type {arrays_type.__name__}") from None
 
 
-def controller_step(par, st, b, k, t, obs, work, out, ev):
+def _of_value(par: Any) -> type[Controller]:
+    tag = getattr(par, "tag", None)
+    return get_controller_class(tag.name) if isinstance(tag, ControllerTag) else _by_arrays(type(par))
+
+
+def _of_type(par: Any) -> type[Controller]:
+    """The controller of the numba type of its ``Arrays`` (a named tuple type)."""
+    fields = tuple(getattr(par, "fields", ()))
+    if "tag" in fields:
+        tag = par.types[fields.index("tag")]
+        if isinstance(tag, ControllerTagType):
+            return get_controller_class(tag.controller)
+    return _by_arrays(par.instance_class)
+
+
+def controller_step(par: Any, st: Any, b: int, k: int, t: float, obs: Any, work: Any, out: Any, ev: Any) -> int:
     """The step of the controller whose parameters are ``par`` (see the module)."""
-    return _by_arrays(type(par)).step(par, st, b, k, t, obs, work, out, ev)
+    return _of_value(par).step(par, st, b, k, t, obs, work, out, ev)
 
 
-def controller_lyapunov(par, st, b, obs, out, phi_true):
+def controller_lyapunov(par: Any, st: Any, b: int, obs: Any, out: Any, phi_true: np.ndarray) -> float:
     """The V of the controller whose parameters are ``par``."""
-    return _by_arrays(type(par)).lyapunov(par, st, b, obs, out, phi_true)
+    return _of_value(par).lyapunov(par, st, b, obs, out, phi_true)
 
 
+# numba requires a typing function and its implementation to have the same signature, annotations
+# included: the overloads below are left unannotated (hence the type: ignore).
 @overload(controller_step, inline="always")
-def _compiled_step(par, st, b, k, t, obs, work, out, ev):
-    impl = _by_arrays(par.instance_class).step
+def _compiled_step(par, st, b, k, t, obs, work, out, ev):  # type: ignore[no-untyped-def]
+    impl = _of_type(par).step
 
-    def call(par, st, b, k, t, obs, work, out, ev):
+    def call(par, st, b, k, t, obs, work, out, ev):  # type: ignore[no-untyped-def]
         return impl(par, st, b, k, t, obs, work, out, ev)
 
     return call
 
 
 @overload(controller_lyapunov, inline="always")
-def _compiled_lyapunov(par, st, b, obs, out, phi_true):
-    impl = _by_arrays(par.instance_class).lyapunov
+def _compiled_lyapunov(par, st, b, obs, out, phi_true):  # type: ignore[no-untyped-def]
+    impl = _of_type(par).lyapunov
 
-    def call(par, st, b, obs, out, phi_true):
+    def call(par, st, b, obs, out, phi_true):  # type: ignore[no-untyped-def]
         return impl(par, st, b, obs, out, phi_true)
 
     return call

@@ -10,7 +10,7 @@ that encoding uses the other core while the next block is stepped), reports prog
 the run cleanly on SIGINT or SIGTERM (``simulation.signals``).
 
 Engines: ``mujoco`` (physics: ``mj_step1`` → law → ``ctrl`` → ``mj_step2``, then
-``substeps − 1`` further ``mj_step`` with the command held) and ``kinematic`` (the
+``substeps − 1`` further ``mj_step1`` / ``mj_step2`` with the command held) and ``kinematic`` (the
 paper's ideal plant ``q̇ = u``: ``q(t+T) = q(t) + T u`` exactly under the zero-order hold,
 ``x`` the model's site at ``q``). Runs of either engine may share a batch.
 """
@@ -26,7 +26,7 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import partial
-from typing import Optional, Protocol
+from typing import Any, Optional, Protocol
 
 import mujoco
 import numpy as np
@@ -228,7 +228,7 @@ class Batch:
         # Bounds and desired paths.
         bounds = [s.scenario.bounds for s in setups]
         self.bounds = BoundArrays(*(np.array([getattr(bd, f) for bd in bounds], dtype=float).reshape(B, m)
-                                    for f in ("rho0", "rho_inf", "rate", "lower")))
+                                    for f in ("rho0", "rho_inf", "rate", "lower")))  # decay, lower_factor
         paths: dict[tuple, int] = {}
         of = np.zeros(B, dtype=np.int64)
         self._path_of: list[tuple] = []
@@ -246,7 +246,7 @@ class Batch:
         depth = max([sp.latency_steps for sp in specs if sp is not None] + [0]) + 1
         self.streams = SensingStreams(specs)
 
-        def per(getter, width, default):
+        def per(getter: Callable[[Any], Any], width: int, default: Any) -> np.ndarray:
             return np.array([getter(sp) if sp is not None else default for sp in specs], dtype=float).reshape(B, width)
 
         self.sensing = Sensing(
@@ -265,7 +265,7 @@ class Batch:
         self.recorded = sorted(set(recorded))
         slot = np.full(B, -1, dtype=np.int64)
         slot[self.recorded] = np.arange(len(self.recorded))
-        self.record = Record(np.zeros((len(self.recorded), BLOCK, self.layout.width)), slot, self.layout.offsets)
+        self.record = Record(np.zeros((len(self.recorded), BLOCK, self.layout.width)), slot, self.layout.named)
         self.record_every = np.array([s.scenario.record_every for s in setups], dtype=np.int64)
         self.figure_layout = R.figure_layout(n, m, p)
         self.progress = Progress(
@@ -273,7 +273,7 @@ class Batch:
             outside=np.zeros((B, m), dtype=np.bool_),
             stop_on_violation=np.array([s.scenario.on_violation == "stop" for s in setups], dtype=np.bool_),
             phi_true=np.array([s.phi_true for s in setups], dtype=float).reshape(B, p),
-            figures=R.new_figures(B, self.figure_layout), figure_offsets=self.figure_layout.offsets,
+            figures=R.new_figures(B, self.figure_layout), figure_offsets=self.figure_layout.named,
             event_room=max_per_step(m, p),
         )
         self.events = new_event_buffer(B, EVENT_CAPACITY)
@@ -396,7 +396,7 @@ class Batch:
         at = f" after {done[0]} control steps (at t = {done[0] * period:.3f} s)" if len(done) == 1 else ""
         return f"the run ended{at} and its unfinished files were removed; earlier files are left as they were"
 
-    def _drain(self, events, counts, last, sinks, worker) -> None:
+    def _drain(self, events: Any, counts: Any, last: Any, sinks: Any, worker: Any) -> None:
         ev = self.events
         for b in np.flatnonzero(ev.held):
             setup = self.setups[b]
@@ -417,7 +417,7 @@ class Batch:
             last[b] = Event(k * period, *describe(int(code), k * period, int(index), a, c, setup.param_names))
             ev.held[b] = 0
 
-    def _hand_over(self, k0, written, sinks, blocks, worker) -> None:
+    def _hand_over(self, k0: int, written: Any, sinks: Any, blocks: Any, worker: Any) -> None:
         """Give the block's recorded steps (each run's every ``record_every``-th) to the sinks and
         the in-memory logs."""
         for b in self.recorded:
@@ -436,7 +436,7 @@ class Batch:
             if b in blocks:
                 blocks[b].append(block)
 
-    def _result(self, b, events, counts, last, blocks, wall, flag: Interruption) -> RunResult:
+    def _result(self, b: int, events: Any, counts: Any, last: Any, blocks: Any, wall: Any, flag: Interruption) -> RunResult:
         setup = self.setups[b]
         period = setup.scenario.control_period
         metrics = metrics_of(self.progress.figures[b], self.figure_layout, period)

@@ -12,13 +12,15 @@ from __future__ import annotations
 
 import ctypes
 from pathlib import Path
+from typing import Any
 
 import llvmlite.binding as llvm
 import mujoco
+import numpy as np
 from numba import types
 from numba.extending import overload
 
-__all__ = ["LIBRARY", "mj_step1", "mj_step2", "mj_step", "mj_kinematics", "mul_inertia", "set_state", "get_state"]
+__all__ = ["LIBRARY", "mj_step1", "mj_step2", "mj_kinematics", "mul_inertia", "set_state", "get_state"]
 
 
 def _library() -> Path:
@@ -33,7 +35,7 @@ llvm.load_library_permanently(str(LIBRARY))
 _LIB = ctypes.CDLL(str(LIBRARY))
 
 
-def _ctypes(name: str, *args):
+def _ctypes(name: str, *args: Any) -> Any:
     fn = getattr(_LIB, name)
     fn.argtypes = list(args)
     fn.restype = None
@@ -43,7 +45,6 @@ def _ctypes(name: str, *args):
 _P = ctypes.c_void_p
 _c_step1 = _ctypes("mj_step1", _P, _P)
 _c_step2 = _ctypes("mj_step2", _P, _P)
-_c_step = _ctypes("mj_step", _P, _P)
 _c_kinematics = _ctypes("mj_kinematics", _P, _P)
 _c_set_state = _ctypes("mj_setState", _P, _P, _P, ctypes.c_int)
 _c_get_state = _ctypes("mj_getState", _P, _P, _P, ctypes.c_int)
@@ -52,7 +53,6 @@ _c_mul_m = _ctypes("mj_mulM", _P, _P, _P, _P)
 _two = types.void(types.intp, types.intp)
 _x_step1 = types.ExternalFunction("mj_step1", _two)
 _x_step2 = types.ExternalFunction("mj_step2", _two)
-_x_step = types.ExternalFunction("mj_step", _two)
 _x_kinematics = types.ExternalFunction("mj_kinematics", _two)
 _state_sig = types.void(types.intp, types.intp, types.intp, types.intc)
 _x_set_state = types.ExternalFunction("mj_setState", _state_sig)
@@ -70,61 +70,54 @@ def mj_step2(model: int, data: int) -> None:
     _c_step2(int(model), int(data))
 
 
-def mj_step(model: int, data: int) -> None:
-    _c_step(int(model), int(data))
-
-
 def mj_kinematics(model: int, data: int) -> None:
     """Body and site poses at the data's ``qpos``."""
     _c_kinematics(int(model), int(data))
 
 
-def mul_inertia(model: int, data: int, res, vec) -> None:
+def mul_inertia(model: int, data: int, res: np.ndarray, vec: np.ndarray) -> None:
     """``res (nv,) = M vec`` with the joint-space inertia ``M`` the data holds (``mj_mulM``;
     after ``mj_step1``: ``M`` at the step's positions, which ``mj_step2`` leaves unchanged)."""
     _c_mul_m(int(model), int(data), res.ctypes.data, vec.ctypes.data)
 
 
-def set_state(model: int, data: int, row, spec: int) -> None:
+def set_state(model: int, data: int, row: np.ndarray, spec: int) -> None:
     """Load the state ``row`` (float64, ``mj_stateSize(spec)``) into the data."""
     _c_set_state(int(model), int(data), row.ctypes.data, int(spec))
 
 
-def get_state(model: int, data: int, row, spec: int) -> None:
+def get_state(model: int, data: int, row: np.ndarray, spec: int) -> None:
     """Save the data's state into ``row``."""
     _c_get_state(int(model), int(data), row.ctypes.data, int(spec))
 
 
+# numba requires a typing function and its implementation to have the same signature, annotations
+# included: the overloads below are left unannotated (hence the type: ignore).
 @overload(mj_step1)
-def _ol_step1(model, data):
+def _ol_step1(model, data):  # type: ignore[no-untyped-def]
     return lambda model, data: _x_step1(model, data)
 
 
 @overload(mj_step2)
-def _ol_step2(model, data):
+def _ol_step2(model, data):  # type: ignore[no-untyped-def]
     return lambda model, data: _x_step2(model, data)
 
 
-@overload(mj_step)
-def _ol_step(model, data):
-    return lambda model, data: _x_step(model, data)
-
-
 @overload(mj_kinematics)
-def _ol_kinematics(model, data):
+def _ol_kinematics(model, data):  # type: ignore[no-untyped-def]
     return lambda model, data: _x_kinematics(model, data)
 
 
 @overload(mul_inertia)
-def _ol_mul_inertia(model, data, res, vec):
+def _ol_mul_inertia(model, data, res, vec):  # type: ignore[no-untyped-def]
     return lambda model, data, res, vec: _x_mul_m(model, data, res.ctypes.data, vec.ctypes.data)
 
 
 @overload(set_state)
-def _ol_set_state(model, data, row, spec):
+def _ol_set_state(model, data, row, spec):  # type: ignore[no-untyped-def]
     return lambda model, data, row, spec: _x_set_state(model, data, row.ctypes.data, spec)
 
 
 @overload(get_state)
-def _ol_get_state(model, data, row, spec):
+def _ol_get_state(model, data, row, spec):  # type: ignore[no-untyped-def]
     return lambda model, data, row, spec: _x_get_state(model, data, row.ctypes.data, spec)
