@@ -42,6 +42,7 @@ from .loop import (
     RUNNING,
     STOPPED,
     BoundArrays,
+    Compiling,
     DesiredPath,
     LoopReady,
     Plant,
@@ -70,10 +71,6 @@ EVENT_CAPACITY = 256
 EVENTS_KEPT = 1000
 #: The MuJoCo state a run carries from one block to the next (``mj_getState``).
 STATE_SPEC = int(mujoco.mjtState.mjSTATE_INTEGRATION)
-
-
-#: ``compiling(expected)``: a context manager entered while the loop compiles (``loop.ready_loop``).
-Compiling = Callable[[bool], contextlib.AbstractContextManager]
 
 
 class Sink(Protocol):

@@ -36,6 +36,7 @@ import hashlib
 import math
 import threading
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import NamedTuple, Optional
 
@@ -51,7 +52,7 @@ from .natives import get_state, mj_kinematics, mj_step1, mj_step2, mul_inertia, 
 
 __all__ = ["Plant", "ThreadData", "DesiredPath", "BoundArrays", "Sensing", "Record", "Progress", "run_rows",
            "RUNNING", "COMPLETED", "STOPPED", "NEAR_BOUND", "MAX_VALUE", "Scratch", "new_scratch",
-           "loop_function", "ready_loop", "LoopReady"]
+           "loop_function", "ready_loop", "LoopReady", "Compiling"]
 
 #: Status of a run.
 RUNNING, COMPLETED, STOPPED = 0, 1, 2
@@ -513,7 +514,11 @@ class LoopReady(NamedTuple):
 LATE_NOTICE = 3.0
 
 
-def ready_loop(args: tuple, compiling=None) -> LoopReady:
+#: ``compiling(expected)``: a context manager entered while the loop compiles (``ready_loop``).
+Compiling = Callable[[bool], contextlib.AbstractContextManager]
+
+
+def ready_loop(args: tuple, compiling: Optional[Compiling] = None) -> LoopReady:
     """Compile ``run_rows`` for the types of ``args`` (its arguments), or load it from the
     cache, before the first block, so that the run's own time does not include it.
 
@@ -551,7 +556,7 @@ def _marker(signature: tuple) -> Optional[Path]:
 
 
 @contextlib.contextmanager
-def _notice(compiling, expected: bool):
+def _notice(compiling: Optional[Compiling], expected: bool) -> Iterator[None]:
     """Enter ``compiling(True)`` now if expected, else ``compiling(False)`` after ``LATE_NOTICE`` s."""
     if compiling is None:
         yield
@@ -561,7 +566,7 @@ def _notice(compiling, expected: bool):
             yield
         return
     done = threading.Event()
-    entered: list = []
+    entered: list[contextlib.AbstractContextManager] = []
 
     def late() -> None:
         if not done.wait(LATE_NOTICE):
