@@ -26,7 +26,7 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import partial
-from typing import Optional, Protocol
+from typing import Any, Optional, Protocol
 
 import mujoco
 import numpy as np
@@ -77,8 +77,10 @@ class Sink(Protocol):
     in), ``end`` with the result.
 
     A sink that writes files may also have ``commit()``, called once every sink of the run has
-    ended without error (move the finished files into place), and ``abort()``, called instead
-    if the run or any of its sinks failed (remove the unfinished files). A failed write is a
+    ended without error (move the finished files into place; with ``keep_earlier()``, called
+    for every sink before the first ``commit``, the files are moved together or not at all:
+    ``commit_all``), and ``abort()``, called instead if the run or any of its sinks failed
+    (remove the unfinished files). A failed write is a
     ``WriteError`` (``errors.py``) naming the file; another ``OSError`` is turned into one."""
 
     def begin(self, setup: RunSetup) -> None: ...
@@ -356,10 +358,7 @@ class Batch:
                         worker.submit(s, partial(s.end, result))
                 worker.close()
                 worker.check()
-                for s in (s for run in sinks.values() for s in run):
-                    commit = getattr(s, "commit", None)
-                    if commit is not None:
-                        commit()
+                commit_all([s for run in sinks.values() for s in run])
             finished = True
         except WriteError as exc:
             raise exc.noted(self._stopped_note(sinks)) from None
@@ -452,6 +451,39 @@ def abort(sinks: Iterable[Sink]) -> None:
         if cancel is not None:
             with contextlib.suppress(Exception):  # already failing: the first error is the one reported
                 cancel()
+
+
+def commit_all(sinks: Sequence[Sink]) -> None:
+    """Put the finished files of ``sinks`` in place together or not at all: every sink's
+    ``keep_earlier`` (its destination checked, the file there kept aside) before the first
+    ``commit``; if one fails, the sinks moved are undone (their earlier files back, new ones
+    where there were none removed) and the error raised; the earlier files are dropped once the
+    last move is done."""
+    movers: list[Any] = [s for s in sinks if getattr(s, "commit", None) is not None]
+    kept: list[Any] = []
+    moved: list[Any] = []
+    try:
+        for s in movers:
+            keep = getattr(s, "keep_earlier", None)
+            kept.append(keep() if keep is not None else None)
+        for s, earlier in zip(movers, kept):
+            s.commit()
+            moved.append(earlier)
+    except BaseException as exc:
+        lost = []
+        for earlier in reversed(moved):
+            if earlier is not None:
+                try:
+                    earlier.restore()
+                except WriteError:
+                    lost.append(str(earlier.path))
+        if lost and isinstance(exc, WriteError):
+            raise exc.noted(f"{', '.join(lost)} could not be put back as it was") from None
+        raise
+    finally:
+        for earlier in kept:
+            if earlier is not None:
+                earlier.drop()
 
 
 def _begin(sinks: Sequence[Sink], setup: RunSetup) -> None:

@@ -6,6 +6,13 @@ and, when the system refuses a write, one ``WriteError`` naming the file and the
 * ``commit(tmp, path)``: ``os.replace``, atomic within a filesystem: a reader sees the earlier
   file or the new one, never a mix; of two processes writing one name, the last to finish wins
   with its complete file.
+* ``check_destination(path)``: refuse, before anything is written or moved, a destination
+  that is a folder or not a regular file (a device, a FIFO) or whose folder is not writable.
+* ``Earlier(path)``: the file at ``path`` before a commit, kept aside (a hard link beside it)
+  so that a group of files is put in place together or not at all: every destination is
+  checked and kept aside before the first move, ``restore`` puts the earlier file back (or
+  removes the new one where there was none), ``drop`` forgets it once the last move is done
+  (``simulation.engine.commit_all`` drives this over a run's sinks).
 * ``write_error(path, exc)``: the ``WriteError`` of an ``OSError`` (the system's words, e.g.
   ``No space left on device``, ``File too large``, ``Permission denied``; a folder removed
   while it was written is said so).
@@ -27,13 +34,16 @@ import contextlib
 import fcntl
 import os
 import secrets
+import shutil
+import stat
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
 
 from ..errors import WriteError
 
-__all__ = ["temporary_path", "commit", "remove", "write_error", "writing", "atomic_write", "AppendFile", "PARTIAL"]
+__all__ = ["temporary_path", "commit", "remove", "check_destination", "Earlier", "write_error", "writing", "atomic_write",
+           "AppendFile", "PARTIAL"]
 
 #: The suffix of a file being written.
 PARTIAL = ".partial"
@@ -62,10 +72,42 @@ def writing(path: str | Path, note: str = "") -> Iterator[None]:
         raise write_error(path, exc, note) from None
 
 
+def check_destination(path: str | Path) -> None:
+    """Raise ``WriteError`` if a finished file could not be moved onto ``path``: it is a
+    folder or something else than a regular file (a device, a FIFO, a socket), or its folder
+    does not let this process create files. (What only the move can tell, an immutable file or
+    a full directory, is found by ``Earlier`` or by the move itself.)"""
+    path = Path(path)
+    try:
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:
+        mode = None
+    except OSError as exc:
+        raise write_error(path, exc) from None
+    if mode is not None and stat.S_ISDIR(mode):
+        raise WriteError(path, "it is a folder")
+    if mode is not None and not (stat.S_ISREG(mode) or stat.S_ISLNK(mode)):
+        raise WriteError(path, f"it is {_kind(mode)}, not a regular file")
+    folder = path.parent
+    if folder.is_dir() and not os.access(folder, os.W_OK | os.X_OK):
+        raise WriteError(path, f"its folder {folder} is not writable (Permission denied)")
+
+
+def _kind(mode: int) -> str:
+    """What a file that is not a regular file is, in words."""
+    for test, word in ((stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return word
+    return "not a regular file"
+
+
 def temporary_path(path: str | Path) -> Path:
     """A new, empty file beside ``path`` that no other writer uses (its folder is made if
-    missing); raises ``WriteError`` if it cannot be made."""
+    missing); raises ``WriteError`` if it cannot be made or if ``path`` could not take the
+    finished file (``check_destination``)."""
     path = Path(path)
+    check_destination(path)
     with writing(path):
         path.parent.mkdir(parents=True, exist_ok=True)
         while True:
@@ -81,6 +123,52 @@ def commit(tmp: Path, path: str | Path) -> None:
     """Move the finished ``tmp`` onto ``path`` (atomic; replaces an earlier file)."""
     with writing(path):
         os.replace(tmp, path)
+
+
+class Earlier:
+    """The file at ``path`` before a commit of several files, kept aside until every new file
+    is in place (see the module's docstring). Making one checks the destination
+    (``check_destination``) and, if a file is there, hard-links it to a temporary name beside
+    it, or copies it where links are refused; raises ``WriteError`` naming ``path``."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.kept: Path | None = None
+        check_destination(self.path)
+        if not os.path.lexists(self.path):
+            return
+        with writing(self.path):
+            while True:
+                aside = self.path.with_name(f"{self.path.stem}.{os.getpid()}-{secrets.token_hex(4)}.earlier"
+                                            f"{self.path.suffix}{PARTIAL}")
+                try:
+                    os.link(self.path, aside, follow_symlinks=False)
+                except FileExistsError:
+                    continue
+                except OSError:  # no hard links on this filesystem (or not for this file): a copy
+                    try:
+                        shutil.copy2(self.path, aside, follow_symlinks=False)
+                    except BaseException:
+                        remove(aside)
+                        raise
+                self.kept = aside
+                return
+
+    def restore(self) -> None:
+        """Undo the move onto ``path``: the earlier file back in place, or, where there was
+        none, the new file removed; raises ``WriteError`` if the system refuses."""
+        with writing(self.path, "the earlier file could not be put back"):
+            if self.kept is not None:
+                os.replace(self.kept, self.path)
+                self.kept = None
+            else:
+                with contextlib.suppress(FileNotFoundError):
+                    os.unlink(self.path)
+
+    def drop(self) -> None:
+        """Forget the earlier file (its link removed; quietly)."""
+        remove(self.kept)
+        self.kept = None
 
 
 def remove(tmp: Path | None) -> None:

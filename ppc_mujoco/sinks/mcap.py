@@ -46,7 +46,7 @@ from ..simulation.prepare import RunSetup
 from ..simulation.record import STEP_FIELDS, STEP_NAMES
 from ..simulation.results import Event, RunResult
 from ..version import __version__
-from .files import commit, remove, temporary_path, writing
+from .files import Earlier, commit, remove, temporary_path, writing
 
 __all__ = [
     "STEP_TOPIC", "EVENT_TOPIC", "STEP_SCHEMA_NAME", "STEP_SCHEMA", "EVENT_SCHEMA_NAME", "EVENT_SCHEMA",
@@ -382,6 +382,10 @@ class McapSink:
             self._writer.finish()
             assert self._file is not None
             self._file.close()
+
+    def keep_earlier(self) -> Earlier:
+        """Before ``commit``: ``path`` checked and the file there kept aside (``sinks.files.Earlier``)."""
+        return Earlier(self.path)
 
     def commit(self) -> None:
         """Move the finished file onto ``path`` (an earlier file there is replaced whole)."""

@@ -42,7 +42,7 @@ from ..simulation.engine import BLOCK
 from ..simulation.poses import PoseSampler
 from ..simulation.prepare import RunSetup
 from ..simulation.results import Event, RunResult
-from .files import commit, remove, temporary_path, write_error, writing
+from .files import Earlier, commit, remove, temporary_path, write_error, writing
 from .mcap import time_ns
 
 __all__ = ["RerunSink", "blueprint", "view_settings", "ViewSettings", "Camera", "AxisRange", "framing", "robust_range", "full_range",
@@ -704,6 +704,10 @@ class RerunSink:
             self._pipe = None
             if pipe.error is not None:
                 raise write_error(self.path or "", pipe.error)
+
+    def keep_earlier(self) -> Optional[Earlier]:
+        """Before ``commit``: ``path`` checked and the file there kept aside (``sinks.files.Earlier``)."""
+        return Earlier(self.path) if self.path is not None else None
 
     def commit(self) -> None:
         """Move the finished file onto ``path`` (an earlier file there is replaced whole)."""
