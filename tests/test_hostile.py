@@ -4,6 +4,7 @@ container. Real runs, real files, the real command line in child processes."""
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -12,7 +13,9 @@ from pathlib import Path
 
 import pytest
 
-from ppc_mujoco.errors import WriteError
+from ppc_mujoco.apps.sweep import ResumeError, load_sweep, run_sweep
+from ppc_mujoco.apps.sweep_files import SweepPaths, _digest, row_key
+from ppc_mujoco.errors import PpcError, WriteError
 from ppc_mujoco.simulation.engine import simulate
 from ppc_mujoco.sinks.mcap import McapSink
 from ppc_mujoco.sinks.rerun import RerunSink
@@ -109,3 +112,127 @@ def test_an_immutable_earlier_file_leaves_both_earlier_files_as_they_were(earlie
         assert contents(out) == before
     finally:
         subprocess.run([chattr, "-i", str(target)], capture_output=True)
+
+
+# -- resumed rows verified ----------------------------------------------------------------------
+
+ROWS_SWEEP = "seed: 3\nn: 4\nbatch: 2\nset: {duration: 0.2}\nvary:\n  controller.phi_hat0: uniform([0.2, 0.2], [0.8, 0.8])\n"
+
+
+@pytest.fixture(scope="module")
+def finished_rows(tmp_path_factory):
+    """A finished 4-run sweep: (sweep file, its rows CSV)."""
+    from .test_sweep import write_sweep
+
+    tmp = tmp_path_factory.mktemp("rows")
+    path = write_sweep(tmp, ROWS_SWEEP, name="r")
+    run_sweep(load_sweep(path), rows_path=tmp / "r.csv", out=tmp, threads=1)
+    return path, tmp / "r.csv"
+
+
+def copy_rows(finished, dst: Path, edit=None, edit_provenance=None) -> Path:
+    """The finished rows (and provenance) copied into ``dst``, the CSV's text through ``edit``."""
+    _, rows = finished
+    a, b = SweepPaths.of(rows), SweepPaths.of(dst / rows.name)
+    data = a.csv.read_bytes()
+    b.csv.write_bytes(edit(data) if edit else data)
+    prov = a.provenance.read_bytes()
+    b.provenance.write_bytes(edit_provenance(prov) if edit_provenance else prov)
+    return b.csv
+
+
+def first_row_cell(data: bytes, column: str, new: str) -> bytes:
+    lines = data.decode().split("\n")
+    header = lines[0].split(",")
+    cells = lines[1].split(",")
+    cells[header.index(column)] = new
+    lines[1] = ",".join(cells)
+    return "\n".join(lines).encode()
+
+
+def swap_cells(data: bytes, a: str, b: str) -> bytes:
+    lines = data.decode().split("\n")
+    header = lines[0].split(",")
+    cells = lines[1].split(",")
+    i, j = header.index(a), header.index(b)
+    cells[i], cells[j] = cells[j], cells[i]
+    lines[1] = ",".join(cells)
+    return "\n".join(lines).encode()
+
+
+def test_a_finished_rows_file_resumes_to_the_same_rows(finished_rows, tmp_path):
+    path, rows = finished_rows
+    again = run_sweep(load_sweep(path), rows_path=copy_rows(finished_rows, tmp_path), out=tmp_path, threads=1, resume=True)
+    assert again.resumed == 4 and again.computed == 0
+    assert SweepPaths.of(tmp_path / rows.name).csv.read_bytes() == rows.read_bytes()
+
+
+@pytest.mark.parametrize("edit, says", [
+    (lambda d: first_row_cell(d, "max_ratio_e1", "0.999999999"), "line 2 (run '0'): its cells do not match its digest"),
+    (lambda d: first_row_cell(d, "bound_held", "False"), "line 2 (run '0'): its cells do not match its digest"),
+    (lambda d: first_row_cell(d, "status", "stopped"), "line 2 (run '0'): its cells do not match its digest"),
+    (lambda d: first_row_cell(d, "steps", "7"), "line 2 (run '0'): its cells do not match its digest"),
+    (lambda d: d.replace(b"max_ratio_e1", b"max_ratio_e9", 1), "its cells do not match its digest"),
+    (lambda d: swap_cells(d, "rms_e1", "rms_e2"), "line 2 (run '0'): its cells do not match its digest"),
+    (lambda d: b"\n".join(line[: line.rfind(b",", 0, line.rfind(b","))] if k == 2 else line
+                          for k, line in enumerate(d.split(b"\n"))), "line 3 (run '1') has"),
+    (lambda d: d.replace(b"\n", b"\xff\xfe\n", 2), "not UTF-8 text"),
+    (lambda d: d.replace(b"completed", b"comp\x00leted", 1), "line 2 (run '0'): its cells do not match its digest"),
+    (lambda d: first_row_cell(d, "bound_held", "Yes"), "its cells do not match its digest"),
+    (lambda d: first_row_cell(d, "rms_e1", "abc"), "its cells do not match its digest"),
+    (lambda d: d.replace(b",digest\r\n", b"\r\n", 1), "does not end with its 'digest' column"),
+], ids=["result number", "bound_held", "status", "steps", "renamed header", "cells moved", "row cut short",
+        "invalid UTF-8", "NUL byte", "Yes", "abc", "header without digest"])
+def test_edited_or_malformed_rows_are_refused_in_one_line(finished_rows, tmp_path, edit, says):
+    path, _ = finished_rows
+    rows = copy_rows(finished_rows, tmp_path, edit)
+    with pytest.raises(PpcError) as info:
+        run_sweep(load_sweep(path), rows_path=rows, out=tmp_path, threads=1, resume=True)
+    line = str(info.value)
+    assert line.startswith(f"{rows}: ") and says in line and "\n" not in line, line
+
+
+def test_a_forged_digest_on_malformed_cells_is_one_line_not_a_traceback(finished_rows, tmp_path):
+    """Cells that carry a right digest but no value of their column ('Yes', 'abc') are refused
+    in one line naming the run and the column (was KeyError: 'Yes', ValueError)."""
+    path, _ = finished_rows
+    key = row_key(json.loads(SweepPaths.of(finished_rows[1]).provenance.read_text()))
+    for column, bad in (("bound_held", "Yes"), ("rms_e1", "abc"), ("steps", "1.5")):
+        def forge(data: bytes, column=column, bad=bad) -> bytes:
+            lines = data.decode().split("\n")
+            header = lines[0].split(",")
+            cells = lines[1].split(",")
+            cells[header.index(column)] = bad
+            cells[-1] = _digest(key, header[:-1], cells[:-1])
+            lines[1] = ",".join(cells)
+            return "\n".join(lines).encode()
+
+        rows = copy_rows(finished_rows, tmp_path, forge)
+        with pytest.raises(ResumeError, match=f"run 0, column {column}: '{bad}' is not a value of that column"):
+            run_sweep(load_sweep(path), rows_path=rows, out=tmp_path, threads=1, resume=True)
+
+
+@pytest.mark.parametrize("edit, says", [
+    (lambda p: p.replace(b'"sha256": {', b'"sha256": "x", "was": {', 1), "sha256: expected an object, got 'x'"),
+    (lambda p: p.replace(b'"runs": 4', b'"runs": "4"', 1), "runs: expected a int, got '4'"),
+    (lambda p: p.replace(b"ppc-mujoco sweep rows 2", b"ppc-mujoco sweep rows 1", 1),
+     "rows written by an earlier ppc-mujoco (format 'ppc-mujoco sweep rows 1'): its rows carry no digests"),
+    (lambda p: b"[" * 100_000, "cannot read it"),
+    (lambda p: b"\xff" + p, "cannot read it"),
+], ids=["sha256 a string", "runs a string", "format 1", "deep json", "not UTF-8"])
+def test_malformed_provenance_is_refused_in_one_line(finished_rows, tmp_path, edit, says):
+    path, _ = finished_rows
+    rows = copy_rows(finished_rows, tmp_path, edit_provenance=edit)
+    with pytest.raises(PpcError) as info:
+        run_sweep(load_sweep(path), rows_path=rows, out=tmp_path, threads=1, resume=True)
+    line = str(info.value)
+    assert says in line and "\n" not in line, line
+
+
+def test_an_edited_row_on_the_command_line_is_one_line_exit_2(finished_rows, tmp_path):
+    path, _ = finished_rows
+    rows = copy_rows(finished_rows, tmp_path, lambda d: first_row_cell(d, "max_ratio_e1", "0.999999999"))
+    proc = run_cli("sweep", str(path), "--resume", str(rows), "--threads", "1")
+    assert proc.returncode == EXIT_BAD_INPUT
+    assert "line 2 (run '0'): its cells do not match its digest" in one_line(proc.stderr)
+    assert not SweepPaths.of(rows).parquet.exists()

@@ -52,6 +52,7 @@ import yaml
 from ..errors import PpcError, ScenarioError, WriteError
 from ..maths.jit import source_digest
 from ..maths.stats import wilson_interval
+from ..reading import kind_of, read_text
 from ..simulation.engine import run_scenarios, simulate
 from ..simulation.results import RunResult
 from ..simulation.signals import Interruption, interruptions
@@ -60,7 +61,7 @@ from ..spec.scenario import Scenario, parse_scenario
 from ..spec.validation import parse_yaml, show, suggest
 from ..version import __version__
 from .executors import Executor, ExecutorError, LocalExecutor
-from .sweep_files import RowsJournal, SweepPaths, cell, read_journal, read_provenance, write_final
+from .sweep_files import RowsJournal, SweepPaths, cell, read_journal, read_provenance, row_key, write_final
 
 __all__ = ["Sweep", "SweepResult", "load_sweep", "scenario_of", "scenarios", "row_of", "aggregate", "format_aggregate",
            "run_sweep", "run_batch", "record_choice", "parse_record", "check_options", "resumable", "provenance",
@@ -175,7 +176,7 @@ def load_sweep(path: str | Path) -> Sweep:
     misspelt key is reported first."""
     path = Path(path)
     try:
-        text = path.read_text()
+        text = read_text(path)
     except FileNotFoundError:
         raise _err(path, None, "no such file") from None
     except IsADirectoryError:
@@ -194,9 +195,13 @@ def load_sweep(path: str | Path) -> Sweep:
         raise _err(path, "base", "missing: the scenario file this sweep varies")
     base_path = (path.parent / str(doc["base"])).resolve()
     try:
-        base_text = base_path.read_text()
-    except (OSError, UnicodeDecodeError):
-        raise _err(path, "base", f"cannot read the base scenario {base_path}") from None
+        base_text = read_text(base_path)
+    except FileNotFoundError:
+        raise _err(path, "base", f"cannot read the base scenario {base_path}: no such file") from None
+    except OSError as exc:
+        raise _err(path, "base", f"cannot read the base scenario {base_path}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise _err(path, "base", f"cannot read the base scenario {base_path}: not UTF-8 text ({exc.reason})") from None
     try:
         base = parse_yaml(base_text, path=base_path)
     except ScenarioError as exc:
@@ -536,10 +541,9 @@ def _resume(sweep: Sweep, paths: SweepPaths, prov: dict[str, Any]) -> Optional[t
     by another sweep file (or base scenario, or model) or by other ``versions()`` are refused
     with ``ResumeError``; a torn last line is dropped."""
     old = read_provenance(paths)
-    columns, cells, complete = read_journal(paths)
     where = paths.csv
     if old is None:
-        if cells or complete:
+        if paths.csv.exists() and paths.csv.stat().st_size:
             raise ResumeError(f"{where}: no {paths.provenance.name} beside it, so nothing says which sweep made these rows: "
                               "run the sweep afresh (without --resume)")
         return None
@@ -553,6 +557,8 @@ def _resume(sweep: Sweep, paths: SweepPaths, prov: dict[str, Any]) -> Optional[t
     if then_v != versions():
         raise ResumeError(f"{where}: rows made with {_describe(then_v)}; this is {_describe(versions())}: "
                           "resuming would mix rows of two versions (run the sweep afresh without --resume)")
+    signing = row_key(old)
+    columns, cells, complete = read_journal(paths, signing)
     if cells and (not columns or columns[0] != "run"):
         raise ResumeError(f"{where}: the header does not start with 'run': not rows a sweep wrote")
     by_run: dict[int, list[str]] = {}
@@ -574,7 +580,11 @@ def _resume(sweep: Sweep, paths: SweepPaths, prov: dict[str, Any]) -> Optional[t
                     params.update(_flat(key, value))
                 row, line = {}, by_run[i]
                 for c, text in zip(columns, line):
-                    row[c] = params[c] if c in params else _figure(c, text)
+                    try:
+                        row[c] = params[c] if c in params else _figure(c, text)
+                    except (KeyError, ValueError):
+                        raise ResumeError(f"{where}: run {i}, column {c}: {text!r:.40} is not a value of that column: "
+                                          "not rows this sweep wrote (run the sweep afresh without --resume)") from None
                     if cell(row[c]) != text:
                         raise ResumeError(f"{where}: run {i}, column {c}: {text!r} where this sweep gives {cell(row[c])!r}")
                 if set(params) - set(row):
@@ -582,7 +592,7 @@ def _resume(sweep: Sweep, paths: SweepPaths, prov: dict[str, Any]) -> Optional[t
                 done[i] = row
             if i >= last:
                 break
-    return done, RowsJournal.reopen(paths, columns, complete), list(by_run) == sorted(by_run)
+    return done, RowsJournal.reopen(paths, columns, complete, signing), list(by_run) == sorted(by_run)
 
 
 # -- running a sweep -------------------------------------------------------------------------
@@ -706,7 +716,8 @@ def resumable(rows_path: str | Path) -> SweepPaths:
                           + (f" ({', '.join(found)} there)" if found else ""))
     paths = SweepPaths.of(p)
     if not p.is_file():
-        raise ResumeError(f"--resume {rows_path}: no such file; --resume takes the rows CSV an earlier run of the sweep "
+        what = f"it is {kind_of(p.stat().st_mode)}, not a file" if p.exists() else "no such file"
+        raise ResumeError(f"--resume {rows_path}: {what}; --resume takes the rows CSV an earlier run of the sweep "
                           "wrote (without --resume the sweep starts afresh)")
     if not paths.provenance.is_file():
         raise ResumeError(f"--resume {rows_path}: no {paths.provenance.name} beside it, so nothing says which sweep made "

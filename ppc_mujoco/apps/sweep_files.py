@@ -17,11 +17,21 @@ Beside the rows file ``<stem>.csv`` (``--rows``, default ``<out>/<name>.csv``):
 Rows are dicts of ``str``, ``int``, ``float`` and ``bool``; in the CSV a float is written
 as its ``repr`` (exact: reading it back gives the same bits), ``""`` stands for "none"
 (``first_crossing`` of a run that held its bound; null in Parquet).
+
+Each line of the CSV ends with a ``digest`` cell (not a row's value: absent from the rows
+and the Parquet file): BLAKE2b (16 bytes, hex) of every other cell with its column name,
+keyed by the sweep's ``sweep_sha256`` (``row_key``). A resume verifies every line against
+it, so a row edited by hand, cut short, with its cells moved or its header renamed, or one
+copied from the rows of another sweep, is refused in one line naming the line and the run
+(the digest guards against accidents and mix-ups, not against someone who recomputes it).
+Rows files of format 1 (before the digests) are refused with that said: run such a sweep
+afresh.
 """
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 import os
@@ -31,13 +41,18 @@ from pathlib import Path
 from typing import IO, Any, Optional
 
 from ..errors import PpcError
+from ..reading import read_bytes, read_text
 from ..sinks.files import AppendFile, commit, remove, temporary_path, writing
 
-__all__ = ["SweepPaths", "RowsJournal", "cell", "read_journal", "read_provenance", "write_provenance", "write_final",
+__all__ = ["SweepPaths", "RowsJournal", "cell", "row_key", "DIGEST", "read_journal", "read_provenance", "write_provenance", "write_final",
            "PROVENANCE_FORMAT"]
 
 #: What ``<stem>.sweep.json`` says it is (a later change of its layout changes this).
-PROVENANCE_FORMAT = "ppc-mujoco sweep rows 1"
+PROVENANCE_FORMAT = "ppc-mujoco sweep rows 2"
+#: The formats of earlier versions, and what a resume says about them.
+_OLD_FORMATS = {"ppc-mujoco sweep rows 1": "its rows carry no digests, so they cannot be verified"}
+#: The CSV's last column: each line's digest (see the module's docstring).
+DIGEST = "digest"
 
 
 @dataclass(frozen=True)
@@ -60,13 +75,26 @@ def cell(value: Any) -> str:
     return repr(value) if isinstance(value, float) else str(value)
 
 
-def _csv_text(rows: Iterable[dict], columns: list[str], header: bool) -> str:
+def row_key(provenance: dict[str, Any]) -> bytes:
+    """The key of the rows' digests: the sweep's ``sweep_sha256`` (the digest of its files)."""
+    return hashlib.sha256(f"ppc-mujoco rows {provenance['sweep_sha256']}".encode()).digest()
+
+
+def _digest(key: bytes, columns: list[str], cells: list[str]) -> str:
+    h = hashlib.blake2b(key=key, digest_size=16)
+    for c, text in zip(columns, cells, strict=True):
+        h.update(f"{len(c)}:{c}{len(text)}:{text}".encode(errors="surrogatepass"))
+    return h.hexdigest()
+
+
+def _csv_text(rows: Iterable[dict], columns: list[str], header: bool, key: bytes) -> str:
     buf = io.StringIO()
     w = csv.writer(buf)
     if header:
-        w.writerow(columns)
+        w.writerow([*columns, DIGEST])
     for row in rows:
-        w.writerow([cell(row[c]) for c in columns])
+        cells = [cell(row[c]) for c in columns]
+        w.writerow([*cells, _digest(key, columns, cells)])
     return buf.getvalue()
 
 
@@ -91,38 +119,80 @@ def write_provenance(paths: SweepPaths, provenance: dict[str, Any]) -> None:
     _replace(paths.provenance, lambda f: f.write(text.encode()))
 
 
+#: The provenance's keys a resume reads, and the type of each.
+_PROVENANCE_TYPES = {"sweep_sha256": str, "sha256": dict, "runs": int, "ppc_mujoco": str, "compiled_sources": str,
+                     "mujoco": str, "numpy": str}
+
+
 def read_provenance(paths: SweepPaths) -> Optional[dict[str, Any]]:
     """The provenance beside the rows, or None if there is no such file; a file that is not
-    one raises ``PpcError``."""
+    one (or of an earlier format, or with a key of the wrong type) raises ``PpcError``."""
+    where = paths.provenance
     try:
-        doc = json.loads(paths.provenance.read_text())
+        doc = json.loads(read_text(where))
     except FileNotFoundError:
         return None
-    except (OSError, ValueError) as exc:
-        raise PpcError(f"{paths.provenance}: cannot read it ({exc}); resume needs the file the sweep wrote") from None
-    if not isinstance(doc, dict) or doc.get("format") != PROVENANCE_FORMAT:
-        raise PpcError(f"{paths.provenance}: not the provenance of a sweep's rows (expected format {PROVENANCE_FORMAT!r})")
+    except (OSError, ValueError, RecursionError) as exc:
+        cause = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
+        raise PpcError(f"{where}: cannot read it ({cause}); resume needs the file the sweep wrote") from None
+    fmt = doc.get("format") if isinstance(doc, dict) else None
+    if isinstance(fmt, str) and fmt in _OLD_FORMATS:
+        raise PpcError(f"{where}: rows written by an earlier ppc-mujoco (format {fmt!r}): {_OLD_FORMATS[fmt]}; "
+                       "run the sweep afresh (without --resume)")
+    if not isinstance(doc, dict) or fmt != PROVENANCE_FORMAT:
+        raise PpcError(f"{where}: not the provenance of a sweep's rows (expected format {PROVENANCE_FORMAT!r})")
+    for k, kind in _PROVENANCE_TYPES.items():
+        v = doc.get(k)
+        if not isinstance(v, kind) or isinstance(v, bool):
+            raise PpcError(f"{where}: {k}: expected {'an object' if kind is dict else 'a ' + kind.__name__}, got {v!r:.60}: "
+                           "not the file a sweep wrote (run the sweep afresh without --resume)")
+    if not all(isinstance(k, str) and isinstance(v, str) for k, v in doc["sha256"].items()):
+        raise PpcError(f"{where}: sha256: expected file digests (text), got {doc['sha256']!r:.60}: "
+                       "not the file a sweep wrote (run the sweep afresh without --resume)")
     return doc
 
 
-def read_journal(paths: SweepPaths) -> tuple[list[str], list[list[str]], int]:
-    """``(columns, rows as lists of cells, bytes of complete lines)`` of the rows file; a last
-    line without its line end (a write torn by a kill) is left out. No file: ``([], [], 0)``."""
+def read_journal(paths: SweepPaths, key: bytes) -> tuple[list[str], list[list[str]], int]:
+    """``(columns, rows as lists of cells, bytes of complete lines)`` of the rows file, each
+    line verified against its digest (``key``: ``row_key`` of the provenance) and returned
+    without it; a last line without its line end (a write torn by a kill) is left out. No
+    file: ``([], [], 0)``. A line that is not what the sweep wrote raises ``PpcError`` naming
+    the line (and the run its first cell says)."""
+    where = paths.csv
     try:
-        data = paths.csv.read_bytes()
+        data = read_bytes(where, limit=None)
     except FileNotFoundError:
         return [], [], 0
     except OSError as exc:
-        raise PpcError(f"{paths.csv}: cannot read it: {exc.strerror or exc}") from None
+        raise PpcError(f"{where}: cannot read it: {exc.strerror or exc}") from None
     complete = data.rfind(b"\n") + 1
-    lines = list(csv.reader(io.StringIO(data[:complete].decode(errors="replace"), newline="")))
+    refuse = "not rows this sweep wrote (run the sweep afresh without --resume)"
+    try:
+        text = data[:complete].decode()
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise PpcError(f"{where}: line {line}: not UTF-8 text (byte {data[exc.start]:#04x}): {refuse}") from None
+    try:
+        lines = list(csv.reader(io.StringIO(text, newline="")))
+    except csv.Error as exc:
+        raise PpcError(f"{where}: {exc}: {refuse}") from None
     if not lines:
         return [], [], 0
-    columns, rows = lines[0], lines[1:]
+    header, rows = lines[0], lines[1:]
+    if not header or header[-1] != DIGEST or len(header) != len(set(header)):
+        raise PpcError(f"{where}: line 1: the header does not end with its {DIGEST!r} column (or names a column twice): "
+                       f"{refuse}")
+    columns = header[:-1]
+    cells = []
     for k, row in enumerate(rows):
-        if len(row) != len(columns):
-            raise PpcError(f"{paths.csv}: line {k + 2} has {len(row)} cells, the header {len(columns)}: not rows this sweep wrote")
-    return columns, rows, complete
+        run = f" (run {row[0]!r:.30})" if row else ""
+        if len(row) != len(header):
+            raise PpcError(f"{where}: line {k + 2}{run} has {len(row)} cells, the header {len(header)}: {refuse}")
+        if row[-1] != _digest(key, columns, row[:-1]):
+            raise PpcError(f"{where}: line {k + 2}{run}: its cells do not match its digest (edited, cut short, moved "
+                           f"or from another sweep): {refuse}")
+        cells.append(row[:-1])
+    return columns, cells, complete
 
 
 class RowsJournal:
@@ -134,10 +204,11 @@ class RowsJournal:
     (``sinks.files.AppendFile``: a second is refused in one line), and a write the system
     refuses leaves the whole rows written before (a ``WriteError`` says so)."""
 
-    def __init__(self, paths: SweepPaths, f: AppendFile, columns: Optional[list[str]]):
+    def __init__(self, paths: SweepPaths, f: AppendFile, columns: Optional[list[str]], key: bytes):
         self.paths = paths
         self._file = f
         self.columns = columns
+        self.key = key
 
     @classmethod
     def start(cls, paths: SweepPaths, provenance: dict[str, Any]) -> RowsJournal:
@@ -145,14 +216,14 @@ class RowsJournal:
         with writing(paths.parquet):
             paths.parquet.unlink(missing_ok=True)
         write_provenance(paths, provenance)
-        return cls(paths, f, None)
+        return cls(paths, f, None, row_key(provenance))
 
     @classmethod
-    def reopen(cls, paths: SweepPaths, columns: list[str], complete: int) -> RowsJournal:
+    def reopen(cls, paths: SweepPaths, columns: list[str], complete: int, key: bytes) -> RowsJournal:
         f = AppendFile(paths.csv, keep=complete)
         with writing(paths.parquet):
             paths.parquet.unlink(missing_ok=True)
-        return cls(paths, f, columns or None)
+        return cls(paths, f, columns or None, key)
 
     def append(self, rows: list[dict]) -> None:
         """Append ``rows`` (the header first, the first time) in one write; flush and fsync."""
@@ -164,7 +235,7 @@ class RowsJournal:
         for row in rows:
             if list(row) != self.columns:
                 raise PpcError(f"{self.paths.csv}: run {row.get('run')} has columns {list(row)}, the file {self.columns}")
-        self._file.write(_csv_text(rows, self.columns, header).encode())
+        self._file.write(_csv_text(rows, self.columns, header, self.key).encode())
 
     def close(self) -> None:
         self._file.close()
@@ -184,7 +255,7 @@ def write_final(paths: SweepPaths, rows: list[dict], provenance: dict[str, Any],
         return
     columns = list(rows[0])
     if rewrite_csv:
-        _replace(paths.csv, lambda f: f.write(_csv_text(rows, columns, True).encode()))
+        _replace(paths.csv, lambda f: f.write(_csv_text(rows, columns, True, row_key(provenance)).encode()))
     import pyarrow as pa  # noqa: PLC0415 (pyarrow's import costs 0.1 s: only where a sweep ends)
     import pyarrow.parquet as pq  # noqa: PLC0415
 
