@@ -30,6 +30,7 @@ import yaml
 
 from .apps.sweep import Sweep, SweepResult, load_sweep, run_sweep
 from .errors import ScenarioError
+from .reading import read_text
 from .simulation.engine import Sink, simulate
 from .simulation.record import STEP_FIELDS, STEP_NAMES
 from .simulation.results import Event, Metrics, RunResult
@@ -38,6 +39,7 @@ from .sinks.rerun import RerunSink
 from .spec import shipped
 from .spec.scenario import Scenario, parse_scenario
 from .spec.scenario import load_scenario as _load_file
+from .spec.validation import parse_yaml
 from .spec.variants import blame_overrides, set_key
 
 __all__ = ["run", "sweep", "load_scenario", "read_recording", "Result", "SweepRows", "columns_frame"]
@@ -61,7 +63,7 @@ def load_scenario(scenario: str | Path | Scenario, overrides: Optional[Mapping[s
         if overrides:
             text = base.source_text
             path = base.source_path or Path("<scenario>")
-            base = _with_overrides(yaml.safe_load(text) if text else {}, overrides, path)
+            base = _with_overrides(parse_yaml(text, path=path) if text else {}, overrides, path)
     else:
         path = shipped.find(scenario)
         base = _load_file(path) if not overrides else _with_overrides(_document(path), overrides, path)
@@ -70,11 +72,13 @@ def load_scenario(scenario: str | Path | Scenario, overrides: Optional[Mapping[s
 
 def _document(path: Path) -> dict:
     try:
-        data = yaml.safe_load(path.read_text())
+        data = parse_yaml(read_text(path), path=path)
     except FileNotFoundError:
         raise ScenarioError("no such file", path=str(path)) from None
-    except (OSError, yaml.YAMLError) as exc:
-        raise ScenarioError(f"cannot read: {' '.join(str(exc).split())}", path=str(path)) from None
+    except OSError as exc:
+        raise ScenarioError(f"cannot read: {exc.strerror or exc}", path=str(path)) from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"cannot read: not UTF-8 text ({exc.reason} at byte {exc.start})", path=str(path)) from None
     if not isinstance(data, dict):
         raise ScenarioError("a scenario must be a mapping of keys", path=str(path))
     return data

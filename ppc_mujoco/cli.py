@@ -42,6 +42,7 @@ from .apps.viewer import (
     wait_for_stop,
 )
 from .errors import PpcError, RecordingError, WriteError
+from .reading import kind_of
 from .simulation.engine import Sink, simulate
 from .simulation.prepare import prepare
 from .sinks.compare import DEFAULT_ATOL, DEFAULT_RTOL, Tolerance, ToleranceError, Tolerances, compare_recordings, parse_tolerance
@@ -301,7 +302,8 @@ def cmd_diff(args: argparse.Namespace) -> int:
 def cmd_view(args: argparse.Namespace) -> int:
     path = Path(args.recording)
     if not path.is_file():
-        raise RecordingError(f"{path}: no such file")
+        raise RecordingError(f"{path}: " + (f"it is {kind_of(path.stat().st_mode)}, not a recording file" if path.exists()
+                                            else "no such file"))
     tmp = None
     if path.suffix == ".rrd":
         if args.save:

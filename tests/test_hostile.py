@@ -236,3 +236,69 @@ def test_an_edited_row_on_the_command_line_is_one_line_exit_2(finished_rows, tmp
     assert proc.returncode == EXIT_BAD_INPUT
     assert "line 2 (run '0'): its cells do not match its digest" in one_line(proc.stderr)
     assert not SweepPaths.of(rows).parquet.exists()
+
+
+# -- bounded reading ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("command", [["run"], ["validate"], ["check"], ["diff", "/dev/zero"], ["plot"], ["sweep"],
+                                     ["view"], ["study"]])
+def test_a_device_given_as_a_file_is_one_line_saying_so(command):
+    """``/dev/zero`` was read without end (2 GB, then MemoryError or the OOM killer); ``view``
+    said 'no such file'."""
+    proc = run_cli(*command, "/dev/zero", timeout=120)
+    assert proc.returncode == EXIT_BAD_INPUT, proc.stderr
+    assert "character device" in one_line(proc.stderr)
+
+
+def test_fifo_dev_null_and_oversized_files_are_refused_without_reading(tmp_path, short_scenario):
+    fifo = tmp_path / "pipe.yaml"
+    os.mkfifo(fifo)
+    big = tmp_path / "big.yaml"
+    big.write_bytes(b"name: big\n" + b"# " + b"x" * (5 * 2**20) + b"\n")
+    model_null = short_scenario(0.1, name="nullmodel")
+    model_null.write_text(model_null.read_text().replace(f"model: {ROOT / 'models' / 'two_link.xml'}", "model: /dev/null"))
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text("name: s\nbase: /dev/zero\nn: 2\nvary:\n  controller.phi_hat0: uniform([0.2, 0.2], [0.8, 0.8])\n")
+    proc = run_cli("validate", str(fifo), str(big), "/dev/null", str(model_null), timeout=120)
+    assert proc.returncode == EXIT_BAD_INPUT and "Traceback" not in proc.stderr
+    lines = proc.stderr.strip().split("\n")
+    assert len(lines) == 4, proc.stderr
+    assert f"{fifo}: cannot read: it is a FIFO (named pipe), not a regular file" in lines[0]
+    assert f"{big}: cannot read: 5.0 MiB, more than the 4.0 MiB an input file may hold" in lines[1]
+    assert "/dev/null: cannot read: it is a character device" in lines[2]
+    assert "model: expected an MJCF file, but /dev/null is a character device" in lines[3]
+    proc = run_cli("sweep", str(sweep), timeout=120)
+    assert proc.returncode == EXIT_BAD_INPUT
+    assert "base: cannot read the base scenario /dev/zero: it is a character device" in one_line(proc.stderr)
+
+
+def test_resume_of_a_device_says_what_it_is(finished_rows):
+    path, _ = finished_rows
+    proc = run_cli("sweep", str(path), "--resume", "/dev/zero", timeout=120)
+    assert proc.returncode == EXIT_BAD_INPUT
+    assert "--resume /dev/zero: it is a character device, not a file" in one_line(proc.stderr)
+
+
+BOMB = "".join(f"l{k}: &l{k} [{', '.join([f'*l{k - 1}'] * 9)}]\n" for k in range(1, 10))
+
+
+@pytest.mark.parametrize("where", ["scenario", "sweep"])
+def test_a_yaml_alias_bomb_is_refused_at_once(tmp_path, short_scenario, where):
+    """'Billion laughs': nine lines that expand to 9^9 values hung the key walk at 100 % CPU."""
+    bomb = "l0: &l0 [x]\n" + BOMB
+    if where == "scenario":
+        path = short_scenario(0.1, name="bomb")
+        path.write_text(path.read_text() + bomb)
+    else:
+        path = tmp_path / "bomb.yaml"
+        path.write_text(f"name: bomb\nbase: {ROOT / 'scenarios' / 'paper.yaml'}\nn: 2\n{bomb}")
+    proc = run_cli("validate" if where == "scenario" else "sweep", str(path), timeout=60)
+    assert proc.returncode == EXIT_BAD_INPUT
+    assert "an alias (*l0) is not accepted here" in one_line(proc.stderr)
+
+
+def test_numbers_written_1e7_are_numbers(short_scenario):
+    """YAML 1.1 reads ``1e7`` and ``2.0e0`` as strings ('expected a number, got '2.0e0'')."""
+    path = short_scenario(0.5, name="expo")
+    path.write_text(path.read_text().replace("duration: 0.5", "duration: 5e-1"))
+    assert load_scenario(path).duration == 0.5

@@ -43,6 +43,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from ..arm.model import load_arm
 from ..errors import ScenarioError
+from ..reading import kind_of, read_text
 from ..simulation.engine import Batch, group_key, run_scenarios
 from ..simulation.prepare import prepare
 from ..simulation.results import RunResult
@@ -231,7 +232,7 @@ class Runner:
         self.anchor = self.base_path.parent / f"{self.base_path.stem}-study.yaml"
         laws_path = (path.parent / sf.laws).resolve()
         try:
-            text = laws_path.read_text()
+            text = read_text(laws_path)
         except (OSError, UnicodeDecodeError) as exc:
             raise ScenarioError(f"cannot read the laws file: {exc}", path=str(laws_path)) from None
         laws = parse_yaml(text, path=laws_path)
@@ -635,12 +636,15 @@ def study_names() -> list[str]:
 def load_study(name_or_path: str | Path) -> tuple[StudyFile, Path]:
     """A study file by path, or by name (``./scenarios/studies/NAME.yaml``, else the shipped one)."""
     path = shipped.find(name_or_path, "study")
+    if path.exists() and not path.is_file():
+        raise ScenarioError(f"it is {kind_of(path.stat().st_mode)}, not a study file", path=str(path))
     if not path.is_file():
         raise ScenarioError(f"no study file (shipped studies: {', '.join(study_names())})", path=str(path))
     try:
-        text = path.read_text()
+        text = read_text(path)
     except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"cannot read it as a study file (YAML text): {exc}", path=str(path)) from None
+        cause = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
+        raise ScenarioError(f"cannot read it as a study file (YAML text): {cause}", path=str(path)) from None
     try:
         sf = StudyFile.model_validate(parse_yaml(text, path=path))
     except ValidationError as exc:  # one line per problem, each naming its key

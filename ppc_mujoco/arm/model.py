@@ -24,6 +24,7 @@ import mujoco
 import numpy as np
 
 from ..errors import ModelError, ScenarioError
+from ..reading import kind_of, read_text
 from ..spec.model_keys import HOLD_ALL
 from ..spec.physics import as_list, as_pairs
 from ..spec.scenario import Scenario
@@ -136,6 +137,10 @@ def bodies_to(model: mujoco.MjModel, body: int) -> list[int]:
     return out[::-1]
 
 
+#: The most an MJCF file may hold [bytes] (its meshes are files of their own).
+MODEL_LIMIT = 64 * 1024 * 1024
+
+
 def _read(scenario: Scenario, src: Optional[str]) -> tuple[Path, str, mujoco.MjModel]:
     """The MJCF text and the model compiled as it is."""
     path = Path(scenario.model_path)
@@ -143,9 +148,9 @@ def _read(scenario: Scenario, src: Optional[str]) -> tuple[Path, str, mujoco.MjM
         raise ScenarioError(f"expected an MJCF file, but {path} does not exist (paths are relative to the scenario file)",
                             path=src, key="model")
     if not path.is_file():
-        raise ScenarioError(f"expected an MJCF file, but {path} is a directory", path=src, key="model")
+        raise ScenarioError(f"expected an MJCF file, but {path} is {kind_of(path.stat().st_mode)}", path=src, key="model")
     try:
-        xml = path.read_text()
+        xml = read_text(path, limit=MODEL_LIMIT)
     except OSError as exc:
         raise ScenarioError(f"cannot read {path}: {exc.strerror or exc}", path=src, key="model") from None
     except UnicodeDecodeError as exc:

@@ -42,6 +42,7 @@ from mcap.writer import CompressionType, Writer
 from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
 
 from ..errors import RecordingError
+from ..reading import read_bytes
 from ..simulation.prepare import RunSetup
 from ..simulation.record import STEP_FIELDS, STEP_NAMES
 from ..simulation.results import Event, RunResult
@@ -496,7 +497,7 @@ def read_recording(path: str | Path) -> Recording:
     """
     path = Path(path)
     try:
-        raw = path.read_bytes()
+        raw = read_bytes(path, limit=None)
     except FileNotFoundError:
         raise RecordingError(f"{path}: no such file") from None
     except OSError as exc:

@@ -20,6 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, fiel
 from ..errors import PendingError, RegistryError, ScenarioError
 from ..kernels import Controller, ControllerParams, Dims, get_controller_class, registered_controllers
 from ..numbers import NonNegativeReal, PositiveReal, Real
+from ..reading import read_text
 from .model_keys import DEFAULT_SITE, HOLD_ALL, EndEffector, EndEffectorFile, ServoFile, parse_hold, parse_start_offset
 from .physics import PhysicsFile
 from .sensing import SensingFile, SensingSpec, resolve_sensing
@@ -657,7 +658,7 @@ def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario YAML file."""
     path = Path(path)
     try:
-        text = path.read_text()
+        text = read_text(path)
     except FileNotFoundError:
         raise ScenarioError("no such file", path=str(path)) from None
     except IsADirectoryError:

@@ -182,7 +182,17 @@ def problems_from(err: ValidationError, model: type[BaseModel], prefix: str = ""
 
 class UniqueKeyLoader(yaml.SafeLoader):
     """``yaml.SafeLoader`` that refuses a key given twice in one mapping (PyYAML would
-    silently keep the last one)."""
+    silently keep the last one) and every alias (``*name``: a file of a few lines could
+    otherwise expand to billions of values, "billion laughs"), and reads ``1e7``,
+    ``1.0e7``, ``2E-3`` as numbers (YAML 1.2; PyYAML's YAML 1.1 wants a dot and a signed
+    exponent, ``1.0e+7``, and would give the string ``'1e7'``)."""
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.events.AliasEvent):
+            event = self.peek_event()
+            raise yaml.composer.ComposerError(
+                None, None, f"an alias (*{event.anchor}) is not accepted here: write the value out", event.start_mark)
+        return super().compose_node(parent, index)
 
     def construct_mapping(self, node, deep=False):
         seen: dict[Any, Any] = {}
@@ -201,6 +211,13 @@ class UniqueKeyLoader(yaml.SafeLoader):
                 )
             seen[key] = key_node.start_mark
         return super().construct_mapping(node, deep=deep)
+
+
+UniqueKeyLoader.yaml_implicit_resolvers = {k: list(v) for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+UniqueKeyLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."))
 
 
 def parse_yaml(text: str, *, path: str | Path) -> Any:
