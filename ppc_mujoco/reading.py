@@ -14,6 +14,7 @@ regular file's size is known before it is read.
 
 from __future__ import annotations
 
+import codecs
 import errno
 import os
 import stat
@@ -27,8 +28,8 @@ LIMIT = 4 * 1024 * 1024
 
 
 def kind_of(mode: int) -> str:
-    """What a file of ``st_mode`` ``mode`` is, in words (``a regular file``, ``a folder``, ...)."""
-    for test, word in ((stat.S_ISREG, "a regular file"), (stat.S_ISDIR, "a folder"),
+    """What a file of ``st_mode`` ``mode`` is, in words (``a regular file``, ``a directory``, ...)."""
+    for test, word in ((stat.S_ISREG, "a regular file"), (stat.S_ISDIR, "a directory"),
                        (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
                        (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISSOCK, "a socket")):
         if test(mode):
@@ -80,5 +81,13 @@ def read_bytes(path: str | Path, limit: Optional[int] = LIMIT) -> bytes:
 
 
 def read_text(path: str | Path, limit: Optional[int] = LIMIT) -> str:
-    """``read_bytes`` decoded as UTF-8 (a ``UnicodeDecodeError`` if it is not)."""
-    return read_bytes(path, limit).decode()
+    """``read_bytes`` decoded as UTF-8 (a ``UnicodeDecodeError`` if it is not; for a file over
+    the limit, if its first 4 KiB are not: a recording given as a scenario is said to be
+    that, not too large)."""
+    try:
+        return read_bytes(path, limit).decode()
+    except OSError as exc:
+        if exc.errno == errno.EFBIG:
+            with open(path, "rb") as f:
+                codecs.getincrementaldecoder("utf-8")().decode(f.read(4096), final=False)
+        raise

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -15,8 +16,9 @@ import pytest
 
 from ppc_mujoco.apps.sweep import ResumeError, load_sweep, run_sweep
 from ppc_mujoco.apps.sweep_files import SweepPaths, _digest, row_key
-from ppc_mujoco.errors import PpcError, WriteError
+from ppc_mujoco.errors import PpcError, ScenarioError, WriteError
 from ppc_mujoco.simulation.engine import simulate
+from ppc_mujoco.simulation.prepare import prepare
 from ppc_mujoco.sinks.mcap import McapSink
 from ppc_mujoco.sinks.rerun import RerunSink
 from ppc_mujoco.spec.scenario import load_scenario
@@ -302,3 +304,45 @@ def test_numbers_written_1e7_are_numbers(short_scenario):
     path = short_scenario(0.5, name="expo")
     path.write_text(path.read_text().replace("duration: 0.5", "duration: 5e-1"))
     assert load_scenario(path).duration == 0.5
+
+
+# -- counts in range ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("old, new, key", [
+    ("timestep: 0.001 ", "timestep: 5.0e-324 ", "timestep: control_period 0.001 s is inf physics steps"),
+    ("timestep: 0.001 ", "timestep: 1.0e-300 ", "timestep: control_period 0.001 s is 1e+297 physics steps"),
+    ("duration: 1.0 ", "duration: 1.0e+308 ", "duration: 1e+308 s is inf control steps"),
+    ("duration: 1.0 ", "duration: 1.0e+300 ", "duration: 1e+300 s is 1e+303 control steps"),
+], ids=["timestep 5e-324", "timestep 1e-300", "duration 1e308", "duration 1e300"])
+def test_counts_out_of_range_are_one_line_naming_the_key(short_scenario, old, new, key):
+    """Were OverflowError tracebacks (exit 1, check's code for drift) or 'ok' from validate."""
+    path = short_scenario(1.0, name="counts")
+    text = path.read_text()
+    assert old in text
+    path.write_text(text.replace(old, new, 1))
+    with pytest.raises(ScenarioError) as info:
+        prepare(load_scenario(path))
+    assert f"{path}: {key}" in str(info.value) and "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("output, says", [
+    ("output: {every: 99999999999999999999999}", "output.every: expected a number <= 9.0072e+15"),
+    ("output: {period: 1.0e+300}", "output.period: 1e+300 s is 1e+300 control periods; at most 2^53"),
+])
+def test_recording_rates_out_of_range_are_one_line(short_scenario, output, says):
+    path = short_scenario(1.0, name="rate", **{"control_period: 0.001": "control_period: 1.0"})
+    path.write_text(path.read_text() + f"\n{output}\n")
+    with pytest.raises(ScenarioError, match=re.escape(says)):
+        load_scenario(path)
+
+
+def test_huge_every_and_a_sweep_over_a_tiny_timestep_are_exit_2(short_scenario, tmp_path):
+    proc = run_cli("run", str(short_scenario(0.1, name="every")), "--every", "99999999999999999999999", "--out",
+                   str(tmp_path / "out"), "-q", timeout=120)
+    assert proc.returncode == EXIT_BAD_INPUT and "output.every: expected a whole number of control steps from 1 to 2^53" \
+        in one_line(proc.stderr)
+    sweep = tmp_path / "tiny.yaml"
+    sweep.write_text(f"name: tiny\nbase: {ROOT / 'scenarios' / 'paper.yaml'}\nvary:\n  timestep: [0.001, 5.0e-324]\n")
+    proc = run_cli("sweep", str(sweep), "--out", str(tmp_path / "out"), timeout=120)
+    assert proc.returncode == EXIT_BAD_INPUT
+    assert "timestep" in one_line(proc.stderr) and "physics steps" in proc.stderr

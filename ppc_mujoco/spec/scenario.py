@@ -19,7 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, fiel
 
 from ..errors import PendingError, RegistryError, ScenarioError
 from ..kernels import Controller, ControllerParams, Dims, get_controller_class, registered_controllers
-from ..numbers import NonNegativeReal, PositiveReal, Real
+from ..numbers import MAX_COUNT, MAX_SUBSTEPS, NonNegativeReal, PositiveReal, Real
 from ..reading import read_text
 from .model_keys import DEFAULT_SITE, HOLD_ALL, EndEffector, EndEffectorFile, ServoFile, parse_hold, parse_start_offset
 from .physics import PhysicsFile
@@ -155,7 +155,7 @@ class OutputFile(_Strict):
                      "runs/ is git-ignored, committed references change only through `ppc-mujoco golden update`)")
     mcap: bool = True
     rrd: bool = True
-    every: Optional[Annotated[int, Strict(), Field(ge=1)]] = Field(
+    every: Optional[Annotated[int, Strict(), Field(ge=1, le=MAX_COUNT)]] = Field(
         None, description="record every N-th control step (t = 0, N T, 2 N T, ...) to the MCAP and the .rrd; "
                           "the summary, metrics and events still cover every step (default 1: every step)")
     period: Optional[PositiveReal] = Field(
@@ -254,6 +254,14 @@ def timing_problem(timestep: float, period: float, duration: float, model: Optio
     names the MJCF file, that model's own ``<option timestep>``), ``duration`` and the
     recording's ``output.period``: ``(key, message)`` or None."""
     ratio = period / timestep
+    if not math.isfinite(ratio) or ratio > MAX_SUBSTEPS:
+        key = "timestep" if model is None else "control_period"
+        return (key, f"control_period {period:g} s is {ratio:.3g} physics steps of {timestep:g} s; "
+                     f"at most {MAX_SUBSTEPS:.0e} physics steps per control step")
+    steps = duration / period
+    if not math.isfinite(steps) or steps > MAX_COUNT:
+        return ("duration", f"{duration:g} s is {steps:.3g} control steps of {period:g} s; a run has at most 2^53 "
+                            f"({MAX_COUNT:.3g})")
     if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
         whole = max(1, math.floor(ratio))
         source = "timestep" if model is None else f"the model's timestep (<option timestep> of {model})"
@@ -265,6 +273,8 @@ def timing_problem(timestep: float, period: float, duration: float, model: Optio
         return ("duration", f"expected at least one control period ({period:g} s), got {duration:g} s")
     if record_period is not None:
         every = record_period / period
+        if not math.isfinite(every) or every > MAX_COUNT:
+            return ("output.period", f"{record_period:g} s is {every:.3g} control periods; at most 2^53 ({MAX_COUNT:.3g})")
         if every < 1 - 1e-9 or abs(every - round(every)) > 1e-6:
             return ("output.period", f"expected a whole multiple of control_period ({period:g} s), "
                                      f"got {record_period:g} s ({every:.4g} x control_period)")
@@ -378,8 +388,9 @@ class Scenario:
 
     def with_record_every(self, every: int) -> Scenario:
         """The same scenario recording every ``every``-th control step."""
-        if not (isinstance(every, int) and every >= 1):
-            raise ScenarioError(f"expected a whole number >= 1 of control steps, got {every!r}", key="output.every")
+        if not (isinstance(every, int) and 1 <= every <= MAX_COUNT):
+            raise ScenarioError(f"expected a whole number of control steps from 1 to 2^53, got {every!r:.40}",
+                                key="output.every")
         return replace(self, output=self.output.model_copy(update={"every": every, "period": None}))
 
     @property
