@@ -25,10 +25,15 @@ from ppc_mujoco.sinks.mcap import (
 
 
 def edited_copy(src: Path, dst: Path, *, edit: Optional[Callable[[dict], None]] = None, drop_last: int = 0,
-                step_schema: str = STEP_SCHEMA, without_events_topic: bool = False) -> Path:
+                step_schema: str = STEP_SCHEMA, without_events_topic: bool = False,
+                edit_metadata: Optional[Callable[[dict], None]] = None) -> Path:
     """Copy ``src`` to ``dst`` with ``edit(columns)`` applied (in place, on writable
-    copies), the last ``drop_last`` steps removed, and optionally another schema text."""
+    copies), the last ``drop_last`` steps removed, and optionally another schema text
+    (and ``edit_metadata({name: {key: value}})`` applied to the metadata)."""
     rec = read_recording(src)
+    metadata = {name: dict(meta) for name, meta in rec.metadata.items()}
+    if edit_metadata is not None:
+        edit_metadata(metadata)
     cols = {k: np.array(v) for k, v in rec.steps.items()}
     if edit is not None:
         edit(cols)
@@ -40,8 +45,8 @@ def edited_copy(src: Path, dst: Path, *, edit: Optional[Callable[[dict], None]] 
         step = w.register_channel(STEP_TOPIC, "cdr", w.register_schema(STEP_SCHEMA_NAME, "ros2msg", step_schema.encode()))
         if not without_events_topic:
             ev = w.register_channel(EVENT_TOPIC, "cdr", w.register_schema(EVENT_SCHEMA_NAME, "ros2msg", EVENT_SCHEMA.encode()))
-        for name, meta in rec.metadata.items():
-            w.add_metadata(name, dict(meta))
+        for name, meta in metadata.items():
+            w.add_metadata(name, meta)
         for name, data in rec.attachments.items():
             w.add_attachment(0, 0, name, "application/octet-stream", data)
         payloads, stamps = encode_steps(cols), time_ns(cols["t"])

@@ -16,14 +16,16 @@ import pytest
 
 from ppc_mujoco.apps.sweep import ResumeError, load_sweep, run_sweep
 from ppc_mujoco.apps.sweep_files import SweepPaths, _digest, row_key
-from ppc_mujoco.errors import PpcError, ScenarioError, WriteError
+from ppc_mujoco.errors import PpcError, RecordingError, ScenarioError, WriteError
 from ppc_mujoco.simulation.engine import simulate
 from ppc_mujoco.simulation.prepare import prepare
-from ppc_mujoco.sinks.mcap import McapSink
+from ppc_mujoco.sinks.mcap import McapSink, read_recording
+from ppc_mujoco.sinks.replay import check_recording
 from ppc_mujoco.sinks.rerun import RerunSink
 from ppc_mujoco.spec.scenario import load_scenario
 
 from .conftest import ROOT
+from .mcap_edit import edited_copy
 
 EXIT_BAD_INPUT = 2
 EXIT_WRITE_FAILED = 4
@@ -346,3 +348,63 @@ def test_huge_every_and_a_sweep_over_a_tiny_timestep_are_exit_2(short_scenario, 
     proc = run_cli("sweep", str(sweep), "--out", str(tmp_path / "out"), timeout=120)
     assert proc.returncode == EXIT_BAD_INPUT
     assert "timestep" in one_line(proc.stderr) and "physics steps" in proc.stderr
+
+
+# -- check verifies the container ---------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def short_recording(tmp_path_factory):
+    """A finished 0.2 s recording of the paper scenario."""
+    from .conftest import short_scenario_text
+
+    tmp = tmp_path_factory.mktemp("rec")
+    path = tmp / "short.yaml"
+    path.write_text(short_scenario_text(0.2).replace("name: paper\n", "name: short\n", 1)
+                    .replace("model: ../models/two_link.xml", f"model: {ROOT / 'models' / 'two_link.xml'}"))
+    simulate(load_scenario(path), sinks=[McapSink(tmp / "short.mcap")], keep_log=False)
+    return tmp / "short.mcap"
+
+
+def test_a_finished_recording_passes_check(short_recording):
+    res = check_recording(short_recording)
+    assert res.recording.damage is None and res.comparison.ok
+
+
+def test_bytes_after_the_end_are_damage_and_check_refuses(short_recording, tmp_path):
+    """1000 bytes of garbage after the closing magic passed check, diff, view and plot."""
+    bad = tmp_path / "tail.mcap"
+    bad.write_bytes(short_recording.read_bytes() + b"\x00garbage" * 125)
+    assert "1000 bytes after the end of the MCAP data" in read_recording(bad).damage
+    proc = run_cli("check", str(bad), timeout=120)
+    assert proc.returncode == EXIT_BAD_INPUT
+    assert "1000 bytes after the end of the MCAP data" in one_line(proc.stderr) and "PASS" not in proc.stdout
+
+
+def test_a_damaged_attachment_fails_its_crc(short_recording, tmp_path):
+    data = bytearray(short_recording.read_bytes())
+    at = data.find(b"application/yaml") + len("application/yaml") + 8 + 30  # inside the scenario's text
+    data[at] = ord("#") if data[at] != ord("#") else ord(" ")
+    bad = tmp_path / "crc.mcap"
+    bad.write_bytes(bytes(data))
+    assert "attachment 'short.yaml': its CRC does not match its bytes" in read_recording(bad).damage
+
+
+@pytest.mark.parametrize("change, says", [
+    (lambda m: m["ppc_mujoco"].update(contract_version="99"), "MCAP contract version '99', which this ppc-mujoco does not know"),
+    (lambda m: m["ppc_mujoco"].update(contract_version="3"), "made under MCAP contract version 3"),
+    (lambda m: m["ppc_mujoco.result"].update(steps="-5"), "result steps is '-5', expected a whole number"),
+    (lambda m: m["ppc_mujoco.result"].update(status="done"), "result status is 'done'"),
+    (lambda m: m["ppc_mujoco.result"].update({"metric.u_peak": "lots"}), "result metric.u_peak is 'lots'"),
+    (lambda m: m["ppc_mujoco"].update(record_every="9" * 30), "metadata record_every is '999"),
+], ids=["contract 99", "contract 3", "steps -5", "status", "metric", "record_every"])
+def test_check_refuses_a_recording_it_cannot_vouch_for(short_recording, tmp_path, change, says):
+    bad = edited_copy(short_recording, tmp_path / "meta.mcap", edit_metadata=change)
+    with pytest.raises(RecordingError, match=re.escape(says)):
+        check_recording(bad)
+
+
+def test_a_partial_file_is_never_taken_for_a_recording(short_recording, tmp_path):
+    left = tmp_path / "short.1234-abcd.mcap.partial"
+    left.write_bytes(short_recording.read_bytes())
+    proc = run_cli("check", str(left), timeout=120)
+    assert proc.returncode == EXIT_BAD_INPUT and "the unfinished output of a run" in one_line(proc.stderr)

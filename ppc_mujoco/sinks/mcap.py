@@ -26,6 +26,8 @@ import contextlib
 import io
 import json
 import platform
+import struct
+import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -488,6 +490,17 @@ def _recovered(n_chunks: int, steps: list) -> str:
     return f"recovered {len(steps)} steps from {n_chunks} complete chunk{'s' if n_chunks != 1 else ''}"
 
 
+def _attachment_crc_holds(rec: Attachment, raw: bytes, end: int) -> bool:
+    """The CRC of the attachment record that ends at byte ``end`` of ``raw`` (the reader
+    skips it) matches its fields (a CRC of 0 means none was written)."""
+    size = 8 + 8 + 4 + len(rec.name.encode()) + 4 + len(rec.media_type.encode()) + 8 + len(rec.data) + 4
+    start = end - size
+    if start < 0:
+        return False
+    (stored,) = struct.unpack_from("<I", raw, end - 4)
+    return stored == 0 or stored == zlib.crc32(raw[start:end - 4])
+
+
 def read_recording(path: str | Path) -> Recording:
     """Read an MCAP recording of a run; raise ``RecordingError`` (one line) if unusable.
 
@@ -528,10 +541,12 @@ def read_recording(path: str | Path) -> Recording:
         elif isinstance(rec, Metadata):
             metadata[rec.name] = dict(rec.metadata)
         elif isinstance(rec, Attachment):
+            if not _attachment_crc_holds(rec, raw, stream.tell()):
+                problems.append(f"attachment {rec.name!r}: its CRC does not match its bytes (damaged)")
             attachments[rec.name] = bytes(rec.data)
 
     footer = False
-    problems: list[str] = []
+    problems: list[str] = []  # (take adds to it)
     bad_chunks: list[Chunk] = []
     try:
         for rec in reader.records:
@@ -558,6 +573,9 @@ def read_recording(path: str | Path) -> Recording:
             problems.append(f"corrupt at byte {at} of {len(raw)} ({what}); nothing after it was read")
     if not footer and not problems:
         problems.append("truncated: it ends before its footer (the writer did not finish, e.g. it was killed)")
+    elif footer and stream.tell() != len(raw):
+        problems.append(f"{len(raw) - stream.tell()} bytes after the end of the MCAP data (it does not end with its "
+                        "closing magic bytes: appended to, or two files joined)")
     if bad_chunks:
         spans = ", ".join(f"{c.message_start_time / 1e9:.3f}-{c.message_end_time / 1e9:.3f} s" for c in bad_chunks[:3])
         problems.append(f"{len(bad_chunks)} damaged chunk{'s' if len(bad_chunks) > 1 else ''} skipped (log times {spans})")

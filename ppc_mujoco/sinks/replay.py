@@ -19,16 +19,18 @@ import numpy as np
 import yaml
 
 from ..errors import PpcError, RecordingError
+from ..numbers import MAX_COUNT
 from ..simulation.engine import BLOCK, simulate
 from ..simulation.prepare import prepare
 from ..simulation.record import STEP_FIELDS, layout
 from ..spec.scenario import Scenario, load_scenario, loads_scenario
 from .compare import Comparison, Tolerances, compare_recordings
-from .mcap import RESULT_METADATA_NAME, McapSink, Recording, read_recording
+from .files import PARTIAL
+from .mcap import CONTRACT_VERSION, RESULT_METADATA_NAME, McapSink, Recording, read_recording
 from .rerun import RerunSink, ending
 
 __all__ = ["scenario_from_recording", "recorded_decimation", "rerun_recording", "check_recording", "CheckResult", "write_rrd",
-           "at_times", "interrupted"]
+           "at_times", "interrupted", "verify_reference"]
 
 
 def scenario_from_recording(rec: Recording, workdir: Path) -> Scenario:
@@ -60,13 +62,48 @@ def scenario_from_recording(rec: Recording, workdir: Path) -> Scenario:
     return scenario
 
 
+#: What a run's result record says its status is.
+STATUSES = ("completed", "stopped", "interrupted")
+
+
+def verify_reference(rec: Recording) -> None:
+    """Raise ``RecordingError`` unless ``rec`` can be a reference for ``check``: made under
+    this contract version (``CONTRACT_VERSION``; another's recordings are re-recorded), its
+    result record (if it has one) a known status, whole numbers of steps and events and a
+    number for every figure."""
+    version = rec.info.get("contract_version")
+    if version != CONTRACT_VERSION:
+        if isinstance(version, str) and version.isdigit() and int(version) < int(CONTRACT_VERSION):
+            why = f"made under MCAP contract version {version}; this ppc-mujoco writes {CONTRACT_VERSION}: re-record it"
+        else:
+            why = (f"MCAP contract version {version!r:.20}, which this ppc-mujoco does not know (it writes "
+                   f"{CONTRACT_VERSION}): check it with the ppc-mujoco that wrote it, or re-record it")
+        raise RecordingError(f"{rec.path}: {why}")
+    result = rec.result
+    if not result:
+        return
+    status = result.get("status")
+    if status not in STATUSES:
+        raise RecordingError(f"{rec.path}: result status is {status!r:.40}, expected one of {', '.join(STATUSES)}")
+    for key in ("steps", "events"):
+        text = result.get(key, "")
+        if not (text.isascii() and text.isdigit()) or int(text) > MAX_COUNT:
+            raise RecordingError(f"{rec.path}: result {key} is {text!r:.40}, expected a whole number from 0 to 2^53")
+    for key, text in result.items():
+        if key.startswith("metric."):
+            try:
+                float(text)
+            except ValueError:
+                raise RecordingError(f"{rec.path}: result {key} is {text!r:.40}, expected a number") from None
+
+
 def recorded_decimation(rec: Recording, scenario: Scenario) -> Scenario:
     """``scenario`` recording every ``record_every``-th step as ``rec`` did (its metadata; a
     recording of contract 3 or older holds every step), so that a re-run compares message
     for message even when ``run --every`` or another scenario file (``--against``) set it."""
     text = rec.info.get("record_every", "1")
-    if not text.isdigit() or int(text) < 1:
-        raise RecordingError(f"{rec.path}: metadata record_every is {text!r}, expected a whole number >= 1")
+    if not (text.isascii() and text.isdigit()) or not 1 <= int(text) <= MAX_COUNT:
+        raise RecordingError(f"{rec.path}: metadata record_every is {text!r:.40}, expected a whole number from 1 to 2^53")
     every = int(text)
     return scenario if every == scenario.record_every else scenario.with_record_every(every)
 
@@ -111,8 +148,14 @@ def check_recording(path: str | Path, *, against: Optional[str | Path] = None,
                     tolerances: Tolerances = Tolerances()) -> CheckResult:
     """Re-run the recording's scenario (or ``against``, a scenario file) with the current
     code and compare. A damaged recording is compared on the steps it still holds
-    (``recording.damage`` says so; the caller decides what that means)."""
+    (``recording.damage`` says so; the caller decides what that means). A ``.partial`` file,
+    a recording of another contract version and a result record whose figures are not
+    figures raise ``RecordingError`` (``verify_reference``)."""
+    if Path(path).name.endswith(PARTIAL):
+        raise RecordingError(f"{path}: a {PARTIAL} file, the unfinished output of a run (still being written, or left "
+                             "by a run that was killed before it finished): check takes a finished recording")
     rec = read_recording(path)
+    verify_reference(rec)
     with tempfile.TemporaryDirectory(prefix="ppc-check-") as tmp_name:
         tmp = Path(tmp_name)
         if against is not None:
