@@ -24,6 +24,7 @@ from typing import NoReturn, Optional
 
 from tqdm import tqdm
 
+from .apps import estimate
 from .apps.baseline import MATCHES, format_comparison, match_baseline, write_matched
 from .apps.executors import Executor, LocalExecutor, RayExecutor
 from .apps.golden import RECORDINGS, goldens, study_references, update_recordings, update_studies
@@ -95,6 +96,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         scenario = scenario.with_record_every(args.every)
     scenario = prepare(scenario).scenario  # what comes from the model (timestep, q0, ...) filled in; bad input before any file or viewer
     out = Path(args.out) if args.out else Path(scenario.output.dir)
+    estimate.check(estimate.of_run(scenario, out, mcap=scenario.output.mcap and not args.no_mcap,
+                                   rrd=scenario.output.rrd and not args.no_rrd),
+                   scenario.source_path or args.scenario, allow=args.allow_large)
     stem = f"{scenario.name}_{scenario.engine}" if args.suffix_engine else scenario.name
     sinks: list[Sink] = []
     paths: list[Path] = []
@@ -154,6 +158,9 @@ def cmd_validate(args: argparse.Namespace) -> int:
             if args.engine:
                 scenario = scenario.with_engine(args.engine)
             setup = prepare(scenario)
+            work = estimate.of_run(setup.scenario, Path(scenario.output.dir), mcap=scenario.output.mcap,
+                                   rrd=scenario.output.rrd)
+            estimate.check(work, scenario.source_path or name, allow=args.allow_large)
         except PpcError as exc:
             failed += 1
             _say_error(exc)
@@ -162,7 +169,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
             scenario = setup.scenario
             print(
                 f"{name}: ok ({scenario.name}: {scenario.controller_name} controller, {scenario.engine} engine, "
-                f"{scenario.n_steps} steps of {scenario.control_period:g} s, model {setup.arm.path.name})"
+                f"{scenario.n_steps} steps of {scenario.control_period:g} s, model {setup.arm.path.name}; "
+                f"{work.describe()})"
             )
             for note in setup.notes:
                 print(f"  {note}")
@@ -201,6 +209,8 @@ def _sweep_executor(args: argparse.Namespace) -> Executor:
 def cmd_sweep(args: argparse.Namespace) -> int:
     sweep = load_sweep(shipped.find(args.sweep, "sweep"))
     check_options(sweep, batch=args.batch, threads=args.threads, record=args.record)  # before a Ray cluster starts
+    folder = Path(args.resume).parent if args.resume else Path(args.out or sweep.out_dir)
+    estimate.check(estimate.of_sweep_runs(sweep.n_runs, sweep.n, sweep.run_steps, folder), sweep.path, allow=args.allow_large)
     if args.resume:
         rows_path = resumable(args.resume).csv
         for option, value in (("--rows", args.rows), ("--out", args.out)):
@@ -512,6 +522,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--every", type=_positive_int, metavar="N",
                    help="record every N-th control step (overrides output.every; the summary and metrics cover every step)")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary")
+    r.add_argument(estimate.ALLOW, action="store_true",
+                   help=f"run even if it takes more than {estimate.RUN_STEPS:.0e} control steps or more than the "
+                        "free disk space (estimated before it starts)")
     live = r.add_argument_group("live viewing (the run streamed to a Rerun viewer in blocks of 1000 steps as it goes)")
     live.add_argument("--spawn", action="store_true", help="open the native viewer and stream to it")
     live.add_argument("--connect", action="append", default=[], metavar="URL",
@@ -528,6 +541,7 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="scenario YAML files (or names of shipped ones)")
     v.add_argument("--engine", choices=["mujoco", "kinematic"], help="check with this engine instead of the scenario's")
     v.add_argument("-q", "--quiet", action="store_true", help="print only problems")
+    v.add_argument(estimate.ALLOW, action="store_true", help="accept files over the limits run would refuse")
     v.set_defaults(func=cmd_validate)
 
     sc = sub.add_parser("schema", help="print the scenario files' JSON Schema (for editors)")
@@ -540,6 +554,9 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("sweep", help="sweep YAML file (base scenario + what varies), or a shipped one's name (phi_hat0, kv_period)")
     w.add_argument("--out", metavar="DIR", help="output directory (default: the sweep's output.dir, 'runs')")
     w.add_argument("--rows", metavar="FILE", help="the per-run table (default: <out>/<name>.csv)")
+    w.add_argument(estimate.ALLOW, action="store_true",
+                   help=f"run even if it has more than {estimate.RUNS:.0e} runs or {estimate.SWEEP_STEPS:.0e} control "
+                        "steps, or its rows more than the free disk space (estimated before it starts)")
     w.add_argument("--threads", type=int, default=0,
                    help="threads stepping a batch (default 0: all CPUs; with --executor ray: per task, default 1)")
     w.add_argument("--batch", type=int,

@@ -8,12 +8,15 @@ import json
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
 
+from ppc_mujoco.apps import estimate
 from ppc_mujoco.apps.sweep import ResumeError, load_sweep, run_sweep
 from ppc_mujoco.apps.sweep_files import SweepPaths, _digest, row_key
 from ppc_mujoco.errors import PpcError, RecordingError, ScenarioError, WriteError
@@ -408,3 +411,74 @@ def test_a_partial_file_is_never_taken_for_a_recording(short_recording, tmp_path
     left.write_bytes(short_recording.read_bytes())
     proc = run_cli("check", str(left), timeout=120)
     assert proc.returncode == EXIT_BAD_INPUT and "the unfinished output of a run" in one_line(proc.stderr)
+
+
+# -- work estimated before it starts ------------------------------------------------------------
+
+def huge_grid_sweep(tmp_path, body: str = "") -> Path:
+    """A sweep over a 10^12-run grid (four grids of 1000 values, runs of 0.01-0.09 s)."""
+    kv = ", ".join(f"[{1000 + i}, {600 + i}]" for i in range(1000))
+    q = ", ".join(f"[0.{i % 9 + 1}, 0.{i % 7 + 1}]" for i in range(1000))
+    lines = f"  physics.kv: [{kv}]\n  controller.phi_hat0: [{q}]\n"
+    k = ", ".join(f"[{1 + i / 1000}, 1.0]" for i in range(1000))
+    dur = ", ".join(f"0.0{i % 9 + 1}" for i in range(1000))
+    path = tmp_path / "huge.yaml"
+    path.write_text(f"name: huge\nbase: {ROOT / 'scenarios' / 'paper.yaml'}\nbatch: 2\n{body}vary:\n{lines}"
+                    f"  controller.k: [{k}]\n  duration: [{dur}]\n")
+    return path
+
+
+def test_a_run_that_cannot_fit_is_refused_before_it_starts(short_scenario, tmp_path):
+    """``duration: 1.0e+7`` passed validate and wrote about 1 GB a minute until the disk was full."""
+    path = short_scenario(1.0e7, name="long")
+    proc = run_cli("run", str(path), "--out", str(tmp_path / "out"), "-q", timeout=120)
+    assert proc.returncode == EXIT_BAD_INPUT
+    line = one_line(proc.stderr)
+    assert f"{path}: duration: this asks for 1e+10 control steps" in line
+    assert "more than the 1e+09 control steps a run may take" in line and "--allow-large" in line
+    assert not (tmp_path / "out").exists()
+    tiny = short_scenario(20.0, name="tiny", **{"timestep: 0.001 ": "timestep: 1.0e-9 "})
+    proc = run_cli("validate", str(tiny), timeout=120)
+    assert proc.returncode == EXIT_BAD_INPUT and "more than the 1e+10 physics steps a run may take" in proc.stderr
+    proc = run_cli("validate", str(tiny), "--allow-large", timeout=120)
+    assert proc.returncode == 0 and "2e+10 physics steps" in proc.stdout, proc.stdout + proc.stderr
+
+
+def test_output_larger_than_the_free_space_is_refused(tmp_path):
+    free = estimate.free_space(tmp_path)
+    assert free is not None
+    work = estimate.Work(1, 1000, 1000, free + 1, tmp_path, (estimate.RUN_STEPS, estimate.RUN_PHYSICS), "duration")
+    with pytest.raises(ScenarioError, match=f"more than the .* free in {re.escape(str(tmp_path))}"):
+        estimate.check(work, "x.yaml", allow=False)
+    estimate.check(work, "x.yaml", allow=True)
+
+
+@pytest.mark.parametrize("body, says", [("n: 100000000\n", "n: this asks for 1e+08 runs"), ("", "vary: this asks for 1e+12 runs")])
+def test_a_sweep_too_large_is_refused_at_once(tmp_path, body, says):
+    """A sweep of n: 10^8 or of a 10^12-run grid built every run's scenario first (a silent hang)."""
+    if body:
+        path = tmp_path / "n8.yaml"
+        path.write_text(f"name: n8\nbase: {ROOT / 'scenarios' / 'paper.yaml'}\n{body}"
+                        "vary:\n  controller.phi_hat0: uniform([0.2, 0.2], [0.8, 0.8])\n")
+    else:
+        path = huge_grid_sweep(tmp_path)
+    proc = run_cli("sweep", str(path), "--out", str(tmp_path / "out"), timeout=180)
+    assert proc.returncode == EXIT_BAD_INPUT
+    assert f"{path}: {says}" in one_line(proc.stderr) and "--allow-large" in proc.stderr
+
+
+def test_a_huge_grid_confirmed_starts_at_once_batch_by_batch(tmp_path):
+    path = huge_grid_sweep(tmp_path)
+    rows = tmp_path / "rows.csv"
+    p = subprocess.Popen([sys.executable, "-m", "ppc_mujoco", "sweep", str(path), "--rows", str(rows), "--allow-large",
+                          "--threads", "1", "-q"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                         env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    try:
+        deadline = time.time() + 240
+        while time.time() < deadline and (not rows.exists() or rows.read_bytes().count(b"\n") < 3):
+            time.sleep(0.1)
+        assert rows.exists() and rows.read_bytes().count(b"\n") >= 3, "no rows: the sweep did not start its batches"
+    finally:
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=120)
+    assert p.returncode == 130, err

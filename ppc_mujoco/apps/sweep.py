@@ -41,7 +41,7 @@ import platform
 import re
 import time
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Optional
 
@@ -52,6 +52,7 @@ import yaml
 from ..errors import PpcError, ScenarioError, WriteError
 from ..maths.jit import source_digest
 from ..maths.stats import wilson_interval
+from ..numbers import MAX_COUNT
 from ..reading import kind_of, read_text
 from ..simulation.engine import run_scenarios, simulate
 from ..simulation.results import RunResult
@@ -60,12 +61,16 @@ from ..sinks.mcap import McapSink
 from ..spec.scenario import Scenario, parse_scenario
 from ..spec.validation import parse_yaml, show, suggest
 from ..version import __version__
+from .estimate import mean_steps
 from .executors import Executor, ExecutorError, LocalExecutor
 from .sweep_files import RowsJournal, SweepPaths, cell, read_journal, read_provenance, row_key, write_final
 
 __all__ = ["Sweep", "SweepResult", "load_sweep", "scenario_of", "scenarios", "row_of", "aggregate", "format_aggregate",
            "run_sweep", "run_batch", "record_choice", "parse_record", "check_options", "resumable", "provenance",
            "input_digests", "versions", "ResumeError"]
+
+#: The most runs in flight at once (a batch's arrays are allocated whole).
+MAX_BATCH = 100_000
 
 SWEEP_KEYS = ("name", "description", "base", "seed", "n", "set", "vary", "batch", "output")
 _DRAW = re.compile(r"^\s*(uniform|normal)\s*\((.*)\)\s*$")
@@ -103,6 +108,7 @@ class Sweep:
     out_dir: str
     text: str = ""  # the sweep file as read
     base_text: str = ""  # the base scenario file as read
+    run_steps: tuple[float, float] = (0.0, 0.0)  # mean control and physics steps of the runs checked (apps.estimate)
 
     @property
     def n_runs(self) -> int:
@@ -232,14 +238,14 @@ def load_sweep(path: str | Path) -> Sweep:
             raise _err(path, where, "a grid is a non-empty list of values, a draw uniform(...) or normal(...), "
                                     f"got {show(value)}")
     n = doc.get("n", 1)
-    if not isinstance(n, int) or isinstance(n, bool) or n < 1:
-        raise _err(path, "n", f"must be a positive integer, got {show(n)}")
+    if not isinstance(n, int) or isinstance(n, bool) or not 1 <= n <= MAX_COUNT:
+        raise _err(path, "n", f"must be a positive integer up to 2^53, got {show(n)}")
     seed = doc.get("seed", 0)
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         raise _err(path, "seed", f"must be an integer >= 0, got {show(seed)}")
     batch = doc.get("batch", 1000)
-    if not isinstance(batch, int) or isinstance(batch, bool) or batch < 1:
-        raise _err(path, "batch", f"must be a positive integer, got {show(batch)}")
+    if not isinstance(batch, int) or isinstance(batch, bool) or not 1 <= batch <= MAX_BATCH:
+        raise _err(path, "batch", f"must be a positive integer up to {MAX_BATCH:,}, got {show(batch)}")
     output = doc.get("output") or {}
     if not isinstance(output, dict) or set(output) - {"dir"}:
         raise _err(path, "output", "only output.dir is allowed")
@@ -248,15 +254,25 @@ def load_sweep(path: str | Path) -> Sweep:
         base_path=base_path, base=base, fixed=fixed, grid=grid, draws=draws, n=n, seed=seed, batch=batch,
         out_dir=str(output.get("dir", "runs")), text=text, base_text=base_text,
     )
-    _check_runs(sweep)
-    return sweep
+    if sweep.n_runs > MAX_COUNT:
+        raise _err(path, "vary", f"{sweep.n_runs:.3g} runs (the grids' product times n): at most 2^53")
+    return replace(sweep, run_steps=mean_steps(_check_runs(sweep)))
 
 
-def _check_runs(sweep: Sweep) -> None:
-    """Every run a valid scenario, its model file there (run 0 first: a misspelt key shows
-    there; then ``n``, then the other runs)."""
+#: A sweep of at most this many runs has every run's scenario checked when it loads; a larger
+#: one has its first ``CHECKED_RUNS`` and one run per grid value checked (the others are
+#: checked as their batch is built: a problem there is the same one line, naming the run).
+CHECKED_RUNS = 2_000
+
+
+def _check_runs(sweep: Sweep) -> list[Scenario]:
+    """The runs checked before a sweep starts (see ``CHECKED_RUNS``): each a valid scenario,
+    its model file there (run 0 first: a misspelt key shows there; then ``n``, then the other
+    runs). Returns their scenarios."""
     models: set[Path] = set()
-    for i, values in enumerate(_parameters(sweep)):
+    out: list[Scenario] = []
+
+    def check(i: int, values: dict) -> None:
         scenario = _scenario(sweep, i, values)
         if scenario.model_path not in models:
             models.add(scenario.model_path)
@@ -264,6 +280,21 @@ def _check_runs(sweep: Sweep) -> None:
                 raise _run_error(sweep, i, values, [("model", f"no such model file {scenario.model_path}")])
         if i == 0 and sweep.n > 1 and not sweep.draws:
             raise _err(sweep.path, "n", "n > 1 repeats identical runs: vary something with uniform(...) or normal(...)")
+        out.append(scenario)
+
+    first: dict = {}
+    for i, values in enumerate(itertools.islice(_parameters(sweep), CHECKED_RUNS)):
+        check(i, values)
+        first = first or values
+    if sweep.n_runs > CHECKED_RUNS:  # every grid value once, the other grids at their first value
+        keys, shape = list(sweep.grid), [len(v) for v in sweep.grid.values()]
+        for g, key in enumerate(keys):
+            for j in range(1, shape[g]):
+                point = 0
+                for h, size in enumerate(shape):
+                    point = point * size + (j if h == g else 0)
+                check(point * sweep.n, {**first, key: sweep.grid[key][j]})
+    return out
 
 
 def _parameters(sweep: Sweep) -> Iterator[dict]:
@@ -696,8 +727,8 @@ def record_choice(text: str, rows: list[dict]) -> list[int]:
 def check_options(sweep: Sweep, *, batch: Optional[int] = None, threads: int = 0, record: Optional[str] = None) -> None:
     """``run_sweep``'s options, before anything runs: ``batch >= 1``, ``threads >= 0`` (0: one
     per CPU), ``record`` (``parse_record``); ``PpcError`` naming the option otherwise."""
-    if batch is not None and (not isinstance(batch, int) or isinstance(batch, bool) or batch < 1):
-        raise PpcError(f"--batch: expected a whole number >= 1 (runs in flight at once), got {batch!r}")
+    if batch is not None and (not isinstance(batch, int) or isinstance(batch, bool) or not 1 <= batch <= MAX_BATCH):
+        raise PpcError(f"--batch: expected a whole number from 1 to {MAX_BATCH:,} (runs in flight at once), got {batch!r:.30}")
     if not isinstance(threads, int) or isinstance(threads, bool) or threads < 0:
         raise PpcError(f"--threads: expected a whole number >= 1, or 0 for one per CPU, got {threads!r}")
     if record is not None:
