@@ -482,3 +482,15 @@ def test_a_huge_grid_confirmed_starts_at_once_batch_by_batch(tmp_path):
         p.send_signal(signal.SIGINT)
         _, err = p.communicate(timeout=120)
     assert p.returncode == 130, err
+
+
+def test_a_nul_character_in_a_path_is_one_line(short_scenario, tmp_path):
+    """Found by tests/test_fuzz_inputs.py: ``base: "\\x00"`` was ValueError: embedded null byte."""
+    sweep = tmp_path / "nul.yaml"
+    sweep.write_text('name: nul\nbase: "a\\x00b"\nvary:\n  controller.k: [[1.0, 1.0], [2.0, 2.0]]\n')
+    with pytest.raises(ScenarioError, match="base: expected the path of a scenario file"):
+        load_sweep(sweep)
+    path = short_scenario(0.1, name="nulmodel")
+    path.write_text(path.read_text().replace(f"model: {ROOT / 'models' / 'two_link.xml'}", 'model: "a\\x00b"'))
+    with pytest.raises(ScenarioError, match="model: .*a path cannot hold a NUL character"):
+        load_scenario(path)

@@ -39,7 +39,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal, Optional, Union
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from ..arm.model import load_arm
 from ..errors import ScenarioError
@@ -49,7 +49,7 @@ from ..simulation.prepare import prepare
 from ..simulation.results import RunResult
 from ..sinks.files import atomic_write
 from ..spec import shipped
-from ..spec.scenario import Scenario, parse_scenario
+from ..spec.scenario import Scenario, parse_scenario, path_text
 from ..spec.validation import parse_yaml, problems_from
 from ..spec.variants import load_document, set_key
 from .baseline import constant_gain_overrides, match_baseline
@@ -181,6 +181,11 @@ class StudyFile(_Strict):
     set: dict[str, Any] = Field(default_factory=dict, description="scenario keys applied to every run")
     population: PopulationFile
     blocks: list[Block]
+
+    @field_validator("base", "laws")
+    @classmethod
+    def _path(cls, value):
+        return path_text(value)
 
 
 @dataclass

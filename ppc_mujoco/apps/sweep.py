@@ -199,7 +199,9 @@ def load_sweep(path: str | Path) -> Sweep:
             raise _err(path, str(key), f"unknown key{suggest(str(key), SWEEP_KEYS)} (valid: {', '.join(SWEEP_KEYS)})")
     if "base" not in doc:
         raise _err(path, "base", "missing: the scenario file this sweep varies")
-    base_path = (path.parent / str(doc["base"])).resolve()
+    if not isinstance(doc["base"], str) or "\x00" in doc["base"]:
+        raise _err(path, "base", f"expected the path of a scenario file, got {show(doc['base'])}")
+    base_path = (path.parent / doc["base"]).resolve()
     try:
         base_text = read_text(base_path)
     except FileNotFoundError:

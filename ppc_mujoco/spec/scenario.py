@@ -161,6 +161,11 @@ class OutputFile(_Strict):
     period: Optional[PositiveReal] = Field(
         None, description="or: record one step every PERIOD seconds, a whole multiple of control_period")
 
+    @field_validator("dir")
+    @classmethod
+    def _dir_path(cls, value):
+        return path_text(value)
+
     @model_validator(mode="after")
     def _one_rate(self):
         if self.every is not None and self.period is not None:
@@ -206,6 +211,11 @@ class ScenarioFile(_Strict):
     def _keyframe(cls, value, handler):
         return value if isinstance(value, str) else handler(value)
 
+    @field_validator("model")
+    @classmethod
+    def _model_path(cls, value):
+        return path_text(value)
+
     @field_validator("hold", mode="before")
     @classmethod
     def _hold(cls, value):
@@ -246,6 +256,13 @@ def _cross_checks(raw: ScenarioFile) -> list[Problem]:
         key = "Delta" if raw.bounds.Delta is not None else "rho0"
         out.append((f"bounds.{key}", f"expected {m} values (one per task axis {raw.task_axes}), got {raw.bounds.size}"))
     return out
+
+
+def path_text(value: str) -> str:
+    """``value`` if it can name a file (no NUL character, which no system path holds)."""
+    if "\x00" in value:
+        raise ValueError(f"a path cannot hold a NUL character, got {value!r:.60}")
+    return value
 
 
 def timing_problem(timestep: float, period: float, duration: float, model: Optional[str] = None,
