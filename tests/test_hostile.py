@@ -22,6 +22,7 @@ from ppc_mujoco.apps.sweep_files import SweepPaths, _digest, row_key
 from ppc_mujoco.errors import PpcError, RecordingError, ScenarioError, WriteError
 from ppc_mujoco.simulation.engine import simulate
 from ppc_mujoco.simulation.prepare import prepare
+from ppc_mujoco.sinks import files
 from ppc_mujoco.sinks.mcap import McapSink, read_recording
 from ppc_mujoco.sinks.replay import check_recording
 from ppc_mujoco.sinks.rerun import RerunSink
@@ -494,3 +495,38 @@ def test_a_nul_character_in_a_path_is_one_line(short_scenario, tmp_path):
     path.write_text(path.read_text().replace(f"model: {ROOT / 'models' / 'two_link.xml'}", 'model: "a\\x00b"'))
     with pytest.raises(ScenarioError, match="model: .*a path cannot hold a NUL character"):
         load_scenario(path)
+
+
+# -- stale partial files ------------------------------------------------------------------------
+
+def start_writing(path: Path, out: Path) -> subprocess.Popen:
+    proc = subprocess.Popen([sys.executable, "-m", "ppc_mujoco", "run", str(path), "--out", str(out), "-q"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    deadline = time.time() + 120
+    while len(list(out.glob(f"*.{proc.pid}-*.partial"))) < 2:
+        assert proc.poll() is None and time.time() < deadline, "the run did not start writing"
+        time.sleep(0.05)
+    return proc
+
+
+def test_the_next_run_removes_the_partial_files_of_a_dead_one_only(short_scenario, tmp_path):
+    out = tmp_path / "out"
+    dead = start_writing(short_scenario(6000.0, name="dead"), out)
+    alive = start_writing(short_scenario(6000.0, name="alive"), out)
+    try:
+        dead.kill()
+        dead.wait(timeout=60)
+        left = list(out.glob(f"dead.{dead.pid}-*.partial"))
+        assert len(left) == 2  # its .mcap.partial and .rrd.partial
+        time.sleep(files.STALE_AFTER + 0.5)
+        proc = run_cli("run", str(short_scenario(0.1, name="next")), "--out", str(out), "-q", timeout=120)
+        assert proc.returncode == 0, proc.stderr
+        assert not any(p.exists() for p in left), "the dead run's partial files are still there"
+        assert alive.poll() is None, alive.communicate()
+        assert len(list(out.glob(f"alive.{alive.pid}-*.partial"))) == 2, "a live run's files were removed"
+    finally:
+        for p in (dead, alive):
+            if p.poll() is None:
+                p.kill()
+            p.wait(timeout=60)

@@ -2,7 +2,10 @@
 and, when the system refuses a write, one ``WriteError`` naming the file and the cause.
 
 * ``temporary_path(path)``: ``DIR/STEM.<pid>-<random>SUFFIX.partial`` beside ``path``, created
-  empty with ``O_EXCL``, so no two writers (in any process) ever share one.
+  empty with ``O_EXCL``, so no two writers (in any process) ever share one; its writer
+  holds a ``flock`` on it until ``commit`` or ``remove``. The ``.partial`` files a dead
+  process left in that folder (its pid gone, no lock held, older than ``STALE_AFTER``) are
+  removed first (``remove_stale``).
 * ``commit(tmp, path)``: ``os.replace``, atomic within a filesystem: a reader sees the earlier
   file or the new one, never a mix; of two processes writing one name, the last to finish wins
   with its complete file.
@@ -33,9 +36,12 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import os
+import re
 import secrets
 import shutil
 import stat
+import threading
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
@@ -43,10 +49,84 @@ from typing import IO, Any
 from ..errors import WriteError
 
 __all__ = ["temporary_path", "commit", "remove", "check_destination", "Earlier", "write_error", "writing", "atomic_write",
-           "AppendFile", "PARTIAL"]
+           "AppendFile", "PARTIAL", "remove_stale"]
 
 #: The suffix of a file being written.
 PARTIAL = ".partial"
+#: A ``.partial`` file younger than this [s] is never taken for a dead process's.
+STALE_AFTER = 2.0
+#: The names ``temporary_path`` and ``Earlier`` give (``STEM.<pid>-<8 hex>[.earlier][SUFFIX].partial``).
+_OURS = re.compile(r"\.(?P<pid>\d+)-[0-9a-f]{8}(?:\.earlier)?(?:\.[^./]*)?\.partial$")
+#: The files this process writes, each with the descriptor that holds its lock.
+_HELD: dict[str, int] = {}
+_HELD_LOCK = threading.Lock()
+
+
+def _hold(tmp: Path) -> None:
+    """Hold a lock on ``tmp`` (this process writes it) until ``_release``."""
+    fd = os.open(tmp, os.O_RDONLY | os.O_CLOEXEC)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        return
+    with _HELD_LOCK:
+        old = _HELD.pop(str(tmp), None)
+        _HELD[str(tmp)] = fd
+    if old is not None:
+        os.close(old)
+
+
+def _release(tmp: Path | None) -> None:
+    if tmp is None:
+        return
+    with _HELD_LOCK:
+        fd = _HELD.pop(str(tmp), None)
+    if fd is not None:
+        with contextlib.suppress(OSError):
+            os.close(fd)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # another user's process (EPERM): alive
+        return True
+    return True
+
+
+def remove_stale(folder: Path) -> list[Path]:
+    """Remove the ``.partial`` files of this package's writers in ``folder`` whose process is
+    gone (a SIGKILL, a lost power): its pid not alive here, no lock held on the file (a
+    writer on another machine sharing the folder holds one), older than ``STALE_AFTER``.
+    Returns the files removed; never raises."""
+    removed: list[Path] = []
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return removed
+    now = time.time()
+    for entry in entries:
+        m = _OURS.search(entry.name)
+        if m is None or int(m["pid"]) == os.getpid() or _alive(int(m["pid"])):
+            continue
+        try:
+            if not entry.is_file(follow_symlinks=False) or now - entry.stat(follow_symlinks=False).st_mtime < STALE_AFTER:
+                continue
+            fd = os.open(entry.path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+        except OSError:
+            continue
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            os.unlink(entry.path)
+            removed.append(Path(entry.path))
+        except OSError:
+            pass
+        finally:
+            os.close(fd)
+    return removed
 
 
 def write_error(path: str | Path, exc: OSError, note: str = "") -> WriteError:
@@ -110,12 +190,14 @@ def temporary_path(path: str | Path) -> Path:
     check_destination(path)
     with writing(path):
         path.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale(path.parent)
         while True:
             tmp = path.with_name(f"{path.stem}.{os.getpid()}-{secrets.token_hex(4)}{path.suffix}{PARTIAL}")
             try:
                 os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
             except FileExistsError:
                 continue
+            _hold(tmp)
             return tmp
 
 
@@ -123,6 +205,7 @@ def commit(tmp: Path, path: str | Path) -> None:
     """Move the finished ``tmp`` onto ``path`` (atomic; replaces an earlier file)."""
     with writing(path):
         os.replace(tmp, path)
+    _release(tmp)
 
 
 class Earlier:
@@ -151,6 +234,7 @@ class Earlier:
                     except BaseException:
                         remove(aside)
                         raise
+                _hold(aside)
                 self.kept = aside
                 return
 
@@ -160,6 +244,7 @@ class Earlier:
         with writing(self.path, "the earlier file could not be put back"):
             if self.kept is not None:
                 os.replace(self.kept, self.path)
+                _release(self.kept)
                 self.kept = None
             else:
                 with contextlib.suppress(FileNotFoundError):
@@ -176,6 +261,7 @@ def remove(tmp: Path | None) -> None:
     if tmp is not None:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
+        _release(tmp)
 
 
 @contextlib.contextmanager
