@@ -2,10 +2,20 @@
 and, when the system refuses a write, one ``WriteError`` naming the file and the cause.
 
 * ``temporary_path(path)``: ``DIR/STEM.<pid>-<random>SUFFIX.partial`` beside ``path``, created
-  empty with ``O_EXCL``, so no two writers (in any process) ever share one.
+  empty with ``O_EXCL``, so no two writers (in any process) ever share one; its writer
+  holds a ``flock`` on it until ``commit`` or ``remove``. The ``.partial`` files a dead
+  process left in that folder (its pid gone, no lock held, older than ``STALE_AFTER``) are
+  removed first (``remove_stale``).
 * ``commit(tmp, path)``: ``os.replace``, atomic within a filesystem: a reader sees the earlier
   file or the new one, never a mix; of two processes writing one name, the last to finish wins
   with its complete file.
+* ``check_destination(path)``: refuse, before anything is written or moved, a destination
+  that is a folder or not a regular file (a device, a FIFO) or whose folder is not writable.
+* ``Earlier(path)``: the file at ``path`` before a commit, kept aside (a hard link beside it)
+  so that a group of files is put in place together or not at all: every destination is
+  checked and kept aside before the first move, ``restore`` puts the earlier file back (or
+  removes the new one where there was none), ``drop`` forgets it once the last move is done
+  (``simulation.engine.commit_all`` drives this over a run's sinks).
 * ``write_error(path, exc)``: the ``WriteError`` of an ``OSError`` (the system's words, e.g.
   ``No space left on device``, ``File too large``, ``Permission denied``; a folder removed
   while it was written is said so).
@@ -26,17 +36,97 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import os
+import re
 import secrets
+import shutil
+import stat
+import threading
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
 
 from ..errors import WriteError
 
-__all__ = ["temporary_path", "commit", "remove", "write_error", "writing", "atomic_write", "AppendFile", "PARTIAL"]
+__all__ = ["temporary_path", "commit", "remove", "check_destination", "Earlier", "write_error", "writing", "atomic_write",
+           "AppendFile", "PARTIAL", "remove_stale"]
 
 #: The suffix of a file being written.
 PARTIAL = ".partial"
+#: A ``.partial`` file younger than this [s] is never taken for a dead process's.
+STALE_AFTER = 2.0
+#: The names ``temporary_path`` and ``Earlier`` give (``STEM.<pid>-<8 hex>[.earlier][SUFFIX].partial``).
+_OURS = re.compile(r"\.(?P<pid>\d+)-[0-9a-f]{8}(?:\.earlier)?(?:\.[^./]*)?\.partial$")
+#: The files this process writes, each with the descriptor that holds its lock.
+_HELD: dict[str, int] = {}
+_HELD_LOCK = threading.Lock()
+
+
+def _hold(tmp: Path) -> None:
+    """Hold a lock on ``tmp`` (this process writes it) until ``_release``."""
+    fd = os.open(tmp, os.O_RDONLY | os.O_CLOEXEC)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        return
+    with _HELD_LOCK:
+        old = _HELD.pop(str(tmp), None)
+        _HELD[str(tmp)] = fd
+    if old is not None:
+        os.close(old)
+
+
+def _release(tmp: Path | None) -> None:
+    if tmp is None:
+        return
+    with _HELD_LOCK:
+        fd = _HELD.pop(str(tmp), None)
+    if fd is not None:
+        with contextlib.suppress(OSError):
+            os.close(fd)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # another user's process (EPERM): alive
+        return True
+    return True
+
+
+def remove_stale(folder: Path) -> list[Path]:
+    """Remove the ``.partial`` files of this package's writers in ``folder`` whose process is
+    gone (a SIGKILL, a lost power): its pid not alive here, no lock held on the file (a
+    writer on another machine sharing the folder holds one), older than ``STALE_AFTER``.
+    Returns the files removed; never raises."""
+    removed: list[Path] = []
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return removed
+    now = time.time()
+    for entry in entries:
+        m = _OURS.search(entry.name)
+        if m is None or int(m["pid"]) == os.getpid() or _alive(int(m["pid"])):
+            continue
+        try:
+            if not entry.is_file(follow_symlinks=False) or now - entry.stat(follow_symlinks=False).st_mtime < STALE_AFTER:
+                continue
+            fd = os.open(entry.path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+        except OSError:
+            continue
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            os.unlink(entry.path)
+            removed.append(Path(entry.path))
+        except OSError:
+            pass
+        finally:
+            os.close(fd)
+    return removed
 
 
 def write_error(path: str | Path, exc: OSError, note: str = "") -> WriteError:
@@ -62,10 +152,42 @@ def writing(path: str | Path, note: str = "") -> Iterator[None]:
         raise write_error(path, exc, note) from None
 
 
+def check_destination(path: str | Path) -> None:
+    """Raise ``WriteError`` if a finished file could not be moved onto ``path``: it is a
+    folder or something else than a regular file (a device, a FIFO, a socket), or its folder
+    does not let this process create files. (What only the move can tell, an immutable file or
+    a full directory, is found by ``Earlier`` or by the move itself.)"""
+    path = Path(path)
+    try:
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:
+        mode = None
+    except OSError as exc:
+        raise write_error(path, exc) from None
+    if mode is not None and stat.S_ISDIR(mode):
+        raise WriteError(path, "it is a folder")
+    if mode is not None and not (stat.S_ISREG(mode) or stat.S_ISLNK(mode)):
+        raise WriteError(path, f"it is {_kind(mode)}, not a regular file")
+    folder = path.parent
+    if folder.is_dir() and not os.access(folder, os.W_OK | os.X_OK):
+        raise WriteError(path, f"its folder {folder} is not writable (Permission denied)")
+
+
+def _kind(mode: int) -> str:
+    """What a file that is not a regular file is, in words."""
+    for test, word in ((stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return word
+    return "not a regular file"
+
+
 def temporary_path(path: str | Path) -> Path:
     """A new, empty file beside ``path`` that no other writer uses (its folder is made if
-    missing); raises ``WriteError`` if it cannot be made."""
+    missing); raises ``WriteError`` if it cannot be made or if ``path`` could not take the
+    finished file (``check_destination``)."""
     path = Path(path)
+    check_destination(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except (FileExistsError, NotADirectoryError) as exc:
@@ -73,12 +195,14 @@ def temporary_path(path: str | Path) -> Path:
     except OSError as exc:  # /proc/x, a read-only mount: the folder cannot be made (it was never there)
         raise WriteError(path, f"cannot make its folder {path.parent}: {exc.strerror or exc}") from None
     with writing(path):
+        remove_stale(path.parent)
         while True:
             tmp = path.with_name(f"{path.stem}.{os.getpid()}-{secrets.token_hex(4)}{path.suffix}{PARTIAL}")
             try:
                 os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
             except FileExistsError:
                 continue
+            _hold(tmp)
             return tmp
 
 
@@ -86,6 +210,55 @@ def commit(tmp: Path, path: str | Path) -> None:
     """Move the finished ``tmp`` onto ``path`` (atomic; replaces an earlier file)."""
     with writing(path):
         os.replace(tmp, path)
+    _release(tmp)
+
+
+class Earlier:
+    """The file at ``path`` before a commit of several files, kept aside until every new file
+    is in place (see the module's docstring). Making one checks the destination
+    (``check_destination``) and, if a file is there, hard-links it to a temporary name beside
+    it, or copies it where links are refused; raises ``WriteError`` naming ``path``."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.kept: Path | None = None
+        check_destination(self.path)
+        if not os.path.lexists(self.path):
+            return
+        with writing(self.path):
+            while True:
+                aside = self.path.with_name(f"{self.path.stem}.{os.getpid()}-{secrets.token_hex(4)}.earlier"
+                                            f"{self.path.suffix}{PARTIAL}")
+                try:
+                    os.link(self.path, aside, follow_symlinks=False)
+                except FileExistsError:
+                    continue
+                except OSError:  # no hard links on this filesystem (or not for this file): a copy
+                    try:
+                        shutil.copy2(self.path, aside, follow_symlinks=False)
+                    except BaseException:
+                        remove(aside)
+                        raise
+                _hold(aside)
+                self.kept = aside
+                return
+
+    def restore(self) -> None:
+        """Undo the move onto ``path``: the earlier file back in place, or, where there was
+        none, the new file removed; raises ``WriteError`` if the system refuses."""
+        with writing(self.path, "the earlier file could not be put back"):
+            if self.kept is not None:
+                os.replace(self.kept, self.path)
+                _release(self.kept)
+                self.kept = None
+            else:
+                with contextlib.suppress(FileNotFoundError):
+                    os.unlink(self.path)
+
+    def drop(self) -> None:
+        """Forget the earlier file (its link removed; quietly)."""
+        remove(self.kept)
+        self.kept = None
 
 
 def remove(tmp: Path | None) -> None:
@@ -93,6 +266,7 @@ def remove(tmp: Path | None) -> None:
     if tmp is not None:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
+        _release(tmp)
 
 
 @contextlib.contextmanager

@@ -26,6 +26,8 @@ import contextlib
 import io
 import json
 import platform
+import struct
+import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,11 +44,12 @@ from mcap.writer import CompressionType, Writer
 from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
 
 from ..errors import RecordingError
+from ..reading import read_bytes
 from ..simulation.prepare import RunSetup
 from ..simulation.record import STEP_FIELDS, STEP_NAMES
 from ..simulation.results import Event, RunResult
 from ..version import DEPENDENCIES, __version__, dependency_versions
-from .files import commit, remove, temporary_path, writing
+from .files import Earlier, commit, remove, temporary_path, writing
 
 __all__ = [
     "STEP_TOPIC", "EVENT_TOPIC", "STEP_SCHEMA_NAME", "STEP_SCHEMA", "EVENT_SCHEMA_NAME", "EVENT_SCHEMA",
@@ -385,6 +388,10 @@ class McapSink:
             assert self._file is not None
             self._file.close()
 
+    def keep_earlier(self) -> Earlier:
+        """Before ``commit``: ``path`` checked and the file there kept aside (``sinks.files.Earlier``)."""
+        return Earlier(self.path)
+
     def commit(self) -> None:
         """Move the finished file onto ``path`` (an earlier file there is replaced whole)."""
         assert self.tmp is not None
@@ -496,6 +503,15 @@ def _recovered(n_chunks: int, steps: list) -> str:
 
 #: The first bytes of a Rerun ``.rrd`` file.
 RRD_MAGIC = b"RRF2"
+def _attachment_crc_holds(rec: Attachment, raw: bytes, end: int) -> bool:
+    """The CRC of the attachment record that ends at byte ``end`` of ``raw`` (the reader
+    skips it) matches its fields (a CRC of 0 means none was written)."""
+    size = 8 + 8 + 4 + len(rec.name.encode()) + 4 + len(rec.media_type.encode()) + 8 + len(rec.data) + 4
+    start = end - size
+    if start < 0:
+        return False
+    (stored,) = struct.unpack_from("<I", raw, end - 4)
+    return stored == 0 or stored == zlib.crc32(raw[start:end - 4])
 
 
 def read_recording(path: str | Path) -> Recording:
@@ -507,7 +523,7 @@ def read_recording(path: str | Path) -> Recording:
     """
     path = Path(path)
     try:
-        raw = path.read_bytes()
+        raw = read_bytes(path, limit=None)
     except FileNotFoundError:
         raise RecordingError(f"{path}: no such file") from None
     except OSError as exc:
@@ -543,10 +559,12 @@ def read_recording(path: str | Path) -> Recording:
         elif isinstance(rec, Metadata):
             metadata[rec.name] = dict(rec.metadata)
         elif isinstance(rec, Attachment):
+            if not _attachment_crc_holds(rec, raw, stream.tell()):
+                problems.append(f"attachment {rec.name!r}: its CRC does not match its bytes (damaged)")
             attachments[rec.name] = bytes(rec.data)
 
     footer = False
-    problems: list[str] = []
+    problems: list[str] = []  # (take adds to it)
     bad_chunks: list[Chunk] = []
     try:
         for rec in reader.records:
@@ -573,6 +591,9 @@ def read_recording(path: str | Path) -> Recording:
             problems.append(f"corrupt at byte {at} of {len(raw)} ({what}); nothing after it was read")
     if not footer and not problems:
         problems.append("truncated: it ends before its footer (the writer did not finish, e.g. it was killed)")
+    elif footer and stream.tell() != len(raw):
+        problems.append(f"{len(raw) - stream.tell()} bytes after the end of the MCAP data (it does not end with its "
+                        "closing magic bytes: appended to, or two files joined)")
     if bad_chunks:
         spans = ", ".join(f"{c.message_start_time / 1e9:.3f}-{c.message_end_time / 1e9:.3f} s" for c in bad_chunks[:3])
         problems.append(f"{len(bad_chunks)} damaged chunk{'s' if len(bad_chunks) > 1 else ''} skipped (log times {spans})")
