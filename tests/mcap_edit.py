@@ -25,9 +25,11 @@ from ppc_mujoco.sinks.mcap import (
 
 
 def edited_copy(src: Path, dst: Path, *, edit: Optional[Callable[[dict], None]] = None, drop_last: int = 0,
-                step_schema: str = STEP_SCHEMA, without_events_topic: bool = False) -> Path:
+                step_schema: str = STEP_SCHEMA, without_events_topic: bool = False,
+                attachments: Optional[dict[str, bytes]] = None) -> Path:
     """Copy ``src`` to ``dst`` with ``edit(columns)`` applied (in place, on writable
-    copies), the last ``drop_last`` steps removed, and optionally another schema text."""
+    copies), the last ``drop_last`` steps removed, optionally another schema text, and the
+    attachments named in ``attachments`` given those bytes."""
     rec = read_recording(src)
     cols = {k: np.array(v) for k, v in rec.steps.items()}
     if edit is not None:
@@ -42,7 +44,7 @@ def edited_copy(src: Path, dst: Path, *, edit: Optional[Callable[[dict], None]] 
             ev = w.register_channel(EVENT_TOPIC, "cdr", w.register_schema(EVENT_SCHEMA_NAME, "ros2msg", EVENT_SCHEMA.encode()))
         for name, meta in rec.metadata.items():
             w.add_metadata(name, dict(meta))
-        for name, data in rec.attachments.items():
+        for name, data in {**rec.attachments, **(attachments or {})}.items():
             w.add_attachment(0, 0, name, "application/octet-stream", data)
         payloads, stamps = encode_steps(cols), time_ns(cols["t"])
         for i in range(len(stamps)):

@@ -28,6 +28,7 @@ from ..spec.model_keys import HOLD_ALL
 from ..spec.physics import as_list, as_pairs
 from ..spec.scenario import Scenario
 from ..spec.validation import suggest
+from .assets import ModelFiles, model_files
 from .hold import hold_joints
 from .physics import apply_options, apply_physics
 from .servo import actuator_kind, actuator_label, chain_moments, command_factor, install_servos, joint_actuators
@@ -56,6 +57,7 @@ class Arm:
       keyframe: the keyframe the start state comes from (-1: the reference pose ``qpos0``).
       options: the options in force (``arm.physics.apply_options``).
       notes: one sentence per change made to the model for the run.
+      files: the MJCF's path in its folder and the other files it needs (``arm.assets``).
     """
 
     model: mujoco.MjModel
@@ -73,6 +75,7 @@ class Arm:
     keyframe: int = -1
     options: dict = field(default_factory=dict)
     notes: tuple[str, ...] = ()
+    files: Optional[ModelFiles] = None
 
     def joint_range(self) -> np.ndarray:
         """``(n, 2)`` MJCF ``range`` of each controlled joint [rad or m]; ``(-inf, inf)``
@@ -171,6 +174,10 @@ def load_arm(scenario: Scenario) -> Arm:
     """
     src = str(scenario.source_path) if scenario.source_path else None
     path, xml, base = _read(scenario, src)
+    try:
+        files = model_files(path)
+    except ModelError as exc:
+        raise ScenarioError(str(exc), path=src, key="model") from None
     J = mujoco.mjtObj.mjOBJ_JOINT
     # the end effector, the controlled joints, the start state, in the model as written
     ee = scenario.end_effector
@@ -216,7 +223,7 @@ def load_arm(scenario: Scenario) -> Arm:
 
     spec = mujoco.MjSpec.from_file(str(path))
     actuators = list(spec.actuators)  # by id in base (the elements stay valid while others are added or deleted)
-    notes: list[str] = []
+    notes: list[str] = [files.note] if files.others else []
     try:
         notes += hold_joints(spec, base, held, start_qpos, actuators)
     except ModelError as exc:
@@ -293,6 +300,7 @@ def load_arm(scenario: Scenario) -> Arm:
         keyframe=keyframe,
         options=options,
         notes=tuple(notes),
+        files=files,
     )
 
 

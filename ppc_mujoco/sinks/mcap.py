@@ -10,7 +10,10 @@ Topics (ROS 2 message definitions, CDR encoding, LZ4-compressed chunks):
 
 Metadata ``ppc_mujoco`` (versions, engine, scenario name, attachment names) and
 ``ppc_mujoco.result`` (how the run ended); attachments: the scenario file and the MJCF,
-so a recording alone suffices to re-run it.
+so a recording alone suffices to re-run it. A model of several files (includes, meshes,
+textures) lists them in ``model_files`` (path, SHA-256, size) and attaches each as
+``model-files/PATH``; over ``arm.assets.ATTACH_LIMIT`` they are stored once by hash in
+``model-files/`` beside the recording instead (``model_files`` says ``by hash``).
 
 Step payloads are built with NumPy for a whole block of steps at once; the layout is
 the standard CDR one (tested byte for byte against ``mcap-ros2-support``'s encoder).
@@ -41,6 +44,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
 
+from ..arm.assets import STORE_DIR, store_by_hash
 from ..errors import RecordingError
 from ..simulation.prepare import RunSetup
 from ..simulation.record import STEP_FIELDS, STEP_NAMES
@@ -51,7 +55,7 @@ from .files import commit, remove, temporary_path, writing
 __all__ = [
     "STEP_TOPIC", "EVENT_TOPIC", "STEP_SCHEMA_NAME", "STEP_SCHEMA", "EVENT_SCHEMA_NAME", "EVENT_SCHEMA",
     "METADATA_NAME", "RESULT_METADATA_NAME", "ROS2_MESSAGES", "McapSink", "encode_steps", "decode_steps", "step_layout",
-    "Recording", "read_recording",
+    "Recording", "read_recording", "MODEL_FILE_PREFIX",
 ]
 
 STEP_TOPIC = "/ppc/step"
@@ -317,7 +321,16 @@ def run_metadata(ctx: RunSetup) -> dict[str, str]:
             meta["options_overridden"] = ",".join(overridden)
     if ctx.notes:
         meta["model_notes"] = " | ".join(ctx.notes)
+    files = ctx.arm.files
+    if files is not None and files.others:
+        meta["model_files"] = json.dumps({
+            "stored": "by hash" if files.by_hash else "attached", "store": STORE_DIR,
+            "files": [{"path": f.path, "sha256": f.sha256, "size": f.size} for f in files.others]})
     return meta
+
+
+#: Attachment name of a model's other file: ``model-files/PATH`` (PATH relative to the MJCF's root).
+MODEL_FILE_PREFIX = "model-files/"
 
 
 def scenario_attachment_name(ctx: RunSetup) -> str:
@@ -325,7 +338,8 @@ def scenario_attachment_name(ctx: RunSetup) -> str:
 
 
 def model_attachment_name(ctx: RunSetup) -> str:
-    return ctx.arm.path.name
+    """The MJCF's path relative to the folder of its files (its file name for a model of one file)."""
+    return ctx.arm.files.main if ctx.arm.files is not None else ctx.arm.path.name
 
 
 class McapSink:
@@ -358,6 +372,13 @@ class McapSink:
             s = ctx.scenario
             w.add_attachment(0, 0, scenario_attachment_name(ctx), "application/yaml", s.source_text.encode())
             w.add_attachment(0, 0, model_attachment_name(ctx), "application/xml", ctx.arm.xml.encode())
+            files = ctx.arm.files
+            if files is not None and files.by_hash:
+                store_by_hash(self.path.parent, files)
+            elif files is not None:
+                for f in files.others:
+                    media = "application/xml" if f.path.lower().endswith(".xml") else "application/octet-stream"
+                    w.add_attachment(0, 0, MODEL_FILE_PREFIX + f.path, media, f.data)
         self._writer = w
 
     def write(self, block: dict[str, np.ndarray]) -> None:

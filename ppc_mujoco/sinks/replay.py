@@ -1,8 +1,9 @@
 """Replaying a recording: re-run the scenario it carries (``check``), or rebuild its
 Rerun file from the recorded steps (``view``).
 
-A recording holds its scenario file and MJCF as attachments; ``scenario_from_recording``
-writes both into a directory, points the scenario's ``model`` at the copy and loads it
+A recording holds its scenario file and MJCF as attachments (and the model's other files,
+attached or by hash: ``model_files``); ``scenario_from_recording`` writes them into a
+directory, points the scenario's ``model`` at the copy and loads it
 with the current code (the engine is the one recorded in the metadata, since
 ``ppc-mujoco run --engine`` may have overridden the file's).
 """
@@ -10,6 +11,7 @@ with the current code (the engine is the one recorded in the metadata, since
 from __future__ import annotations
 
 import dataclasses
+import json
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,16 +20,18 @@ from typing import Optional
 import numpy as np
 import yaml
 
-from ..errors import PpcError, RecordingError
+from ..arm.assets import sha256, write_tree
+from ..errors import ModelError, PpcError, RecordingError
 from ..simulation.engine import BLOCK, simulate
 from ..simulation.prepare import prepare
 from ..simulation.record import STEP_FIELDS, layout
 from ..spec.scenario import Scenario, load_scenario, loads_scenario
 from .compare import Comparison, Tolerances, compare_recordings
-from .mcap import RESULT_METADATA_NAME, McapSink, Recording, read_recording
+from .mcap import MODEL_FILE_PREFIX, RESULT_METADATA_NAME, McapSink, Recording, read_recording
 from .rerun import RerunSink, ending
 
-__all__ = ["scenario_from_recording", "recorded_decimation", "rerun_recording", "check_recording", "CheckResult", "write_rrd",
+__all__ = ["scenario_from_recording", "recorded_model_files",
+           "recorded_decimation", "rerun_recording", "check_recording", "CheckResult", "write_rrd",
            "at_times", "interrupted"]
 
 
@@ -37,7 +41,10 @@ def scenario_from_recording(rec: Recording, workdir: Path) -> Scenario:
     scen_name, scen_bytes = rec.attachment("scenario")
     model_name, model_bytes = rec.attachment("model")
     workdir = Path(workdir)
-    (workdir / model_name).write_bytes(model_bytes)
+    try:
+        write_tree(workdir, {model_name: model_bytes, **recorded_model_files(rec)})
+    except ModelError as exc:
+        raise RecordingError(f"{rec.path}: {exc}") from None
     scen_path = workdir / scen_name
     try:
         text = scen_bytes.decode("utf-8")
@@ -58,6 +65,39 @@ def scenario_from_recording(rec: Recording, workdir: Path) -> Scenario:
         msg = str(exc).replace(str(scen_path), f"{scen_name} (attached)")
         raise RecordingError(f"{rec.path}: the recorded scenario does not load with this code: {msg}") from None
     return scenario
+
+
+def recorded_model_files(rec: Recording) -> dict[str, bytes]:
+    """The model's other files (path -> bytes) that ``model_files`` lists: attached, or by
+    hash in ``model-files/`` beside the recording; each checked against its SHA-256.
+    Raises ``RecordingError`` in one line for a file missing or changed."""
+    text = rec.info.get("model_files")
+    if not text:
+        return {}
+    try:
+        listed = json.loads(text)
+        stored, store, entries = listed["stored"], listed.get("store", "model-files"), listed["files"]
+        entries = [(str(e["path"]), str(e["sha256"])) for e in entries]
+    except (ValueError, KeyError, TypeError):
+        raise RecordingError(f"{rec.path}: metadata model_files is not a list of files with their hashes") from None
+    out = {}
+    for path, digest in entries:
+        if stored == "by hash":
+            where = rec.path.parent / store / digest
+            try:
+                data = where.read_bytes()
+            except OSError:
+                raise RecordingError(f"{rec.path}: model file {path} is stored by hash and {where} is missing (copy the "
+                                     f"{store}/ folder beside the recording with it)") from None
+        else:
+            name = MODEL_FILE_PREFIX + path
+            if name not in rec.attachments:
+                raise RecordingError(f"{rec.path}: model file {path} is listed in model_files but not attached")
+            data = rec.attachments[name]
+        if sha256(data) != digest:
+            raise RecordingError(f"{rec.path}: model file {path} does not match its recorded SHA-256 {digest[:12]}…")
+        out[path] = data
+    return out
 
 
 def recorded_decimation(rec: Recording, scenario: Scenario) -> Scenario:
