@@ -49,11 +49,12 @@ def format_summary(result: RunResult, outputs: Sequence[str] = ()) -> str:
     names = result.setup.param_names
     if len(m.phi_final) and len(names):
         phi0 = getattr(sc.controller_params, "phi_hat0", None)
-        lines += ["", f"  {'param':<7}{'phi_hat(0)':>11}{'final':>10}{'true':>10}{'error':>10}"]
+        wide = max([7, *(len(name) for name in names)])  # a base parameter's name can be long (L3+h4+0.5*h5)
+        lines += ["", f"  {'param':<{wide}}{'phi_hat(0)':>11}{'final':>10}{'true':>10}{'error':>10}"]
         for j, name in enumerate(names):
             true = result.setup.phi_true[j]
             start = f"{phi0[j]:>10.4f}" if phi0 is not None else f"{'-':>10}"
-            lines.append(f"  {name:<7} {start} {m.phi_final[j]:>9.4f} {true:>9.4f} {m.phi_final[j] - true:>+9.4f}")
+            lines.append(f"  {name:<{wide}} {start} {m.phi_final[j]:>9.4f} {true:>9.4f} {m.phi_final[j] - true:>+9.4f}")
     if result.setup.unidentifiable:
         lines += ["", "  not estimated:"] + [f"    {note}" for note in result.setup.unidentifiable]
     if result.setup.notes:

@@ -24,7 +24,11 @@ never estimated. A candidate whose column is a multiple ``c`` of an earlier para
 (the same world direction for every ``q``: e.g. ``h3`` along a joint axis that is parallel to
 ``L2``) cannot be told apart from it: only ``φ_k + c φ_i`` enters ``J``, so that sum is
 estimated as one parameter named ``L2+h3`` (``L2-h3`` for ``c = −1``, ``L2+0.5*h3`` otherwise),
-in the place of the first. A column that is a combination of several others is refused.
+in the place of the first. In general a dependent column is a combination
+``Σ β_k col_k`` of the columns kept before it (the base parameters of robot calibration,
+found in the order above): each ``φ_k`` with ``β_k ≠ 0`` becomes ``φ_k + β_k φ_i``, named
+e.g. ``L3+h4-0.5*h5`` and estimated as one parameter. A chain whose Jacobian cannot reach
+every task axis (rank below the task dimension at every sampled pose) is refused.
 """
 
 from __future__ import annotations
@@ -35,10 +39,10 @@ import mujoco
 import numpy as np
 
 from ..errors import ModelError
-from ..maths.kinematics import Chain, forward, make_chain, planar_two_link, regressor
+from ..maths.kinematics import Chain, forward, jacobian, make_chain, planar_two_link, regressor
 from .model import Arm
 
-__all__ = ["ChainExtraction", "extract_chain", "chain_joints", "arm_kinematics", "planar_lengths"]
+__all__ = ["TaskAxisError", "ChainExtraction", "extract_chain", "chain_joints", "arm_kinematics", "planar_lengths"]
 
 #: Offsets shorter than this are treated as absent [m].
 LENGTH_TOL = 1e-9
@@ -46,6 +50,10 @@ LENGTH_TOL = 1e-9
 N_SAMPLES = 24
 #: A regressor column smaller than this (relative to the largest) counts as zero.
 ZERO_TOL = 1e-9
+
+
+class TaskAxisError(ModelError):
+    """The joints cannot move the end effector along a task axis (the scenario's ``task_axes``)."""
 
 
 @dataclass(frozen=True)
@@ -69,8 +77,8 @@ class ChainExtraction:
     @property
     def merged_notes(self) -> tuple[str, ...]:
         """One sentence per parameter that is a sum of offsets."""
-        return tuple(f"{name}: these offsets enter J only through their sum, estimated as one parameter"
-                     for name in self.merged)
+        return tuple(f"{name}: these offsets enter J only through their "
+                     f"{'combination' if '*' in name else 'sum'}, estimated as one parameter" for name in self.merged)
 
     @property
     def notes(self) -> tuple[str, ...]:
@@ -156,6 +164,7 @@ def extract_chain(model: mujoco.MjModel, site_id: int, joint_ids, task_axes) -> 
     every = chain_of(list(range(len(cands))), [])
     rng = np.random.default_rng(0)
     q = q_ref + np.where(is_slide, rng.uniform(-1, 1, (N_SAMPLES, n)), rng.uniform(-np.pi, np.pi, (N_SAMPLES, n)))
+    _reaches_every_axis(every, q, np.array([c[3] for c in cands]), task_axes, site)
     zeta = rng.normal(size=(N_SAMPLES, n))
     cols = np.concatenate([regressor(every, q[i], zeta[i]) for i in range(N_SAMPLES)])  # (samples * m, candidates)
     scale = max(float(np.abs(cols).max()) if cols.size else 0.0, 1e-300)
@@ -175,23 +184,48 @@ def extract_chain(model: mujoco.MjModel, site_id: int, joint_ids, task_axes) -> 
         if sv[-1] > 1e-7 * sv[0]:
             kept.append(i)
             continue
-        # dependent: a multiple of one earlier parameter's column is a sum; anything else is refused
-        for k in kept:
-            c = float(cols[:, k] @ col) / float(cols[:, k] @ cols[:, k])
-            if np.linalg.norm(col - c * cols[:, k]) <= 1e-9 * np.linalg.norm(col):
-                c = round(c) if abs(c - round(c)) < 1e-9 else c
-                names[k] += (f"+{name}" if c == 1 else f"-{name}" if c == -1 else f"{c:+.6g}*{name}")
-                values[k] += c * length
-                merged.add(k)
-                break
-        else:
-            others = ", ".join(names[k] for k in kept)
-            raise ModelError(
-                f"offset {name} ({length:g} m) of the chain to {site!r} cannot be told apart from {others}: "
-                "its regressor column is a combination of theirs"
-            )
-    return ChainExtraction(chain_of(kept, consts), tuple(names[i] for i in kept), np.array([values[i] for i in kept]),
+        # dependent: col = sum_k beta_k col_k over the kept ones, so J sees phi_k + beta_k phi_i (a base parameter set)
+        beta = np.linalg.lstsq(cols[:, kept], col, rcond=None)[0]
+        if np.linalg.norm(cols[:, kept] @ beta - col) > 1e-7 * np.linalg.norm(col):
+            raise ModelError(f"offset {name} ({length:g} m) of the chain to {site!r}: its regressor column is neither "
+                             "independent of the others' nor a combination of them (numerically ill-conditioned chain)")
+        for k, c in zip(list(kept), beta):
+            if abs(c) <= 1e-9:
+                continue
+            c = float(round(c)) if abs(c - round(c)) < 1e-9 else float(c)
+            names[k] += (f"+{name}" if c == 1 else f"-{name}" if c == -1 else f"{c:+.6g}*{name}")
+            values[k] += c * length
+            merged.add(k)
+    phi = np.array([values[i] for i in kept])
+    # a combination leaves J exact but may shift f by a constant: put it in f's base, so that f stays the site's position
+    rest = np.zeros(3)
+    rest[task_axes] = points[-1][task_axes] - forward(chain_of(kept, consts), q_ref, phi)
+    if np.linalg.norm(rest) > LENGTH_TOL:
+        consts.append(("rest", rest, 0))
+    return ChainExtraction(chain_of(kept, consts), tuple(names[i] for i in kept), phi,
                            tuple(unident), tuple(names[i] for i in kept if i in merged))
+
+
+AXIS_NAMES = "xyz"
+
+
+def _reaches_every_axis(chain: Chain, q: np.ndarray, lengths: np.ndarray, task_axes: np.ndarray, site: str) -> None:
+    """``ModelError`` naming the task direction no joint can move the site along (``J`` of
+    rank below the task dimension at every sampled pose ``q``)."""
+    m = len(task_axes)
+    jac = [jacobian(chain, qi, lengths) for qi in q] if len(lengths) else [np.zeros((m, len(q[0])))]
+    scale = max(max(float(np.abs(j).max()) for j in jac), 1e-300)
+    gram = sum(j @ j.T for j in jac) / scale**2
+    w, v = np.linalg.eigh(gram)
+    if w[0] > 1e-9 * max(float(w[-1]), 1e-300) and w[-1] > 0:
+        return
+    d = v[:, 0]
+    axis = int(np.argmax(np.abs(d)))
+    names = [AXIS_NAMES[a] for a in task_axes]
+    where = (f"task axis {names[axis]}" if abs(d[axis]) > 0.999 else
+             "the task direction (" + ", ".join(f"{c:+.3g} {a}" for c, a in zip(d, names)) + ")")
+    raise TaskAxisError(f"the joints cannot move site {site!r} along {where} at any pose (J has rank "
+                     f"{int(np.sum(w > 1e-9 * max(float(w[-1]), 1e-300)))} < {m} task axes): leave it out of task_axes")
 
 
 def planar_lengths(arm: Arm) -> np.ndarray:

@@ -13,7 +13,7 @@ from typing import Optional
 import mujoco
 import numpy as np
 
-from ..arm.chain import ChainExtraction, arm_kinematics
+from ..arm.chain import ChainExtraction, TaskAxisError, arm_kinematics
 from ..arm.model import Arm, load_arm
 from ..errors import ModelError, ScenarioError
 from ..kernels import Controller, Dims
@@ -90,7 +90,8 @@ def prepare(scenario: Scenario, *, arm: Optional[Arm] = None) -> RunSetup:
     try:
         kin = arm_kinematics(name, arm, scenario.q0)
     except ModelError as exc:
-        raise ScenarioError(f"{arm.path.name}: {exc}", path=src, key="controller.kinematics") from None
+        key = "task_axes" if isinstance(exc, TaskAxisError) else "controller.kinematics"
+        raise ScenarioError(f"{arm.path.name}: {exc}", path=src, key=key) from None
     dims = Dims(n=len(scenario.joints), m=len(scenario.task_axes), p=len(kin.phi), period=scenario.control_period,
                 param_names=kin.param_names, chain=kin.chain, joint_range=arm.joint_range())
     check_controller(cls, params, dims, src=src)
