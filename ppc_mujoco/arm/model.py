@@ -29,6 +29,7 @@ from ..spec.physics import as_list, as_pairs
 from ..spec.scenario import Scenario
 from ..spec.validation import suggest
 from .assets import ModelFiles, model_files
+from .constraints import chain_equalities, describe_equality
 from .hold import hold_joints
 from .physics import apply_options, apply_physics
 from .servo import actuator_kind, actuator_label, chain_moments, command_factor, install_servos, joint_actuators
@@ -221,9 +222,22 @@ def load_arm(scenario: Scenario) -> Arm:
             f"joint there moves x without the controller knowing; add it to joints (with a servo) or hold it "
             f"(hold: [{', '.join(names)}])", path=src, key="joints")
 
+    on_chain_eq = chain_equalities(base, jnt_ids)
+    if on_chain_eq and not scenario.physics.disable_equalities:
+        listed = ", ".join(describe_equality(base, e) for e in on_chain_eq)
+        raise ScenarioError(
+            f"{'equality constraints' if len(on_chain_eq) > 1 else 'equality constraint'} {listed} "
+            f"{'act' if len(on_chain_eq) > 1 else 'acts'} on the chain from the world to the end effector "
+            f"({ee.describe()}) and would move x behind the controller's back; "
+            "physics: {disable_equalities: true} turns it off for the run", path=src, key="joints")
+
     spec = mujoco.MjSpec.from_file(str(path))
     actuators = list(spec.actuators)  # by id in base (the elements stay valid while others are added or deleted)
     notes: list[str] = [files.note] if files.others else []
+    equalities = list(spec.equalities)
+    for e in on_chain_eq:
+        equalities[e].active = False
+        notes.append(f"{describe_equality(base, e)} acts on the chain: disabled (physics.disable_equalities)")
     try:
         notes += hold_joints(spec, base, held, start_qpos, actuators)
     except ModelError as exc:

@@ -19,7 +19,10 @@ overrides ``<option timestep>``); every override is logged (summary, MCAP metada
 
 * ``integrator``: ``euler``, ``implicit``, ``implicitfast`` or ``rk4``;
 * ``gravity`` [m/s²]: ``[gx, gy, gz]``;
-* ``contacts``: ``true`` / ``false`` (MuJoCo's contact disable flag).
+* ``contacts``: ``true`` / ``false`` (MuJoCo's contact disable flag);
+* ``disable_equalities``: ``true`` turns off the equality constraints that act on the
+  controlled chain (a weld to a mocap body, a joint coupling; ``arm.constraints``), which are
+  otherwise refused; each one is logged.
 
 ``ppc_mujoco.arm.physics`` applies them to the model with ``MjSpec``. Only the ``mujoco``
 engine has servos, so these change nothing under ``--engine kinematic``.
@@ -84,6 +87,8 @@ class PhysicsFile(BaseModel):
         None, description="override of the model's <option integrator>")
     gravity: Optional[tuple[Real, Real, Real]] = Field(None, description="override of the model's gravity [m/s^2]")
     contacts: Optional[bool] = Field(None, description="override: contacts on (true) or off (false)")
+    disable_equalities: Optional[bool] = Field(
+        None, description="true: turn off the equality constraints (welds, connects, couplings) that act on the controlled chain")
 
 
 
