@@ -165,6 +165,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
             )
             for note in setup.notes:
                 print(f"  {note}")
+            for warning in setup.warnings:
+                print(f"  warning: {warning}")
     return EXIT_BAD_INPUT if failed else EXIT_OK
 
 

@@ -74,6 +74,7 @@ def test_a_task_axis_the_joints_cannot_move_along_is_refused_naming_task_axes(tm
     assert len(err) == 1 and "task_axes:" in err[0] and "along task axis z" in err[0], err
 
 
+@pytest.mark.filterwarnings("error::RuntimeWarning")  # was: 'invalid value encountered in reduce' (unlimited joints)
 @pytest.mark.parametrize("engine", ["mujoco", "kinematic"])
 def test_the_jaco_arm_unmodified_holds_its_bounds_and_its_recording_checks_from_another_folder(tmp_path, capsys, engine):
     scenario = load_scenario(JACO)

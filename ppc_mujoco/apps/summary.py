@@ -55,6 +55,8 @@ def format_summary(result: RunResult, outputs: Sequence[str] = ()) -> str:
             true = result.setup.phi_true[j]
             start = f"{phi0[j]:>10.4f}" if phi0 is not None else f"{'-':>10}"
             lines.append(f"  {name:<{wide}} {start} {m.phi_final[j]:>9.4f} {true:>9.4f} {m.phi_final[j] - true:>+9.4f}")
+    if result.setup.warnings:
+        lines += ["", "  warnings (before the run):"] + [f"    {w}" for w in result.setup.warnings]
     if result.setup.unidentifiable:
         lines += ["", "  not estimated:"] + [f"    {note}" for note in result.setup.unidentifiable]
     if result.setup.notes:

@@ -3,7 +3,9 @@
     u = Ĵ⁺ (ẋ_d + (κ − ρ̇/ρ) e) + (I − Ĵ⁺ Ĵ) z,      dφ̂/dt = −Γ Wᵀ(q, u) (β/b)² κ e,
 
 with ``Ĵ⁺`` the damped pseudo-inverse (exact away from singularities) and ``z = −k_null ∂H/∂q``
-a null-space task (joint-limit avoidance or a rest posture). Where ``Ĵ Ĵ⁺ = I`` the
+a null-space task (joint-limit avoidance or a rest posture; the joint-limit gradient bounded
+so that one control period of it moves a joint at most its distance to the nearer limit,
+``maths.redundancy.limit_step_bound``). Where ``Ĵ Ĵ⁺ = I`` the
 null-space term does not reach the task (``Ĵ (I − Ĵ⁺Ĵ) = 0``), ``Ĵ u = ẋ_d + κe`` exactly as
 for eq. 6, and the paper's Lyapunov argument holds unchanged (``docs/redundant.md``).
 The gains, the adaptation and V are those of ``ppc``.
@@ -18,7 +20,7 @@ from pydantic import Field, model_validator
 
 from ..errors import ScenarioError
 from ..maths.jit import njit
-from ..maths.redundancy import joint_limit_gradient, posture_gradient
+from ..maths.redundancy import joint_limit_gradient, limit_step_bound, posture_gradient
 from .adaptive import (
     AdaptiveArrays,
     AdaptiveState,
@@ -54,7 +56,7 @@ class RedundantPPCParams(PPCParams):
 
 class RedundantPPCArrays(NamedTuple):
     """``adapt``, ``k (B, m)``, ``kappa_max (B,)`` as ``ppc``; ``null_space (B,)`` (index in
-    ``NULL_SPACE``), ``null_gain sigma_min damping (B,)``, ``q_rest joint_lo joint_hi (B, n)``."""
+    ``NULL_SPACE``), ``null_gain sigma_min damping period (B,)``, ``q_rest joint_lo joint_hi (B, n)``."""
 
     adapt: AdaptiveArrays
     k: np.ndarray
@@ -66,6 +68,7 @@ class RedundantPPCArrays(NamedTuple):
     joint_hi: np.ndarray
     sigma_min: np.ndarray
     damping: np.ndarray
+    period: np.ndarray
 
 
 @njit(inline=True)
@@ -75,7 +78,9 @@ def redundant_step(par, st, b, k, t, obs, work, out, ev):
     mode = par.null_space[b]
     for j in range(obs.q.shape[0]):
         if mode == 1:
-            work.z[j] = -par.null_gain[b] * joint_limit_gradient(obs.q[j], par.joint_lo[b, j], par.joint_hi[b, j])
+            lo, hi = par.joint_lo[b, j], par.joint_hi[b, j]
+            work.z[j] = limit_step_bound(-par.null_gain[b] * joint_limit_gradient(obs.q[j], lo, hi), obs.q[j], lo, hi,
+                                         par.period[b])
         elif mode == 2:
             work.z[j] = -par.null_gain[b] * posture_gradient(obs.q[j], par.q_rest[b, j])
         else:
@@ -122,8 +127,9 @@ class RedundantPPC(Controller):
         for b, (par, d) in enumerate(zip(params, dims)):
             rng = d.joint_range if d.joint_range is not None else np.tile([-np.inf, np.inf], (n, 1))
             lo[b], hi[b] = rng[:, 0], rng[:, 1]
-            mid = rng.mean(axis=1)
-            rest[b] = par.q_rest if par.q_rest is not None else np.where(np.isfinite(mid), mid, 0.0)
+            finite = np.all(np.isfinite(rng), axis=1)
+            mid = np.where(finite, np.where(finite[:, None], rng, 0.0).mean(axis=1), 0.0)  # no inf - inf for unlimited joints
+            rest[b] = par.q_rest if par.q_rest is not None else mid
         return RedundantPPCArrays(
             adaptive, k, cap,
             null_space=np.array([NULL_SPACE.index(par.null_space) for par in params], dtype=np.int64),
@@ -131,6 +137,7 @@ class RedundantPPC(Controller):
             q_rest=rest, joint_lo=lo, joint_hi=hi,
             sigma_min=np.array([par.sigma_min for par in params], dtype=float),
             damping=np.array([par.damping for par in params], dtype=float),
+            period=np.array([d.period for d in dims], dtype=float),
         ), state
 
     @classmethod

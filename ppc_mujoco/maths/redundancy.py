@@ -10,7 +10,7 @@ import math
 
 from .jit import njit
 
-__all__ = ["joint_limit_gradient", "posture_gradient"]
+__all__ = ["joint_limit_gradient", "posture_gradient", "limit_step_bound"]
 
 
 @njit
@@ -32,3 +32,17 @@ def joint_limit_gradient(q, lo, hi):
 def posture_gradient(q, q_rest):
     """``∂H/∂q_i = q_i − q_rest,i`` of ``H = ½ ‖q − q_rest‖²``."""
     return q - q_rest
+
+
+@njit
+def limit_step_bound(z, q, lo, hi, period):
+    """``z`` clipped so that one control period of it moves the joint at most its distance
+    to the nearer limit, ``|z| ≤ min(q − lo, hi − q) / period``: the joint-limit gradient,
+    which grows without bound at a limit, asks at most for the step that doubles the
+    joint's distance from it (a start 3 mrad from a limit is pushed off it at 3 rad/s at
+    1 ms, not at 10⁴ rad/s). ``z`` unchanged for a joint without finite limits or when
+    ``period`` is not positive."""
+    if not (math.isfinite(lo) and math.isfinite(hi)) or not period > 0.0:
+        return z
+    cap = max(min(q - lo, hi - q), 0.0) / period
+    return max(-cap, min(cap, z))

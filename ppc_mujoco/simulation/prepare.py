@@ -15,6 +15,7 @@ import numpy as np
 
 from ..arm.chain import ChainExtraction, TaskAxisError, arm_kinematics
 from ..arm.model import Arm, load_arm
+from ..arm.workspace import limit_warnings, reach_warnings
 from ..errors import ModelError, ScenarioError
 from ..kernels import Controller, Dims
 from ..maths.bounds import bound_ratio, upper_bound
@@ -33,6 +34,8 @@ class RunSetup:
       kinematics: the chain the estimate enters, the parameters' names and true values.
       dims: what the controller knows of the arm.
       x0: ``(m,)`` the true end-effector position at ``q0`` [m].
+      warnings: what may go wrong, said before the run (``arm.workspace``): a start near a
+        joint limit, a trajectory out of reach.
     """
 
     scenario: Scenario
@@ -41,6 +44,7 @@ class RunSetup:
     kinematics: ChainExtraction
     dims: Dims
     x0: np.ndarray
+    warnings: tuple[str, ...] = ()
 
     @property
     def param_names(self) -> tuple[str, ...]:
@@ -102,7 +106,8 @@ def prepare(scenario: Scenario, *, arm: Optional[Arm] = None) -> RunSetup:
         cls.initial_check(params, dims, scenario.q0)
     except ScenarioError as exc:
         raise ScenarioError(exc.message + _start_source(scenario, arm), path=src, key=exc.key or "q0") from None
-    return RunSetup(scenario, arm, cls, kin, dims, x0)
+    warnings = tuple(limit_warnings(arm, scenario.q0) + reach_warnings(arm, scenario.trajectory, scenario.duration))
+    return RunSetup(scenario, arm, cls, kin, dims, x0, warnings)
 
 
 def _start_source(scenario: Scenario, arm: Arm) -> str:
