@@ -323,6 +323,34 @@ def _quat_rotate(wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
     return out
 
 
+def visible_mesh(model: mujoco.MjModel, g: int) -> bool:
+    """A mesh geom drawn as MuJoCo's viewer draws it by default (groups 0-2, not transparent)."""
+    rgba = model.mat_rgba[model.geom_matid[g]] if int(model.geom_matid[g]) >= 0 else model.geom_rgba[g]
+    return int(model.geom_group[g]) <= 2 and float(rgba[3]) > 0.0
+
+
+def mesh_of(model: mujoco.MjModel, g: int) -> rr.Mesh3D:
+    """The compiled mesh of geom ``g`` (its vertices and faces as MuJoCo compiled them),
+    placed in its body's frame (the geom's position and orientation applied), with vertex
+    normals averaged over the faces and the geom's (or its material's) colour."""
+    mid = int(model.geom_dataid[g])
+    v0, nv = int(model.mesh_vertadr[mid]), int(model.mesh_vertnum[mid])
+    f0, nf = int(model.mesh_faceadr[mid]), int(model.mesh_facenum[mid])
+    rot = np.empty(9)
+    mujoco.mju_quat2Mat(rot, model.geom_quat[g])
+    verts = model.mesh_vert[v0:v0 + nv].astype(float) @ rot.reshape(3, 3).T + model.geom_pos[g]
+    faces = model.mesh_face[f0:f0 + nf].astype(np.uint32)
+    tri = verts[faces]
+    face_n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    normals = np.zeros_like(verts)
+    for k in range(3):
+        np.add.at(normals, faces[:, k], face_n)
+    normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
+    rgba = model.mat_rgba[model.geom_matid[g]] if int(model.geom_matid[g]) >= 0 else model.geom_rgba[g]
+    color = tuple(int(round(255 * float(c))) for c in rgba[:3])
+    return rr.Mesh3D(vertex_positions=verts, triangle_indices=faces, vertex_normals=normals, albedo_factor=color)
+
+
 def full_position(setup: RunSetup, data: mujoco.MjData, x_task: np.ndarray) -> np.ndarray:
     """Task coordinates ``(N, m)`` to 3D points ``(N, 3)``, the site's other coordinates as at q0."""
     data.qpos[setup.arm.qpos_adr] = setup.scenario.q0
@@ -497,14 +525,14 @@ class RerunSink:
 
     def _body_path(self, b: int) -> str:
         name = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}"
-        return f"{ARM}/{name}"
+        return f"{ARM}/{rr.escape_entity_path_part(name)}"  # a name with spaces or slashes is one part
 
     def _log_static_geometry(self) -> None:
         model, rec = self.model, self.rec
         rec.log(WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         for g in range(model.ngeom):
             b = int(model.geom_bodyid[g])
-            gname = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}"
+            gname = rr.escape_entity_path_part(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}")
             parent = f"{WORLD}/static" if b == 0 else self._body_path(b)
             path = f"{parent}/{gname}"
             size = model.geom_size[g]
@@ -525,8 +553,12 @@ class RerunSink:
             elif gtype in (int(mujoco.mjtGeom.mjGEOM_BOX), int(mujoco.mjtGeom.mjGEOM_ELLIPSOID)):
                 cls = rr.Boxes3D if gtype == int(mujoco.mjtGeom.mjGEOM_BOX) else rr.Ellipsoids3D
                 arch = cls(half_sizes=[size], centers=[pos], quaternions=[_xyzw(quat)], colors=[color], fill_mode="solid")
+            elif gtype == int(mujoco.mjtGeom.mjGEOM_MESH) and int(model.geom_dataid[g]) >= 0:
+                if not visible_mesh(model, g):
+                    continue
+                arch = mesh_of(model, g)
             else:
-                continue  # planes, meshes, height fields: not drawn
+                continue  # planes, height fields: not drawn
             rec.log(path, arch, static=True)
 
     def _log_static_series(self) -> None:
