@@ -10,6 +10,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from ppc_mujoco.arm.assets import STORE_DIR
 from ppc_mujoco.arm.chain import chain_joints, extract_chain
 from ppc_mujoco.cli import main
 from ppc_mujoco.maths.kinematics import forward, jacobian, regressor
@@ -74,20 +75,30 @@ def test_a_task_axis_the_joints_cannot_move_along_is_refused_naming_task_axes(tm
     assert len(err) == 1 and "task_axes:" in err[0] and "along task axis z" in err[0], err
 
 
+#: The arms, their scenario files, and the largest max|e|/Delta each may reach.
+ARMS = {"jaco_arm": 0.8, "ur5e": 0.85, "panda": 0.6}
+
+
 @pytest.mark.filterwarnings("error::RuntimeWarning")  # was: 'invalid value encountered in reduce' (unlimited joints)
 @pytest.mark.parametrize("engine", ["mujoco", "kinematic"])
-def test_the_jaco_arm_unmodified_holds_its_bounds_and_its_recording_checks_from_another_folder(tmp_path, capsys, engine):
-    scenario = load_scenario(JACO)
+@pytest.mark.parametrize("arm", list(ARMS))
+def test_each_arm_unmodified_holds_its_bounds_and_its_recording_checks_from_another_folder(tmp_path, capsys, arm, engine):
+    """dm_control's Jaco (an include, 0.25 MB of meshes: attached), robosuite's UR5e and
+    Panda (31 and 38 MB: stored by hash in model-files/, copied with the recording)."""
+    path = SCENARIOS / f"{arm}.yaml"
+    scenario = load_scenario(path)
     before = Path(scenario.model_path).read_bytes()
-    assert main(["run", str(JACO), "--engine", engine, "--out", str(tmp_path / "runs"), "--no-rrd", "-q"]) == 0
-    rec = read_recording(tmp_path / "runs" / "jaco_arm.mcap")
+    assert main(["run", str(path), "--engine", engine, "--out", str(tmp_path / "runs"), "--no-rrd", "-q"]) == 0
+    rec = read_recording(tmp_path / "runs" / f"{arm}.mcap")
     ratio = np.abs(rec.steps["e_true"]).max(axis=0) / rec.steps["delta"].max(axis=0)
-    assert np.all(ratio < 0.8), ratio
+    assert np.all(ratio < ARMS[arm]), ratio
     assert np.all(np.isfinite(rec.steps["phi_hat"]))
     assert rec.attachment("model")[1] == before
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
-    shutil.copy(tmp_path / "runs" / "jaco_arm.mcap", elsewhere)
+    shutil.copy(tmp_path / "runs" / f"{arm}.mcap", elsewhere)
+    if (tmp_path / "runs" / STORE_DIR).is_dir():
+        shutil.copytree(tmp_path / "runs" / STORE_DIR, elsewhere / STORE_DIR)
     capsys.readouterr()
-    assert main(["check", str(elsewhere / "jaco_arm.mcap")]) == 0, capsys.readouterr().err
+    assert main(["check", str(elsewhere / f"{arm}.mcap")]) == 0, capsys.readouterr().err
     assert "PASS" in capsys.readouterr().out

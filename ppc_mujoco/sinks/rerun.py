@@ -323,10 +323,19 @@ def _quat_rotate(wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
     return out
 
 
+def _visual_only(model: mujoco.MjModel, g: int) -> bool:
+    return int(model.geom_contype[g]) == 0 and int(model.geom_conaffinity[g]) == 0
+
+
 def visible_mesh(model: mujoco.MjModel, g: int) -> bool:
-    """A mesh geom drawn as MuJoCo's viewer draws it by default (groups 0-2, not transparent)."""
+    """A mesh geom drawn as MuJoCo's viewer draws it by default (groups 0-2, not
+    transparent); when the model has purely visual meshes (no contacts), its collision
+    meshes are not drawn over them."""
     rgba = model.mat_rgba[model.geom_matid[g]] if int(model.geom_matid[g]) >= 0 else model.geom_rgba[g]
-    return int(model.geom_group[g]) <= 2 and float(rgba[3]) > 0.0
+    if int(model.geom_group[g]) > 2 or not float(rgba[3]) > 0.0:
+        return False
+    meshes = np.flatnonzero((model.geom_type == int(mujoco.mjtGeom.mjGEOM_MESH)) & (model.geom_group <= 2))
+    return _visual_only(model, g) or not any(_visual_only(model, int(h)) for h in meshes)
 
 
 def mesh_of(model: mujoco.MjModel, g: int) -> rr.Mesh3D:
