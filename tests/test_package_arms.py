@@ -102,3 +102,10 @@ def test_each_arm_unmodified_holds_its_bounds_and_its_recording_checks_from_anot
     capsys.readouterr()
     assert main(["check", str(elsewhere / f"{arm}.mcap")]) == 0, capsys.readouterr().err
     assert "PASS" in capsys.readouterr().out
+
+
+def test_the_guide_shows_the_jaco_scenario_and_the_screenshots():
+    text = (ROOT / "docs" / "your_arm.md").read_text()
+    assert "```yaml\n" + JACO.read_text() + "```" in text
+    for arm in ARMS:
+        assert f"(arms/{arm}.png)" in text and (ROOT / "docs" / "arms" / f"{arm}.png").is_file()

@@ -8,6 +8,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..arm.servo_check import force_limits
 from ..simulation.results import NEAR_BOUND, Metrics, RunResult
 
 __all__ = ["format_summary", "format_metrics"]
@@ -55,6 +56,12 @@ def format_summary(result: RunResult, outputs: Sequence[str] = ()) -> str:
             true = result.setup.phi_true[j]
             start = f"{phi0[j]:>10.4f}" if phi0 is not None else f"{'-':>10}"
             lines.append(f"  {name:<{wide}} {start} {m.phi_final[j]:>9.4f} {true:>9.4f} {m.phi_final[j] - true:>+9.4f}")
+    at_limit = [f"'{name}' (peak {peak:.4g} N m)" for name, peak, limit in
+                zip(result.setup.arm.joint_names, m.tau_acting_peak, force_limits(result.setup.arm))
+                if np.isfinite(limit) and peak >= limit * (1 - 1e-9)]
+    if at_limit and sc.engine == "mujoco":
+        lines += ["", f"  servo force limit reached at joint{'s' if len(at_limit) > 1 else ''} {', '.join(at_limit)}: "
+                  "the joint could not follow u there"]
     if result.setup.warnings:
         lines += ["", "  warnings (before the run):"] + [f"    {w}" for w in result.setup.warnings]
     if result.setup.unidentifiable:

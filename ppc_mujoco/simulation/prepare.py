@@ -15,6 +15,7 @@ import numpy as np
 
 from ..arm.chain import ChainExtraction, TaskAxisError, arm_kinematics
 from ..arm.model import Arm, load_arm
+from ..arm.servo_check import servo_warnings
 from ..arm.workspace import limit_warnings, reach_warnings
 from ..errors import ModelError, ScenarioError
 from ..kernels import Controller, Dims
@@ -34,8 +35,9 @@ class RunSetup:
       kinematics: the chain the estimate enters, the parameters' names and true values.
       dims: what the controller knows of the arm.
       x0: ``(m,)`` the true end-effector position at ``q0`` [m].
-      warnings: what may go wrong, said before the run (``arm.workspace``): a start near a
-        joint limit, a trajectory out of reach.
+      warnings: what may go wrong, said before the run (``arm.workspace``, ``arm.servo_check``):
+        a start near a joint limit, a trajectory out of reach, a servo unstable under the
+        integrator, too weak for the load or lagging.
     """
 
     scenario: Scenario
@@ -106,7 +108,8 @@ def prepare(scenario: Scenario, *, arm: Optional[Arm] = None) -> RunSetup:
         cls.initial_check(params, dims, scenario.q0)
     except ScenarioError as exc:
         raise ScenarioError(exc.message + _start_source(scenario, arm), path=src, key=exc.key or "q0") from None
-    warnings = tuple(limit_warnings(arm, scenario.q0) + reach_warnings(arm, scenario.trajectory, scenario.duration))
+    servos = servo_warnings(arm, scenario.q0) if scenario.engine == "mujoco" else []
+    warnings = tuple(limit_warnings(arm, scenario.q0) + reach_warnings(arm, scenario.trajectory, scenario.duration) + servos)
     return RunSetup(scenario, arm, cls, kin, dims, x0, warnings)
 
 
