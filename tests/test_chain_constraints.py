@@ -86,3 +86,25 @@ def test_disabled_on_request_logged_and_the_run_holds_its_bounds(tmp_path, engin
     result = simulate(load_scenario(path).with_engine(engine))
     assert result.success and result.metrics.held.all(), result.metrics.max_ratio
     assert np.all(result.metrics.max_ratio < 0.5)
+
+
+GRIPPER = ARM.replace('<weld name="grasp" body1="hand" body2="target"/>', "").replace(
+    '<joint name="fingers" joint1="fa" joint2="fb"/>', "").replace(
+    "<equality>", '<tendon><fixed name="grip"><joint joint="fa" coef="1"/><joint joint="fb" coef="1"/></fixed></tendon>'
+    "<equality>").replace(
+    '<body name="target" mocap="true" pos="0.5 0.5 0">',
+    '<body name="object" pos="0.5 0.5 0"><joint name="slide_x" type="slide" axis="1 0 0"/><geom type="sphere" size="0.02" mass="0.1"/></body>'
+    '<body name="target" mocap="true" pos="0.5 0.5 0">').replace(
+    '<velocity joint="elbow" kv="100"/>', '<velocity joint="elbow" kv="100"/><position tendon="grip" kp="10"/>')
+
+
+def test_hold_all_holds_what_can_be_held_and_says_what_it_left(tmp_path, capsys):
+    """A tendon-driven gripper: hold: all was refused ('joint 'fa' is part of a tendon');
+    now the object's joint is held, the fingers left free, and validate says so."""
+    path = write(tmp_path, extra="hold: all", xml=GRIPPER)
+    assert main(["validate", str(path)]) == 0, capsys.readouterr().err
+    out = capsys.readouterr().out
+    assert "held (welded at the reference pose): 'slide_x'" in out
+    assert "hold: all left 'fa' (in tendon 'grip'), 'fb' (in tendon 'grip') free" in out
+    result = simulate(load_scenario(path))
+    assert result.success and result.metrics.held.all(), result.metrics.max_ratio

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import ModelError
 
-__all__ = ["hold_joints", "QPOS_SIZE", "DOF_SIZE"]
+__all__ = ["hold_joints", "holdable", "QPOS_SIZE", "DOF_SIZE"]
 
 #: Position and velocity sizes by joint type (free, ball, slide, hinge).
 QPOS_SIZE = {int(mujoco.mjtJoint.mjJNT_FREE): 7, int(mujoco.mjtJoint.mjJNT_BALL): 4,
@@ -28,6 +28,32 @@ DOF_SIZE = {int(mujoco.mjtJoint.mjJNT_FREE): 6, int(mujoco.mjtJoint.mjJNT_BALL):
 def _joint(model, j: int) -> str:
     name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j)
     return repr(name) if name else f"joint #{j}"
+
+
+def holdable(base: mujoco.MjModel, candidates: list[int]) -> tuple[list[int], list[str]]:
+    """Of ``candidates`` (``hold: all``), the joints that can be held, and one sentence per
+    joint left free: a joint in a tendon or a joint equality (a tendon-driven or coupled
+    gripper) cannot be held, nor can the other joints of its body."""
+    why: dict[int, str] = {}
+    for t in range(base.ntendon):
+        for w in range(int(base.tendon_adr[t]), int(base.tendon_adr[t] + base.tendon_num[t])):
+            if int(base.wrap_type[w]) == int(mujoco.mjtWrap.mjWRAP_JOINT):
+                name = mujoco.mj_id2name(base, mujoco.mjtObj.mjOBJ_TENDON, t)
+                why.setdefault(int(base.wrap_objid[w]), f"in tendon {name!r}" if name else f"in tendon #{t}")
+    for e in range(base.neq):
+        if int(base.eq_type[e]) == int(mujoco.mjtEq.mjEQ_JOINT):
+            name = mujoco.mj_id2name(base, mujoco.mjtObj.mjOBJ_EQUALITY, e)
+            for j in (int(base.eq_obj1id[e]), int(base.eq_obj2id[e])):
+                if j >= 0:
+                    why.setdefault(j, f"in equality {name!r}" if name else f"in equality #{e}")
+    for j in list(why):  # a body's joints are held together or not at all
+        b = int(base.jnt_bodyid[j])
+        for k in range(int(base.body_jntadr[b]), int(base.body_jntadr[b] + base.body_jntnum[b])):
+            why.setdefault(k, f"on the body of {_joint(base, j)}")
+    held = [j for j in candidates if j not in why]
+    left = [f"{_joint(base, j)} ({why[j]})" for j in candidates if j in why]
+    return held, ([f"hold: all left {', '.join(left)} free: a joint in a tendon or a joint equality cannot be held"]
+                  if left else [])
 
 
 def hold_joints(spec: mujoco.MjSpec, base: mujoco.MjModel, held: list[int], start_qpos: np.ndarray,

@@ -30,7 +30,7 @@ from ..spec.scenario import Scenario
 from ..spec.validation import suggest
 from .assets import ModelFiles, model_files
 from .constraints import chain_equalities, describe_equality
-from .hold import hold_joints
+from .hold import hold_joints, holdable
 from .physics import apply_options, apply_physics
 from .servo import actuator_kind, actuator_label, chain_moments, command_factor, install_servos, joint_actuators
 
@@ -234,6 +234,8 @@ def load_arm(scenario: Scenario) -> Arm:
     spec = mujoco.MjSpec.from_file(str(path))
     actuators = list(spec.actuators)  # by id in base (the elements stay valid while others are added or deleted)
     notes: list[str] = [files.note] if files.others else []
+    if scenario.hold == HOLD_ALL:
+        notes += holdable(base, [j for j in range(base.njnt) if j not in jnt_ids])[1]
     equalities = list(spec.equalities)
     for e in on_chain_eq:
         equalities[e].active = False
@@ -349,7 +351,7 @@ def _keyframe(scenario: Scenario, base: mujoco.MjModel, path: Path, src: Optiona
 def _held(scenario: Scenario, base: mujoco.MjModel, jnt_ids: list[int], path: Path, src: Optional[str]) -> list[int]:
     """Ids of the held joints in the model as written."""
     if scenario.hold == HOLD_ALL:
-        return [j for j in range(base.njnt) if j not in jnt_ids]
+        return holdable(base, [j for j in range(base.njnt) if j not in jnt_ids])[0]
     out = []
     for i, name in enumerate(scenario.hold):
         jid = mujoco.mj_name2id(base, mujoco.mjtObj.mjOBJ_JOINT, name)
