@@ -54,3 +54,11 @@ def test_validate_warns_of_a_start_near_a_limit_and_of_a_trajectory_out_of_reach
     assert main(["validate", str(far)]) == 0
     out = capsys.readouterr().out
     assert "warning: the trajectory leaves the arm's reach" in out and "the arm reaches at most 1 m" in out
+
+
+def test_the_kinematic_engine_says_it_does_not_enforce_joint_limits(tmp_path, capsys):
+    assert main(["validate", str(near_limit(tmp_path)), "--engine", "kinematic"]) == 0
+    out = capsys.readouterr().out
+    assert "warning: the kinematic engine does not enforce joint limits: 'shoulder', 'elbow', 'wrist'" in out
+    assert main(["validate", str(near_limit(tmp_path))]) == 0
+    assert "does not enforce" not in capsys.readouterr().out

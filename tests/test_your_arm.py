@@ -240,7 +240,9 @@ def test_model_options_respected_or_overridden_and_logged(arm_dir, tmp_path):
     ({"servo": {"kv": [1, 2, 3]}}, "servo.kv", "3 values for 2 joints"),
     ({"joints": ["j1", "j2", "finger"], "controller": {"name": "ppc_redundant", "kinematics": "mjcf", "k": [1, 1],
       "Gamma": [1, 1], "phi_hat0": [0.25, 0.25]}, "q0": [0.3, 1.6, 0.0], "servo": {"kv": 10}},
-     "controller.kinematics", "joints not on the chain to site 'ppc_end_effector': finger"),
+     "controller.kinematics", "joints not on the chain to body 'hand' + [0.05, 0.01, 0] in its frame: finger"),
+    ({"end_effector": {"body": "target"}, "hold": ["base_free", "tx", "ty"]}, "controller.kinematics",  # was: site 'ppc_end_effector'
+     "the chain world -> body 'target': joints not on the chain to body 'target': j1, j2"),
 ])
 def test_what_cannot_be_done_is_refused_in_one_line_naming_the_key(arm_dir, changes, key, words):
     message = error_of(arm_dir, **changes)

@@ -107,14 +107,15 @@ def chain_joints(model: mujoco.MjModel, site_id: int) -> list[int]:
     return joints
 
 
-def extract_chain(model: mujoco.MjModel, site_id: int, joint_ids, task_axes) -> ChainExtraction:
+def extract_chain(model: mujoco.MjModel, site_id: int, joint_ids, task_axes, label: str = "") -> ChainExtraction:
     """The ``Chain`` from the world to ``site_id`` through ``joint_ids`` (in q order),
     observed on ``task_axes``. Raises ``ModelError`` when the chain's joints are not
-    exactly the controlled ones or two parameters cannot be told apart."""
+    exactly the controlled ones or two parameters cannot be told apart; ``label`` names the
+    end effector in messages (the scenario's, e.g. ``body 'hand'``; default: the site)."""
     joint_ids = [int(j) for j in joint_ids]
     task_axes = np.asarray(task_axes, dtype=int)
     on_chain = chain_joints(model, site_id)
-    site = _name(model, mujoco.mjtObj.mjOBJ_SITE, site_id)
+    site = label or f"site {_name(model, mujoco.mjtObj.mjOBJ_SITE, site_id)!r}"
     jn = lambda j: _name(model, mujoco.mjtObj.mjOBJ_JOINT, j)  # noqa: E731
     if on_chain != joint_ids:
         extra = [jn(j) for j in on_chain if j not in joint_ids]
@@ -123,10 +124,10 @@ def extract_chain(model: mujoco.MjModel, site_id: int, joint_ids, task_axes) -> 
         if extra:
             why.append(f"uncontrolled joints on the chain: {', '.join(extra)}")
         if missing:
-            why.append(f"joints not on the chain to site {site!r}: {', '.join(missing)}")
+            why.append(f"joints not on the chain to {site}: {', '.join(missing)}")
         if not why:
             why.append(f"the chain's order is {', '.join(jn(j) for j in on_chain)}")
-        raise ModelError(f"kinematics mjcf needs the controlled joints to be the chain world -> {site!r}: " + "; ".join(why))
+        raise ModelError(f"kinematics mjcf needs the controlled joints to be the chain world -> {site}: " + "; ".join(why))
     hinge, slide = int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)
     for j in on_chain:
         if int(model.jnt_type[j]) not in (hinge, slide):
@@ -187,7 +188,7 @@ def extract_chain(model: mujoco.MjModel, site_id: int, joint_ids, task_axes) -> 
         # dependent: col = sum_k beta_k col_k over the kept ones, so J sees phi_k + beta_k phi_i (a base parameter set)
         beta = np.linalg.lstsq(cols[:, kept], col, rcond=None)[0]
         if np.linalg.norm(cols[:, kept] @ beta - col) > 1e-7 * np.linalg.norm(col):
-            raise ModelError(f"offset {name} ({length:g} m) of the chain to {site!r}: its regressor column is neither "
+            raise ModelError(f"offset {name} ({length:g} m) of the chain to {site}: its regressor column is neither "
                              "independent of the others' nor a combination of them (numerically ill-conditioned chain)")
         for k, c in zip(list(kept), beta):
             if abs(c) <= 1e-9:
@@ -224,7 +225,7 @@ def _reaches_every_axis(chain: Chain, q: np.ndarray, lengths: np.ndarray, task_a
     names = [AXIS_NAMES[a] for a in task_axes]
     where = (f"task axis {names[axis]}" if abs(d[axis]) > 0.999 else
              "the task direction (" + ", ".join(f"{c:+.3g} {a}" for c, a in zip(d, names)) + ")")
-    raise TaskAxisError(f"the joints cannot move site {site!r} along {where} at any pose (J has rank "
+    raise TaskAxisError(f"the joints cannot move {site} along {where} at any pose (J has rank "
                      f"{int(np.sum(w > 1e-9 * max(float(w[-1]), 1e-300)))} < {m} task axes): leave it out of task_axes")
 
 
@@ -245,7 +246,8 @@ def arm_kinematics(name: str, arm: Arm, q0: np.ndarray) -> ChainExtraction:
     if name == "mjcf":  # read once per arm
         found = arm.__dict__.get("_mjcf_chain")
         if found is None:
-            found = arm.__dict__["_mjcf_chain"] = extract_chain(arm.model, arm.site_id, arm.joint_ids, arm.task_axes)
+            found = arm.__dict__["_mjcf_chain"] = extract_chain(arm.model, arm.site_id, arm.joint_ids, arm.task_axes,
+                                                                arm.end_effector)
         return found
     if name != "planar_two_link":
         raise ModelError(f"unknown kinematics {name!r} (known: planar_two_link, mjcf)")

@@ -59,6 +59,7 @@ class Arm:
       options: the options in force (``arm.physics.apply_options``).
       notes: one sentence per change made to the model for the run.
       files: the MJCF's path in its folder and the other files it needs (``arm.assets``).
+      end_effector: the scenario's end effector, for messages (``site 'tip'``, ``body 'hand'``).
     """
 
     model: mujoco.MjModel
@@ -77,6 +78,7 @@ class Arm:
     options: dict = field(default_factory=dict)
     notes: tuple[str, ...] = ()
     files: Optional[ModelFiles] = None
+    end_effector: str = ""
 
     def joint_range(self) -> np.ndarray:
         """``(n, 2)`` MJCF ``range`` of each controlled joint [rad or m]; ``(-inf, inf)``
@@ -317,6 +319,7 @@ def load_arm(scenario: Scenario) -> Arm:
         options=options,
         notes=tuple(notes),
         files=files,
+        end_effector=ee.describe(),
     )
 
 

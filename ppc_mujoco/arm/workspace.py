@@ -12,7 +12,7 @@ import numpy as np
 
 from .model import Arm
 
-__all__ = ["LIMIT_MARGIN", "REACH_SAMPLES", "limit_warnings", "reach", "reach_warnings"]
+__all__ = ["LIMIT_MARGIN", "REACH_SAMPLES", "limit_warnings", "reach", "reach_warnings", "kinematic_limits_warning"]
 
 #: A start closer to a joint limit than this share of the joint's range is warned of.
 LIMIT_MARGIN = 0.01
@@ -72,3 +72,13 @@ def reach_warnings(arm: Arm, trajectory, duration: float) -> list[str]:
     return [f"the trajectory leaves the arm's reach: x_d(t = {t[i]:.3g} s) is {dist[i]:.4g} m from the first joint's "
             f"anchor, the arm reaches at most {radius:.4g} m ({far.size / len(t):.0%} of the run is out of reach); "
             "the bound will be left for want of arm"]
+
+
+def kinematic_limits_warning(arm: Arm) -> list[str]:
+    """Under the kinematic engine (``q̇ = u`` exactly) the MJCF's joint limits do not act:
+    one sentence naming the limited controlled joints."""
+    limited = [name for name, (lo, hi) in zip(arm.joint_names, arm.joint_range()) if np.isfinite(lo) or np.isfinite(hi)]
+    if not limited:
+        return []
+    return [f"the kinematic engine does not enforce joint limits: {', '.join(repr(n) for n in limited)} may leave their "
+            "ranges, where the mujoco engine would stop them"]

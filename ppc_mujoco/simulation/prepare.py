@@ -16,7 +16,7 @@ import numpy as np
 from ..arm.chain import ChainExtraction, TaskAxisError, arm_kinematics
 from ..arm.model import Arm, load_arm
 from ..arm.servo_check import servo_warnings
-from ..arm.workspace import limit_warnings, reach_warnings
+from ..arm.workspace import kinematic_limits_warning, limit_warnings, reach_warnings
 from ..errors import ModelError, ScenarioError
 from ..kernels import Controller, Dims
 from ..maths.bounds import bound_ratio, upper_bound
@@ -108,7 +108,7 @@ def prepare(scenario: Scenario, *, arm: Optional[Arm] = None) -> RunSetup:
         cls.initial_check(params, dims, scenario.q0)
     except ScenarioError as exc:
         raise ScenarioError(exc.message + _start_source(scenario, arm), path=src, key=exc.key or "q0") from None
-    servos = servo_warnings(arm, scenario.q0) if scenario.engine == "mujoco" else []
+    servos = servo_warnings(arm, scenario.q0) if scenario.engine == "mujoco" else kinematic_limits_warning(arm)
     warnings = tuple(limit_warnings(arm, scenario.q0) + reach_warnings(arm, scenario.trajectory, scenario.duration) + servos)
     return RunSetup(scenario, arm, cls, kin, dims, x0, warnings)
 
