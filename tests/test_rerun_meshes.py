@@ -12,7 +12,7 @@ import yaml
 
 from ppc_mujoco.simulation.engine import simulate
 from ppc_mujoco.sinks.rerun import RerunSink, mesh_of, visible_mesh
-from ppc_mujoco.spec.scenario import load_scenario, loads_scenario
+from ppc_mujoco.spec.scenario import PACKAGE_PREFIX, load_scenario, loads_scenario, model_location
 
 from .conftest import ROOT, SCENARIOS
 from .test_package_arms import jaco_model
@@ -62,3 +62,15 @@ def shortened(scenario, duration):
     data = yaml.safe_load(scenario.source_text)
     data["duration"] = duration
     return loads_scenario(yaml.safe_dump(data), path=scenario.source_path).with_engine(scenario.engine)
+
+
+def test_a_model_with_visual_meshes_is_drawn_with_those_only():
+    """robosuite's Panda has a collision mesh (group 0, in contact) and a visual mesh
+    (no contact) per link: the view draws the visual ones, not both over each other."""
+    path = model_location(PACKAGE_PREFIX + "robosuite/models/assets/robots/panda/robot.xml", ROOT)
+    model = mujoco.MjModel.from_xml_path(str(path))
+    meshes = [g for g in range(model.ngeom) if int(model.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_MESH)]
+    drawn = [g for g in meshes if visible_mesh(model, g)]
+    assert drawn and len(drawn) < len(meshes)
+    assert all(model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0 for g in drawn)
+    assert not any(visible_mesh(model, g) for g in meshes if model.geom_contype[g] or model.geom_conaffinity[g])
