@@ -26,10 +26,11 @@ from ppc_mujoco.sinks.mcap import (
 
 def edited_copy(src: Path, dst: Path, *, edit: Optional[Callable[[dict], None]] = None, drop_last: int = 0,
                 step_schema: str = STEP_SCHEMA, without_events_topic: bool = False,
-                edit_metadata: Optional[Callable[[dict], None]] = None) -> Path:
+                edit_metadata: Optional[Callable[[dict], None]] = None, attachments: Optional[dict[str, bytes]] = None) -> Path:
     """Copy ``src`` to ``dst`` with ``edit(columns)`` applied (in place, on writable
-    copies), the last ``drop_last`` steps removed, and optionally another schema text
-    (and ``edit_metadata({name: {key: value}})`` applied to the metadata)."""
+    copies), the last ``drop_last`` steps removed, optionally another schema text,
+    ``edit_metadata({name: {key: value}})`` applied to the metadata, and the attachments
+    named in ``attachments`` given those bytes."""
     rec = read_recording(src)
     metadata = {name: dict(meta) for name, meta in rec.metadata.items()}
     if edit_metadata is not None:
@@ -47,7 +48,7 @@ def edited_copy(src: Path, dst: Path, *, edit: Optional[Callable[[dict], None]] 
             ev = w.register_channel(EVENT_TOPIC, "cdr", w.register_schema(EVENT_SCHEMA_NAME, "ros2msg", EVENT_SCHEMA.encode()))
         for name, meta in metadata.items():
             w.add_metadata(name, meta)
-        for name, data in rec.attachments.items():
+        for name, data in {**rec.attachments, **(attachments or {})}.items():
             w.add_attachment(0, 0, name, "application/octet-stream", data)
         payloads, stamps = encode_steps(cols), time_ns(cols["t"])
         for i in range(len(stamps)):

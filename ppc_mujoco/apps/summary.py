@@ -8,6 +8,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..arm.servo_check import force_limits
 from ..simulation.results import NEAR_BOUND, Metrics, RunResult
 
 __all__ = ["format_summary", "format_metrics"]
@@ -51,11 +52,20 @@ def format_summary(result: RunResult, outputs: Sequence[str] = ()) -> str:
     names = result.setup.param_names
     if len(m.phi_final) and len(names):
         phi0 = getattr(sc.controller_params, "phi_hat0", None)
-        lines += ["", f"  {'param':<7}{'phi_hat(0)':>11}{'final':>10}{'true':>10}{'error':>10}"]
+        wide = max([7, *(len(name) for name in names)])  # a base parameter's name can be long (L3+h4+0.5*h5)
+        lines += ["", f"  {'param':<{wide}}{'phi_hat(0)':>11}{'final':>10}{'true':>10}{'error':>10}"]
         for j, name in enumerate(names):
             true = result.setup.phi_true[j]
             start = f"{phi0[j]:>10.4f}" if phi0 is not None else f"{'-':>10}"
-            lines.append(f"  {name:<7} {start} {m.phi_final[j]:>9.4f} {true:>9.4f} {m.phi_final[j] - true:>+9.4f}")
+            lines.append(f"  {name:<{wide}} {start} {m.phi_final[j]:>9.4f} {true:>9.4f} {m.phi_final[j] - true:>+9.4f}")
+    at_limit = [f"'{name}' (peak {peak:.4g} N m)" for name, peak, limit in
+                zip(result.setup.arm.joint_names, m.tau_acting_peak, force_limits(result.setup.arm))
+                if np.isfinite(limit) and peak >= limit * (1 - 1e-9)]
+    if at_limit and sc.engine == "mujoco":
+        lines += ["", f"  servo force limit reached at joint{'s' if len(at_limit) > 1 else ''} {', '.join(at_limit)}: "
+                  "the joint could not follow u there"]
+    if result.setup.warnings:
+        lines += ["", "  warnings (before the run):"] + [f"    {w}" for w in result.setup.warnings]
     if result.setup.unidentifiable:
         lines += ["", "  not estimated:"] + [f"    {note}" for note in result.setup.unidentifiable]
     if result.setup.notes:

@@ -29,7 +29,9 @@ from ..spec.model_keys import HOLD_ALL
 from ..spec.physics import as_list, as_pairs
 from ..spec.scenario import Scenario
 from ..spec.validation import suggest
-from .hold import hold_joints
+from .assets import ModelFiles, model_files
+from .constraints import chain_equalities, describe_equality
+from .hold import hold_joints, holdable
 from .physics import apply_options, apply_physics
 from .servo import actuator_kind, actuator_label, chain_moments, command_factor, install_servos, joint_actuators
 
@@ -57,6 +59,8 @@ class Arm:
       keyframe: the keyframe the start state comes from (-1: the reference pose ``qpos0``).
       options: the options in force (``arm.physics.apply_options``).
       notes: one sentence per change made to the model for the run.
+      files: the MJCF's path in its folder and the other files it needs (``arm.assets``).
+      end_effector: the scenario's end effector, for messages (``site 'tip'``, ``body 'hand'``).
     """
 
     model: mujoco.MjModel
@@ -74,6 +78,8 @@ class Arm:
     keyframe: int = -1
     options: dict = field(default_factory=dict)
     notes: tuple[str, ...] = ()
+    files: Optional[ModelFiles] = None
+    end_effector: str = ""
 
     def joint_range(self) -> np.ndarray:
         """``(n, 2)`` MJCF ``range`` of each controlled joint [rad or m]; ``(-inf, inf)``
@@ -176,6 +182,10 @@ def load_arm(scenario: Scenario) -> Arm:
     """
     src = str(scenario.source_path) if scenario.source_path else None
     path, xml, base = _read(scenario, src)
+    try:
+        files = model_files(path)
+    except ModelError as exc:
+        raise ScenarioError(str(exc), path=src, key="model") from None
     J = mujoco.mjtObj.mjOBJ_JOINT
     # the end effector, the controlled joints, the start state, in the model as written
     ee = scenario.end_effector
@@ -219,9 +229,24 @@ def load_arm(scenario: Scenario) -> Arm:
             f"joint there moves x without the controller knowing; add it to joints (with a servo) or hold it "
             f"(hold: [{', '.join(names)}])", path=src, key="joints")
 
+    on_chain_eq = chain_equalities(base, jnt_ids)
+    if on_chain_eq and not scenario.physics.disable_equalities:
+        listed = ", ".join(describe_equality(base, e) for e in on_chain_eq)
+        raise ScenarioError(
+            f"{'equality constraints' if len(on_chain_eq) > 1 else 'equality constraint'} {listed} "
+            f"{'act' if len(on_chain_eq) > 1 else 'acts'} on the chain from the world to the end effector "
+            f"({ee.describe()}) and would move x behind the controller's back; "
+            "physics: {disable_equalities: true} turns it off for the run", path=src, key="joints")
+
     spec = mujoco.MjSpec.from_file(str(path))
     actuators = list(spec.actuators)  # by id in base (the elements stay valid while others are added or deleted)
-    notes: list[str] = []
+    notes: list[str] = [files.note] if files.others else []
+    if scenario.hold == HOLD_ALL:
+        notes += holdable(base, [j for j in range(base.njnt) if j not in jnt_ids])[1]
+    equalities = list(spec.equalities)
+    for e in on_chain_eq:
+        equalities[e].active = False
+        notes.append(f"{describe_equality(base, e)} acts on the chain: disabled (physics.disable_equalities)")
     try:
         notes += hold_joints(spec, base, held, start_qpos, actuators)
     except ModelError as exc:
@@ -298,6 +323,8 @@ def load_arm(scenario: Scenario) -> Arm:
         keyframe=keyframe,
         options=options,
         notes=tuple(notes),
+        files=files,
+        end_effector=ee.describe(),
     )
 
 
@@ -332,7 +359,7 @@ def _keyframe(scenario: Scenario, base: mujoco.MjModel, path: Path, src: Optiona
 def _held(scenario: Scenario, base: mujoco.MjModel, jnt_ids: list[int], path: Path, src: Optional[str]) -> list[int]:
     """Ids of the held joints in the model as written."""
     if scenario.hold == HOLD_ALL:
-        return [j for j in range(base.njnt) if j not in jnt_ids]
+        return holdable(base, [j for j in range(base.njnt) if j not in jnt_ids])[0]
     out = []
     for i, name in enumerate(scenario.hold):
         jid = mujoco.mj_name2id(base, mujoco.mjtObj.mjOBJ_JOINT, name)

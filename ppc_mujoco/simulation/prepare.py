@@ -13,8 +13,10 @@ from typing import Optional
 import mujoco
 import numpy as np
 
-from ..arm.chain import ChainExtraction, arm_kinematics
+from ..arm.chain import ChainExtraction, TaskAxisError, arm_kinematics
 from ..arm.model import Arm, load_arm
+from ..arm.servo_check import servo_warnings
+from ..arm.workspace import kinematic_limits_warning, limit_warnings, reach_warnings
 from ..errors import ModelError, ScenarioError
 from ..kernels import Controller, Dims
 from ..maths.bounds import bound_ratio, upper_bound
@@ -33,6 +35,9 @@ class RunSetup:
       kinematics: the chain the estimate enters, the parameters' names and true values.
       dims: what the controller knows of the arm.
       x0: ``(m,)`` the true end-effector position at ``q0`` [m].
+      warnings: what may go wrong, said before the run (``arm.workspace``, ``arm.servo_check``):
+        a start near a joint limit, a trajectory out of reach, a servo unstable under the
+        integrator, too weak for the load or lagging.
     """
 
     scenario: Scenario
@@ -41,6 +46,7 @@ class RunSetup:
     kinematics: ChainExtraction
     dims: Dims
     x0: np.ndarray
+    warnings: tuple[str, ...] = ()
 
     @property
     def param_names(self) -> tuple[str, ...]:
@@ -90,7 +96,8 @@ def prepare(scenario: Scenario, *, arm: Optional[Arm] = None) -> RunSetup:
     try:
         kin = arm_kinematics(name, arm, scenario.q0)
     except ModelError as exc:
-        raise ScenarioError(f"{arm.path.name}: {exc}", path=src, key="controller.kinematics") from None
+        key = "task_axes" if isinstance(exc, TaskAxisError) else "controller.kinematics"
+        raise ScenarioError(f"{arm.path.name}: {exc}", path=src, key=key) from None
     dims = Dims(n=len(scenario.joints), m=len(scenario.task_axes), p=len(kin.phi), period=scenario.control_period,
                 param_names=kin.param_names, chain=kin.chain, joint_range=arm.joint_range())
     check_controller(cls, params, dims, src=src)
@@ -101,7 +108,9 @@ def prepare(scenario: Scenario, *, arm: Optional[Arm] = None) -> RunSetup:
         cls.initial_check(params, dims, scenario.q0)
     except ScenarioError as exc:
         raise ScenarioError(exc.message + _start_source(scenario, arm), path=src, key=exc.key or "q0") from None
-    return RunSetup(scenario, arm, cls, kin, dims, x0)
+    servos = servo_warnings(arm, scenario.q0) if scenario.engine == "mujoco" else kinematic_limits_warning(arm)
+    warnings = tuple(limit_warnings(arm, scenario.q0) + reach_warnings(arm, scenario.trajectory, scenario.duration) + servos)
+    return RunSetup(scenario, arm, cls, kin, dims, x0, warnings)
 
 
 def _start_source(scenario: Scenario, arm: Arm) -> str:
