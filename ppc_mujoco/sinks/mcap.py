@@ -28,6 +28,7 @@ import json
 import platform
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from types import MappingProxyType
 from typing import Optional
@@ -47,6 +48,7 @@ from ..simulation.record import STEP_FIELDS, STEP_NAMES
 from ..simulation.results import Event, RunResult
 from ..version import __version__
 from .files import commit, remove, temporary_path, writing
+from .ros_topics import RosTopics
 
 __all__ = [
     "STEP_TOPIC", "EVENT_TOPIC", "STEP_SCHEMA_NAME", "STEP_SCHEMA", "EVENT_SCHEMA_NAME", "EVENT_SCHEMA",
@@ -358,6 +360,7 @@ class McapSink:
             s = ctx.scenario
             w.add_attachment(0, 0, scenario_attachment_name(ctx), "application/yaml", s.source_text.encode())
             w.add_attachment(0, 0, model_attachment_name(ctx), "application/xml", ctx.arm.xml.encode())
+            self._ros = RosTopics(w, ctx, partial(add_messages, bulk=self.bulk))  # /joint_states, /tf, /tf_static, /clock, /ppc/scene
         self._writer = w
 
     def write(self, block: dict[str, np.ndarray]) -> None:
@@ -365,6 +368,7 @@ class McapSink:
         stamps = time_ns(block["t"])
         with writing(self.path):
             self._seq = add_messages(self._writer, self._step, stamps, payloads, self._seq, bulk=self.bulk)
+            self._ros.write(block, stamps)
 
     def event(self, ev: Event) -> None:
         ts = int(time_ns(np.asarray(ev.t)))

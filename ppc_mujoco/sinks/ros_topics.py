@@ -1,0 +1,383 @@
+"""Standard ROS 2 topics beside the contract's own, so that Foxglove's 3D panel, RViz-style
+tools and ``ros2 bag`` consumers can draw the arm from a recording.
+
+All are made from the one step record (``/ppc/step``'s columns, as the MCAP sink receives
+them), one message per recorded step unless said otherwise, with the log time and the header
+stamps of that step (simulation time, see *Time* below):
+
+* ``/joint_states`` (``sensor_msgs/msg/JointState``): the controlled joints' names, their
+  true angles ``q_true``, velocities ``qdot`` and the acting force ``tau_acting``.
+* ``/tf`` (``tf2_msgs/msg/TFMessage``): every body of the model that moves relative to its
+  parent, as the transform from its parent body's frame (``world`` for the root), from
+  MuJoCo's poses: ``mj_kinematics`` on a private ``MjData`` with the controlled joints at
+  ``q_true`` and the others at the start state (held joints stay there).
+* ``/tf_static`` (once, at time 0): the bodies fixed to their parent, and the end-effector
+  site as a frame of its own in its body (its name in the model), so that composing
+  ``world -> ... -> site`` gives the end effector (tested against the recorded ``x``).
+* ``/clock`` (``rosgraph_msgs/msg/Clock``): the simulation time of each recorded step.
+* ``/ppc/scene`` (``visualization_msgs/msg/MarkerArray``): at time 0, the arm's geoms (sphere,
+  capsule, ellipsoid, cylinder, box) as markers locked to their bodies' frames; then, once a
+  block of steps, the desired path and the travelled one of the block (line strips in
+  ``world`` through every ``PATH_STRIDE``-th step and the block's last, that add up to the
+  whole paths) and the bounds at the block's last step: the box
+  ``x_d - delta .. x_d + delta_lower_factor * delta`` the end effector must stay in.
+
+*Time*: log times and stamps are the simulation time from 0 (the contract's convention, as
+ROS's ``use_sim_time`` with ``/clock``); a recording is the same file whenever it is made.
+
+Messages are serialized by ``mcap-ros2-support``'s dynamic serializer from the standard
+message definitions below (the text a ROS 2 bag stores as the schema). The per-step ones have
+one layout for a whole run, so each is serialized once as a template (``Template``: the
+serializer's bytes with marked values) whose numbers NumPy then fills in for a block of steps
+at once (tested byte for byte against the serializer), and the MCAP sink adds them with its
+bulk writer: Python per message would make a recorded run ten times slower.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import mujoco
+import numpy as np
+from mcap.writer import Writer
+from mcap_ros2._dynamic import serialize_dynamic
+
+from ..simulation.prepare import RunSetup
+
+__all__ = [
+    "JOINT_STATES_TOPIC", "TF_TOPIC", "TF_STATIC_TOPIC", "CLOCK_TOPIC", "SCENE_TOPIC", "DEFINITIONS", "RosTopics",
+    "WORLD_FRAME",
+]
+
+JOINT_STATES_TOPIC = "/joint_states"
+TF_TOPIC = "/tf"
+TF_STATIC_TOPIC = "/tf_static"
+CLOCK_TOPIC = "/clock"
+SCENE_TOPIC = "/ppc/scene"
+WORLD_FRAME = "world"
+
+_SEP = "=" * 80 + "\n"
+
+
+def _definition(main: str, *deps: str) -> str:
+    """A message definition with its dependencies, as ROS 2 bags store it."""
+    return main + "".join(_SEP + f"MSG: {name}\n" + _MSGS[name] for name in deps)
+
+
+_MSGS = {
+    "builtin_interfaces/Time": "int32 sec\nuint32 nanosec\n",
+    "builtin_interfaces/Duration": "int32 sec\nuint32 nanosec\n",
+    "std_msgs/Header": "builtin_interfaces/Time stamp\nstring frame_id\n",
+    "std_msgs/ColorRGBA": "float32 r\nfloat32 g\nfloat32 b\nfloat32 a\n",
+    "geometry_msgs/Vector3": "float64 x\nfloat64 y\nfloat64 z\n",
+    "geometry_msgs/Point": "float64 x\nfloat64 y\nfloat64 z\n",
+    "geometry_msgs/Quaternion": "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n",
+    "geometry_msgs/Pose": "geometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n",
+    "geometry_msgs/Transform": "geometry_msgs/Vector3 translation\ngeometry_msgs/Quaternion rotation\n",
+    "geometry_msgs/TransformStamped": "std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/Transform transform\n",
+    "visualization_msgs/Marker": (
+        "int32 ARROW=0\nint32 CUBE=1\nint32 SPHERE=2\nint32 CYLINDER=3\nint32 LINE_STRIP=4\nint32 LINE_LIST=5\n"
+        "int32 CUBE_LIST=6\nint32 SPHERE_LIST=7\nint32 POINTS=8\nint32 TEXT_VIEW_FACING=9\nint32 MESH_RESOURCE=10\n"
+        "int32 TRIANGLE_LIST=11\nint32 ADD=0\nint32 MODIFY=0\nint32 DELETE=2\nint32 DELETEALL=3\n"
+        "std_msgs/Header header\nstring ns\nint32 id\nint32 type\nint32 action\ngeometry_msgs/Pose pose\n"
+        "geometry_msgs/Vector3 scale\nstd_msgs/ColorRGBA color\nbuiltin_interfaces/Duration lifetime\n"
+        "bool frame_locked\ngeometry_msgs/Point[] points\nstd_msgs/ColorRGBA[] colors\nstring text\n"
+        "string mesh_resource\nbool mesh_use_embedded_materials\n"),
+}
+
+#: The standard definitions (ROS 2 ``sensor_msgs``, ``tf2_msgs``, ``rosgraph_msgs``,
+#: ``visualization_msgs``), by schema name.
+DEFINITIONS = {
+    "sensor_msgs/msg/JointState": _definition(
+        "std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n",
+        "std_msgs/Header", "builtin_interfaces/Time"),
+    "tf2_msgs/msg/TFMessage": _definition(
+        "geometry_msgs/TransformStamped[] transforms\n", "geometry_msgs/TransformStamped", "std_msgs/Header",
+        "builtin_interfaces/Time", "geometry_msgs/Transform", "geometry_msgs/Vector3", "geometry_msgs/Quaternion"),
+    "rosgraph_msgs/msg/Clock": _definition("builtin_interfaces/Time clock\n", "builtin_interfaces/Time"),
+    "visualization_msgs/msg/MarkerArray": _definition(
+        "visualization_msgs/Marker[] markers\n", "visualization_msgs/Marker", "std_msgs/Header",
+        "builtin_interfaces/Time", "geometry_msgs/Pose", "geometry_msgs/Point", "geometry_msgs/Quaternion",
+        "geometry_msgs/Vector3", "std_msgs/ColorRGBA", "builtin_interfaces/Duration"),
+}
+
+_TOPICS = {
+    JOINT_STATES_TOPIC: "sensor_msgs/msg/JointState",
+    TF_TOPIC: "tf2_msgs/msg/TFMessage",
+    TF_STATIC_TOPIC: "tf2_msgs/msg/TFMessage",
+    CLOCK_TOPIC: "rosgraph_msgs/msg/Clock",
+    SCENE_TOPIC: "visualization_msgs/msg/MarkerArray",
+}
+
+_ENCODERS = {name: serialize_dynamic(name, text)[name] for name, text in DEFINITIONS.items()}
+
+# visualization_msgs/Marker types
+_CUBE, _SPHERE, _CYLINDER, _LINE_STRIP, _LINE_LIST = 1, 2, 3, 4, 5
+_DESIRED_RGBA = (0.1, 0.8, 0.2, 1.0)
+_TRAVELLED_RGBA = (0.9, 0.1, 0.1, 1.0)
+_BOUNDS_RGBA = (0.6, 0.6, 0.6, 1.0)
+_LINE_WIDTH = 0.004
+#: The paths' line strips take every PATH_STRIDE-th recorded step (and each block's last):
+#: 100 points a second at 1 kHz, as smooth as the eye sees and ten times less to serialize.
+PATH_STRIDE = 10
+
+
+def _stamp(ns: int) -> dict[str, int]:
+    return {"sec": int(ns // 1_000_000_000), "nanosec": int(ns % 1_000_000_000)}
+
+
+def _header(ns: int, frame: str = "") -> dict[str, Any]:
+    return {"stamp": _stamp(ns), "frame_id": frame}
+
+
+def _xyz(v) -> dict[str, float]:
+    return {"x": float(v[0]), "y": float(v[1]), "z": float(v[2])}
+
+
+def _quat(wxyz) -> dict[str, float]:
+    """MuJoCo's ``w x y z`` as ROS's ``x y z w``."""
+    return {"x": float(wxyz[1]), "y": float(wxyz[2]), "z": float(wxyz[3]), "w": float(wxyz[0])}
+
+
+def _rgba(c) -> dict[str, float]:
+    return {"r": float(c[0]), "g": float(c[1]), "b": float(c[2]), "a": float(c[3])}
+
+
+def _transform(ns: int, parent: str, child: str, pos, wxyz) -> dict[str, Any]:
+    return {"header": _header(ns, parent), "child_frame_id": child,
+            "transform": {"translation": _xyz(pos), "rotation": _quat(wxyz)}}
+
+
+def _marker(ns: int, frame: str, space: str, ident: int, kind: int, *, pos=(0.0, 0.0, 0.0),
+            wxyz=(1.0, 0.0, 0.0, 0.0), scale=(1.0, 1.0, 1.0), rgba=(1.0, 1.0, 1.0, 1.0), points=(),
+            locked: bool = False) -> dict[str, Any]:
+    return {"header": _header(ns, frame), "ns": space, "id": ident, "type": kind, "action": 0,
+            "pose": {"position": _xyz(pos), "orientation": _quat(wxyz)}, "scale": _xyz(scale),
+            "color": _rgba(rgba), "lifetime": {"sec": 0, "nanosec": 0}, "frame_locked": locked,
+            "points": [_xyz(p) for p in points], "colors": [], "text": "", "mesh_resource": "",
+            "mesh_use_embedded_materials": False}
+
+
+def _box_edges(lo: np.ndarray, hi: np.ndarray) -> list[np.ndarray]:
+    """The 12 edges of the box ``lo..hi`` as 24 points (a LINE_LIST)."""
+    corners = [np.array([(lo, hi)[(i >> a) & 1][a] for a in range(3)]) for i in range(8)]
+    out = []
+    for i in range(8):
+        for a in range(3):
+            j = i | (1 << a)
+            if j != i:
+                out += [corners[i], corners[j]]
+    return out
+
+
+def _geom_marker(model: mujoco.MjModel, g: int, frame: str) -> dict[str, Any] | None:
+    """One geom as a marker in its body's frame (None for planes, meshes, hfields)."""
+    kind, size = int(model.geom_type[g]), model.geom_size[g]
+    G = mujoco.mjtGeom
+    if kind == G.mjGEOM_SPHERE:
+        mk, scale = _SPHERE, 2 * size[[0, 0, 0]]
+    elif kind == G.mjGEOM_ELLIPSOID:
+        mk, scale = _SPHERE, 2 * size[:3]
+    elif kind in (G.mjGEOM_CAPSULE, G.mjGEOM_CYLINDER):
+        # a capsule drawn as its cylinder (a marker has no rounded ends)
+        mk, scale = _CYLINDER, np.array([2 * size[0], 2 * size[0], 2 * size[1]])
+    elif kind == G.mjGEOM_BOX:
+        mk, scale = _CUBE, 2 * size[:3]
+    else:
+        return None
+    return _marker(0, frame, "arm", g, mk, pos=model.geom_pos[g], wxyz=model.geom_quat[g], scale=scale,
+                   rgba=model.geom_rgba[g], locked=True)
+
+
+class Template:
+    """A message of one fixed layout, serialized once by ``encode`` with marked values, whose
+    float64 and int32/uint32 slots are then filled for many messages at once.
+
+    ``make(f8, i4)`` builds the message from ``f8`` floats and ``i4`` integers (in the order
+    ``fill`` takes their columns); each marked value is found exactly once in the bytes."""
+
+    def __init__(self, encode: Callable[[dict], bytes], make: Callable[[list, list], dict], n_f8: int, n_i4: int):
+        f8 = [_mark_f8(k) for k in range(n_f8)]
+        i4 = [_mark_i4(k) for k in range(n_i4)]
+        raw = encode(make(f8, i4))
+        self.bytes = np.frombuffer(raw, np.uint8)
+        self.f8 = np.array([_find(raw, np.float64(v).astype("<f8").tobytes()) for v in f8], dtype=np.int64)
+        self.i4 = np.array([_find(raw, np.uint32(v).astype("<u4").tobytes()) for v in i4], dtype=np.int64)
+
+    def fill(self, f8: np.ndarray, i4: np.ndarray) -> np.ndarray:
+        """``(N, L)`` uint8 payloads from ``f8`` ``(N, n_f8)`` and ``i4`` ``(N, n_i4)``."""
+        n = len(f8) if len(self.f8) else len(i4)
+        out = np.tile(self.bytes, (n, 1))
+        if len(self.f8):
+            vals = np.ascontiguousarray(f8, dtype="<f8").view(np.uint8).reshape(n, -1, 8)
+            out[:, self.f8[:, None] + np.arange(8)] = vals
+        if len(self.i4):
+            vals = np.ascontiguousarray(np.asarray(i4).astype("<u4")).view(np.uint8).reshape(n, -1, 4)
+            out[:, self.i4[:, None] + np.arange(4)] = vals
+        return out
+
+
+def _mark_f8(k: int) -> float:
+    return float(np.frombuffer(bytes([0x5A, k & 0xFF, k >> 8, 0xA5, 0x3C, 0xC3, 0x7E, 0x41]), "<f8")[0])
+
+
+def _mark_i4(k: int) -> int:
+    return int.from_bytes(bytes([0xE7, k & 0xFF, 0x5B, 0x6D]), "little")
+
+
+def _find(raw: bytes, mark: bytes) -> int:
+    at = raw.find(mark)
+    if at < 0 or raw.find(mark, at + 1) >= 0:
+        raise ValueError("a template's marked value is not found exactly once")
+    return at
+
+
+def _split_ns(ns: np.ndarray) -> np.ndarray:
+    """``(N,)`` ns to ``(N, 2)`` (sec, nanosec)."""
+    ns = np.asarray(ns, dtype=np.int64)
+    return np.stack([ns // 1_000_000_000, ns % 1_000_000_000], axis=1)
+
+
+def _qconj(q: np.ndarray) -> np.ndarray:
+    return q * np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def _qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton products of ``w x y z`` quaternions, row by row."""
+    aw, ax, ay, az = np.moveaxis(a, -1, 0)
+    bw, bx, by, bz = np.moveaxis(b, -1, 0)
+    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], axis=-1)
+
+
+def _qrot(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``v`` rotated by the unit quaternions ``q``, row by row."""
+    w, u = q[..., :1], q[..., 1:]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+class RosTopics:
+    """The standard topics of a run, written into the MCAP sink's ``Writer``: the constructor
+    registers the channels and writes what is static; ``write`` takes each block of steps in
+    the sink's thread and hands the per-step payloads to ``add(writer, channel, log_times,
+    payloads, sequence) -> next sequence`` (the sink's bulk message writer)."""
+
+    def __init__(self, writer: Writer, ctx: RunSetup, add: Callable[..., int]):
+        self.writer = writer
+        self.add = add
+        arm = ctx.arm
+        self.model = model = arm.model
+        self.data = mujoco.MjData(model)  # private: the sink's thread only
+        arm.reset(self.data, arm.start_q0())
+        self.site = int(arm.site_id)
+        self.qpos_adr = np.asarray(arm.qpos_adr)
+        names = list(arm.joint_names)
+        n = len(names)
+        self.axes = np.asarray(arm.task_axes)
+        self.lower = np.asarray(ctx.scenario.bounds.lower, dtype=float) * np.ones(len(self.axes))
+        self.frames = [WORLD_FRAME if b == 0 else (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}")
+                       for b in range(model.nbody)]
+        self.moving = np.array([b for b in range(1, model.nbody) if model.body_jntnum[b] > 0 or model.body_mocapid[b] >= 0],
+                               dtype=int)
+        self.parents = np.asarray(model.body_parentid[self.moving], dtype=int)
+        self.channels = {}
+        for topic, name in _TOPICS.items():
+            schema = writer.register_schema(name, "ros2msg", DEFINITIONS[name].encode())
+            self.channels[topic] = writer.register_channel(topic, "cdr", schema)
+        self.seq = dict.fromkeys(_TOPICS, 0)
+        pairs = list(zip(self.moving.tolist(), self.parents.tolist()))
+        self.templates = {
+            JOINT_STATES_TOPIC: Template(_ENCODERS[_TOPICS[JOINT_STATES_TOPIC]], lambda f, i: {
+                "header": {"stamp": {"sec": i[0], "nanosec": i[1]}, "frame_id": ""}, "name": names,
+                "position": f[:n], "velocity": f[n:2 * n], "effort": f[2 * n:]}, 3 * n, 2),
+            TF_TOPIC: Template(_ENCODERS[_TOPICS[TF_TOPIC]], lambda f, i: {"transforms": [
+                {"header": {"stamp": {"sec": i[2 * k], "nanosec": i[2 * k + 1]}, "frame_id": self.frames[p]},
+                 "child_frame_id": self.frames[b],
+                 "transform": {"translation": dict(zip("xyz", f[7 * k:7 * k + 3])),
+                               "rotation": dict(zip("xyzw", f[7 * k + 3:7 * k + 7]))}}
+                for k, (b, p) in enumerate(pairs)]}, 7 * len(pairs), 2 * len(pairs)),
+            CLOCK_TOPIC: Template(_ENCODERS[_TOPICS[CLOCK_TOPIC]], lambda f, i: {"clock": {"sec": i[0], "nanosec": i[1]}},
+                                  0, 2),
+        }
+        self.blocks = 0
+        self.last: dict[str, np.ndarray] | None = None
+        self._begin()
+
+    def _add(self, topic: str, ns: int, msg: dict[str, Any]) -> None:
+        payload = _ENCODERS[_TOPICS[topic]](msg)
+        self.writer.add_message(self.channels[topic], ns, payload, ns, self.seq[topic])
+        self.seq[topic] += 1
+
+    def _add_block(self, topic: str, stamps: np.ndarray, payloads: np.ndarray) -> None:
+        self.seq[topic] = self.add(self.writer, self.channels[topic], stamps, payloads, self.seq[topic])
+
+    def _begin(self) -> None:
+        model = self.model
+        moving = set(self.moving.tolist())
+        static = [_transform(0, self.frames[int(model.body_parentid[b])], self.frames[b], model.body_pos[b],
+                             model.body_quat[b]) for b in range(1, model.nbody) if b not in moving]
+        site_name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SITE, self.site) or "end_effector"
+        body = int(model.site_bodyid[self.site])
+        static.append(_transform(0, self.frames[body], site_name, model.site_pos[self.site], model.site_quat[self.site]))
+        self._add(TF_STATIC_TOPIC, 0, {"transforms": static})
+        geoms = [m for g in range(model.ngeom) if model.geom_rgba[g][3] > 0
+                 if (m := _geom_marker(model, g, self.frames[int(model.geom_bodyid[g])])) is not None]
+        self._add(SCENE_TOPIC, 0, {"markers": geoms})
+
+    def poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """MuJoCo's poses at each row of ``q`` (the controlled joints): ``(N, nbody, 3)``
+        positions, ``(N, nbody, 4)`` quaternions and ``(N, 3)`` site positions, world frame."""
+        model, data = self.model, self.data
+        N = len(q)
+        xpos, xquat, site = np.empty((N, model.nbody, 3)), np.empty((N, model.nbody, 4)), np.empty((N, 3))
+        for i in range(N):
+            data.qpos[self.qpos_adr] = q[i]
+            mujoco.mj_kinematics(model, data)
+            xpos[i], xquat[i], site[i] = data.xpos, data.xquat, data.site_xpos[self.site]
+        return xpos, xquat, site
+
+    def write(self, block: dict[str, np.ndarray], stamps: np.ndarray) -> None:
+        """One message per step of ``block`` on each per-step topic, the block's markers."""
+        N = len(stamps)
+        if N == 0:
+            return
+        secs = _split_ns(stamps)
+        self._add_block(JOINT_STATES_TOPIC, stamps, self.templates[JOINT_STATES_TOPIC].fill(
+            np.hstack([block["q_true"], block["qdot"], block["tau_acting"]]), secs))
+        xpos, xquat, site = self.poses(block["q_true"])
+        # each moving body in its parent's frame
+        inv = _qconj(xquat[:, self.parents])
+        pos = _qrot(inv, xpos[:, self.moving] - xpos[:, self.parents])
+        quat = _qmul(inv, xquat[:, self.moving])[..., [1, 2, 3, 0]]  # ROS order x y z w
+        self._add_block(TF_TOPIC, stamps, self.templates[TF_TOPIC].fill(
+            np.concatenate([pos, quat], axis=2).reshape(N, -1), np.tile(secs, (1, len(self.moving)))))
+        self._add_block(CLOCK_TOPIC, stamps, self.templates[CLOCK_TOPIC].fill(np.zeros((N, 0)), secs))
+        self._markers(block, stamps, site)
+
+    def _markers(self, block: dict[str, np.ndarray], stamps: np.ndarray, sites: np.ndarray) -> None:
+        """The block's stretch of both paths (joined to the previous block's) and the bounds."""
+        rows = np.unique(np.append(np.arange(0, len(stamps), PATH_STRIDE), len(stamps) - 1))
+        desired, travelled = sites[rows], sites[rows]
+        desired[:, self.axes] = block["x_d"][rows]
+        travelled[:, self.axes] = block["x_true"][rows]
+        if self.last is not None:
+            desired = np.vstack([self.last["desired"], desired])
+            travelled = np.vstack([self.last["travelled"], travelled])
+        self.last = {"desired": desired[-1:], "travelled": travelled[-1:]}
+        ns = int(stamps[-1])
+        centre = desired[-1]
+        lo, hi = centre.copy(), centre.copy()
+        lo[self.axes] -= block["delta"][-1]
+        hi[self.axes] += self.lower * block["delta"][-1]
+        width = (_LINE_WIDTH, 0.0, 0.0)
+        self._add(SCENE_TOPIC, ns, {"markers": [
+            _marker(ns, WORLD_FRAME, "desired path", self.blocks, _LINE_STRIP, scale=width, rgba=_DESIRED_RGBA,
+                    points=desired),
+            _marker(ns, WORLD_FRAME, "travelled path", self.blocks, _LINE_STRIP, scale=width, rgba=_TRAVELLED_RGBA,
+                    points=travelled),
+            _marker(ns, WORLD_FRAME, "bounds", 0, _LINE_LIST, scale=(_LINE_WIDTH / 2, 0.0, 0.0), rgba=_BOUNDS_RGBA,
+                    points=_box_edges(lo, hi)),
+        ]})
+        self.blocks += 1

@@ -1,0 +1,153 @@
+"""The standard ROS 2 topics beside the contract's own (``sinks/ros_topics.py``), read back by a
+generic ROS 2 reader (``mcap-ros2-support``'s decoder, which knows nothing of ppc-mujoco)."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+from ppc_mujoco.simulation.engine import BLOCK, simulate
+from ppc_mujoco.sinks.mcap import STEP_TOPIC, McapSink
+from ppc_mujoco.sinks.ros_topics import PATH_STRIDE
+from ppc_mujoco.spec.scenario import load_scenario
+
+from .conftest import SCENARIOS
+
+
+def _read(path):
+    out: dict[str, list] = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
+            out.setdefault(channel.topic, []).append((schema.name, message.log_time, decoded))
+    return out
+
+
+def _matrix(t) -> np.ndarray:
+    """A geometry_msgs/Transform as a 4x4 matrix."""
+    x, y, z, w = t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w
+    r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    out = np.eye(4)
+    out[:3, :3] = r
+    out[:3, 3] = [t.translation.x, t.translation.y, t.translation.z]
+    return out
+
+
+def _chain_to(frame: str, edges: dict[str, tuple[str, np.ndarray]]) -> np.ndarray:
+    """world -> frame, composing the transforms parent -> child."""
+    pose = np.eye(4)
+    while frame != "world":
+        parent, m = edges[frame]
+        pose = m @ pose
+        frame = parent
+    return pose
+
+
+@pytest.fixture(scope="module", params=["paper.yaml", "three_dof.yaml"])
+def recorded(request, tmp_path_factory):
+    scenario = load_scenario(SCENARIOS / request.param)
+    scenario = dataclasses.replace(scenario, duration=1.5)
+    path = tmp_path_factory.mktemp("ros") / "run.mcap"
+    result = simulate(scenario, sinks=[McapSink(path)])
+    return result, path, _read(path)
+
+
+def test_joint_states_are_standard_messages_one_per_recorded_step(recorded):
+    result, _, topics = recorded
+    log = result.log
+    states = topics["/joint_states"]
+    steps = topics[STEP_TOPIC]
+    assert len(states) == len(steps) == log.count
+    assert {s for s, _, _ in states} == {"sensor_msgs/msg/JointState"}
+    for i in (0, 1, log.count // 2, log.count - 1):
+        _, log_time, js = states[i]
+        assert log_time == steps[i][1] == round(log.t[i] * 1e9)
+        assert js.header.stamp.sec * 10**9 + js.header.stamp.nanosec == log_time
+        assert list(js.name) == list(result.setup.arm.joint_names)
+        np.testing.assert_array_equal(js.position, log.q_true[i])
+        np.testing.assert_array_equal(js.velocity, log.qdot[i])
+        np.testing.assert_array_equal(js.effort, log.tau_acting[i])
+    clock = topics["/clock"]
+    assert len(clock) == log.count and clock[-1][2].clock.sec * 10**9 + clock[-1][2].clock.nanosec == clock[-1][1]
+
+
+def test_end_effector_from_tf_equals_the_recorded_x(recorded):
+    """Forward kinematics through /tf_static and /tf alone: world -> ... -> the site's frame
+    gives the recorded x (the task axes of the site) at every recorded step, to 1e-9 m."""
+    result, _, topics = recorded
+    log = result.log
+    assert {s for s, _, _ in topics["/tf"] + topics["/tf_static"]} == {"tf2_msgs/msg/TFMessage"}
+    (_, t0, static), = topics["/tf_static"]
+    assert t0 == 0
+    fixed = {tr.child_frame_id: (tr.header.frame_id, _matrix(tr.transform)) for tr in static.transforms}
+    tf = topics["/tf"]
+    assert len(tf) == log.count
+    site = static.transforms[-1].child_frame_id
+    axes = list(result.setup.arm.task_axes)
+    worst = 0.0
+    for i, (_, log_time, msg) in enumerate(tf):
+        edges = dict(fixed)
+        for tr in msg.transforms:
+            assert tr.header.stamp.sec * 10**9 + tr.header.stamp.nanosec == log_time
+            edges[tr.child_frame_id] = (tr.header.frame_id, _matrix(tr.transform))
+        ee = _chain_to(site, edges)[:3, 3]
+        worst = max(worst, float(np.max(np.abs(ee[axes] - log.x_true[i]))))
+        np.testing.assert_allclose(ee[axes], log.x[i], rtol=0, atol=1e-9)
+    assert worst < 1e-9
+    assert len(msg.transforms) >= log.q.shape[1]  # at least one moving body per controlled joint
+
+
+def test_scene_has_the_arm_the_paths_and_the_bounds(recorded):
+    result, _, topics = recorded
+    log = result.log
+    scene = topics["/ppc/scene"]
+    (_, t0, arm), *blocks = scene
+    assert t0 == 0 and all(mk.frame_locked for mk in arm.markers)
+    moving = {tr.child_frame_id for tr in topics["/tf"][0][2].transforms}
+    assert moving <= {mk.header.frame_id for mk in arm.markers}  # every moving body is drawn
+    axes = list(result.setup.arm.task_axes)
+
+    def points(marker):
+        return np.array([[p.x, p.y, p.z] for p in marker.points])[:, axes]
+
+    desired = np.concatenate([points(msg.markers[0]) for _, _, msg in blocks])
+    travelled = np.concatenate([points(msg.markers[1]) for _, _, msg in blocks])
+    # each block's strip starts at the previous block's last point: the strips add up to the
+    # paths through every PATH_STRIDE-th recorded step of a block and its last
+    keep = np.ones(len(desired), bool)
+    ends = np.cumsum([len(msg.markers[0].points) for _, _, msg in blocks])[:-1]
+    keep[ends] = False
+    rows = np.concatenate([np.unique(np.append(np.arange(start, min(start + BLOCK, log.count), PATH_STRIDE),
+                                               min(start + BLOCK, log.count) - 1)) for start in range(0, log.count, BLOCK)])
+    np.testing.assert_array_equal(desired[keep], log.x_d[rows])
+    np.testing.assert_array_equal(travelled[keep], log.x_true[rows])
+    bounds = blocks[-1][2].markers[2]
+    pts = points(bounds)
+    np.testing.assert_allclose(pts.min(axis=0), log.x_d[-1] - log.delta[-1], atol=1e-12)
+    np.testing.assert_allclose(pts.max(axis=0), log.x_d[-1] + log.delta[-1], atol=1e-12)
+
+
+def test_templates_fill_the_same_bytes_as_the_serializer():
+    """The per-step payloads filled by NumPy are the serializer's own, message by message."""
+    from mcap_ros2._dynamic import serialize_dynamic
+
+    from ppc_mujoco.sinks.ros_topics import DEFINITIONS, Template
+
+    name = "sensor_msgs/msg/JointState"
+    encode = serialize_dynamic(name, DEFINITIONS[name])[name]
+
+    def make(f, i):
+        return {"header": {"stamp": {"sec": i[0], "nanosec": i[1]}, "frame_id": "x"}, "name": ["a", "bc", "def"],
+                "position": f[:3], "velocity": f[3:6], "effort": f[6:]}
+
+    template = Template(encode, make, 9, 2)
+    rng = np.random.default_rng(1)
+    f8 = rng.normal(size=(20, 9))
+    i4 = np.stack([rng.integers(0, 2**31 - 1, 20), rng.integers(0, 10**9, 20)], axis=1)
+    rows = template.fill(f8, i4)
+    for k in range(20):
+        assert rows[k].tobytes() == encode(make(f8[k].tolist(), i4[k].tolist()))
