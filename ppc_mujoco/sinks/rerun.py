@@ -46,10 +46,12 @@ from .files import commit, remove, temporary_path, write_error, writing
 from .mcap import time_ns
 
 __all__ = ["RerunSink", "blueprint", "view_settings", "ViewSettings", "Camera", "AxisRange", "framing", "robust_range", "full_range",
-           "APP_ID", "TIMELINE"]
+           "APP_ID", "TIMELINE", "STEP_TIMELINE"]
 
 APP_ID = "ppc_mujoco"
 TIMELINE = "time"
+#: The control step k beside the time (a sequence timeline: k = t / control period).
+STEP_TIMELINE = "step"
 
 WORLD = "/world"
 ARM = "/world/arm"
@@ -533,7 +535,8 @@ class RerunSink:
         ctx, rec = self.ctx, self.rec
         s = ctx.scenario
         span = np.array([0.0, (s.n_steps - 1) * s.control_period if s.n_steps else s.duration])
-        idx = [rr.TimeColumn(TIMELINE, duration=time_ns(span).astype("timedelta64[ns]"))]
+        idx = [rr.TimeColumn(TIMELINE, duration=time_ns(span).astype("timedelta64[ns]")),
+               rr.TimeColumn(STEP_TIMELINE, sequence=[0, max(s.n_steps - 1, 0)])]
         bounds = s.bounds
         # A constant bound is two points per line; a time-varying one is logged per step (write).
         self._bounds_per_step = bounds.time_varying
@@ -590,16 +593,19 @@ class RerunSink:
     def _send(self, block: dict[str, np.ndarray]) -> None:
         rec = self.rec
         rows = len(block["t"])
-        idx = [rr.TimeColumn(TIMELINE, duration=time_ns(block["t"]).astype("timedelta64[ns]"))]
+        s = self.ctx.scenario
+        steps = (self._sent_rows + np.arange(rows)) * s.record_every
+        idx = [rr.TimeColumn(TIMELINE, duration=time_ns(block["t"]).astype("timedelta64[ns]")),
+               rr.TimeColumn(STEP_TIMELINE, sequence=steps)]
         # The arm is drawn every pose_period, posed from the logged true q (q is what the
         # controller measured): drawing it at every step of 1 ms would cost the viewer's file
         # half its size and the sink most of its time, for motion the eye cannot tell apart.
-        s = self.ctx.scenario
         every = max(1, int(round(self.pose_period / (s.control_period * s.record_every))))
         drawn = np.flatnonzero((np.arange(self._sent_rows, self._sent_rows + rows) % every) == 0)
         self._sent_rows += rows
         if drawn.size:
-            at = [rr.TimeColumn(TIMELINE, duration=time_ns(block["t"][drawn]).astype("timedelta64[ns]"))]
+            at = [rr.TimeColumn(TIMELINE, duration=time_ns(block["t"][drawn]).astype("timedelta64[ns]")),
+                  rr.TimeColumn(STEP_TIMELINE, sequence=steps[drawn])]
             pos, quat, site = self.poses(block["q_true"][drawn])
             for j, b in enumerate(self.bodies):
                 rec.send_columns(self._body_path(b), indexes=at,
@@ -644,6 +650,7 @@ class RerunSink:
         warn = ev.kind in ("bound_crossed", "run_stopped", "singular_jacobian", "non_finite")
         level = rr.TextLogLevel.WARN if warn else rr.TextLogLevel.INFO
         self.rec.set_time(TIMELINE, duration=time_ns(np.asarray([ev.t])).astype("timedelta64[ns]")[0])
+        self.rec.set_time(STEP_TIMELINE, sequence=int(round(ev.t / self.ctx.scenario.control_period)))
         self.rec.log(EVENTS, rr.TextLog(f"[{ev.kind}] {ev.message}", level=level))
 
     def end(self, result: Optional[RunResult] = None) -> None:
@@ -656,6 +663,7 @@ class RerunSink:
         """The run's outcome as the last line of the events table (so that it is never empty)."""
         t = (self._sent_rows - 1) * self.ctx.scenario.control_period if self._sent_rows else 0.0
         self.rec.set_time(TIMELINE, duration=time_ns(np.asarray([t])).astype("timedelta64[ns]")[0])
+        self.rec.set_time(STEP_TIMELINE, sequence=int(round(t / self.ctx.scenario.control_period)))
         level = rr.TextLogLevel.INFO if status == "completed" else rr.TextLogLevel.WARN
         self.rec.log(EVENTS, rr.TextLog(f"[run_{status}] {text}", level=level))
 
