@@ -151,3 +151,43 @@ def test_templates_fill_the_same_bytes_as_the_serializer():
     rows = template.fill(f8, i4)
     for k in range(20):
         assert rows[k].tobytes() == encode(make(f8[k].tolist(), i4[k].tolist()))
+
+
+def test_foxglove_layout_names_only_topics_and_fields_the_recording_has(recorded, root):
+    """Every panel of ``foxglove/ppc_paper_layout.json`` against a recording: each plotted
+    path is a field (and an index in range) of a message on that topic, the raw-message
+    panel's topic is there, and the 3D panel shows topics of the file in a frame of its /tf."""
+    import json
+    import re
+
+    result, path, topics = recorded
+    with open(path, "rb") as f:
+        channels = {c.topic for c in make_reader(f).get_summary().channels.values()}
+    if result.setup.scenario.name != "paper":
+        pytest.skip("the layout is the paper's")
+    doc = json.loads((root / "foxglove" / "ppc_paper_layout.json").read_text())
+    kinds = set()
+    for panel, cfg in doc["configById"].items():
+        kinds.add(panel.split("!")[0])
+        paths = [p["value"] for p in cfg.get("paths", [])] + ([cfg["xAxisPath"]["value"]] if "xAxisPath" in cfg else [])
+        for path in paths:
+            m = re.fullmatch(r"(/[a-z_/]+)\.([a-z_]+)(?:\[(\d+)\])?(\.@negative)?", path)
+            assert m and m.group(1) in topics, (panel, path)
+            msg = topics[m.group(1)][-1][2]
+            value = getattr(msg, m.group(2))
+            if m.group(3) is None:
+                assert isinstance(value, float), (panel, path)
+            else:
+                assert int(m.group(3)) < len(value), (panel, path)
+        if "topicPath" in cfg:
+            assert cfg["topicPath"] in channels, panel
+        if panel.startswith("3D!"):
+            assert cfg["topics"] and set(cfg["topics"]) <= set(topics), panel
+            frames = {tr.header.frame_id for tr in topics["/tf"][0][2].transforms}
+            assert cfg["followTf"] in frames, panel
+    assert {"3D", "Plot", "RawMessages"} <= kinds
+    plotted = {p["value"] for cfg in doc["configById"].values() for p in cfg.get("paths", [])}
+    # the paper's figures: both errors against +-rho(t), phi_hat, u, tau, kappa, V
+    for field in ("e_true[0]", "e_true[1]", "delta[0]", "delta[1]", "phi_hat[0]", "u[0]", "tau_acting[0]", "kappa[0]",
+                  "lyapunov"):
+        assert f"/ppc/step.{field}" in plotted, field
