@@ -33,6 +33,7 @@ import struct
 import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from types import MappingProxyType
 from typing import Optional
@@ -54,6 +55,7 @@ from ..simulation.record import STEP_FIELDS, STEP_NAMES
 from ..simulation.results import Event, RunResult
 from ..version import DEPENDENCIES, __version__, dependency_versions
 from .files import Earlier, commit, remove, temporary_path, writing
+from .ros_topics import RosTopics
 
 __all__ = [
     "STEP_TOPIC", "EVENT_TOPIC", "STEP_SCHEMA_NAME", "STEP_SCHEMA", "EVENT_SCHEMA_NAME", "EVENT_SCHEMA",
@@ -384,6 +386,7 @@ class McapSink:
                 for f in files.others:
                     media = "application/xml" if f.path.lower().endswith(".xml") else "application/octet-stream"
                     w.add_attachment(0, 0, MODEL_FILE_PREFIX + f.path, media, f.data)
+            self._ros = RosTopics(w, ctx, partial(add_messages, bulk=self.bulk))  # /joint_states, /tf, /tf_static, /clock, /ppc/scene
         self._writer = w
 
     def write(self, block: dict[str, np.ndarray]) -> None:
@@ -391,6 +394,7 @@ class McapSink:
         stamps = time_ns(block["t"])
         with writing(self.path):
             self._seq = add_messages(self._writer, self._step, stamps, payloads, self._seq, bulk=self.bulk)
+            self._ros.write(block, stamps)
 
     def event(self, ev: Event) -> None:
         ts = int(time_ns(np.asarray(ev.t)))
