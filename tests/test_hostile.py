@@ -530,3 +530,26 @@ def test_the_next_run_removes_the_partial_files_of_a_dead_one_only(short_scenari
             if p.poll() is None:
                 p.kill()
             p.wait(timeout=60)
+
+
+# -- a signal while the files are finished ------------------------------------------------------
+
+class SignalAtEnd:
+    """A sink that sends this process SIGTERM when the run ends (while the files are finished)."""
+
+    def begin(self, setup): pass
+    def write(self, block): pass
+    def event(self, ev): pass
+
+    def end(self, result):
+        signal.raise_signal(signal.SIGTERM)
+
+
+def test_sigterm_while_finishing_is_not_swallowed(short_scenario, tmp_path):
+    """It ended 0 with complete files (2 of 10 trials); it must end 143, the files whole."""
+    path = tmp_path / "fin.mcap"
+    result = simulate(load_scenario(short_scenario(0.2, name="fin")), sinks=[McapSink(path), SignalAtEnd()],
+                      keep_log=False)
+    assert result.signum == signal.SIGTERM and result.status == "completed"
+    rec = read_recording(path)
+    assert rec.damage is None and rec.n_steps == 200

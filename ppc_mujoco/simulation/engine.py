@@ -18,6 +18,7 @@ paper's ideal plant ``q̇ = u``: ``q(t+T) = q(t) + T u`` exactly under the zero-
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import os
 import queue
 import threading
@@ -509,7 +510,9 @@ def simulate(scenario: Scenario, *, sinks: Sequence[Sink] = (), progress: Option
     ``keep_log=False`` keeps no steps in memory (the result's figures are computed as the
     run goes; memory is then set by the block, not the duration). SIGINT or SIGTERM ends
     the run after the current block: the sinks receive every step and an ``interrupted``
-    event, and ``RunResult.signum`` says which signal it was.
+    event, and ``RunResult.signum`` says which signal it was (also for a signal that came
+    after the last block, while the files were finished: they are whole, and the caller
+    still ends as interrupted).
     """
     setup = prepare(scenario)
     sinks = list(sinks)
@@ -520,7 +523,10 @@ def simulate(scenario: Scenario, *, sinks: Sequence[Sink] = (), progress: Option
         except BaseException:
             abort(sinks)
             raise
-        return batch.run(sinks={0: sinks}, keep_log=[0] if keep_log else [], progress=progress, interruption=flag)[0]
+        result = batch.run(sinks={0: sinks}, keep_log=[0] if keep_log else [], progress=progress, interruption=flag)[0]
+    if flag.signum is not None and result.signum is None:  # it came while the files were finished: they are whole
+        result = dataclasses.replace(result, signum=flag.signum)
+    return result
 
 
 @dataclass
