@@ -553,3 +553,34 @@ def test_sigterm_while_finishing_is_not_swallowed(short_scenario, tmp_path):
     assert result.signum == signal.SIGTERM and result.status == "completed"
     rec = read_recording(path)
     assert rec.damage is None and rec.n_steps == 200
+
+
+# -- the model: non-finite parameters, MuJoCo's log -----------------------------------------------
+
+@pytest.mark.parametrize("old, new, says", [
+    ('mass="1.2"', 'mass="nan"', "<geom name='link1'> mass='nan'"),
+    ('size="0.022"', 'size="inf"', "<geom name='link2'> size='inf'"),
+    ('pos="0 0 -0.04"', 'pos="0 0 -1e999"', "<geom name='base'> pos='0 0 -1e999'"),
+])
+def test_non_finite_model_parameters_are_refused(short_scenario, tmp_path, old, new, says):
+    """``mass="nan"`` ran with exit 0 (and 1.81 kg)."""
+    xml = (ROOT / "models" / "two_link.xml").read_text()
+    assert old in xml
+    model = tmp_path / "nan.xml"
+    model.write_text(xml.replace(old, new, 1))
+    path = short_scenario(0.1, name="nanmodel")
+    path.write_text(path.read_text().replace(f"model: {ROOT / 'models' / 'two_link.xml'}", f"model: {model}"))
+    with pytest.raises(ScenarioError) as info:
+        prepare(load_scenario(path))
+    assert f"model: MJCF {model}: {says}: model parameters must be finite numbers" in str(info.value)
+
+
+def test_mujoco_log_is_kept_out_of_the_working_directory(short_scenario, tmp_path):
+    """An unstable run wrote MUJOCO_LOG.TXT into the working directory."""
+    path = short_scenario(0.2, name="unstable")
+    path.write_text(path.read_text() + "\nphysics:\n  kv: [1.0e+12, 1.0e+12]\n")
+    work = tmp_path / "cwd"
+    work.mkdir()
+    proc = run_cli("run", str(path), "--out", str(tmp_path / "out"), "-q", timeout=120, cwd=work)
+    assert proc.returncode == 3 and "Traceback" not in proc.stderr, proc.stderr
+    assert sorted(p.name for p in work.iterdir()) == []

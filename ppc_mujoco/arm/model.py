@@ -16,14 +16,19 @@ reset state."""
 
 from __future__ import annotations
 
+import functools
+import math
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
+from xml.etree import ElementTree
 
 import mujoco
 import numpy as np
 
 from ..errors import ModelError, ScenarioError
+from ..maths.jit import compiled_cache_dir
 from ..reading import kind_of, read_text
 from ..spec.model_keys import HOLD_ALL
 from ..spec.physics import as_list, as_pairs
@@ -141,6 +146,48 @@ def bodies_to(model: mujoco.MjModel, body: int) -> list[int]:
 MODEL_LIMIT = 64 * 1024 * 1024
 
 
+#: MJCF attributes that hold names (a body may be called ``inf``), not numbers.
+_NAME_ATTRIBUTES = frozenset(
+    "name class childclass joint body site geom tendon actuator mesh material texture hfield file target objname prefix "
+    "key joint1 joint2 body1 body2 site1 site2 geom1 geom2 slidersite cranksite refsite tendon1 tendon2 keyframe "
+    "plugin instance content_type modelname meshdir texturedir assetdir".split())
+
+
+def non_finite_value(xml: str) -> Optional[str]:
+    """The first attribute of the MJCF text ``xml`` that holds a number that is not finite
+    (``mass="nan"``, ``damping="inf"``, ``1e999``), as ``<geom name="link1"> mass="nan"``;
+    None if there is none (or the text is not XML: MuJoCo's compiler says why)."""
+    try:
+        root = ElementTree.fromstring(xml)
+    except ElementTree.ParseError:
+        return None
+    for element in root.iter():
+        for attribute, value in element.attrib.items():
+            if attribute in _NAME_ATTRIBUTES:
+                continue
+            for token in value.split():
+                try:
+                    number = float(token)
+                except ValueError:
+                    continue
+                if not math.isfinite(number):
+                    name = element.get("name")
+                    where = f"<{element.tag}{f' name={name!r}' if name else ''}>"
+                    return f"{where} {attribute}={value!r}"
+    return None
+
+
+@functools.cache
+def _log_outside_the_working_directory() -> None:
+    """MuJoCo writes its warnings (an unstable simulation, ...) to ``MUJOCO_LOG.TXT`` in the
+    working directory as well as to the console; this puts that file in the cache folder
+    (``$PPC_MUJOCO_CACHE_DIR``, else ``~/.cache/ppc-mujoco``) instead."""
+    folder = Path(compiled_cache_dir()).parent if compiled_cache_dir() else Path(tempfile.gettempdir())
+    config = mujoco.MjLogConfig.get()
+    config.logfile = str(folder / "MUJOCO_LOG.TXT")
+    config.set()
+
+
 def _read(scenario: Scenario, src: Optional[str]) -> tuple[Path, str, mujoco.MjModel]:
     """The MJCF text and the model compiled as it is."""
     path = Path(scenario.model_path)
@@ -155,6 +202,10 @@ def _read(scenario: Scenario, src: Optional[str]) -> tuple[Path, str, mujoco.MjM
         raise ScenarioError(f"cannot read {path}: {exc.strerror or exc}", path=src, key="model") from None
     except UnicodeDecodeError as exc:
         raise ScenarioError(f"cannot read {path}: not UTF-8 text ({exc.reason} at byte {exc.start})", path=src, key="model") from None
+    bad = non_finite_value(xml)
+    if bad is not None:
+        raise ScenarioError(f"MJCF {path}: {bad}: model parameters must be finite numbers", path=src, key="model")
+    _log_outside_the_working_directory()
     try:
         base = mujoco.MjSpec.from_file(str(path)).compile()
     except (ValueError, OSError) as exc:
