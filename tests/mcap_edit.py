@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Optional
 
 import numpy as np
+from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
 from ppc_mujoco.sinks.mcap import (
@@ -27,7 +28,8 @@ from ppc_mujoco.sinks.mcap import (
 def edited_copy(src: Path, dst: Path, *, edit: Optional[Callable[[dict], None]] = None, drop_last: int = 0,
                 step_schema: str = STEP_SCHEMA, without_events_topic: bool = False) -> Path:
     """Copy ``src`` to ``dst`` with ``edit(columns)`` applied (in place, on writable
-    copies), the last ``drop_last`` steps removed, and optionally another schema text."""
+    copies), the last ``drop_last`` steps removed, and optionally another schema text. The
+    other topics (the standard ROS 2 ones) are copied as they are."""
     rec = read_recording(src)
     cols = {k: np.array(v) for k, v in rec.steps.items()}
     if edit is not None:
@@ -50,5 +52,20 @@ def edited_copy(src: Path, dst: Path, *, edit: Optional[Callable[[dict], None]] 
         if not without_events_topic:
             for e in rec.events:
                 w.add_message(ev, int(time_ns(e.t)), encode_event(e), int(time_ns(e.t)), 0)
+        _copy_other_topics(src, w)
         w.finish()
     return Path(dst)
+
+
+def _copy_other_topics(src: Path, w: Writer) -> None:
+    """Every channel of ``src`` but the contract's two, with its schema and messages."""
+    ids: dict[int, int] = {}
+    with open(src, "rb") as f:
+        for schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
+            if channel.topic in (STEP_TOPIC, EVENT_TOPIC):
+                continue
+            if channel.id not in ids:
+                assert schema is not None
+                sid = w.register_schema(schema.name, schema.encoding, schema.data)
+                ids[channel.id] = w.register_channel(channel.topic, channel.message_encoding, sid)
+            w.add_message(ids[channel.id], message.log_time, message.data, message.publish_time, message.sequence)

@@ -106,7 +106,7 @@ def test_events_metadata_and_attachments(recorded):
     import mujoco
 
     assert info["mujoco_version"] == mujoco.__version__
-    assert info["contract_version"] == CONTRACT_VERSION == "4"
+    assert info["contract_version"] == CONTRACT_VERSION == "5"
     assert info["record_every"] == "1"
     assert info["engine"] == "mujoco" and info["scenario_name"] == "paper_constant_gain"
     # contract 4: the model's options in force (none overridden here: no options_overridden, no model_notes)

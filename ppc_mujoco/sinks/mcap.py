@@ -7,6 +7,8 @@ Topics (ROS 2 message definitions, CDR encoding, LZ4-compressed chunks):
   lyapunov tau_servo tau_acting q_true x_true e_true`` (scalars float64, vectors float64[]); ``q x e``
   are what the controller saw, ``*_true`` the plant's.
 * ``/ppc/events`` (``ppc_mujoco/msg/Event``): ``t kind message``.
+* standard ROS 2 topics from the same steps (``sinks/ros_topics.py``): ``/joint_states``,
+  ``/tf``, ``/tf_static``, ``/clock``, ``/ppc/scene``.
 
 Metadata ``ppc_mujoco`` (versions, engine, scenario name, attachment names) and
 ``ppc_mujoco.result`` (how the run ended); attachments: the scenario file and the MJCF,
@@ -64,7 +66,10 @@ METADATA_NAME = "ppc_mujoco"
 RESULT_METADATA_NAME = "ppc_mujoco.result"
 PROFILE = "ros2"
 LIBRARY = f"ppc-mujoco/{__version__}"
-#: 4: ``record_every`` in the metadata (the file holds the control steps k with
+#: 5: the standard ROS 2 topics beside the contract's own (``sinks/ros_topics.py``:
+#: ``/joint_states``, ``/tf``, ``/tf_static``, ``/clock``, ``/ppc/scene``), log times and stamps
+#: stated as the simulation time from 0 (with ``/clock``); ``/ppc/step``, ``/ppc/events`` and the
+#: metadata unchanged. 4: ``record_every`` in the metadata (the file holds the control steps k with
 #: k mod record_every = 0; the result's steps, events and metrics cover every step), the
 #: result's ``events`` counts every event of the run; the model's options in force
 #: (``model_options``), those the scenario overrode (``options_overridden``) and what was made
@@ -75,7 +80,7 @@ LIBRARY = f"ppc-mujoco/{__version__}"
 #: schema generated from one field table (tau is 0, not NaN, under the kinematic engine, as it
 #: always was); margins and near-bound times judged against the bound active at each step (a
 #: funnel's value at t, not at 0). 2: q_true, x_true, e_true, tau added.
-CONTRACT_VERSION = "4"
+CONTRACT_VERSION = "5"
 
 #: Chunk compression. float64 data compress poorly: zstd (level 3) makes chunks 46 % of their
 #: size at 1.4 µs a step, LZ4 56 % at 0.45 µs (measured on the paper run), and LZ4 keeps the
