@@ -27,6 +27,7 @@ from tqdm import tqdm
 from .apps.baseline import MATCHES, format_comparison, match_baseline, write_matched
 from .apps.executors import Executor, LocalExecutor, RayExecutor
 from .apps.golden import RECORDINGS, goldens, study_references, update_recordings, update_studies
+from .apps.live import Pacer, both
 from .apps.plots import plot_recordings
 from .apps.studies import OUT_DIR, draw_figure, load_study, read_tables, run_study, study_names, summarise
 from .apps.summary import format_summary
@@ -41,11 +42,12 @@ from .apps.viewer import (
     verify_rrd,
     wait_for_stop,
 )
-from .errors import PpcError, RecordingError, WriteError
+from .errors import PpcError, RecordingError, ViewerError, WriteError
 from .simulation.engine import Sink, simulate
 from .simulation.prepare import prepare
 from .sinks.compare import DEFAULT_ATOL, DEFAULT_RTOL, Tolerance, ToleranceError, Tolerances, compare_recordings, parse_tolerance
 from .sinks.files import atomic_write, writing
+from .sinks.foxglove_live import DEFAULT_PORT, HOST, FoxgloveSink
 from .sinks.mcap import ROS2_MESSAGES, McapSink, read_recording
 from .sinks.replay import check_recording, interrupted, write_rrd
 from .sinks.rerun import RerunSink
@@ -106,9 +108,12 @@ def cmd_run(args: argparse.Namespace) -> int:
         paths.append(out / f"{stem}.rrd")
     if rrd or live:
         sinks.append(RerunSink(paths[-1] if rrd else None, live=live))
+    if args.foxglove:
+        sinks.append(_foxglove(args))
+    pacer = Pacer(scenario.control_period, args.realtime) if args.realtime else None
     bar = _bar(scenario.n_steps, scenario.name, args.quiet)
     try:
-        result = simulate(scenario, sinks=sinks, progress=bar.update if bar is not None else None, keep_log=False)
+        result = simulate(scenario, sinks=sinks, progress=both(bar.update if bar is not None else None, pacer), keep_log=False)
     except BaseException:
         if viewer is not None:
             viewer.stop()
@@ -123,6 +128,16 @@ def cmd_run(args: argparse.Namespace) -> int:
         stopped = wait_for_stop(viewer, say=lambda line: print(line, flush=True))
         return code if code or not stopped else stopped
     return code
+
+
+def _foxglove(args: argparse.Namespace) -> FoxgloveSink:
+    """The Foxglove WebSocket server of ``--foxglove``, its URL printed."""
+    try:
+        sink = FoxgloveSink(args.foxglove_port, wait=args.foxglove_wait)
+    except RuntimeError as exc:  # foxglove-sdk's FoxgloveError: the port taken, ...
+        raise ViewerError(f"cannot serve Foxglove on {HOST}:{args.foxglove_port}: {exc}") from None
+    print(f"streaming the run to Foxglove: {sink.url} (Foxglove: Open connection, Foxglove WebSocket)", flush=True)
+    return sink
 
 
 def _live_viewer(args: argparse.Namespace) -> tuple[list[str], Optional[WebViewer]]:
@@ -520,6 +535,14 @@ def build_parser() -> argparse.ArgumentParser:
     live.add_argument("--port", type=int, default=0, help="web viewer port for --serve-web (default 0: a free one)")
     live.add_argument("--grpc-port", type=int, default=0, help="gRPC port for --serve-web (default 0: a free one)")
     live.add_argument("--no-open", action="store_true", help="do not open a browser for --serve-web")
+    live.add_argument("--realtime", nargs="?", const=1.0, type=_positive_float, metavar="FACTOR",
+                      help="pace the run: FACTOR simulated seconds per second (default 1), for a live view")
+    live.add_argument("--foxglove", action="store_true",
+                      help="stream the run to Foxglove over a WebSocket on 127.0.0.1 (the MCAP's topics; its URL printed)")
+    live.add_argument("--foxglove-port", type=int, default=DEFAULT_PORT, metavar="PORT",
+                      help=f"port for --foxglove (default {DEFAULT_PORT}; 0: a free one)")
+    live.add_argument("--foxglove-wait", type=float, default=0.0, metavar="S",
+                      help="with --foxglove, wait up to S seconds for a client to subscribe before the first step")
     r.set_defaults(func=cmd_run)
 
     v = sub.add_parser("validate", help="check scenario files (model, names, start) without running them")
@@ -596,6 +619,16 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--root", default=".", metavar="DIR", help="the checkout (default: the working directory)")
     g.set_defaults(func=cmd_golden)
     return p
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
+    return value
 
 
 def _positive_int(text: str) -> int:

@@ -36,18 +36,17 @@ bulk writer: Python per message would make a recorded run ten times slower.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Protocol
 
 import mujoco
 import numpy as np
-from mcap.writer import Writer
 from mcap_ros2._dynamic import serialize_dynamic
 
 from ..simulation.prepare import RunSetup
 
 __all__ = [
     "JOINT_STATES_TOPIC", "TF_TOPIC", "TF_STATIC_TOPIC", "CLOCK_TOPIC", "SCENE_TOPIC", "DEFINITIONS", "RosTopics",
-    "WORLD_FRAME",
+    "WORLD_FRAME", "MessageWriter",
 ]
 
 JOINT_STATES_TOPIC = "/joint_states"
@@ -101,6 +100,14 @@ DEFINITIONS = {
         "builtin_interfaces/Time", "geometry_msgs/Pose", "geometry_msgs/Point", "geometry_msgs/Quaternion",
         "geometry_msgs/Vector3", "std_msgs/ColorRGBA", "builtin_interfaces/Duration"),
 }
+
+class MessageWriter(Protocol):
+    """What the topics are written into: ``mcap.writer.Writer``, or the live stream's channels."""
+
+    def register_schema(self, name: str, encoding: str, data: bytes) -> int: ...
+    def register_channel(self, topic: str, message_encoding: str, schema_id: int) -> int: ...
+    def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int, sequence: int) -> None: ...
+
 
 _TOPICS = {
     JOINT_STATES_TOPIC: "sensor_msgs/msg/JointState",
@@ -264,7 +271,7 @@ class RosTopics:
     the sink's thread and hands the per-step payloads to ``add(writer, channel, log_times,
     payloads, sequence) -> next sequence`` (the sink's bulk message writer)."""
 
-    def __init__(self, writer: Writer, ctx: RunSetup, add: Callable[..., int]):
+    def __init__(self, writer: MessageWriter, ctx: RunSetup, add: Callable[..., int]):
         self.writer = writer
         self.add = add
         arm = ctx.arm
@@ -305,10 +312,18 @@ class RosTopics:
         self.last: dict[str, np.ndarray] | None = None
         self._begin()
 
-    def _add(self, topic: str, ns: int, msg: dict[str, Any]) -> None:
+    def _add(self, topic: str, ns: int, msg: dict[str, Any]) -> bytes:
         payload = _ENCODERS[_TOPICS[topic]](msg)
         self.writer.add_message(self.channels[topic], ns, payload, ns, self.seq[topic])
         self.seq[topic] += 1
+        return payload
+
+    def repeat_static(self, ns: int) -> None:
+        """The messages of time 0 (``/tf_static``, the arm's markers) again at ``ns``: a live
+        stream keeps no history, so a client that came late gets them too."""
+        for topic, payload in self.static:
+            self.writer.add_message(self.channels[topic], ns, payload, ns, self.seq[topic])
+            self.seq[topic] += 1
 
     def _add_block(self, topic: str, stamps: np.ndarray, payloads: np.ndarray) -> None:
         self.seq[topic] = self.add(self.writer, self.channels[topic], stamps, payloads, self.seq[topic])
@@ -321,10 +336,10 @@ class RosTopics:
         site_name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SITE, self.site) or "end_effector"
         body = int(model.site_bodyid[self.site])
         static.append(_transform(0, self.frames[body], site_name, model.site_pos[self.site], model.site_quat[self.site]))
-        self._add(TF_STATIC_TOPIC, 0, {"transforms": static})
         geoms = [m for g in range(model.ngeom) if model.geom_rgba[g][3] > 0
                  if (m := _geom_marker(model, g, self.frames[int(model.geom_bodyid[g])])) is not None]
-        self._add(SCENE_TOPIC, 0, {"markers": geoms})
+        self.static = [(TF_STATIC_TOPIC, self._add(TF_STATIC_TOPIC, 0, {"transforms": static})),
+                       (SCENE_TOPIC, self._add(SCENE_TOPIC, 0, {"markers": geoms}))]
 
     def poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """MuJoCo's poses at each row of ``q`` (the controlled joints): ``(N, nbody, 3)``
