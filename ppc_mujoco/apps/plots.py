@@ -124,7 +124,9 @@ def _xy_path(recs: Sequence[Recording]):
 
 def _series(recs: Sequence[Recording], name: str, ylabel: str, labels, *, true_values=None, legend_loc: str):
     """One time-series panel per recording: the components of step field ``name``;
-    ``labels(rec, k)`` names them, ``true_values(rec)`` gives reference lines."""
+    ``labels(rec, k)`` names them, ``true_values(rec)`` gives reference lines; the legend in
+    each panel at ``legend_loc``, or ``"outside"``: one below the panels (for curves that fill
+    them, where any corner would hide some)."""
     fig, axes = _figure(1, len(recs), 1.9, sharey="row")
     for c, rec in enumerate(recs):
         ax = axes[0, c]
@@ -139,7 +141,11 @@ def _series(recs: Sequence[Recording], name: str, ylabel: str, labels, *, true_v
             ax.set_ylabel(ylabel)
         ax.set_xlim(t[0], t[-1])
         ax.set_title(_title(rec))
-        ax.legend(loc=legend_loc, ncols=2)
+        if legend_loc != "outside":
+            ax.legend(loc=legend_loc, ncols=2)
+    if legend_loc == "outside":
+        handles, names = axes[0, 0].get_legend_handles_labels()
+        fig.legend(handles, names, loc="outside lower center", ncols=len(names))
     return fig
 
 
@@ -150,7 +156,7 @@ def _phi_hat(recs: Sequence[Recording]):
 
 
 def _command(recs: Sequence[Recording]):
-    return _series(recs, "u", "u [rad/s]", lambda rec, n: [f"u{_sub(j + 1)}" for j in range(n)], legend_loc="upper right")
+    return _series(recs, "u", "u [rad/s]", lambda rec, n: [f"u{_sub(j + 1)}" for j in range(n)], legend_loc="outside")
 
 
 def plot_recordings(recs: Sequence[Recording], out: Path, *, formats: Sequence[str] = ("png", "pdf")) -> list[Path]:

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from typing import Optional
+
 import mujoco
 import numpy as np
 
@@ -31,10 +33,13 @@ def _poses(model, data, qpos, xpos, xquat, site_xpos, qpos0, qpos_adr, q, bodies
 
 class PoseSampler:
     """Poses of ``bodies`` and of ``site`` of ``model`` at rows of joint angles (the joints at
-    ``qpos_adr``; every other joint at the model's ``qpos0``); owns its ``MjData``."""
+    ``qpos_adr``; every other joint at ``qpos_start``, the run's start state, or else the
+    model's ``qpos0``); owns its ``MjData``."""
 
-    def __init__(self, model: mujoco.MjModel, qpos_adr: np.ndarray, bodies, site: int):
+    def __init__(self, model: mujoco.MjModel, qpos_adr: np.ndarray, bodies, site: int,
+                 qpos_start: Optional[np.ndarray] = None):
         self.model = model
+        self.qpos_start = np.ascontiguousarray(model.qpos0 if qpos_start is None else qpos_start, dtype=float)
         self.data = mujoco.MjData(model)
         self.qpos_adr = np.ascontiguousarray(qpos_adr, dtype=np.int64)
         self.bodies = np.ascontiguousarray(bodies, dtype=np.int64)
@@ -47,6 +52,6 @@ class PoseSampler:
         rows = len(q)
         pos, quat, site = np.zeros((rows, len(self.bodies), 3)), np.zeros((rows, len(self.bodies), 4)), np.zeros((rows, 3))
         d = self.data
-        _poses(self.model._address, d._address, d.qpos, d.xpos, d.xquat, d.site_xpos, self.model.qpos0, self.qpos_adr, q,
+        _poses(self.model._address, d._address, d.qpos, d.xpos, d.xquat, d.site_xpos, self.qpos_start, self.qpos_adr, q,
                self.bodies, self.site, pos, quat, site)
         return pos, quat, site

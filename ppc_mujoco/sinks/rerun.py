@@ -118,6 +118,7 @@ class ViewSettings:
       true_and_measured: the error views draw both (the scenario measures through ``sensing``).
       ranges: y ranges by view (``"u"``, ``"tau"``) once the data are known.
       controller: the controller's name, for the title of its V.
+      joints: the number of joints (the colour key of u and τ).
     """
 
     arm_camera: Optional[Camera] = None
@@ -128,6 +129,20 @@ class ViewSettings:
     true_and_measured: bool = False
     ranges: Mapping[str, AxisRange] = field(default_factory=dict)
     controller: str = ""
+    joints: int = 2
+
+
+#: The colours of ``SERIES`` in words, for the titles that name them.
+SERIES_NAMES = ("blue", "orange", "green", "purple", "pink")
+#: V's unit: every shipped law's V is a gain [1/s] times a squared length [m²] (eq. 14:
+#: ``(k Δ²/π) tan(π e²/(2Δ²))``; ``½ eᵀκe``; ``k β² ε²/8``) plus ``½ φ̃ᵀΓ⁻¹φ̃`` in the same
+#: unit; a controller class may say otherwise with a ``lyapunov_unit`` attribute.
+LYAPUNOV_UNIT = "m²/s"
+
+
+def colour_key(symbol: str, n: int) -> str:
+    """``'u1 blue, u2 orange'``: which line is which, where a legend would hide the data."""
+    return ", ".join(f"{symbol}{j + 1} {SERIES_NAMES[j % len(SERIES_NAMES)]}" for j in range(n))
 
 
 def blueprint(n_task: int, lyapunov_title: str = "V (eq. 14)", settings: ViewSettings = ViewSettings()) -> rrb.Blueprint:
@@ -145,7 +160,8 @@ def blueprint(n_task: int, lyapunov_title: str = "V (eq. 14)", settings: ViewSet
 
     def error_view(i: int) -> rrb.TimeSeriesView:
         r = st.ranges.get(f"e{i + 1}")
-        return rrb.TimeSeriesView(origin=error_path(i), name=f"Figs. 1-2: e{i + 1} [m] {what} within its bounds (red)",
+        figure = "Figs. 1-2: " if i < 2 else ""  # the paper's arm has two task axes
+        return rrb.TimeSeriesView(origin=error_path(i), name=f"{figure}e{i + 1} [m] {what} within its bounds (red)",
                                   plot_legend=rrb.PlotLegend(visible=st.true_and_measured, corner=rrb.Corner2D.RightBottom),
                                   axis_y=rrb.ScalarAxis(range=(r.low, r.high)) if r is not None else None)
 
@@ -156,16 +172,21 @@ def blueprint(n_task: int, lyapunov_title: str = "V (eq. 14)", settings: ViewSet
                                                      TextLogColumn("EntityPath", visible=False)]),
     )
 
-    def series(origin: str, name: str, key: str) -> rrb.TimeSeriesView:
+    def series(origin: str, name: str, key: str, legend: Optional[rrb.PlotLegend] = None) -> rrb.TimeSeriesView:
         r = st.ranges.get(key)
         return rrb.TimeSeriesView(origin=origin, name=name + (f" ({r.note})" if r is not None and r.note else ""),
-                                  axis_y=rrb.ScalarAxis(range=(r.low, r.high)) if r is not None else None)
+                                  axis_y=rrb.ScalarAxis(range=(r.low, r.high)) if r is not None else None,
+                                  plot_legend=legend)
 
-    right = [series(COMMAND, "Fig. 5: u [rad/s]", "u")]
+    # u and τ fill their views (no corner is free): their legend is the colours in the title;
+    # κ's spikes are at the start, so its legend goes to the right; V is one line.
+    hidden = rrb.PlotLegend(visible=False)
+    right = [series(COMMAND, f"Fig. 5: u [rad/s], {colour_key('u', st.joints)}", "u", hidden)]
     if st.tau:
-        right.append(series(TAU, "Joint force tau_acting [N m]", "tau"))
-    right += [series(KAPPA, "Barrier gain kappa [1/s]", "kappa"),
-              rrb.TimeSeriesView(origin=LYAPUNOV, name=f"{lyapunov_title} of {st.controller}" if st.controller else lyapunov_title)]
+        right.append(series(TAU, "Joint force tau_acting [N m]", "tau", hidden))  # coloured as u, just above (no room)
+    right += [series(KAPPA, "Barrier gain kappa [1/s]", "kappa", rrb.PlotLegend(corner=rrb.Corner2D.RightTop)),
+              rrb.TimeSeriesView(origin=LYAPUNOV, name=f"{lyapunov_title} of {st.controller}" if st.controller else lyapunov_title,
+                                 plot_legend=hidden)]
     middle = [*errors, rrb.TimeSeriesView(origin=PHI_HAT.rsplit("/", 1)[0], name="Fig. 4: φ̂ [m] vs true lengths (grey)",
                                           plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.RightBottom))]
     return rrb.Blueprint(
@@ -345,7 +366,8 @@ def view_settings(setup: RunSetup) -> ViewSettings:
     axes = [int(a) for a in setup.arm.task_axes]
     arm_cam, path_cam, path_3d = framing(geom_points(model, data), path, axes)
     return ViewSettings(arm_camera=arm_cam, path_camera=path_cam, path_3d=path_3d, plane="-".join("xyz"[a] for a in axes),
-                        tau=s.engine == "mujoco", true_and_measured=s.sensing is not None, controller=setup.controller.name)
+                        tau=s.engine == "mujoco", true_and_measured=s.sensing is not None, controller=setup.controller.name,
+                        joints=len(s.joints))
 
 
 def ending(status: str, message: str, counts: Mapping[str, int]) -> tuple[str, str]:
@@ -476,7 +498,9 @@ class RerunSink:
             self._pipe.release()  # Rerun holds the pipe from here on
         self.rec.send_recording_name(f"{s.name} ({s.engine})")
         self.bodies = [b for b in range(1, model.nbody) if np.any(model.geom_bodyid == b)]
-        self.poses = PoseSampler(model, ctx.arm.qpos_adr, self.bodies, ctx.arm.site_id)
+        start = mujoco.MjData(model)  # the joints not controlled are drawn where the run has them: at the start state
+        ctx.arm.reset(start, ctx.arm.start_q0())
+        self.poses = PoseSampler(model, ctx.arm.qpos_adr, self.bodies, ctx.arm.site_id, start.qpos)
         self._log_static_geometry()
         self._log_static_series()
         self._travelled = ThinnedPath()
@@ -490,7 +514,9 @@ class RerunSink:
 
     def blueprint(self) -> rrb.Blueprint:
         """This run's layout (``blueprint()`` with its settings)."""
-        return blueprint(len(self.ctx.scenario.task_axes), self.ctx.controller.lyapunov_title, self.settings)
+        c = self.ctx.controller
+        title = f"{c.lyapunov_title} [{getattr(c, 'lyapunov_unit', LYAPUNOV_UNIT)}]"
+        return blueprint(len(self.ctx.scenario.task_axes), title, self.settings)
 
     def _check(self) -> None:
         """A write refused so far is a ``WriteError``."""
