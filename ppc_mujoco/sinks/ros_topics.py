@@ -42,6 +42,7 @@ import mujoco
 import numpy as np
 from mcap_ros2._dynamic import serialize_dynamic
 
+from ..simulation.poses import PoseSampler
 from ..simulation.prepare import RunSetup
 
 __all__ = [
@@ -276,10 +277,12 @@ class RosTopics:
         self.add = add
         arm = ctx.arm
         self.model = model = arm.model
-        self.data = mujoco.MjData(model)  # private: the sink's thread only
-        arm.reset(self.data, arm.start_q0())
+        start = mujoco.MjData(model)
+        arm.reset(start, arm.start_q0())
         self.site = int(arm.site_id)
-        self.qpos_adr = np.asarray(arm.qpos_adr)
+        # every body's pose at each recorded q_true, the other joints at the start state (an
+        # MjData of its own: the sink's thread only)
+        self.poses = PoseSampler(model, arm.qpos_adr, np.arange(model.nbody), self.site, start.qpos)
         names = list(arm.joint_names)
         n = len(names)
         self.axes = np.asarray(arm.task_axes)
@@ -341,18 +344,6 @@ class RosTopics:
         self.static = [(TF_STATIC_TOPIC, self._add(TF_STATIC_TOPIC, 0, {"transforms": static})),
                        (SCENE_TOPIC, self._add(SCENE_TOPIC, 0, {"markers": geoms}))]
 
-    def poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """MuJoCo's poses at each row of ``q`` (the controlled joints): ``(N, nbody, 3)``
-        positions, ``(N, nbody, 4)`` quaternions and ``(N, 3)`` site positions, world frame."""
-        model, data = self.model, self.data
-        N = len(q)
-        xpos, xquat, site = np.empty((N, model.nbody, 3)), np.empty((N, model.nbody, 4)), np.empty((N, 3))
-        for i in range(N):
-            data.qpos[self.qpos_adr] = q[i]
-            mujoco.mj_kinematics(model, data)
-            xpos[i], xquat[i], site[i] = data.xpos, data.xquat, data.site_xpos[self.site]
-        return xpos, xquat, site
-
     def write(self, block: dict[str, np.ndarray], stamps: np.ndarray) -> None:
         """One message per step of ``block`` on each per-step topic, the block's markers."""
         N = len(stamps)
@@ -361,7 +352,7 @@ class RosTopics:
         secs = _split_ns(stamps)
         self._add_block(JOINT_STATES_TOPIC, stamps, self.templates[JOINT_STATES_TOPIC].fill(
             np.hstack([block["q_true"], block["qdot"], block["tau_acting"]]), secs))
-        xpos, xquat, site = self.poses(block["q_true"])
+        xpos, xquat, site = self.poses(block["q_true"])  # MuJoCo's mj_kinematics at each row, compiled
         # each moving body in its parent's frame
         inv = _qconj(xquat[:, self.parents])
         pos = _qrot(inv, xpos[:, self.moving] - xpos[:, self.parents])
