@@ -9,8 +9,9 @@ stamps of that step (simulation time, see *Time* below):
   true angles ``q_true``, velocities ``qdot`` and the acting force ``tau_acting``.
 * ``/tf`` (``tf2_msgs/msg/TFMessage``): every body of the model that moves relative to its
   parent, as the transform from its parent body's frame (``world`` for the root), from
-  MuJoCo's poses: ``mj_kinematics`` on a private ``MjData`` with the controlled joints at
-  ``q_true`` and the others at the start state (held joints stay there).
+  MuJoCo's poses: ``mj_kinematics`` (``simulation.poses.PoseSampler``, compiled, on an
+  ``MjData`` of its own) with the controlled joints at ``q_true`` and the others at the start
+  state (held joints stay there).
 * ``/tf_static`` (once, at time 0): the bodies fixed to their parent, and the end-effector
   site as a frame of its own in its body (its name in the model), so that composing
   ``world -> ... -> site`` gives the end effector (tested against the recorded ``x``).
