@@ -9,8 +9,9 @@ stamps of that step (simulation time, see *Time* below):
   true angles ``q_true``, velocities ``qdot`` and the acting force ``tau_acting``.
 * ``/tf`` (``tf2_msgs/msg/TFMessage``): every body of the model that moves relative to its
   parent, as the transform from its parent body's frame (``world`` for the root), from
-  MuJoCo's poses: ``mj_kinematics`` on a private ``MjData`` with the controlled joints at
-  ``q_true`` and the others at the start state (held joints stay there).
+  MuJoCo's poses: ``mj_kinematics`` (``simulation.poses.PoseSampler``, compiled, on an
+  ``MjData`` of its own) with the controlled joints at ``q_true`` and the others at the start
+  state (held joints stay there).
 * ``/tf_static`` (once, at time 0): the bodies fixed to their parent, and the end-effector
   site as a frame of its own in its body (its name in the model), so that composing
   ``world -> ... -> site`` gives the end effector (tested against the recorded ``x``).
@@ -36,18 +37,18 @@ bulk writer: Python per message would make a recorded run ten times slower.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Protocol
 
 import mujoco
 import numpy as np
-from mcap.writer import Writer
 from mcap_ros2._dynamic import serialize_dynamic
 
+from ..simulation.poses import PoseSampler
 from ..simulation.prepare import RunSetup
 
 __all__ = [
     "JOINT_STATES_TOPIC", "TF_TOPIC", "TF_STATIC_TOPIC", "CLOCK_TOPIC", "SCENE_TOPIC", "DEFINITIONS", "RosTopics",
-    "WORLD_FRAME",
+    "WORLD_FRAME", "MessageWriter",
 ]
 
 JOINT_STATES_TOPIC = "/joint_states"
@@ -101,6 +102,14 @@ DEFINITIONS = {
         "builtin_interfaces/Time", "geometry_msgs/Pose", "geometry_msgs/Point", "geometry_msgs/Quaternion",
         "geometry_msgs/Vector3", "std_msgs/ColorRGBA", "builtin_interfaces/Duration"),
 }
+
+class MessageWriter(Protocol):
+    """What the topics are written into: ``mcap.writer.Writer``, or the live stream's channels."""
+
+    def register_schema(self, name: str, encoding: str, data: bytes) -> int: ...
+    def register_channel(self, topic: str, message_encoding: str, schema_id: int) -> int: ...
+    def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int, sequence: int) -> None: ...
+
 
 _TOPICS = {
     JOINT_STATES_TOPIC: "sensor_msgs/msg/JointState",
@@ -264,15 +273,17 @@ class RosTopics:
     the sink's thread and hands the per-step payloads to ``add(writer, channel, log_times,
     payloads, sequence) -> next sequence`` (the sink's bulk message writer)."""
 
-    def __init__(self, writer: Writer, ctx: RunSetup, add: Callable[..., int]):
+    def __init__(self, writer: MessageWriter, ctx: RunSetup, add: Callable[..., int]):
         self.writer = writer
         self.add = add
         arm = ctx.arm
         self.model = model = arm.model
-        self.data = mujoco.MjData(model)  # private: the sink's thread only
-        arm.reset(self.data, arm.start_q0())
+        start = mujoco.MjData(model)
+        arm.reset(start, arm.start_q0())
         self.site = int(arm.site_id)
-        self.qpos_adr = np.asarray(arm.qpos_adr)
+        # every body's pose at each recorded q_true, the other joints at the start state (an
+        # MjData of its own: the sink's thread only)
+        self.poses = PoseSampler(model, arm.qpos_adr, np.arange(model.nbody), self.site, start.qpos)
         names = list(arm.joint_names)
         n = len(names)
         self.axes = np.asarray(arm.task_axes)
@@ -305,10 +316,18 @@ class RosTopics:
         self.last: dict[str, np.ndarray] | None = None
         self._begin()
 
-    def _add(self, topic: str, ns: int, msg: dict[str, Any]) -> None:
+    def _add(self, topic: str, ns: int, msg: dict[str, Any]) -> bytes:
         payload = _ENCODERS[_TOPICS[topic]](msg)
         self.writer.add_message(self.channels[topic], ns, payload, ns, self.seq[topic])
         self.seq[topic] += 1
+        return payload
+
+    def repeat_static(self, ns: int) -> None:
+        """The messages of time 0 (``/tf_static``, the arm's markers) again at ``ns``: a live
+        stream keeps no history, so a client that came late gets them too."""
+        for topic, payload in self.static:
+            self.writer.add_message(self.channels[topic], ns, payload, ns, self.seq[topic])
+            self.seq[topic] += 1
 
     def _add_block(self, topic: str, stamps: np.ndarray, payloads: np.ndarray) -> None:
         self.seq[topic] = self.add(self.writer, self.channels[topic], stamps, payloads, self.seq[topic])
@@ -321,22 +340,10 @@ class RosTopics:
         site_name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SITE, self.site) or "end_effector"
         body = int(model.site_bodyid[self.site])
         static.append(_transform(0, self.frames[body], site_name, model.site_pos[self.site], model.site_quat[self.site]))
-        self._add(TF_STATIC_TOPIC, 0, {"transforms": static})
         geoms = [m for g in range(model.ngeom) if model.geom_rgba[g][3] > 0
                  if (m := _geom_marker(model, g, self.frames[int(model.geom_bodyid[g])])) is not None]
-        self._add(SCENE_TOPIC, 0, {"markers": geoms})
-
-    def poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """MuJoCo's poses at each row of ``q`` (the controlled joints): ``(N, nbody, 3)``
-        positions, ``(N, nbody, 4)`` quaternions and ``(N, 3)`` site positions, world frame."""
-        model, data = self.model, self.data
-        N = len(q)
-        xpos, xquat, site = np.empty((N, model.nbody, 3)), np.empty((N, model.nbody, 4)), np.empty((N, 3))
-        for i in range(N):
-            data.qpos[self.qpos_adr] = q[i]
-            mujoco.mj_kinematics(model, data)
-            xpos[i], xquat[i], site[i] = data.xpos, data.xquat, data.site_xpos[self.site]
-        return xpos, xquat, site
+        self.static = [(TF_STATIC_TOPIC, self._add(TF_STATIC_TOPIC, 0, {"transforms": static})),
+                       (SCENE_TOPIC, self._add(SCENE_TOPIC, 0, {"markers": geoms}))]
 
     def write(self, block: dict[str, np.ndarray], stamps: np.ndarray) -> None:
         """One message per step of ``block`` on each per-step topic, the block's markers."""
@@ -346,7 +353,7 @@ class RosTopics:
         secs = _split_ns(stamps)
         self._add_block(JOINT_STATES_TOPIC, stamps, self.templates[JOINT_STATES_TOPIC].fill(
             np.hstack([block["q_true"], block["qdot"], block["tau_acting"]]), secs))
-        xpos, xquat, site = self.poses(block["q_true"])
+        xpos, xquat, site = self.poses(block["q_true"])  # MuJoCo's mj_kinematics at each row, compiled
         # each moving body in its parent's frame
         inv = _qconj(xquat[:, self.parents])
         pos = _qrot(inv, xpos[:, self.moving] - xpos[:, self.parents])
