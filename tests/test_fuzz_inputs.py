@@ -105,8 +105,7 @@ class Cases:
 def _one_line_per_problem(err: str, path: Path) -> None:
     assert "Traceback" not in err, err
     lines = err.strip().split("\n")
-    assert lines and all(line.startswith(f"ppc-mujoco: error: {path}") or line.startswith("ppc-mujoco: error: ")
-                         for line in lines), err
+    assert lines and all(line.startswith("ppc-mujoco: error: ") for line in lines), err
     assert str(path) in lines[0], err
 
 

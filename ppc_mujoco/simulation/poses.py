@@ -38,7 +38,7 @@ class PoseSampler:
     ``qpos_adr``; every other joint at ``qpos_start``, the run's start state, or else the
     model's ``qpos0``); owns its ``MjData``."""
 
-    def __init__(self, model: mujoco.MjModel, qpos_adr: np.ndarray, bodies: Sequence[int], site: int,
+    def __init__(self, model: mujoco.MjModel, qpos_adr: np.ndarray, bodies: Sequence[int] | np.ndarray, site: int,
                  qpos_start: Optional[np.ndarray] = None):
         self.model = model
         self.qpos_start = np.ascontiguousarray(model.qpos0 if qpos_start is None else qpos_start, dtype=float)
