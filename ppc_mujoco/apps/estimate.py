@@ -104,13 +104,16 @@ def of_sweep_runs(n_runs: int, n: int, run_steps: tuple[float, float], folder: P
 
 
 def free_space(folder: Path) -> Optional[int]:
-    """Bytes free on the filesystem of ``folder`` (or of its nearest existing parent)."""
+    """Bytes free on the filesystem of ``folder`` (or of its nearest existing parent); None
+    when unknown, or for a filesystem of no size (``/proc``, ``/sys``: nothing can be written
+    there, which the write itself says in its own words)."""
     for p in (folder, *folder.resolve().parents):
         if p.is_dir():
             try:
-                return shutil.disk_usage(p).free
+                usage = shutil.disk_usage(p)
             except OSError:
                 return None
+            return usage.free if usage.total > 0 else None
     return None
 
 
