@@ -17,9 +17,10 @@ def vec(values) -> np.ndarray:
 
 
 def observation(*, q, e, xdot_d, upper, lower=None, log_rate=None, steady_upper=None, steady_lower=None, x=None, x_d=None,
-                e_true=None) -> Observation:
+                e_true=None, period=1e-3) -> Observation:
     """An ``Observation``; defaults: constant symmetric bounds (``lower = upper``, ``log_rate = 0``,
-    steady values equal to the bounds), ``x_d = x + e`` about ``x = 0``, ``e_true = e``."""
+    steady values equal to the bounds), ``x_d = x + e`` about ``x = 0``, ``e_true = e``, the
+    control period ``period`` [s]."""
     e = vec(e)
     upper = vec(upper)
     lower = upper.copy() if lower is None else vec(lower)
@@ -30,6 +31,7 @@ def observation(*, q, e, xdot_d, upper, lower=None, log_rate=None, steady_upper=
         log_rate=np.zeros_like(e) if log_rate is None else vec(log_rate),
         steady_upper=upper.copy() if steady_upper is None else vec(steady_upper),
         steady_lower=lower.copy() if steady_lower is None else vec(steady_lower),
+        period=vec([period]),
     )
 
 

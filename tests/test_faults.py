@@ -104,8 +104,8 @@ def test_outside_the_envelope_the_command_is_finite_and_kappa_capped():
         e = np.array(e)
         par, st = PPC.pack([params], [dims])
         obs = Observation(q=q.copy(), x=x.copy(), x_d=x + e, xdot_d=np.zeros(2), e=e.copy(), e_true=e.copy(),
-                          upper=delta.copy(), lower=delta.copy(), rate=np.zeros(2), steady_upper=delta.copy(),
-                          steady_lower=delta.copy())
+                          upper=delta.copy(), lower=delta.copy(), log_rate=np.zeros(2), steady_upper=delta.copy(),
+                          steady_lower=delta.copy(), period=np.array([dims.period]))
         out = Output(np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2))
         ev = new_event_buffer(1, 16)
         assert PPC.step(par, st, 0, 0, 0.0, obs, new_work(chain, 2, 2, 2), out, ev) == 0

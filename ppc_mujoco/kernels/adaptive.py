@@ -82,9 +82,9 @@ class AdaptiveParams(ControllerParams):
 
 class AdaptiveArrays(NamedTuple):
     """Per run (leading axis B): ``gamma phi_lo phi_hi sigma_centre (B, p)``, ``project hold
-    normalise filtered (B,)`` bool, ``min_det period sigma dead_zone freeze_near gain_max
+    normalise filtered (B,)`` bool, ``min_det sigma dead_zone freeze_near gain_max
     filter_alpha (B,)`` (``freeze_near gain_max`` inf when off); ``chain`` the structure Ĵ is
-    built from (shared)."""
+    built from (shared). The control period is the observation's (``obs.period``)."""
 
     chain: object
     gamma: np.ndarray
@@ -93,7 +93,6 @@ class AdaptiveArrays(NamedTuple):
     project: np.ndarray
     min_det: np.ndarray
     hold: np.ndarray
-    period: np.ndarray
     sigma: np.ndarray
     sigma_centre: np.ndarray
     dead_zone: np.ndarray
@@ -159,7 +158,6 @@ def pack_adaptive(params: Sequence[AdaptiveParams], dims: Sequence[Dims]) -> tup
         phi_lo=lo, phi_hi=hi, project=project,
         min_det=np.array([par.min_det for par in params], dtype=float),
         hold=np.array([par.singular == "hold" for par in params], dtype=np.bool_),
-        period=np.array([d.period for d in dims], dtype=float),
         sigma=np.array([par.sigma for par in params], dtype=float),
         sigma_centre=np.array([par.sigma_centre if par.sigma_centre is not None else par.phi_hat0 for par in params],
                               dtype=float).reshape(B, p),
@@ -315,7 +313,7 @@ def adapt(ad: Any, st: Any, b: int, k: int, obs: Any, e: np.ndarray, work: Any, 
         elif abs(drive[i]) > cap * abs(e[i]):
             drive[i] = cap * e[i]
     scale = 1.0 / (1.0 + regressor_norm2(work.w)) if ad.normalise[b] else 1.0
-    adaptation_step(phi, work.w, drive, ad.gamma[b], ad.period[b], scale, ad.sigma[b], ad.sigma_centre[b], work.phi_next)
+    adaptation_step(phi, work.w, drive, ad.gamma[b], obs.period[0], scale, ad.sigma[b], ad.sigma_centre[b], work.phi_next)
     for j in range(phi.shape[0]):
         wanted = work.phi_next[j]
         if ad.project[b]:

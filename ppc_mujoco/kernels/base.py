@@ -145,7 +145,8 @@ class Observation(NamedTuple):
     desired position and velocity, ``e = x_d − x`` [m, m/s]; ``e_true (m,)`` the plant's
     error (for V only); ``upper lower (m,)`` the bound above and below e at t (magnitudes),
     ``log_rate (m,)`` ``ρ̇/ρ = d ln ρ / dt`` [1/s], ``steady_upper steady_lower (m,)`` their
-    values as t → ∞.
+    values as t → ∞; ``period (1,)`` the run's control period T [s] (the command is held over
+    it; the loop's own, so that it is stored once).
     """
 
     q: np.ndarray
@@ -159,6 +160,7 @@ class Observation(NamedTuple):
     log_rate: np.ndarray
     steady_upper: np.ndarray
     steady_lower: np.ndarray
+    period: np.ndarray
 
 
 class Output(NamedTuple):

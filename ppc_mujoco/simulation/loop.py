@@ -235,7 +235,8 @@ class Scratch(NamedTuple):
 
 
 def new_scratch(n: int, m: int, p: int) -> Scratch:
-    return Scratch(Observation(*(np.zeros(n if i == 0 else m) for i in range(len(Observation._fields)))),
+    sizes = {"q": n, "period": 1}
+    return Scratch(Observation(*(np.zeros(sizes.get(f, m)) for f in Observation._fields)),
                    Output(np.zeros(n), np.zeros(m), np.zeros(p), np.zeros(n)), np.zeros(n), np.zeros(n), np.zeros(m),
                    np.zeros(m), np.zeros(n), np.zeros(n))
 
@@ -403,6 +404,7 @@ def run_rows(rows: np.ndarray, k0: int, k1: int, plant: Any, data: Any, path: An
         d = data.address
         physics = plant.physics[b]
         period = plant.period[b]
+        obs.period[0] = period
         n = plant.qpos_adr.shape[0]
         m = plant.task_axes.shape[0]
         fig = progress.figures[b]
