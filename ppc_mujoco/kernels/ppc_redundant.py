@@ -56,7 +56,8 @@ class RedundantPPCParams(PPCParams):
 
 class RedundantPPCArrays(NamedTuple):
     """``adapt``, ``k (B, m)``, ``kappa_max (B,)`` as ``ppc``; ``null_space (B,)`` (index in
-    ``NULL_SPACE``), ``null_gain sigma_min damping period (B,)``, ``q_rest joint_lo joint_hi (B, n)``."""
+    ``NULL_SPACE``), ``null_gain sigma_min damping (B,)``, ``q_rest joint_lo joint_hi (B, n)``
+    (the control period is the observation's, ``obs.period``)."""
 
     adapt: AdaptiveArrays
     k: np.ndarray
@@ -68,7 +69,6 @@ class RedundantPPCArrays(NamedTuple):
     joint_hi: np.ndarray
     sigma_min: np.ndarray
     damping: np.ndarray
-    period: np.ndarray
 
 
 @njit(inline=True)
@@ -80,7 +80,7 @@ def redundant_step(par, st, b, k, t, obs, work, out, ev):
         if mode == 1:
             lo, hi = par.joint_lo[b, j], par.joint_hi[b, j]
             work.z[j] = limit_step_bound(-par.null_gain[b] * joint_limit_gradient(obs.q[j], lo, hi), obs.q[j], lo, hi,
-                                         par.period[b])
+                                         obs.period[0])
         elif mode == 2:
             work.z[j] = -par.null_gain[b] * posture_gradient(obs.q[j], par.q_rest[b, j])
         else:
@@ -137,7 +137,6 @@ class RedundantPPC(Controller):
             q_rest=rest, joint_lo=lo, joint_hi=hi,
             sigma_min=np.array([par.sigma_min for par in params], dtype=float),
             damping=np.array([par.damping for par in params], dtype=float),
-            period=np.array([d.period for d in dims], dtype=float),
         ), state
 
     @classmethod
