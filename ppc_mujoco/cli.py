@@ -271,7 +271,7 @@ def _tolerances(args: argparse.Namespace) -> Tolerances:
 
 def cmd_check(args: argparse.Namespace) -> int:
     tol = _tolerances(args)
-    res = check_recording(args.recording, against=args.against, tolerances=tol)
+    res = check_recording(args.recording, against=args.against, tolerances=tol, compiling=compile_notice())
     rec, cmp = res.recording, res.comparison
     _print_versions(rec, "re-run")
     if interrupted(rec) and not rec.damage:

@@ -46,7 +46,8 @@ def entry() -> None:
     os.environ.setdefault("MUJOCO_GL", "disable")
     try:
         for s in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(s, _interrupt)
+            if signal.getsignal(s) is not signal.SIG_IGN:  # one the caller ignores (a job started with '&') stays ignored
+                signal.signal(s, _interrupt)
         try:
             from .cli import main  # noqa: PLC0415 -- after the handlers: this import loads the heavy libraries
 

@@ -203,3 +203,44 @@ def test_view_with_a_stale_display_is_one_line(tmp_path):
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.splitlines() == ["ppc-mujoco: error: the native viewer could not open a window (no usable display or GPU "
                                         "here): use --web to serve the web viewer and open the printed URL"], proc.stderr
+
+
+def test_ctrl_c_while_the_loop_compiles_stops_at_once_and_keeps_the_earlier_recording(recording, tmp_path):
+    # an empty cache: the run compiles; Ctrl-C once it says so stops it then (not after the
+    # compilation, tens of seconds later), removes its unfinished files and keeps the earlier ones
+    out = tmp_path / "out"
+    out.mkdir()
+    earlier = recording.read_bytes()
+    (out / "short.mcap").write_bytes(earlier)
+    scenario = recording.parent / "short.yaml"
+    env = dict(os.environ, PPC_MUJOCO_CACHE_DIR=str(tmp_path / "cache"))
+    proc = subprocess.Popen([sys.executable, "-m", "ppc_mujoco", "run", str(scenario), "--out", str(out), "--no-rrd"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
+    assert proc.stderr is not None
+    first = proc.stderr.readline()
+    assert first.startswith("ppc-mujoco: compiling the control loop once"), first
+    time.sleep(0.5)
+    signalled = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    _stdout, stderr = proc.communicate(timeout=300)
+    assert proc.returncode == 130, stderr
+    assert time.monotonic() - signalled < 20, "the run went on compiling"
+    assert stderr.strip().splitlines()[-1] == "ppc-mujoco: interrupted" and "Traceback" not in stderr, stderr
+    assert (out / "short.mcap").read_bytes() == earlier  # not replaced by a recording of no step
+    assert not list(out.glob("*.partial"))
+
+
+def test_a_sigint_the_caller_ignores_leaves_the_run_alone(short_scenario, tmp_path):
+    # a process started with '&' from a script ignores SIGINT; the run must not take it up
+    proc = subprocess.Popen([sys.executable, "-m", "ppc_mujoco", "run", str(short_scenario(30.0)), "--out", str(tmp_path),
+                             "--no-rrd"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    deadline = time.monotonic() + 300
+    while not any(p.stat().st_size > 200_000 for p in tmp_path.glob("short.*.mcap.partial")):
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "the run wrote no steps"
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=300)
+    assert proc.returncode == 0, stderr
+    assert "completed (30000 steps" in stdout, stdout

@@ -344,9 +344,12 @@ class Batch:
         stop = self.progress
         finished = False
         try:
-            self.loop_ready = ready_loop(self._arguments(0, 0, 0), compiling)
+            with flag.acting():  # Ctrl-C while it compiles stops at once: no step, no file is finished
+                self.loop_ready = ready_loop(self._arguments(0, 0, 0), compiling)
             wall0 = _time.perf_counter()
             for k0 in range(0, int(self.plant.steps.max()), BLOCK):
+                if flag and sinks and not int(stop.k_next.sum()):
+                    raise KeyboardInterrupt  # before the first step: the files are removed, earlier ones kept
                 if flag or not np.any(stop.status == RUNNING):
                     break
                 k1 = k0 + BLOCK

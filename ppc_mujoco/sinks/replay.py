@@ -24,6 +24,7 @@ from ..arm.assets import sha256, write_tree
 from ..errors import ModelError, PpcError, RecordingError
 from ..reals import MAX_COUNT
 from ..simulation.engine import BLOCK, simulate
+from ..simulation.loop import Compiling
 from ..simulation.prepare import prepare
 from ..simulation.record import STEP_FIELDS, layout
 from ..spec import shipped
@@ -146,9 +147,10 @@ def recorded_decimation(rec: Recording, scenario: Scenario) -> Scenario:
     return scenario if every == scenario.record_every else scenario.with_record_every(every)
 
 
-def rerun_recording(scenario: Scenario, out: Path) -> Recording:
-    """Simulate ``scenario`` into the MCAP file ``out`` and read it back."""
-    simulate(scenario, sinks=[McapSink(out)], keep_log=False)
+def rerun_recording(scenario: Scenario, out: Path, compiling: Optional[Compiling] = None) -> Recording:
+    """Simulate ``scenario`` into the MCAP file ``out`` and read it back (``compiling``: see
+    ``simulation.engine.Batch.run``)."""
+    simulate(scenario, sinks=[McapSink(out)], keep_log=False, compiling=compiling)
     return read_recording(out)
 
 
@@ -183,7 +185,7 @@ class CheckResult:
 
 
 def check_recording(path: str | Path, *, against: Optional[str | Path] = None,
-                    tolerances: Tolerances = Tolerances()) -> CheckResult:
+                    tolerances: Tolerances = Tolerances(), compiling: Optional[Compiling] = None) -> CheckResult:
     """Re-run the recording's scenario (or ``against``, a scenario file) with the current
     code and compare. A damaged recording is compared on the steps it still holds
     (``recording.damage`` says so; the caller decides what that means). A ``.partial`` file,
@@ -209,7 +211,7 @@ def check_recording(path: str | Path, *, against: Optional[str | Path] = None,
         if interrupted(rec) and not rec.damage and rec.n_steps:
             # a signal ended it: re-run as far as it got (not the whole duration) and compare those steps
             scenario = dataclasses.replace(scenario, duration=rec.n_steps * scenario.control_period)
-        new = rerun_recording(scenario, tmp / "rerun.mcap")
+        new = rerun_recording(scenario, tmp / "rerun.mcap", compiling)
     new = dataclasses.replace(new, path=Path("re-run"))
     reference = rec
     if rec.damage or interrupted(rec):  # compare what is left (the signal's own event is not the run's)
