@@ -3,7 +3,7 @@
 
 Exit codes: 0 success; 1 drift (``check``, ``diff``: the recordings differ); 2 bad input
 (scenario, model, recording); 3 the run did not complete as specified (stopped by a
-bound or a fault); 4 an output could not be written (disk full, file too large, no
+bound or a fault), or the machine refused (out of memory, ``errors.ResourceError``); 4 an output could not be written (disk full, file too large, no
 permission, its folder removed: one line naming the file and the cause; the unfinished
 files removed, earlier ones left as they were); 130 / 143 interrupted by SIGINT / SIGTERM
 (the recordings hold every step up to the signal).
@@ -42,7 +42,7 @@ from .apps.viewer import (
     verify_rrd,
     wait_for_stop,
 )
-from .errors import PpcError, RecordingError, WriteError
+from .errors import PpcError, RecordingError, ResourceError, WriteError
 from .reading import kind_of
 from .simulation.engine import Sink, simulate
 from .simulation.prepare import prepare
@@ -152,6 +152,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     """Check scenario files as ``run`` would (schema, model compile, names, start)
     without running them: one line per file, every problem listed."""
     failed = 0
+    starved = False  # the machine refused (memory): exit 3, not 2
     for name in args.scenarios:
         try:
             scenario = load_scenario(shipped.find(name))
@@ -163,6 +164,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
             estimate.check(work, scenario.source_path or name, allow=args.allow_large)
         except PpcError as exc:
             failed += 1
+            starved = starved or isinstance(exc, ResourceError)
             _say_error(exc)
             continue
         if not args.quiet:
@@ -174,7 +176,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
             )
             for note in setup.notes:
                 print(f"  {note}")
-    return EXIT_BAD_INPUT if failed else EXIT_OK
+    return EXIT_RUN_FAILED if starved else EXIT_BAD_INPUT if failed else EXIT_OK
 
 
 def cmd_schema(args: argparse.Namespace) -> int:
@@ -635,6 +637,9 @@ def main(argv: list[str] | None = None) -> int:
     except WriteError as exc:  # disk full, file too large, no permission, folder removed
         _say_error(exc)
         return EXIT_WRITE_FAILED
+    except ResourceError as exc:  # the machine refused (memory, address space), not the input
+        _say_error(exc)
+        return EXIT_RUN_FAILED
     except PpcError as exc:
         _say_error(exc)
         return EXIT_BAD_INPUT

@@ -14,9 +14,9 @@ import os
 import signal
 import sys
 
-__all__ = ["entry"]
+__all__ = ["entry", "out_of_memory"]
 
-EXIT_BAD_INPUT, EXIT_SIGINT, EXIT_SIGTERM = 2, 130, 143
+EXIT_BAD_INPUT, EXIT_RUN_FAILED, EXIT_SIGINT, EXIT_SIGTERM = 2, 3, 130, 143
 
 _SIGNALLED: list[int] = []
 
@@ -29,6 +29,23 @@ def _interrupt(signum, frame):
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, signal.SIG_IGN)
     raise KeyboardInterrupt
+
+
+def out_of_memory(exc: BaseException) -> str | None:
+    """The one line for a failure of the machine's memory or address space (``MemoryError``,
+    MuJoCo's ``Could not allocate memory``, a shared library that cannot be mapped), or None
+    for any other exception."""
+    text = " ".join(str(exc).split())
+    if isinstance(exc, MemoryError):
+        what = "Python could not allocate memory" + (f" ({text})" if text else "")
+    elif type(exc).__name__ == "FatalError" and "alloc" in text.lower():
+        what = f"MuJoCo: {text}"
+    elif isinstance(exc, ImportError) and ("failed to map segment" in text or "cannot allocate memory" in text.lower()):
+        what = f"a library could not be loaded ({text})"
+    else:
+        return None
+    return (f"ppc-mujoco: error: out of memory: {what}; the memory or address space this process may use "
+            "(ulimit -v, a container's limit) is too small for it")
 
 
 def entry() -> None:
@@ -58,11 +75,17 @@ def entry() -> None:
     except BaseException as exc:
         # The interrupt itself, or what became of it: raised inside a C extension's import
         # (MuJoCo's), it comes out as "ImportError: initialization failed".
-        if not (isinstance(exc, KeyboardInterrupt) or _SIGNALLED):
+        line = None if isinstance(exc, KeyboardInterrupt) or _SIGNALLED else out_of_memory(exc)
+        if line is not None:
+            with contextlib.suppress(OSError):
+                print(line, file=sys.stderr)
+            code = EXIT_RUN_FAILED
+        elif not (isinstance(exc, KeyboardInterrupt) or _SIGNALLED):
             raise
-        with contextlib.suppress(OSError):
-            print("ppc-mujoco: interrupted", file=sys.stderr)
-        code = EXIT_SIGTERM if signal.SIGTERM in _SIGNALLED else EXIT_SIGINT
+        else:
+            with contextlib.suppress(OSError):
+                print("ppc-mujoco: interrupted", file=sys.stderr)
+            code = EXIT_SIGTERM if signal.SIGTERM in _SIGNALLED else EXIT_SIGINT
     for s in (signal.SIGINT, signal.SIGTERM):  # from here on, only the exit is left
         signal.signal(s, signal.SIG_IGN)
     for stream in (sys.stdout, sys.stderr):

@@ -72,6 +72,12 @@ class WriteError(PpcError, OSError):
         return WriteError(self.path, self.cause, "; ".join(n for n in (self.note, note) if n))
 
 
+class ResourceError(PpcError, MemoryError):
+    """The machine, not the input, refused: memory or address space ran out (MuJoCo could not
+    allocate, a library could not be mapped). The command line says which resource in one
+    line and exits 3 (``cli.EXIT_RUN_FAILED``), not 2."""
+
+
 class RegistryError(PpcError, KeyError):
     """An unknown name was looked up in a registry (controller, trajectory, kinematics)."""
 

@@ -584,3 +584,38 @@ def test_mujoco_log_is_kept_out_of_the_working_directory(short_scenario, tmp_pat
     proc = run_cli("run", str(path), "--out", str(tmp_path / "out"), "-q", timeout=120, cwd=work)
     assert proc.returncode == 3 and "Traceback" not in proc.stderr, proc.stderr
     assert sorted(p.name for p in work.iterdir()) == []
+
+
+# -- resource failures --------------------------------------------------------------------------
+
+def test_an_address_space_too_small_is_one_line_naming_it_exit_3(tmp_path):
+    """600 MB of address space: an ImportError traceback ('failed to map segment')."""
+    import resource
+
+    def lower():
+        resource.setrlimit(resource.RLIMIT_AS, (600 * 2**20, 600 * 2**20))
+
+    proc = subprocess.run([sys.executable, "-m", "ppc_mujoco", "validate", "paper"], capture_output=True, text=True,
+                          env=dict(os.environ, PYTHONPATH=str(ROOT)), timeout=300, preexec_fn=lower)
+    if proc.returncode == 0:
+        pytest.skip("600 MB of address space is enough here")
+    assert proc.returncode == 3, proc.stderr
+    line = one_line(proc.stderr)
+    assert line.startswith("ppc-mujoco: error: out of memory: ") and "address space" in line
+
+
+def test_mujoco_out_of_memory_compiling_is_not_blamed_on_the_input(monkeypatch, short_scenario, capsys):
+    """At 2 GB of address space MuJoCo's failure to allocate was 'MJCF does not compile' (exit 2)."""
+    import mujoco
+
+    from ppc_mujoco import cli
+
+    def refuse(*args, **kwargs):
+        raise ValueError("Error: Could not allocate memory")
+
+    monkeypatch.setattr(mujoco.MjSpec, "from_file", refuse)
+    assert cli.main(["validate", str(short_scenario(0.1, name="mem"))]) == 3
+    assert "out of memory: MuJoCo could not allocate memory" in capsys.readouterr().err
+    assert cli.main(["run", str(short_scenario(0.1, name="mem")), "-q", "--no-mcap", "--no-rrd"]) == 3
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "out of memory: MuJoCo could not allocate memory" in err and "ulimit" in err

@@ -27,7 +27,7 @@ from xml.etree import ElementTree
 import mujoco
 import numpy as np
 
-from ..errors import ModelError, ScenarioError
+from ..errors import ModelError, ResourceError, ScenarioError
 from ..maths.jit import compiled_cache_dir
 from ..reading import kind_of, read_text
 from ..spec.model_keys import HOLD_ALL
@@ -210,6 +210,9 @@ def _read(scenario: Scenario, src: Optional[str]) -> tuple[Path, str, mujoco.MjM
         base = mujoco.MjSpec.from_file(str(path)).compile()
     except (ValueError, OSError) as exc:
         msg = " ".join(str(exc).split())
+        if "allocate" in msg.lower() or isinstance(exc, MemoryError):
+            raise ResourceError(f"out of memory: MuJoCo could not allocate memory to compile {path} ({msg}); "
+                                "the memory or address space this process may use (ulimit -v) is too small") from None
         raise ScenarioError(f"MJCF {path} does not compile: {msg}", path=src, key="model") from None
     return path, xml, base
 
