@@ -27,10 +27,10 @@ SCENARIO = ROOT / "scenarios" / "paper.yaml"
 
 def scenario_text(duration: float, every: int) -> str:
     text = SCENARIO.read_text()
-    assert "duration: 20.0" in text and "output:\n  dir: recordings" in text
+    assert "duration: 20.0" in text and "\noutput:" not in text
     text = text.replace("duration: 20.0", f"duration: {duration}")
     text = text.replace("model: ../models/", f"model: {ROOT / 'models'}/")
-    return text.replace("output:\n  dir: recordings", f"output:\n  dir: recordings\n  every: {every}")
+    return text + f"\noutput:\n  every: {every}\n"
 
 
 def measure(duration: float, every: int, work: Path) -> dict:

@@ -3,8 +3,9 @@
 
 Exit codes: 0 success; 1 drift (``check``, ``diff``: the recordings differ); 2 bad input
 (scenario, model, recording); 3 the run did not complete as specified (stopped by a
-bound or a fault), or the machine refused (out of memory, ``errors.ResourceError``); 4 an output could not be written (disk full, file too large, no
-permission, its folder removed: one line naming the file and the cause; the unfinished
+bound or a fault), or the machine refused (out of memory, ``errors.ResourceError``); 4 an
+output could not be written (disk full, file too large, no permission, its folder
+removed: one line naming the file and the cause; the unfinished
 files removed, earlier ones left as they were); 130 / 143 interrupted by SIGINT / SIGTERM
 (the recordings hold every step up to the signal).
 """

@@ -619,3 +619,15 @@ def test_mujoco_out_of_memory_compiling_is_not_blamed_on_the_input(monkeypatch, 
     assert cli.main(["run", str(short_scenario(0.1, name="mem")), "-q", "--no-mcap", "--no-rrd"]) == 3
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "out of memory: MuJoCo could not allocate memory" in err and "ulimit" in err
+
+
+# -- memory of the .rrd sink --------------------------------------------------------------------
+
+def test_the_rrd_sink_keeps_a_bounded_sample_not_every_send(short_scenario, tmp_path):
+    """The τ and κ samples kept for the final y ranges were strided views, each keeping its
+    whole send alive: about 30 MB per 10^6 steps (peak RSS 356 -> 422 MB from 200 to 2000 s)."""
+    sink = RerunSink(tmp_path / "long.rrd")
+    simulate(load_scenario(short_scenario(1000.0, name="long")), sinks=[sink], keep_log=False)
+    held = {id(a.base if a.base is not None else a): (a.base if a.base is not None else a).nbytes
+            for a in sink._tau_samples + sink._kappa_samples}
+    assert sum(held.values()) < 8e6, f"{sum(held.values()) / 1e6:.1f} MB held for 200,000 sampled rows"

@@ -631,9 +631,9 @@ class RerunSink:
         tau = block["tau_acting"]
         if self.settings.tau:  # the kinematic engine has no servo force
             rec.send_columns(TAU, indexes=idx, columns=rr.Scalars.columns(scalars=tau))
-            self._tau_samples.append(tau[:: self._tau_stride])
+            self._tau_samples.append(tau[:: self._tau_stride].copy())  # a copy: a view would keep the whole send
         rec.send_columns(KAPPA, indexes=idx, columns=rr.Scalars.columns(scalars=block["kappa"]))
-        self._kappa_samples.append(block["kappa"][:: self._tau_stride])
+        self._kappa_samples.append(block["kappa"][:: self._tau_stride].copy())
         rec.send_columns(LYAPUNOV, indexes=idx, columns=rr.Scalars.columns(scalars=block["lyapunov"]))
         # Wait until Rerun has written the send: what it holds is then one send, not a backlog
         # that grows while its encoder is slower than the loop (its channels are unbounded).
