@@ -631,3 +631,25 @@ def test_the_rrd_sink_keeps_a_bounded_sample_not_every_send(short_scenario, tmp_
     held = {id(a.base if a.base is not None else a): (a.base if a.base is not None else a).nbytes
             for a in sink._tau_samples + sink._kappa_samples}
     assert sum(held.values()) < 8e6, f"{sum(held.values()) / 1e6:.1f} MB held for 200,000 sampled rows"
+
+
+def test_a_parquet_file_that_cannot_be_written_says_resume_finishes_it(tmp_path):
+    from .test_sweep import write_sweep
+
+    path = write_sweep(tmp_path, ROWS_SWEEP, name="pq")
+    paths = SweepPaths.of(tmp_path / "pq.csv")
+    done = []
+
+    def progress(runs):  # the last run done: a folder where the Parquet file is to go
+        done.append(runs)
+        if sum(done) == 4:
+            paths.parquet.mkdir()
+
+    with pytest.raises(WriteError) as info:
+        run_sweep(load_sweep(path), rows_path=paths.csv, out=tmp_path, threads=1, progress=progress)
+    line = str(info.value)
+    assert f"cannot write {paths.parquet}: it is a folder" in line
+    assert f"every row is kept in {paths.csv}; ppc-mujoco sweep {path} --resume {paths.csv} writes the rest" in line
+    paths.parquet.rmdir()
+    again = run_sweep(load_sweep(path), rows_path=paths.csv, out=tmp_path, threads=1, resume=True)
+    assert again.computed == 0 and again.resumed == 4 and paths.parquet.is_file()

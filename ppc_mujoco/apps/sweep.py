@@ -827,7 +827,11 @@ def run_sweep(sweep: Sweep, *, rows_path: Path, out: Path, executor: Optional[Ex
     if not interrupted:
         if len(rows) != sweep.n_runs:  # every batch returned and no signal: every run has its row
             raise PpcError(f"{paths.csv}: {sweep.n_runs - len(rows)} runs have no row although no signal came (a bug)")
-        write_final(paths, rows, prov, rewrite_csv=not in_order)
+        try:
+            write_final(paths, rows, prov, rewrite_csv=not in_order)
+        except WriteError as exc:  # every row is in the CSV, whole: a resume writes the rest
+            raise exc.noted(f"every row is kept in {paths.csv}; ppc-mujoco sweep {sweep.path} --resume {paths.csv} "
+                            "writes the rest") from None
         res.parquet_path = paths.parquet
     if record and rows and not interrupted:
         for i in record_choice(record, rows):
