@@ -157,7 +157,9 @@ def test_the_real_cli_validates_all_at_once_without_a_traceback(cases_dir):
     for name, _, key, words in CASES:
         where, words = expected_line(cases_dir, name, key, words)
         assert any(line.startswith("ppc-mujoco: error: " + where) and words in line for line in proc.stderr.splitlines()), name
-    assert proc.stdout.strip() == f"{SCENARIOS / 'paper.yaml'}: ok (paper: ppc controller, mujoco engine, 20000 steps of 0.001 s, model two_link.xml)"
+    assert proc.stdout.strip() == (f"{SCENARIOS / 'paper.yaml'}: ok (paper: ppc controller, mujoco engine, 20000 steps of "
+                                   "0.001 s, model two_link.xml; 20,000 control steps (20,000 physics steps), about 9.6 MB of "
+                                   "output)")
 
 
 def test_several_problems_one_line_each(tmp_path, capsys):

@@ -148,13 +148,14 @@ def check_recording(path: str | Path, *, against: Optional[str | Path] = None,
                     tolerances: Tolerances = Tolerances()) -> CheckResult:
     """Re-run the recording's scenario (or ``against``, a scenario file) with the current
     code and compare. A damaged recording is compared on the steps it still holds
-    (``recording.damage`` says so; the caller decides what that means). A ``.partial`` file,
-    a recording of another contract version and a result record whose figures are not
-    figures raise ``RecordingError`` (``verify_reference``)."""
-    if Path(path).name.endswith(PARTIAL):
-        raise RecordingError(f"{path}: a {PARTIAL} file, the unfinished output of a run (still being written, or left "
-                             "by a run that was killed before it finished): check takes a finished recording")
+    (``recording.damage`` says so; the caller decides what that means). A ``.partial`` file
+    that is whole (its run killed while its files were moved into place), a recording of
+    another contract version and a result record whose figures are not figures raise
+    ``RecordingError`` (``verify_reference``)."""
     rec = read_recording(path)
+    if Path(path).name.endswith(PARTIAL) and not rec.damage:
+        raise RecordingError(f"{path}: a {PARTIAL} file, the unfinished output of a run (still being written, or left "
+                             "by a run that was killed before it was moved into place): check takes a finished recording")
     verify_reference(rec)
     with tempfile.TemporaryDirectory(prefix="ppc-check-") as tmp_name:
         tmp = Path(tmp_name)
