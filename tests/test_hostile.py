@@ -584,3 +584,72 @@ def test_mujoco_log_is_kept_out_of_the_working_directory(short_scenario, tmp_pat
     proc = run_cli("run", str(path), "--out", str(tmp_path / "out"), "-q", timeout=120, cwd=work)
     assert proc.returncode == 3 and "Traceback" not in proc.stderr, proc.stderr
     assert sorted(p.name for p in work.iterdir()) == []
+
+
+# -- resource failures --------------------------------------------------------------------------
+
+def test_an_address_space_too_small_is_one_line_naming_it_exit_3(tmp_path):
+    """600 MB of address space: an ImportError traceback ('failed to map segment')."""
+    import resource
+
+    def lower():
+        resource.setrlimit(resource.RLIMIT_AS, (600 * 2**20, 600 * 2**20))
+
+    proc = subprocess.run([sys.executable, "-m", "ppc_mujoco", "validate", "paper"], capture_output=True, text=True,
+                          env=dict(os.environ, PYTHONPATH=str(ROOT)), timeout=300, preexec_fn=lower)
+    if proc.returncode == 0:
+        pytest.skip("600 MB of address space is enough here")
+    assert proc.returncode == 3, proc.stderr
+    line = one_line(proc.stderr)
+    assert line.startswith("ppc-mujoco: error: out of memory: ") and "address space" in line
+
+
+def test_mujoco_out_of_memory_compiling_is_not_blamed_on_the_input(monkeypatch, short_scenario, capsys):
+    """At 2 GB of address space MuJoCo's failure to allocate was 'MJCF does not compile' (exit 2)."""
+    import mujoco
+
+    from ppc_mujoco import cli
+
+    def refuse(*args, **kwargs):
+        raise ValueError("Error: Could not allocate memory")
+
+    monkeypatch.setattr(mujoco.MjSpec, "from_file", refuse)
+    assert cli.main(["validate", str(short_scenario(0.1, name="mem"))]) == 3
+    assert "out of memory: MuJoCo could not allocate memory" in capsys.readouterr().err
+    assert cli.main(["run", str(short_scenario(0.1, name="mem")), "-q", "--no-mcap", "--no-rrd"]) == 3
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "out of memory: MuJoCo could not allocate memory" in err and "ulimit" in err
+
+
+# -- memory of the .rrd sink --------------------------------------------------------------------
+
+def test_the_rrd_sink_keeps_a_bounded_sample_not_every_send(short_scenario, tmp_path):
+    """The τ and κ samples kept for the final y ranges were strided views, each keeping its
+    whole send alive: about 30 MB per 10^6 steps (peak RSS 356 -> 422 MB from 200 to 2000 s)."""
+    sink = RerunSink(tmp_path / "long.rrd")
+    simulate(load_scenario(short_scenario(1000.0, name="long")), sinks=[sink], keep_log=False)
+    held = {id(a.base if a.base is not None else a): (a.base if a.base is not None else a).nbytes
+            for a in sink._tau_samples + sink._kappa_samples}
+    assert sum(held.values()) < 8e6, f"{sum(held.values()) / 1e6:.1f} MB held for 200,000 sampled rows"
+
+
+def test_a_parquet_file_that_cannot_be_written_says_resume_finishes_it(tmp_path):
+    from .test_sweep import write_sweep
+
+    path = write_sweep(tmp_path, ROWS_SWEEP, name="pq")
+    paths = SweepPaths.of(tmp_path / "pq.csv")
+    done = []
+
+    def progress(runs):  # the last run done: a folder where the Parquet file is to go
+        done.append(runs)
+        if sum(done) == 4:
+            paths.parquet.mkdir()
+
+    with pytest.raises(WriteError) as info:
+        run_sweep(load_sweep(path), rows_path=paths.csv, out=tmp_path, threads=1, progress=progress)
+    line = str(info.value)
+    assert f"cannot write {paths.parquet}: it is a folder" in line
+    assert f"every row is kept in {paths.csv}; ppc-mujoco sweep {path} --resume {paths.csv} writes the rest" in line
+    paths.parquet.rmdir()
+    again = run_sweep(load_sweep(path), rows_path=paths.csv, out=tmp_path, threads=1, resume=True)
+    assert again.computed == 0 and again.resumed == 4 and paths.parquet.is_file()
