@@ -79,7 +79,8 @@ def test_shipped_files_by_name_and_init(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.startswith("paper: ok (paper: ppc controller")
     unknown = run_cli("run", "papr", cwd=tmp_path)
-    assert unknown.returncode == 2 and "no shipped scenario of that name (shipped: funnel, paper," in unknown.stderr
+    assert unknown.returncode == 2 and "no shipped scenario of that name (shipped: funnel, " in unknown.stderr
+    assert ", paper, " in unknown.stderr.split("(shipped: ")[1], unknown.stderr
     init = run_cli("init", "mine", cwd=tmp_path)
     assert init.returncode == 0, init.stderr
     copied = {str(p.relative_to(tmp_path / "mine")) for p in (tmp_path / "mine").rglob("*") if p.is_file()}

@@ -344,7 +344,9 @@ class Batch:
         stop = self.progress
         finished = False
         try:
-            with flag.acting():  # Ctrl-C while it compiles stops at once: no step, no file is finished
+            # a run's Ctrl-C while it compiles stops it at once: no step, no file is finished (a
+            # sweep notes it, as always, and keeps the rows it has)
+            with flag.acting() if sinks else contextlib.nullcontext():
                 self.loop_ready = ready_loop(self._arguments(0, 0, 0), compiling)
             wall0 = _time.perf_counter()
             for k0 in range(0, int(self.plant.steps.max()), BLOCK):
