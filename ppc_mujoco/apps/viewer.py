@@ -209,7 +209,7 @@ class WebViewer:
             if time.monotonic() > deadline:
                 viewer.stop()
                 raise ViewerError(f"the Rerun server did not listen on port(s) {sorted(waiting)} within {timeout:g} s")
-            for port in waiting:
+            for port in sorted(waiting):  # a copy: a port that answers is discarded from the set
                 try:
                     socket.create_connection((host, port), timeout=0.5).close()
                     waiting.discard(port)
