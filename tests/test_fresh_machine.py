@@ -18,7 +18,6 @@ import pytest
 
 from ppc_mujoco.api import SweepRows
 from ppc_mujoco.apps.sweep import load_sweep
-from ppc_mujoco.cli import main
 from ppc_mujoco.simulation.engine import simulate
 from ppc_mujoco.sinks.mcap import McapSink, read_recording
 from ppc_mujoco.spec.scenario import load_scenario
@@ -26,21 +25,7 @@ from ppc_mujoco.version import dependency_versions
 
 from .conftest import ROOT
 from .mcap_edit import edited_copy
-
-
-def run_main(*argv) -> int:
-    try:
-        return main(list(argv))
-    except SystemExit as exc:
-        return int(exc.code or 0)
-
-
-def one_line(capsys) -> str:
-    captured = capsys.readouterr()
-    assert "Traceback" not in captured.err + captured.out
-    lines = captured.err.splitlines()
-    assert len(lines) == 1, captured.err
-    return lines[0]
+from .test_input_lines import one_line, run_main
 
 
 @pytest.fixture
