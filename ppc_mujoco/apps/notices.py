@@ -20,15 +20,15 @@ from typing import Any, Optional, TextIO
 __all__ = ["COMPILE_ESTIMATE", "compile_notice", "compile_line"]
 
 #: What the first compilation of the loop takes, as measured with ``python -m benchmarks.run
-#: startup`` (quiet 2-core machine: 17-22 s of CPU; under load several times that).
-COMPILE_ESTIMATE = "about 20 s, longer on a busy machine"
+#: startup`` (30 s on a quiet 2-core machine, 40-80 s under load).
+COMPILE_ESTIMATE = "about 30 s, longer on a busy machine"
 
 
 def compile_line(expected: bool) -> str:
     """The one line said when the loop starts compiling."""
     if expected:
         return (f"ppc-mujoco: compiling the control loop once for this kind of scenario ({COMPILE_ESTIMATE}); "
-                "later runs load it from the cache and start in about a second")
+                "later runs load it from the cache in under a second")
     return (f"ppc-mujoco: the cached control loop does not fit this machine or these versions: compiling it again "
             f"({COMPILE_ESTIMATE})")
 
