@@ -155,3 +155,21 @@ def test_a_changed_attached_file_is_named_by_check(tmp_path, capsys):
     assert main(["check", str(changed)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "meshes/link1.stl does not match its recorded SHA-256" in err[0]
+
+
+def test_a_model_that_names_its_files_by_absolute_paths_checks_on_its_own_in_another_folder(tmp_path, capsys):
+    # the include and the mesh folder named absolutely: the recording stores the files; the
+    # re-run must open its own copies, not the paths the MJCF names (they are gone)
+    scen = split_model(tmp_path / "src")
+    models = tmp_path / "src" / "models"
+    (models / "arm" / "main.xml").write_text(MAIN.replace('meshdir="../meshes"', f'meshdir="{models / "meshes"}"')
+                                             .replace('file="parts/defaults.xml"', f'file="{models / "arm" / "parts" / "defaults.xml"}"'))
+    out = tmp_path / "runs"
+    assert main(["run", str(scen), "--out", str(out)]) == 0
+    capsys.readouterr()
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    shutil.copy(out / "split.mcap", elsewhere / "split.mcap")
+    shutil.rmtree(tmp_path / "src")
+    assert main(["check", str(elsewhere / "split.mcap")]) == 0, capsys.readouterr()
+    assert "PASS" in capsys.readouterr().out

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
@@ -21,7 +22,7 @@ import mujoco
 
 from ..errors import ModelError
 
-__all__ = ["ModelFile", "ModelFiles", "model_files", "write_tree", "store_by_hash", "sha256", "ATTACH_LIMIT", "STORE_DIR"]
+__all__ = ["ModelFile", "ModelFiles", "model_files", "relocate", "write_tree", "store_by_hash", "sha256", "ATTACH_LIMIT", "STORE_DIR"]
 
 #: Above this many bytes of other files, a recording does not attach them: they are stored
 #: once, named by their hash, in ``STORE_DIR`` beside the recording, and referenced by hash.
@@ -56,6 +57,9 @@ class ModelFiles:
 
     main: str
     others: tuple[ModelFile, ...]
+    #: The root's absolute path where the model was read (``relocate`` points a model's
+    #: absolute references into it at the folder the files are written back to).
+    root: str = ""
 
     @property
     def size(self) -> int:
@@ -149,7 +153,31 @@ def model_files(path: str | Path) -> ModelFiles:
         except OSError as exc:
             raise ModelError(f"cannot read {absolute}, a file of {path.name}: {exc.strerror or exc}") from None
         others.append(ModelFile(PurePosixPath(absolute.relative_to(root)).as_posix(), data))
-    return ModelFiles(PurePosixPath(main.relative_to(root)).as_posix(), tuple(others))
+    return ModelFiles(PurePosixPath(main.relative_to(root)).as_posix(), tuple(others), root.as_posix())
+
+
+def relocate(files: dict[str, bytes], root: str, folder: Path) -> dict[str, bytes]:
+    """``files`` (relative path -> bytes) as they are written back under ``folder``: in the
+    MJCF files (``.xml``), a path that names a file under the recorded ``root`` absolutely
+    (``<include file="/home/me/robot/parts.xml">``, ``meshdir="/home/me/robot/meshes"``) names
+    the same file under ``folder`` instead. Other files, and models without absolute paths into
+    the root, are returned as they are."""
+    root = root.rstrip("/")
+    if not root.startswith("/") or root == str(folder):
+        return files
+    out = {}
+    for name, data in files.items():
+        if name.lower().endswith(".xml"):
+            try:
+                text = data.decode("utf-8")
+            except UnicodeDecodeError:
+                out[name] = data
+                continue
+            text = re.sub(r'(=\s*["\'])' + re.escape(root) + r'(?=[/"\'])', lambda m: m.group(1) + str(folder), text)
+            out[name] = text.encode("utf-8")
+        else:
+            out[name] = data
+    return out
 
 
 def write_tree(folder: Path, files: dict[str, bytes]) -> None:

@@ -336,7 +336,7 @@ def run_metadata(ctx: RunSetup) -> dict[str, str]:
     files = ctx.arm.files
     if files is not None and files.others:
         meta["model_files"] = json.dumps({
-            "stored": "by hash" if files.by_hash else "attached", "store": STORE_DIR,
+            "stored": "by hash" if files.by_hash else "attached", "store": STORE_DIR, "root": files.root,
             "files": [{"path": f.path, "sha256": f.sha256, "size": f.size} for f in files.others]})
     return meta
 

@@ -20,7 +20,7 @@ from typing import Optional
 import numpy as np
 import yaml
 
-from ..arm.assets import sha256, write_tree
+from ..arm.assets import relocate, sha256, write_tree
 from ..errors import ModelError, PpcError, RecordingError
 from ..reals import MAX_COUNT
 from ..simulation.engine import BLOCK, simulate
@@ -45,7 +45,8 @@ def scenario_from_recording(rec: Recording, workdir: Path) -> Scenario:
     model_name, model_bytes = rec.attachment("model")
     workdir = Path(workdir)
     try:
-        write_tree(workdir, {model_name: model_bytes, **recorded_model_files(rec)})
+        files = {model_name: model_bytes, **recorded_model_files(rec)}
+        write_tree(workdir, relocate(files, _recorded_root(rec), workdir))
     except ModelError as exc:
         raise RecordingError(f"{rec.path}: {exc}") from None
     scen_path = workdir / scen_name
@@ -103,6 +104,15 @@ def verify_reference(rec: Recording) -> None:
                 float(text)
             except ValueError:
                 raise RecordingError(f"{rec.path}: result {key} is {text!r:.40}, expected a number") from None
+def _recorded_root(rec: Recording) -> str:
+    """Where the model's files were read when it was recorded ("" if not said)."""
+    try:
+        root = json.loads(rec.info.get("model_files") or "{}").get("root", "")
+    except (ValueError, AttributeError):
+        return ""
+    return root if isinstance(root, str) else ""
+
+
 def recorded_model_files(rec: Recording) -> dict[str, bytes]:
     """The model's other files (path -> bytes) that ``model_files`` lists: attached, or by
     hash in ``model-files/`` beside the recording; each checked against its SHA-256.
