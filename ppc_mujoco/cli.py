@@ -58,7 +58,7 @@ from .sinks.replay import check_recording, interrupted, write_rrd
 from .spec import shipped
 from .spec.scenario import load_scenario
 from .spec.schema import schema_text
-from .version import DEPENDENCIES, __version__, version_differences
+from .version import __version__, version_differences
 
 EXIT_OK, EXIT_DRIFT, EXIT_BAD_INPUT, EXIT_RUN_FAILED, EXIT_WRITE_FAILED = 0, 1, 2, 3, 4
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143
@@ -303,11 +303,7 @@ def cmd_check(args: argparse.Namespace) -> int:
 def _print_versions(rec, what: str, other=None) -> None:
     """A line before the verdict when the recording was made with other versions of what
     decides its bits (MuJoCo, numba, NumPy): a drift may be theirs, not the code's."""
-    differences = version_differences(rec.dependency_versions()) if other is None else [
-        f"{label} {rec.dependency_versions()[name]} against {other.dependency_versions()[name]}"
-        for name, label in DEPENDENCIES.items()
-        if name in rec.dependency_versions() and name in other.dependency_versions()
-        and rec.dependency_versions()[name] != other.dependency_versions()[name]]
+    differences = version_differences(rec.dependency_versions(), None if other is None else other.dependency_versions())
     if differences:
         print(f"note: {rec.path} was recorded with other versions than the {what}: {'; '.join(differences)}")
 

@@ -27,10 +27,12 @@ def dependency_versions() -> dict[str, str]:
     return out
 
 
-def version_differences(recorded: dict[str, str]) -> list[str]:
+def version_differences(recorded: dict[str, str], other: dict[str, str] | None = None) -> list[str]:
     """``["MuJoCo 4.0.1 (recorded) against 4.2.0 (here)", ...]`` for each dependency whose
-    recorded version (``recorded[name]``; names absent from it are not compared) differs from
-    the installed one."""
-    here = dependency_versions()
-    return [f"{label} {recorded[name]} (recorded) against {here[name]} (here)"
-            for name, label in DEPENDENCIES.items() if recorded.get(name) and recorded[name] != here[name]]
+    recorded version differs from the installed one; with ``other`` (another recording's
+    versions), ``["MuJoCo 4.2.0 against 4.0.1", ...]`` against those. Names absent from
+    either side are not compared."""
+    here = dependency_versions() if other is None else other
+    tags = (" (recorded)", " (here)") if other is None else ("", "")
+    return [f"{label} {recorded[name]}{tags[0]} against {here[name]}{tags[1]}"
+            for name, label in DEPENDENCIES.items() if recorded.get(name) and here.get(name) and recorded[name] != here[name]]
