@@ -140,3 +140,22 @@ def test_bulk_message_writing_gives_the_same_file_as_add_message_per_step(tmp_pa
     with open(fast, "rb") as f:
         summary = make_reader(f).get_summary()
     assert summary.statistics.message_count > 2500 and summary.statistics.chunk_count >= (1 if chunk_size > 1e6 else 3)
+
+
+def test_the_installed_mcap_writer_has_the_private_state_the_bulk_path_uses():
+    """The bulk path reaches into ``mcap.writer.Writer``'s private chunk state in one place
+    (``sinks.mcap_writer.chunk_internals``). Were an mcap release to rename or reshape it, the
+    path would fall back to ``add_message`` per message without a word (the same file, so the
+    test above would still pass, but several times slower): this test fails then."""
+    import io
+
+    from mcap.writer import Writer
+
+    from ppc_mujoco.sinks.mcap_writer import chunk_internals
+
+    writer = Writer(io.BytesIO(), chunk_size=1 << 20)
+    writer.start()
+    internals = chunk_internals(writer)
+    assert internals is not None, "mcap.writer.Writer no longer has the state sinks/mcap_writer.py uses: update it"
+    assert internals.chunk_size == 1 << 20 and internals.builder.num_messages == 0
+    assert chunk_internals(Writer(io.BytesIO(), use_chunking=False)) is None  # no chunk: the plain path

@@ -26,7 +26,8 @@ import numpy as np
 
 from ..errors import PpcError
 from ..simulation.record import STEP_NAMES
-from .mcap import EVENT_TOPIC, RESULT_METADATA_NAME, STEP_TOPIC, Recording
+from .mcap_codec import EVENT_TOPIC, RESULT_METADATA_NAME, STEP_TOPIC
+from .mcap_reader import Recording
 
 __all__ = [
     "DEFAULT_ATOL", "DEFAULT_RTOL", "Tolerance", "Tolerances", "Divergence", "FieldDeviation", "Comparison",

@@ -25,7 +25,7 @@ import foxglove
 
 from ..simulation.prepare import RunSetup
 from ..simulation.results import Event, RunResult
-from .mcap import (
+from .mcap_codec import (
     EVENT_SCHEMA,
     EVENT_SCHEMA_NAME,
     EVENT_TOPIC,

@@ -43,7 +43,7 @@ from ..simulation.poses import PoseSampler
 from ..simulation.prepare import RunSetup
 from ..simulation.results import Event, RunResult
 from .files import Earlier, commit, remove, temporary_path, write_error, writing
-from .mcap import time_ns
+from .mcap_codec import time_ns
 
 __all__ = ["RerunSink", "blueprint", "view_settings", "ViewSettings", "Camera", "AxisRange", "framing", "robust_range", "full_range",
            "APP_ID", "TIMELINE", "STEP_TIMELINE"]
