@@ -38,3 +38,13 @@ def test_the_readme_links_every_page_of_docs():
     linked = {(ROOT / t.partition("#")[0]).resolve() for t in LINK.findall(readme.read_text())}
     missing = [p.name for p in sorted((ROOT / "docs").glob("*.md")) if p.resolve() not in linked]
     assert not missing, f"README.md does not link docs/{', docs/'.join(missing)}"
+
+
+def test_the_api_reference_is_what_the_docstrings_give():
+    """``docs/api.md`` is generated (``python docs/make_api_reference.py``): a docstring or a
+    signature changed without regenerating it fails here."""
+    import runpy
+
+    make = runpy.run_path(str(ROOT / "docs" / "make_api_reference.py"))
+    assert (ROOT / "docs" / "api.md").read_text() == make["render"](), \
+        "docs/api.md is out of date: run python docs/make_api_reference.py"
