@@ -92,7 +92,7 @@ def _for_steps(name: str, steps: int, **overrides) -> Scenario:
     """The shipped scenario ``name`` lengthened to ``steps`` control steps; it runs on past a
     broken bound (``on_violation: continue``) so that every scenario runs every step."""
     s = variant(SCENARIOS / f"{name}.yaml", {"on_violation": "continue", **overrides})
-    return dataclasses.replace(s, duration=steps * s.control_period)
+    return dataclasses.replace(s, duration=steps * prepare(s).scenario.control_period)
 
 
 def bare_loop(model: mujoco.MjModel, qpos_adr, q0, n_steps: int, substeps: int) -> None:
@@ -121,8 +121,9 @@ def bench_loop(steps: int, repeat: int, sinks: bool) -> list[dict]:
     for name in SHIPPED:
         s = _for_steps(name, steps)
         setup = prepare(s)
-        simulate(dataclasses.replace(s, duration=10 * s.control_period), keep_log=False)  # compile / load once
-        bare, ours, ratio = _paired(partial(bare_loop, setup.arm.model, setup.arm.qpos_adr, s.q0, steps, s.substeps),
+        simulate(setup.with_duration(10 * setup.scenario.control_period), keep_log=False)  # compile / load once
+        bare, ours, ratio = _paired(partial(bare_loop, setup.arm.model, setup.arm.qpos_adr, setup.scenario.q0, steps,
+                                            setup.scenario.substeps),
                                     partial(_run_with_sinks, s, tmp / name if sinks else None), repeat)
         rows.append({"scenario": name, "steps": steps, "bare_us": bare / steps * 1e6, "ours_us": ours / steps * 1e6,
                      "ratio": ratio})
@@ -135,7 +136,8 @@ def bench_live(steps: int, repeat: int) -> dict:
     steps), in rounds alternately; also the .rrd alone against it streamed."""
     tmp = Path(tempfile.mkdtemp())
     s = _for_steps("paper", steps)
-    simulate(dataclasses.replace(s, duration=10 * s.control_period), keep_log=False)
+    setup = prepare(s)
+    simulate(setup.with_duration(10 * setup.scenario.control_period), keep_log=False)
     viewer = WebViewer.start(None)
     try:
         def files() -> None:
@@ -209,7 +211,8 @@ def bench_sweep(runs: int, steps: int, threads: int, repeat: int) -> list[dict]:
         setup = prepare(base)
         list(run_scenarios(scenarios[:2], threads=threads))  # compile / load once
         bare, ours, ratio = _paired(
-            partial(bare_batch, setup.arm.model, setup.arm.qpos_adr, base.q0, runs, steps, base.substeps, threads),
+            partial(bare_batch, setup.arm.model, setup.arm.qpos_adr, setup.scenario.q0, runs, steps, setup.scenario.substeps,
+                    threads),
             partial(_sweep, scenarios, threads, runs), repeat)
         rows.append({"kind": kind, "runs": runs, "steps": steps, "bare_s": bare, "ours_s": ours, "throughput_ratio": 1 / ratio,
                      "ours_steps_per_s": runs * steps / ours})

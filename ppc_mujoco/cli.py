@@ -93,12 +93,13 @@ def _bar(total: Optional[int], desc: str, quiet: bool, force: bool = False, unit
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    scenario = load_scenario(shipped.find(args.scenario))
+    asked = load_scenario(shipped.find(args.scenario))
     if args.engine:
-        scenario = scenario.with_engine(args.engine)
+        asked = asked.with_engine(args.engine)
     if args.every is not None:
-        scenario = scenario.with_record_every(args.every)
-    scenario = prepare(scenario).scenario  # what comes from the model (timestep, q0, ...) filled in; bad input before any file or viewer
+        asked = asked.with_record_every(args.every)
+    setup = prepare(asked)  # what comes from the model (timestep, q0, ...) filled in; bad input before any file or viewer
+    scenario = setup.scenario
     out = Path(args.out) if args.out else Path(scenario.output.dir)
     estimate.check(estimate.of_run(scenario, out, mcap=scenario.output.mcap and not args.no_mcap,
                                    rrd=scenario.output.rrd and not args.no_rrd),
@@ -112,7 +113,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     pacer = Pacer(scenario.control_period, args.realtime) if args.realtime else None
     bar = _bar(scenario.n_steps, scenario.name, args.quiet)
     try:
-        result = simulate(scenario, sinks=sinks, progress=both(bar.update if bar is not None else None, pacer), keep_log=False,
+        result = simulate(setup, sinks=sinks, progress=both(bar.update if bar is not None else None, pacer), keep_log=False,
                           compiling=None if args.quiet else compile_notice(bar=bar))
     except BaseException:
         if viewer is not None:
@@ -178,10 +179,10 @@ def cmd_validate(args: argparse.Namespace) -> int:
             _say_error(exc)
             continue
         if not args.quiet:
-            scenario = setup.scenario
+            resolved = setup.scenario
             print(
-                f"{name}: ok ({scenario.name}: {scenario.controller_name} controller, {scenario.engine} engine, "
-                f"{scenario.n_steps} steps of {scenario.control_period:g} s, model {setup.arm.path.name}; "
+                f"{name}: ok ({resolved.name}: {resolved.controller_name} controller, {resolved.engine} engine, "
+                f"{resolved.n_steps} steps of {resolved.control_period:g} s, model {setup.arm.path.name}; "
                 f"{work.describe()})"
             )
             for note in setup.notes:

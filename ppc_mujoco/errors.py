@@ -39,11 +39,6 @@ class ScenarioError(PpcError, ValueError):
         return f"{where}{message}"
 
 
-class PendingError(PpcError, RuntimeError):
-    """A scenario value that comes from the model was asked for before the model was read
-    (a programming error: use the scenario of ``simulation.prepare``)."""
-
-
 class ModelError(PpcError, ValueError):
     """An MJCF model cannot be used for the scenario (missing site, joint count, ...)."""
 

@@ -19,6 +19,7 @@ import pytest
 
 from ppc_mujoco.errors import WriteError
 from ppc_mujoco.simulation.engine import simulate
+from ppc_mujoco.simulation.prepare import prepare
 from ppc_mujoco.sinks.files import AppendFile, atomic_write, temporary_path
 from ppc_mujoco.sinks.mcap import McapSink, read_recording
 from ppc_mujoco.sinks.replay import check_recording
@@ -200,7 +201,7 @@ def test_folder_removed_midway_is_one_write_error(short_scenario, tmp_path):
 def test_output_every_10_records_a_tenth_of_the_steps_and_check_passes(short_scenario, tmp_path):
     every = short_scenario(2.0, name="tenth", **{"on_violation: continue": "on_violation: continue\noutput:\n  every: 10"})
     scenario = load_scenario(every)
-    assert scenario.record_every == 10
+    assert prepare(scenario).scenario.record_every == 10
     result = simulate(scenario, sinks=[McapSink(tmp_path / "tenth.mcap"), RerunSink(tmp_path / "tenth.rrd")], keep_log=True)
     rec = read_recording(tmp_path / "tenth.mcap")
     assert result.steps == 2000 and rec.n_steps == result.log.count == 200 and rec.damage is None
@@ -230,7 +231,7 @@ def test_bad_output_rate_is_one_line_naming_the_key(short_scenario, block, key):
 
 def test_output_period_is_every_n_control_steps(short_scenario):
     path = short_scenario(1.0, **{"on_violation: continue": "on_violation: continue\noutput:\n  period: 0.01"})
-    assert load_scenario(path).record_every == 10
+    assert prepare(load_scenario(path)).scenario.record_every == 10
 
 
 # -- SIGINT at start-up ----------------------------------------------------------------------

@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from ppc_mujoco.errors import PpcError, ScenarioError
-from ppc_mujoco.spec.scenario import Scenario, loads_scenario, parse_scenario
+from ppc_mujoco.spec.scenario import Scenario, control_steps, loads_scenario, parse_scenario
 
 from .conftest import ROOT
 
@@ -80,7 +80,7 @@ def valid_scenarios(draw):
 @SETTINGS
 def test_valid_scenarios_load(data):
     s = parse_scenario(data, path="gen.yaml")
-    assert isinstance(s, Scenario) and s.n_steps >= 1
+    assert isinstance(s, Scenario) and control_steps(s.duration, s.control_period) >= 1
     assert s.q0.shape == (2,) and np.all(s.bounds.rho0 > 0) and np.all(s.bounds.rho_inf > 0)
     for values in (s.bounds.rho0, s.bounds.rho_inf):  # a constant bound: rho0 = rho_inf = Delta
         np.testing.assert_array_equal(values, data["bounds"]["Delta"])

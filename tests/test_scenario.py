@@ -8,7 +8,7 @@ import pytest
 from ppc_mujoco.errors import ScenarioError
 from ppc_mujoco.kernels import registered_controllers
 from ppc_mujoco.simulation.prepare import prepare
-from ppc_mujoco.spec.scenario import load_scenario, loads_scenario
+from ppc_mujoco.spec.scenario import control_steps, load_scenario, loads_scenario
 
 from .conftest import ROOT, SCENARIOS, short_scenario_text
 
@@ -25,7 +25,8 @@ def load_text(text, tmp_path, name="s.yaml"):
 
 def test_paper_scenario_values():
     s = load_scenario(SCENARIOS / "paper.yaml")
-    assert s.name == "paper" and s.engine == "mujoco" and s.n_steps == 20000 and s.substeps == 1
+    assert s.name == "paper" and s.engine == "mujoco" and s.timestep == s.control_period == 0.001
+    assert prepare(s).scenario.n_steps == 20000 and prepare(s).scenario.substeps == 1
     np.testing.assert_array_equal(s.q0, [0.135, 1.82])
     np.testing.assert_array_equal(s.bounds.rho0, [0.02, 0.01])  # the paper's constant |e_i| < Delta_i
     np.testing.assert_array_equal(s.bounds.rho_inf, [0.02, 0.01])
@@ -90,4 +91,4 @@ def test_missing_model_file(tmp_path):
 
 def test_loads_scenario_from_text():
     s = loads_scenario(short_scenario_text(1.0), path=SCENARIOS / "inline.yaml")
-    assert s.name == "paper" and s.n_steps == 1000
+    assert s.name == "paper" and control_steps(s.duration, s.control_period) == 1000

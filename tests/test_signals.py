@@ -16,6 +16,7 @@ from mcap.reader import NonSeekingReader
 from mcap_ros2.decoder import DecoderFactory
 
 from ppc_mujoco.simulation.engine import BLOCK, simulate
+from ppc_mujoco.simulation.prepare import prepare
 from ppc_mujoco.sinks.mcap import RESULT_METADATA_NAME, STEP_TOPIC, McapSink
 from ppc_mujoco.spec.scenario import load_scenario
 
@@ -144,13 +145,13 @@ class SignalInWrite:
 
 
 def test_signal_inside_a_sink_write_neither_loses_nor_repeats_steps(tmp_path, short_scenario):
-    scenario = load_scenario(short_scenario(30.0))
+    setup = prepare(load_scenario(short_scenario(30.0)))
     probe = SignalInWrite()
-    result = simulate(scenario, sinks=[McapSink(tmp_path / "a.mcap"), probe])
+    result = simulate(setup, sinks=[McapSink(tmp_path / "a.mcap"), probe])
     assert result.status == "interrupted" and getattr(probe, "after_signal", False)
     assert result.signum == signal.SIGINT
     n = result.log.count
-    assert n % BLOCK == 0 and 2 * BLOCK <= n < scenario.n_steps  # stopped after a whole block, well inside the run
+    assert n % BLOCK == 0 and 2 * BLOCK <= n < setup.scenario.n_steps  # stopped after a whole block, well inside the run
     # the sink got every block once, in order
     assert probe.writes == n // BLOCK and probe.ended
     np.testing.assert_array_equal(np.concatenate(probe.t), result.log.column("t"))
@@ -188,11 +189,11 @@ class SignalAfterTheLastBlock(SignalInWrite):
 
 
 def test_signal_while_the_recordings_are_finished_loses_nothing(tmp_path, short_scenario):
-    scenario = load_scenario(short_scenario(20.0))
-    probe = SignalAfterTheLastBlock(scenario.n_steps)
+    setup = prepare(load_scenario(short_scenario(20.0)))
+    probe = SignalAfterTheLastBlock(setup.scenario.n_steps)
     # probe first: the MCAP sink's end (which finalises the file) is handed over after it
     try:
-        result = simulate(scenario, sinks=[probe, McapSink(tmp_path / "a.mcap")], progress=probe.progress)
+        result = simulate(setup, sinks=[probe, McapSink(tmp_path / "a.mcap")], progress=probe.progress)
     except KeyboardInterrupt:  # reported as this test's failure, not as the end of the session
         time.sleep(1.0)  # let the sink threads finish whatever they were given
         partial = sorted(p.name for p in tmp_path.glob("*.partial"))
@@ -200,7 +201,7 @@ def test_signal_while_the_recordings_are_finished_loses_nothing(tmp_path, short_
                     f"KeyboardInterrupt; left unfinished: {partial or 'nothing'}")
     assert probe.signalled
     n = result.log.count
-    assert n == scenario.n_steps or (result.status == "interrupted" and n % BLOCK == 0)
+    assert n == setup.scenario.n_steps or (result.status == "interrupted" and n % BLOCK == 0)
     assert not list(tmp_path.glob("*.partial")), "the MCAP was not finalised"
     steps, _events, meta = read_steps(tmp_path / "a.mcap")
     assert_contiguous_from_zero([s for s, _ in steps])

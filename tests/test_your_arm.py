@@ -15,11 +15,11 @@ import yaml
 from ppc_mujoco.arm.model import load_arm
 from ppc_mujoco.arm.servo import DISABLED_GROUP
 from ppc_mujoco.cli import main
-from ppc_mujoco.errors import PendingError, ScenarioError
+from ppc_mujoco.errors import ScenarioError
 from ppc_mujoco.simulation.engine import simulate
-from ppc_mujoco.simulation.prepare import prepare
+from ppc_mujoco.simulation.prepare import ResolvedScenario, prepare
 from ppc_mujoco.sinks.mcap import McapSink, read_recording
-from ppc_mujoco.spec.scenario import load_scenario, loads_scenario
+from ppc_mujoco.spec.scenario import control_steps, load_scenario, loads_scenario
 
 from .conftest import ROOT, SCENARIOS, read_generic
 
@@ -181,7 +181,7 @@ def test_keyframe_start_and_held_joints(arm_dir):
     setup = prepare(scenario(arm_dir))
     s, arm = setup.scenario, setup.arm
     np.testing.assert_array_equal(s.q0, [0.3, 1.6])
-    assert s.pending == () and arm.keyframe == 0
+    assert arm.keyframe == 0
     m = arm.model
     # the free base is held: gone from the model, its body welded at the keyframe's pose
     assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "base_free") < 0 and m.nq == 2 + 1 + 2
@@ -196,8 +196,7 @@ def test_keyframe_start_and_held_joints(arm_dir):
     # no q0: the first keyframe; a keyframe that does not exist is named with the ones that do
     np.testing.assert_array_equal(prepare(scenario(arm_dir, q0=None)).scenario.q0, [0.3, 1.6])
     assert "q0: no keyframe 'hom' in arm.xml; did you mean 'home'? (keyframes there: home)" in error_of(arm_dir, q0="hom")
-    with pytest.raises(PendingError, match="q0 comes from the model"):
-        _ = scenario(arm_dir).q0
+    assert scenario(arm_dir).q0 is None  # the file gives none: only the prepared scenario has it
 
 
 def test_trajectory_centre_relative_to_the_start(arm_dir):
@@ -228,7 +227,7 @@ def test_model_options_respected_or_overridden_and_logged(arm_dir, tmp_path):
     assert "option timestep: 0.001 (overridden; the model's: 0.002)" in notes and "option integrator: rk4" in notes
     # logged in the recording
     out = tmp_path / "over.mcap"
-    simulate(dataclasses.replace(over.scenario, duration=0.02), sinks=[McapSink(out)], keep_log=False)
+    simulate(over.with_duration(0.02), sinks=[McapSink(out)], keep_log=False)
     meta = read_generic(out)[2]["ppc_mujoco"]
     assert json.loads(meta["model_options"]) == {"timestep": 0.001, "integrator": "rk4", "gravity": [0, 0, -1.62], "contacts": False}
     assert meta["options_overridden"] == "timestep,integrator,gravity,contacts"
@@ -338,11 +337,17 @@ def test_the_reverse_redundant_controller_on_a_square_arm_is_refused(tmp_path, c
         "controller.name: 'ppc_redundant' is for redundant arms (more joints than task axes), got 2 joints for 2 task axes; use ppc")
 
 
-def test_pending_values_are_never_read_before_the_model(arm_dir):
-    s = scenario(arm_dir)
-    assert s.pending == ("timestep", "q0", "trajectory.center")
-    with pytest.raises(PendingError):
-        _ = s.n_steps
+def test_values_from_the_model_are_resolved_once_by_prepare(arm_dir):
+    s = scenario(arm_dir)  # what the file asked: no timestep, no q0, the centre relative to the start
+    assert s.timestep is None and s.control_period is None and s.q0 is None
+    assert [key for key, _ in s.trajectory_from_start] == ["center"]
+    setup = prepare(s)
+    r = setup.scenario
+    assert isinstance(r, ResolvedScenario) and r.timestep == r.control_period == setup.arm.model.opt.timestep
+    np.testing.assert_array_equal(r.q0, setup.arm.start_q0())
+    assert r.n_steps == control_steps(s.duration, r.control_period) and r.substeps == 1
+    np.testing.assert_allclose(r.trajectory.center, setup.x0 + np.asarray(s.trajectory_from_start[0][1] or 0.0))
+    assert s.key_values() == {k: getattr(r, k) for k in s.key_values()}  # the file's keys handed on as they are
 
 
 # -- the guide: gymnasium's reacher.xml, unmodified (docs/your_arm.md) -----------------------------------

@@ -21,7 +21,8 @@ from pathlib import Path
 from typing import Optional
 
 from ..errors import ScenarioError
-from ..spec.scenario import Scenario
+from ..simulation.prepare import ResolvedScenario
+from ..spec.scenario import Scenario, control_steps
 
 __all__ = ["Work", "of_run", "of_sweep_runs", "mean_steps", "check", "RUN_STEPS", "RUN_PHYSICS", "SWEEP_STEPS",
            "SWEEP_PHYSICS", "RUNS", "ALLOW"]
@@ -69,18 +70,16 @@ def _bytes(n: float) -> str:
     return f"{n:.0f} bytes"
 
 
-def _steps_of(s: Scenario) -> tuple[float, float]:
-    """(control steps, physics steps per control step) of a scenario whose timing may come from
-    the model (then the control period is taken as given, else MuJoCo's default 0.002 s)."""
-    if s.timing is not None:
-        timestep, period = s.timing
-    else:
-        period = s.control_period_given or s.timestep_given or 0.002
-        timestep = s.timestep_given or period
-    return math.floor(s.duration / period + 1e-9), max(1.0, round(period / timestep))
+def _steps_of(s: Scenario | ResolvedScenario) -> tuple[float, float]:
+    """(control steps, physics steps per control step); of a scenario whose timing comes from
+    the model (not resolved yet), the control period is taken as given, else as MuJoCo's
+    default 0.002 s."""
+    timestep = s.timestep if s.timestep is not None else (s.control_period or 0.002)
+    period = s.control_period if s.control_period is not None else timestep
+    return control_steps(s.duration, period), max(1.0, round(period / timestep))
 
 
-def of_run(s: Scenario, folder: Path, *, mcap: bool, rrd: bool) -> Work:
+def of_run(s: ResolvedScenario, folder: Path, *, mcap: bool, rrd: bool) -> Work:
     steps, substeps = _steps_of(s)
     recorded = math.ceil(steps / max(1, s.record_every))
     width = len(s.joints) + len(s.task_axes)

@@ -58,7 +58,7 @@ from ..simulation.engine import run_scenarios, simulate
 from ..simulation.results import RunResult
 from ..simulation.signals import Interruption, interruptions
 from ..sinks.mcap import McapSink
-from ..spec.scenario import Scenario, parse_scenario
+from ..spec.scenario import Scenario, control_steps, parse_scenario
 from ..spec.validation import parse_yaml, show, suggest
 from ..spec.variants import set_key
 from ..version import __version__
@@ -511,7 +511,8 @@ def run_batch(shared: tuple[Sweep, dict[str, str]], runs: list[tuple[int, dict]]
     batch = [_scenario(sweep, i, values) for i, values in runs]
     # control steps of the batch, when every run's timing is in the file (else it comes from the
     # model, known only once the engine has prepared the run: progress at the batch's end)
-    total = sum(s.n_steps for s in batch) if all(s.timing is not None for s in batch) else 0
+    total = sum(control_steps(s.duration, s.control_period) for s in batch if s.control_period is not None) \
+        if all(s.timestep is not None for s in batch) else 0
     advanced = 0
 
     def steps(k: int) -> None:

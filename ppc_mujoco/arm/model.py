@@ -332,7 +332,7 @@ def load_arm(scenario: Scenario) -> Arm:
     physics = scenario.physics
     apply_physics(spec, physics, joints=list(scenario.joints), actuators=servo_elems, timestep=_timestep(scenario, base),
                   base=base, src=src)
-    options = apply_options(spec, physics, timestep=scenario.timestep_given)
+    options = apply_options(spec, physics, timestep=scenario.timestep)
     for name, o in options.items():
         if o["overridden"]:
             notes.append(f"option {name}: {_show(o['value'])} (overridden; the model's: {_show(o['model'])})")
@@ -393,7 +393,7 @@ def _show(value) -> str:
 
 
 def _timestep(scenario: Scenario, base: mujoco.MjModel) -> float:
-    return scenario.timestep_given if scenario.timestep_given is not None else float(base.opt.timestep)
+    return scenario.timestep if scenario.timestep is not None else float(base.opt.timestep)
 
 
 def _keyframe(scenario: Scenario, base: mujoco.MjModel, path: Path, src: Optional[str]) -> int:

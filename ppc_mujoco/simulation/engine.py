@@ -522,9 +522,10 @@ def _begin(sinks: Sequence[Sink], setup: RunSetup) -> None:
             raise
 
 
-def simulate(scenario: Scenario, *, sinks: Sequence[Sink] = (), progress: Optional[Callable[[int], None]] = None,
+def simulate(scenario: Scenario | RunSetup, *, sinks: Sequence[Sink] = (), progress: Optional[Callable[[int], None]] = None,
              keep_log: bool = True, compiling: Optional[Compiling] = None) -> RunResult:
-    """Run ``scenario`` (a batch of one); feed its steps and events to ``sinks`` as it goes.
+    """Run ``scenario`` (a batch of one; a ``RunSetup`` is one ``prepare`` made already);
+    feed its steps and events to ``sinks`` as it goes.
 
     ``progress(steps)`` is called after each block with the control steps advanced;
     ``keep_log=False`` keeps no steps in memory (the result's figures are computed as the
@@ -534,7 +535,7 @@ def simulate(scenario: Scenario, *, sinks: Sequence[Sink] = (), progress: Option
     after the last block, while the files were finished: they are whole, and the caller
     still ends as interrupted). ``compiling``: see ``Batch.run``.
     """
-    setup = prepare(scenario)
+    setup = scenario if isinstance(scenario, RunSetup) else prepare(scenario)
     sinks = list(sinks)
     with interruptions() as flag:  # from the first file created to the last one finished
         _begin(sinks, setup)

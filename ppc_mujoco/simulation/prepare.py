@@ -7,7 +7,7 @@ checks of the start. Any problem is a ``ScenarioError`` naming the scenario file
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Optional
 
 import mujoco
@@ -20,9 +20,53 @@ from ..arm.workspace import kinematic_limits_warning, limit_warnings, reach_warn
 from ..errors import ModelError, ScenarioError
 from ..kernels import Controller, Dims
 from ..maths.bounds import bound_ratio, upper_bound
-from ..spec.scenario import Scenario, check_controller
+from ..spec.scenario import Scenario, ScenarioKeys, check_controller, control_steps
+from ..spec.sensing import SensingSpec
+from ..spec.trajectories import Trajectory
 
-__all__ = ["RunSetup", "prepare"]
+__all__ = ["ResolvedScenario", "RunSetup", "prepare"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class ResolvedScenario(ScenarioKeys):
+    """A scenario with every value in force: the file's keys (``ScenarioKeys``) and what
+    ``prepare`` took from the model when the file did not give it. Built once, by ``prepare``,
+    from a ``Scenario`` and the compiled arm; what a run and its sinks read.
+
+    Attributes (besides those of ``ScenarioKeys``):
+      timestep: physics timestep [s] (the file's, else the model's ``<option timestep>``).
+      control_period: control period T [s], a whole number of timesteps: u is held over it.
+      q0: ``(n,)`` initial positions of the controlled joints [rad or m] (the file's, else
+        from the keyframe or the reference pose).
+      trajectory: the path, its points given as ``start + offset`` placed at the start.
+      sensing: the measurement model (None: the controller sees the true x and q).
+    """
+
+    timestep: float
+    control_period: float
+    q0: np.ndarray
+    trajectory: Trajectory
+    sensing: Optional[SensingSpec] = None
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control step."""
+        return int(round(self.control_period / self.timestep))
+
+    @property
+    def n_steps(self) -> int:
+        """Number of control steps: t = 0, T, ..., strictly before ``duration``."""
+        return control_steps(self.duration, self.control_period)
+
+    @property
+    def record_every(self) -> int:
+        """The recordings hold the control steps ``k`` with ``k mod record_every = 0``
+        (``output.every``, or ``output.period / control_period``; 1 by default)."""
+        if self.output.every is not None:
+            return int(self.output.every)
+        if self.output.period is not None:
+            return max(1, int(round(self.output.period / self.control_period)))
+        return 1
 
 
 @dataclass(frozen=True)
@@ -30,7 +74,7 @@ class RunSetup:
     """A scenario made ready to run.
 
     Attributes:
-      scenario, arm: the validated scenario (nothing pending) and its compiled model.
+      scenario, arm: the scenario resolved against its compiled model, and the model.
       controller: the registered controller class.
       kinematics: the chain the estimate enters, the parameters' names and true values.
       dims: what the controller knows of the arm.
@@ -40,7 +84,7 @@ class RunSetup:
         integrator, too weak for the load or lagging.
     """
 
-    scenario: Scenario
+    scenario: ResolvedScenario
     arm: Arm
     controller: type[Controller]
     kinematics: ChainExtraction
@@ -66,54 +110,57 @@ class RunSetup:
         the offsets estimated as one sum."""
         return self.arm.notes + self.kinematics.merged_notes
 
+    def with_duration(self, duration: float) -> RunSetup:
+        """The same run ending at ``duration`` [s] (a re-run of a run a signal ended)."""
+        return replace(self, scenario=replace(self.scenario, duration=duration))
 
-def _source(scenario: Scenario) -> Optional[str]:
+
+def _source(scenario: ScenarioKeys) -> Optional[str]:
     return str(scenario.source_path) if scenario.source_path else None
 
 
-def resolve(scenario: Scenario, arm: Arm) -> Scenario:
-    """``scenario`` with what the model gives filled in (``Scenario.pending``): its timestep
-    (and the control period checked against it), ``q0`` from its keyframe or reference pose,
-    trajectory points relative to the end effector's start."""
-    if scenario.timing is None:
-        scenario = scenario.with_timing(float(arm.model.opt.timestep))
-    if scenario.start_q0 is None:
-        scenario = scenario.with_q0(arm.start_q0())
-    return scenario.with_start(arm.x0(scenario.q0))
+def resolve(scenario: Scenario, arm: Arm) -> ResolvedScenario:
+    """``scenario`` with what the model gives filled in: its timestep (and the control period
+    checked against it), ``q0`` from its keyframe or reference pose, trajectory points
+    relative to the end effector's start, the measurement model at the control period."""
+    timestep, period = scenario.timing(float(arm.model.opt.timestep))
+    q0 = scenario.q0.copy() if scenario.q0 is not None else np.asarray(arm.start_q0(), dtype=float).copy()
+    return ResolvedScenario(**scenario.key_values(), timestep=timestep, control_period=period, q0=q0,
+                            trajectory=scenario.placed_trajectory(arm.x0(q0)), sensing=scenario.measurement(period))
 
 
 def prepare(scenario: Scenario, *, arm: Optional[Arm] = None) -> RunSetup:
     """Compile the model (or use ``arm``, compiled for this scenario's ``arm_key``), resolve
-    what the scenario takes from the model, build the kinematics, check the controller
-    against the arm and the start (``|e_i(0)|`` inside its bound where the controller needs
-    it, ``Ĵ`` invertible)."""
+    what the scenario takes from the model (``ResolvedScenario``, built here once), build the
+    kinematics, check the controller against the arm and the start (``|e_i(0)|`` inside its
+    bound where the controller needs it, ``Ĵ`` invertible)."""
     src = _source(scenario)
     arm = load_arm(scenario) if arm is None else arm
-    scenario = resolve(scenario, arm)
-    cls = scenario.controller
-    params = scenario.controller_params
+    resolved = resolve(scenario, arm)
+    cls = resolved.controller
+    params = resolved.controller_params
     name = getattr(params, "kinematics", "mjcf")
     try:
-        kin = arm_kinematics(name, arm, scenario.q0)
+        kin = arm_kinematics(name, arm, resolved.q0)
     except ModelError as exc:
         key = "task_axes" if isinstance(exc, TaskAxisError) else "controller.kinematics"
         raise ScenarioError(f"{arm.path.name}: {exc}", path=src, key=key) from None
-    dims = Dims(n=len(scenario.joints), m=len(scenario.task_axes), p=len(kin.phi), period=scenario.control_period,
+    dims = Dims(n=len(resolved.joints), m=len(resolved.task_axes), p=len(kin.phi), period=resolved.control_period,
                 param_names=kin.param_names, chain=kin.chain, joint_range=arm.joint_range())
     check_controller(cls, params, dims, src=src)
-    x0 = arm.x0(scenario.q0)
+    x0 = arm.x0(resolved.q0)
     if cls.start_inside_bounds:
-        _check_start(scenario, x0, src, _start_source(scenario, arm))
+        _check_start(resolved, x0, src, _start_source(resolved, arm))
     try:
-        cls.initial_check(params, dims, scenario.q0)
+        cls.initial_check(params, dims, resolved.q0)
     except ScenarioError as exc:
-        raise ScenarioError(exc.message + _start_source(scenario, arm), path=src, key=exc.key or "q0") from None
-    servos = servo_warnings(arm, scenario.q0) if scenario.engine == "mujoco" else kinematic_limits_warning(arm)
-    warnings = tuple(limit_warnings(arm, scenario.q0) + reach_warnings(arm, scenario.trajectory, scenario.duration) + servos)
-    return RunSetup(scenario, arm, cls, kin, dims, x0, warnings)
+        raise ScenarioError(exc.message + _start_source(resolved, arm), path=src, key=exc.key or "q0") from None
+    servos = servo_warnings(arm, resolved.q0) if resolved.engine == "mujoco" else kinematic_limits_warning(arm)
+    warnings = tuple(limit_warnings(arm, resolved.q0) + reach_warnings(arm, resolved.trajectory, resolved.duration) + servos)
+    return RunSetup(resolved, arm, cls, kin, dims, x0, warnings)
 
 
-def _start_source(scenario: Scenario, arm: Arm) -> str:
+def _start_source(scenario: ResolvedScenario, arm: Arm) -> str:
     """Where ``q0`` came from, when the scenario did not give it."""
     if scenario.keyframe is None:
         return ""
@@ -123,7 +170,7 @@ def _start_source(scenario: Scenario, arm: Arm) -> str:
     return f" (q0 = {q0}, the model's reference pose: the scenario gives no q0 and the model has no keyframe)"
 
 
-def _check_start(scenario: Scenario, x0: np.ndarray, src: Optional[str], source: str = "") -> None:
+def _check_start(scenario: ResolvedScenario, x0: np.ndarray, src: Optional[str], source: str = "") -> None:
     """``|e_i(0)|`` strictly inside the bound: the barrier is undefined on it and beyond."""
     bounds = scenario.bounds
     x_d0, _ = scenario.trajectory.evaluate(0.0)

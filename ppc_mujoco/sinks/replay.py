@@ -25,7 +25,7 @@ from ..errors import ModelError, PpcError, RecordingError
 from ..reals import MAX_COUNT
 from ..simulation.engine import BLOCK, simulate
 from ..simulation.loop import Compiling
-from ..simulation.prepare import prepare
+from ..simulation.prepare import RunSetup, prepare
 from ..simulation.record import STEP_FIELDS, layout
 from ..spec import shipped
 from ..spec.scenario import Scenario, load_scenario, loads_scenario
@@ -153,14 +153,13 @@ def recorded_decimation(rec: Recording, scenario: Scenario) -> Scenario:
     text = rec.info.get("record_every", "1")
     if not (text.isascii() and text.isdigit()) or not 1 <= int(text) <= MAX_COUNT:
         raise RecordingError(f"{rec.path}: metadata record_every is {text!r:.40}, expected a whole number from 1 to 2^53")
-    every = int(text)
-    return scenario if every == scenario.record_every else scenario.with_record_every(every)
+    return scenario.with_record_every(int(text))
 
 
-def rerun_recording(scenario: Scenario, out: Path, compiling: Optional[Compiling] = None) -> Recording:
-    """Simulate ``scenario`` into the MCAP file ``out`` and read it back (``compiling``: see
-    ``simulation.engine.Batch.run``)."""
-    simulate(scenario, sinks=[McapSink(out)], keep_log=False, compiling=compiling)
+def rerun_recording(setup: RunSetup, out: Path, compiling: Optional[Compiling] = None) -> Recording:
+    """Simulate the prepared run ``setup`` into the MCAP file ``out`` and read it back
+    (``compiling``: see ``simulation.engine.Batch.run``)."""
+    simulate(setup, sinks=[McapSink(out)], keep_log=False, compiling=compiling)
     return read_recording(out)
 
 
@@ -219,10 +218,11 @@ def check_recording(path: str | Path, *, against: Optional[str | Path] = None,
         else:
             scenario = scenario_from_recording(rec, tmp)
             source = f"the recorded scenario {rec.info.get('scenario_attachment')} ({scenario.engine} engine)"
+        setup = prepare(scenario)
         if interrupted(rec) and not rec.damage and rec.n_steps:
             # a signal ended it: re-run as far as it got (not the whole duration) and compare those steps
-            scenario = dataclasses.replace(scenario, duration=rec.n_steps * scenario.control_period)
-        new = rerun_recording(scenario, tmp / "rerun.mcap", compiling)
+            setup = setup.with_duration(rec.n_steps * setup.scenario.control_period)
+        new = rerun_recording(setup, tmp / "rerun.mcap", compiling)
     new = dataclasses.replace(new, path=Path("re-run"))
     reference = rec
     if rec.damage or interrupted(rec):  # compare what is left (the signal's own event is not the run's)

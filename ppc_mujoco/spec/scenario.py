@@ -11,14 +11,14 @@ import hashlib
 import importlib.util
 import math
 import re
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Annotated, Any, Literal, Optional, Union
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, field_validator, model_validator
 
-from ..errors import PendingError, RegistryError, ScenarioError
+from ..errors import RegistryError, ScenarioError
 from ..kernels import Controller, ControllerParams, Dims, get_controller_class, registered_controllers
 from ..reading import read_text
 from ..reals import MAX_COUNT, MAX_SUBSTEPS, NonNegativeReal, PositiveReal, Real
@@ -28,7 +28,8 @@ from .sensing import SensingFile, SensingSpec, resolve_sensing
 from .trajectories import Trajectory, get_trajectory_class, registered_trajectories
 from .validation import NAME_PATTERN, Problem, key_path, parse_yaml, problems_from, show, suggest
 
-__all__ = ["Scenario", "PerformanceBounds", "load_scenario", "loads_scenario", "parse_scenario", "ScenarioFile", "ENGINES"]
+__all__ = ["Scenario", "ScenarioKeys", "control_steps", "PerformanceBounds", "load_scenario", "loads_scenario", "parse_scenario",
+           "ScenarioFile", "ENGINES"]
 
 ENGINES = ("mujoco", "kinematic")
 AXES = {"x": 0, "y": 1, "z": 2}
@@ -299,25 +300,23 @@ def timing_problem(timestep: float, period: float, duration: float, model: Optio
     return None
 
 
-@dataclass(frozen=True)
-class Scenario:
-    """A validated scenario. Build with ``load_scenario``; change with ``with_engine``.
+def control_steps(duration: float, period: float) -> int:
+    """Control steps of a run of ``duration`` [s] at ``period`` [s]: t = 0, T, ..., strictly
+    before ``duration``."""
+    return int(math.floor(duration / period + 1e-9))
 
-    What only the model can give (its timestep when the file gives none, a start from its
-    keyframe, a trajectory placed relative to the end effector's start) is ``pending``
-    until ``simulation.prepare`` resolves it (``with_timing``, ``with_q0``, ``with_start``); the
-    scenario of a ``RunSetup`` has nothing pending. ``timestep``, ``control_period`` and
-    ``q0`` raise ``PendingError`` while pending.
+
+@dataclass(frozen=True, kw_only=True)
+class ScenarioKeys:
+    """The keys a run takes as the file gives them: shared by ``Scenario`` (what the file
+    asked) and the run's ``simulation.prepare.ResolvedScenario`` (the same keys, with the
+    values that come from the model filled in).
 
     Attributes (besides the file's keys):
       end_effector: the site or body point whose position is x.
-      start_q0: ``(n,)`` the given ``q0`` [rad or m], or None (from the model).
       keyframe: the keyframe the start state comes from (every joint's position): its name,
         ``""`` for the model's first keyframe (its reference pose if it has none), None for
         the reference pose (``q0`` given as numbers).
-      timestep_given: the file's ``timestep`` (None: the model's).
-      timing: ``(timestep, control_period)`` [s] in force, once known.
-      trajectory_from_start: ``(key, offset)`` of trajectory points given as ``start + offset``.
     """
 
     name: str
@@ -328,7 +327,6 @@ class Scenario:
     task_axes: tuple[int, ...]
     duration: float
     engine: str
-    trajectory: Trajectory
     controller_name: str
     controller_params: ControllerParams
     bounds: PerformanceBounds
@@ -337,17 +335,10 @@ class Scenario:
     source_path: Optional[Path] = None
     source_text: str = field(default="", repr=False)
     physics: PhysicsFile = PhysicsFile()
-    sensing: Optional[SensingSpec] = None  # None: the controller sees the true x and q
-    sensing_file: SensingFile = SensingFile()  # the block as given (resolved into sensing once T is known)
     end_effector: EndEffector = EndEffector("site", DEFAULT_SITE)
     servo: Optional[ServoFile] = None
     hold: Union[str, tuple[str, ...]] = ()
-    start_q0: Optional[np.ndarray] = None
     keyframe: Optional[str] = None
-    timestep_given: Optional[float] = None
-    control_period_given: Optional[float] = None
-    timing: Optional[tuple[float, float]] = None
-    trajectory_from_start: tuple[tuple[str, tuple[float, ...]], ...] = ()
 
     @property
     def controller(self) -> type[Controller]:
@@ -355,54 +346,41 @@ class Scenario:
         return get_controller_class(self.controller_name)
 
     @property
-    def pending(self) -> tuple[str, ...]:
-        """The keys whose values come from the model and are not known yet."""
-        out = [key for key, unknown in (("timestep", self.timing is None), ("q0", self.start_q0 is None)) if unknown]
-        return tuple(out + [f"trajectory.{key}" for key, _ in self.trajectory_from_start])
+    def digest(self) -> str:
+        """sha256 of the scenario text, for recording ids."""
+        return hashlib.sha256(self.source_text.encode()).hexdigest()
 
-    def _known(self, key: str):
-        if key in ("timestep", "control_period"):
-            if self.timing is None:
-                raise PendingError(f"{self.name}: {key} comes from the model {self.model_path.name}; prepare the scenario first")
-            return self.timing[0 if key == "timestep" else 1]
-        if self.start_q0 is None:
-            raise PendingError(f"{self.name}: q0 comes from the model {self.model_path.name}; prepare the scenario first")
-        return self.start_q0
+    def key_values(self) -> dict[str, Any]:
+        """These keys by name (to build the resolved scenario from what the file asked)."""
+        return {f.name: getattr(self, f.name) for f in fields(ScenarioKeys)}
 
-    @property
-    def timestep(self) -> float:
-        """Physics timestep [s]."""
-        return float(self._known("timestep"))
 
-    @property
-    def control_period(self) -> float:
-        """Control period T [s]: u is held over it."""
-        return float(self._known("control_period"))
+@dataclass(frozen=True, kw_only=True)
+class Scenario(ScenarioKeys):
+    """What a scenario file asks for, validated. Build with ``load_scenario``; change with
+    ``with_engine``, ``with_record_every``; run with ``simulation.prepare`` (which resolves it
+    once against the model) or ``simulate``.
 
-    @property
-    def q0(self) -> np.ndarray:
-        """``(n,)`` initial positions of the controlled joints [rad or m]."""
-        return self._known("q0")
+    The values only the model can give are not here: ``timestep``, ``control_period`` and
+    ``q0`` are the file's (None: from the model), the trajectory's points given as
+    ``start + offset`` are in ``trajectory_from_start``, ``sensing`` is the block as written.
 
-    @property
-    def substeps(self) -> int:
-        """Physics steps per control step."""
-        return int(round(self.control_period / self.timestep))
+    Attributes (besides those of ``ScenarioKeys``):
+      timestep: the file's physics timestep [s] (None: the model's ``<option timestep>``).
+      control_period: the file's control period [s], its timestep when it gives only that
+        (None: one timestep of the model).
+      q0: ``(n,)`` the file's start of the controlled joints [rad or m] (None: ``keyframe``).
+      trajectory: the path; its points in ``trajectory_from_start`` are zeros until placed.
+      trajectory_from_start: ``(key, offset)`` of trajectory points given as ``start + offset``.
+      sensing: the ``sensing:`` block as given (resolved once the control period is known).
+    """
 
-    @property
-    def n_steps(self) -> int:
-        """Number of control steps: t = 0, T, ..., strictly before ``duration``."""
-        return int(math.floor(self.duration / self.control_period + 1e-9))
-
-    @property
-    def record_every(self) -> int:
-        """The recordings hold the control steps ``k`` with ``k mod record_every = 0``
-        (``output.every``, or ``output.period / control_period``; 1 by default)."""
-        if self.output.every is not None:
-            return int(self.output.every)
-        if self.output.period is not None:
-            return max(1, int(round(self.output.period / self.control_period)))
-        return 1
+    trajectory: Trajectory
+    timestep: Optional[float] = None
+    control_period: Optional[float] = None
+    q0: Optional[np.ndarray] = None
+    trajectory_from_start: tuple[tuple[str, tuple[float, ...]], ...] = ()
+    sensing: SensingFile = SensingFile()
 
     def with_record_every(self, every: int) -> Scenario:
         """The same scenario recording every ``every``-th control step."""
@@ -412,14 +390,9 @@ class Scenario:
         return replace(self, output=self.output.model_copy(update={"every": every, "period": None}))
 
     @property
-    def digest(self) -> str:
-        """sha256 of the scenario text, for recording ids."""
-        return hashlib.sha256(self.source_text.encode()).hexdigest()
-
-    @property
     def arm_key(self) -> tuple:
         """Everything the compiled arm depends on (runs with equal keys can share one)."""
-        return (str(self.model_path), self.joints, self.actuators, self.end_effector, self.task_axes, self.timestep_given,
+        return (str(self.model_path), self.joints, self.actuators, self.end_effector, self.task_axes, self.timestep,
                 self.physics.model_dump_json(), self.servo.model_dump_json() if self.servo else "", self.hold, self.keyframe)
 
     def with_engine(self, engine: str) -> Scenario:
@@ -430,30 +403,32 @@ class Scenario:
     def _source(self) -> Optional[str]:
         return str(self.source_path) if self.source_path else None
 
-    def with_timing(self, model_timestep: float) -> Scenario:
-        """The model's timestep in force (the file gave none); the control period checked against it."""
-        period = self.control_period_given if self.control_period_given is not None else model_timestep
+    def timing(self, model_timestep: float) -> tuple[float, float]:
+        """``(timestep, control_period)`` [s] in force on a model whose ``<option timestep>``
+        is ``model_timestep``: the file's, else the model's (then checked here, as the file's
+        are when it is read)."""
+        if self.timestep is not None:
+            return self.timestep, self.control_period if self.control_period is not None else self.timestep
+        period = self.control_period if self.control_period is not None else model_timestep
         problem = timing_problem(model_timestep, period, self.duration, model=self.model_path.name,
                                  record_period=self.output.period)
         if problem is not None:
             raise ScenarioError(problem[1], path=self._source(), key=problem[0])
-        sensing = _sensing(self.sensing_file, period, len(self.task_axes), len(self.joints), self._source())
-        return replace(self, timing=(model_timestep, period), sensing=sensing)
+        return model_timestep, period
 
-    def with_q0(self, q0: np.ndarray) -> Scenario:
-        """The start of the controlled joints read from the model (keyframe or reference pose)."""
-        return replace(self, start_q0=np.asarray(q0, dtype=float).copy())
+    def measurement(self, control_period: float) -> Optional[SensingSpec]:
+        """The measurement model at ``control_period`` (None: the controller sees the true x and q)."""
+        return _sensing(self.sensing, control_period, len(self.task_axes), len(self.joints), self._source())
 
-    def with_start(self, x0: np.ndarray) -> Scenario:
-        """The trajectory's points given as ``start + offset`` placed at ``x0 + offset``
+    def placed_trajectory(self, x0: np.ndarray) -> Trajectory:
+        """The trajectory with its points given as ``start + offset`` placed at ``x0 + offset``
         (``x0 (m,)`` the end effector's position at the start [m])."""
         if not self.trajectory_from_start:
-            return self
+            return self.trajectory
         values = self.trajectory.model_dump()
         for key, offset in self.trajectory_from_start:
             values[key] = [float(v) for v in np.asarray(x0, dtype=float) + (np.asarray(offset) if offset else 0.0)]
-        trajectory = type(self.trajectory).model_validate(values)
-        return replace(self, trajectory=trajectory, trajectory_from_start=())
+        return type(self.trajectory).model_validate(values)
 
 
 def _from_start(block: dict, cls: Any, m: int) -> tuple[dict, tuple[tuple[str, tuple[float, ...]], ...], list[Problem]]:
@@ -579,6 +554,8 @@ def parse_scenario(data: Any, *, path: str | Path = "<scenario>", text: str = ""
         end_effector = EndEffector("site", raw.site or DEFAULT_SITE)
     q0: Any = raw.q0
     period = raw.control_period if raw.control_period is not None else raw.timestep
+    if period is not None:  # the sensing block checked as soon as the control period is known
+        _sensing(raw.sensing, period, len(raw.task_axes), len(raw.joints), shown)
     scenario = Scenario(
         name=raw.name or path.stem,
         description=raw.description,
@@ -597,16 +574,14 @@ def parse_scenario(data: Any, *, path: str | Path = "<scenario>", text: str = ""
         source_path=path,
         source_text=text,
         physics=raw.physics,
-        sensing=_sensing(raw.sensing, period if raw.timestep is not None else None, len(raw.task_axes), len(raw.joints), shown),
-        sensing_file=raw.sensing,
+        sensing=raw.sensing,
         end_effector=end_effector,
         servo=raw.servo,
         hold=raw.hold,
-        start_q0=np.asarray(q0, dtype=float) if isinstance(q0, list) else None,
+        q0=np.asarray(q0, dtype=float) if isinstance(q0, list) else None,
         keyframe=None if isinstance(q0, list) else (q0 or ""),
-        timestep_given=raw.timestep,
-        control_period_given=raw.control_period,
-        timing=(raw.timestep, period) if raw.timestep is not None and period is not None else None,
+        timestep=raw.timestep,
+        control_period=period,
         trajectory_from_start=from_start,
     )
     check_controller(ccls, params, parse_dims(scenario), src=shown)
@@ -640,7 +615,7 @@ def parse_dims(scenario: Scenario) -> Dims:
     """What is known of the arm before its model is compiled: sizes, and ``p = 2`` (L1, L2)
     for the paper's planar arm (``None`` for kinematics read from the model)."""
     planar = getattr(scenario.controller_params, "kinematics", None) == "planar_two_link"
-    period = scenario.timing[1] if scenario.timing is not None else math.nan  # NaN: the model's timestep, not read yet
+    period = scenario.control_period if scenario.control_period is not None else math.nan  # NaN: the model's timestep, not read yet
     return Dims(n=len(scenario.joints), m=len(scenario.task_axes), p=2 if planar else None,
                 period=period, param_names=("L1", "L2") if planar else ())
 
@@ -675,10 +650,8 @@ def _raise(errors: list[Problem], path: str) -> None:
         raise ScenarioError(msg, path=path, key=key, more=more)
 
 
-def _sensing(f: SensingFile, period: Optional[float], m: int, n: int, shown: Optional[str]) -> Optional[SensingSpec]:
-    """The measurement model (None: ideal, or the control period not known yet)."""
-    if period is None:
-        return None
+def _sensing(f: SensingFile, period: float, m: int, n: int, shown: Optional[str]) -> Optional[SensingSpec]:
+    """The measurement model (None: ideal)."""
     spec = resolve_sensing(f, control_period=period, m=m, n=n, src=shown)
     return None if spec.ideal else spec
 
