@@ -269,6 +269,27 @@ def test_every_draw_is_checked_at_load(tmp_path, draw, words):
     assert msg.startswith("vary.controller.phi_hat0: ") and words in msg, msg
 
 
+@pytest.mark.parametrize("body, line", [
+    ("seeds: 1\n" + TINY, "seeds: unknown key; did you mean 'seed'? (valid here: name, description, base, seed, n, batch, set, "
+                          "vary, output)"),
+    ("output: {dri: out}\n" + TINY, "output.dri: unknown key; did you mean 'dir'? (valid here: dir)"),
+    ("batch: 0\n" + TINY, "batch: expected a number >= 1, got 0"),
+    ("n: 2.5\n" + TINY, "n: expected an integer, got 2.5"),
+    ("seed: -1\n" + TINY, "seed: expected a number >= 0, got -1"),
+    ("vary: [1, 2]\n", "vary: expected a mapping of keys, got [1, 2]"),
+])
+def test_a_bad_sweep_key_is_one_line_naming_the_file_and_the_key(tmp_path, body, line):
+    """The sweep file's own keys are checked like a scenario file's (spec.sweep.SweepFile)."""
+    assert sweep_error(tmp_path, body) == line
+
+
+def test_every_problem_of_a_sweep_file_is_listed(tmp_path):
+    with pytest.raises(ScenarioError) as exc:
+        load_sweep(write_sweep(tmp_path, "seeds: 1\nbatch: 0\n" + TINY))
+    assert sorted(key for key, _ in exc.value.problems) == ["batch", "seeds"]
+    assert str(exc.value).count("\n") == 1 and str(exc.value).startswith(f"{tmp_path / 's.yaml'}: ")
+
+
 @pytest.mark.parametrize("body", ["vary: {}\n", "set: {duration: 0.2}\n", "vary:\n"])
 def test_a_sweep_that_varies_nothing_is_refused(tmp_path, body):
     assert sweep_error(tmp_path, body).startswith("vary: nothing varies; ")

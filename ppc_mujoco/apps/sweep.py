@@ -1,19 +1,8 @@
 """Sweeps: many variations of one scenario, run together, one row per run.
 
-A sweep file (YAML) names a base scenario and what varies::
-
-    name: paper_phi_hat0_mc
-    base: paper.yaml            # a scenario file, relative to this one
-    seed: 1                     # for the random draws
-    n: 1000                     # draws per grid point (default 1)
-    set:                        # fixed overrides of the base scenario (optional)
-      duration: 20.0
-    vary:
-      controller.k: [0.5, 1, 2]                                  # a grid
-      controller.phi_hat0: uniform([0.1, 0.1], [1.0, 1.0])        # a random draw
-    batch: 1000                 # runs in flight at once (memory is proportional)
-
-Keys are dotted paths into the scenario file (``controller.k``, ``duration``,
+A sweep file (YAML, read and checked as ``spec.sweep.SweepFile``, where an example is) names
+a base scenario, ``set`` (fixed overrides), ``vary`` (grids and draws), ``n``, ``seed``, ``batch``.
+The keys of ``set`` and ``vary`` are dotted paths into the scenario file (``controller.k``, ``duration``,
 ``control_period``, ``timestep``, ``q0``, ``bounds.Delta``, ``trajectory.omega``, ``physics.kv``,
 ``model``...). A grid is a list of values; a scalar value for a key whose base value is
 a list is applied to every component (``controller.k: [0.5, 1]`` means ``[0.5, 0.5]``,
@@ -59,7 +48,8 @@ from ..simulation.results import RunResult
 from ..simulation.signals import Interruption, interruptions
 from ..sinks.mcap import McapSink
 from ..spec.scenario import Scenario, control_steps, parse_scenario
-from ..spec.validation import parse_yaml, show, suggest
+from ..spec.sweep import MAX_BATCH, Draw, parse_sweep_file
+from ..spec.validation import parse_yaml, show
 from ..spec.variants import set_key
 from ..version import __version__
 from .estimate import mean_steps
@@ -69,27 +59,6 @@ from .sweep_files import RowsJournal, SweepPaths, cell, read_journal, read_prove
 __all__ = ["Sweep", "SweepResult", "load_sweep", "scenario_of", "scenarios", "row_of", "aggregate", "format_aggregate",
            "run_sweep", "run_batch", "record_choice", "parse_record", "check_options", "resumable", "provenance",
            "input_digests", "versions", "ResumeError"]
-
-#: The most runs in flight at once (a batch's arrays are allocated whole).
-MAX_BATCH = 100_000
-
-SWEEP_KEYS = ("name", "description", "base", "seed", "n", "set", "vary", "batch", "output")
-_DRAW = re.compile(r"^\s*(uniform|normal)\s*\((.*)\)\s*$")
-
-
-@dataclass(frozen=True)
-class Draw:
-    """A random value per run: ``kind`` is ``uniform`` (lo, hi) or ``normal`` (mean, std)."""
-
-    kind: str
-    a: Any
-    b: Any
-
-    def sample(self, rng: np.random.Generator):
-        a, b = np.asarray(self.a, float), np.asarray(self.b, float)
-        v = rng.uniform(a, b) if self.kind == "uniform" else rng.normal(a, b)
-        return np.asarray(v).tolist()  # a 0-d draw (uniform(5, 20)) is a float
-
 
 @dataclass(frozen=True)
 class Sweep:
@@ -102,7 +71,7 @@ class Sweep:
     base: dict
     fixed: dict
     grid: dict  # key -> list of values
-    draws: dict  # key -> Draw
+    draws: dict[str, Draw]
     n: int
     seed: int
     batch: int
@@ -124,44 +93,6 @@ def _err(path, key, msg):
     return ScenarioError(msg, path=str(path), key=key)
 
 
-def _is_number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
-def _draw(path: Path, where: str, text: str) -> Draw:
-    """``uniform(lo, hi)`` or ``normal(mean, std)`` checked: numbers or lists of numbers
-    (finite), lists of one length, ``lo <= hi`` and ``std >= 0`` component by component."""
-    m = _DRAW.match(text)
-    if not m:
-        raise _err(path, where, f"a draw is uniform(lo, hi) or normal(mean, std), got {text!r}")
-    kind = m.group(1)
-    names = ("lo", "hi") if kind == "uniform" else ("mean", "std")
-    signature = f"{kind}({', '.join(names)})"
-    try:
-        args = yaml.safe_load(f"[{m.group(2)}]")
-    except yaml.YAMLError:
-        args = None
-    if not isinstance(args, list) or len(args) != 2:
-        raise _err(path, where, f"{signature} takes two arguments, got {m.group(2)!r}")
-    for name, arg in zip(names, args):
-        if not (_is_number(arg) or (isinstance(arg, list) and arg and all(_is_number(v) for v in arg))):
-            raise _err(path, where, f"{signature}: {name} must be a number or a list of numbers, got {show(arg)}")
-        if not np.all(np.isfinite(np.asarray(arg, float))):
-            raise _err(path, where, f"{signature}: {name} must be finite, got {show(arg)}")
-    a, b = args
-    if isinstance(a, list) and isinstance(b, list) and len(a) != len(b):
-        raise _err(path, where, f"{signature}: {names[0]} has {len(a)} values, {names[1]} {len(b)} "
-                                "(give lists of one length, or a number for every component)")
-    lo, hi = np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float))
-    for j in np.ndindex(lo.shape):
-        at = f"[{j[0]}]" if j else ""
-        if kind == "uniform" and not lo[j] <= hi[j]:
-            raise _err(path, where, f"{signature}: lo{at} = {lo[j]:g} is above hi{at} = {hi[j]:g}")
-        if kind == "normal" and not hi[j] >= 0:
-            raise _err(path, where, f"{signature}: std{at} = {hi[j]:g} is negative")
-    return Draw(kind, a, b)
-
-
 def load_sweep(path: str | Path) -> Sweep:
     """Read and check a sweep file: its keys, its draws, and every run's scenario (each an
     ordinary scenario of the base file with ``set`` and the run's ``vary`` values), so that a
@@ -179,17 +110,8 @@ def load_sweep(path: str | Path) -> Sweep:
         raise _err(path, None, f"cannot read: {exc.strerror or exc}") from None
     except UnicodeDecodeError as exc:
         raise _err(path, None, f"cannot read: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
-    doc = parse_yaml(text, path=path)
-    if not isinstance(doc, dict):
-        raise _err(path, None, "a sweep must be a mapping of keys (base, set, vary, ...)")
-    for key in doc:
-        if key not in SWEEP_KEYS:
-            raise _err(path, str(key), f"unknown key{suggest(str(key), SWEEP_KEYS)} (valid: {', '.join(SWEEP_KEYS)})")
-    if "base" not in doc:
-        raise _err(path, "base", "missing: the scenario file this sweep varies")
-    if not isinstance(doc["base"], str) or "\x00" in doc["base"]:
-        raise _err(path, "base", f"expected the path of a scenario file, got {show(doc['base'])}")
-    base_path = (path.parent / doc["base"]).resolve()
+    raw, vary = parse_sweep_file(parse_yaml(text, path=path), path=path)
+    base_path = (path.parent / raw.base).resolve()
     try:
         base_text = read_text(base_path)
     except FileNotFoundError:
@@ -204,45 +126,10 @@ def load_sweep(path: str | Path) -> Sweep:
         raise _err(path, "base", str(exc)) from None
     if not isinstance(base, dict):
         raise _err(path, "base", f"{base_path} is not a scenario mapping")
-    fixed = doc.get("set")
-    fixed = {} if fixed is None else fixed
-    vary = doc.get("vary")
-    for key, block in (("set", fixed), ("vary", vary)):
-        if block is not None and not isinstance(block, dict):
-            raise _err(path, key, f"must be a mapping of dotted scenario keys, got {show(block)}")
-    if not vary:
-        raise _err(path, "vary", "nothing varies; give a grid (KEY: [a, b, ...]) or a draw (KEY: uniform(lo, hi) or "
-                                 "normal(mean, std)); one scenario alone is `ppc-mujoco run`")
-    for block, keys in (("set", fixed), ("vary", vary)):
-        for key in keys:
-            if not isinstance(key, str) or not key:
-                raise _err(path, block, f"keys are dotted scenario keys, got {show(key)}")
-    grid, draws = {}, {}
-    for key, value in vary.items():
-        where = f"vary.{key}"
-        if isinstance(value, str):
-            draws[key] = _draw(path, where, value)
-        elif isinstance(value, list) and value:
-            grid[key] = value
-        else:
-            raise _err(path, where, "a grid is a non-empty list of values, a draw uniform(...) or normal(...), "
-                                    f"got {show(value)}")
-    n = doc.get("n", 1)
-    if not isinstance(n, int) or isinstance(n, bool) or not 1 <= n <= MAX_COUNT:
-        raise _err(path, "n", f"must be a positive integer up to 2^53, got {show(n)}")
-    seed = doc.get("seed", 0)
-    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        raise _err(path, "seed", f"must be an integer >= 0, got {show(seed)}")
-    batch = doc.get("batch", 1000)
-    if not isinstance(batch, int) or isinstance(batch, bool) or not 1 <= batch <= MAX_BATCH:
-        raise _err(path, "batch", f"must be a positive integer up to {MAX_BATCH:,}, got {show(batch)}")
-    output = doc.get("output") or {}
-    if not isinstance(output, dict) or set(output) - {"dir"}:
-        raise _err(path, "output", "only output.dir is allowed")
     sweep = Sweep(
-        name=str(doc.get("name") or path.stem), description=str(doc.get("description", "")), path=path,
-        base_path=base_path, base=base, fixed=fixed, grid=grid, draws=draws, n=n, seed=seed, batch=batch,
-        out_dir=str(output.get("dir", "runs")), text=text, base_text=base_text,
+        name=raw.name or path.stem, description=raw.description, path=path, base_path=base_path, base=base,
+        fixed=raw.fixed, grid=vary.grid, draws=vary.draws, n=raw.n, seed=raw.seed, batch=raw.batch,
+        out_dir=raw.output.dir, text=text, base_text=base_text,
     )
     if sweep.n_runs > MAX_COUNT:
         raise _err(path, "vary", f"{sweep.n_runs:.3g} runs (the grids' product times n): at most 2^53")

@@ -26,7 +26,7 @@ from .model_keys import DEFAULT_SITE, HOLD_ALL, EndEffector, EndEffectorFile, Se
 from .physics import PhysicsFile
 from .sensing import SensingFile, SensingSpec, resolve_sensing
 from .trajectories import Trajectory, get_trajectory_class, registered_trajectories
-from .validation import NAME_PATTERN, Problem, key_path, parse_yaml, problems_from, show, suggest
+from .validation import NAME_PATTERN, Problem, parse_yaml, problems_from, show, string_key_problems, suggest
 
 __all__ = ["Scenario", "ScenarioKeys", "control_steps", "PerformanceBounds", "load_scenario", "loads_scenario", "parse_scenario",
            "ScenarioFile", "ENGINES"]
@@ -477,21 +477,6 @@ def _named(kind: str, block: Any, registered: list[str], lookup, validate) -> tu
         return cls, None, problems_from(exc, params_model, kind, extra=["name"])
 
 
-def _string_keys(data: Any, loc: tuple = ()) -> list[Problem]:
-    """Mapping keys that are not strings (YAML allows ``1:`` or ``true:``)."""
-    out: list[Problem] = []
-    if isinstance(data, dict):
-        for k, v in data.items():
-            if not isinstance(k, str):
-                out.append((key_path(loc) or "(top level)", f"keys must be strings, got {show(k)}"))
-            else:
-                out += _string_keys(v, (*loc, k))
-    elif isinstance(data, list):
-        for i, v in enumerate(data):
-            out += _string_keys(v, (*loc, i))
-    return out
-
-
 def parse_scenario(data: Any, *, path: str | Path = "<scenario>", text: str = "") -> Scenario:
     """Validate a parsed YAML document into a ``Scenario``.
 
@@ -504,7 +489,7 @@ def parse_scenario(data: Any, *, path: str | Path = "<scenario>", text: str = ""
         raise ScenarioError("empty file; expected a mapping of scenario keys (model, joints, q0, ...)", path=shown)
     if not isinstance(data, dict):
         raise ScenarioError(f"expected a mapping of scenario keys (model, joints, q0, ...), got {show(data)}", path=shown)
-    errors = _string_keys(data)
+    errors = string_key_problems(data)
     if errors:
         _raise(errors, shown)
     raw = None

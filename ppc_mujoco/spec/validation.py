@@ -28,6 +28,7 @@ __all__ = [
     "show",
     "suggest",
     "problems_from",
+    "string_key_problems",
     "UniqueKeyLoader",
     "parse_yaml",
 ]
@@ -178,6 +179,21 @@ def problems_from(err: ValidationError, model: type[BaseModel], prefix: str = ""
             msg = item["msg"].removeprefix("Value error, ").removeprefix("Assertion failed, ")
             out.append((key, msg))
     return [(k, m) for k, m in out if not (k in typos and m == "required key is missing")]
+
+
+def string_key_problems(data: Any, loc: tuple = ()) -> list[Problem]:
+    """Mapping keys that are not strings (YAML allows ``1:`` or ``true:``), anywhere in ``data``."""
+    out: list[Problem] = []
+    if isinstance(data, dict):
+        for k, v in data.items():
+            if not isinstance(k, str):
+                out.append((key_path(loc) or "(top level)", f"keys must be strings, got {show(k)}"))
+            else:
+                out += string_key_problems(v, (*loc, k))
+    elif isinstance(data, list):
+        for i, v in enumerate(data):
+            out += string_key_problems(v, (*loc, i))
+    return out
 
 
 class UniqueKeyLoader(yaml.SafeLoader):
