@@ -3,6 +3,7 @@ up to the signal (real processes, real signals, recordings read back by mcap's r
 SIGINT and SIGTERM end the run after the block of ``BLOCK`` (1000) steps they arrive in:
 every step of that block is recorded, then an ``interrupted`` event."""
 
+import dataclasses
 import shutil
 import signal
 import subprocess
@@ -18,9 +19,10 @@ from mcap_ros2.decoder import DecoderFactory
 from ppc_mujoco.simulation.engine import BLOCK, simulate
 from ppc_mujoco.simulation.prepare import prepare
 from ppc_mujoco.sinks.mcap import RESULT_METADATA_NAME, STEP_TOPIC, McapSink
+from ppc_mujoco.sinks.replay import check_recording
 from ppc_mujoco.spec.scenario import load_scenario
 
-from .conftest import read_generic
+from .conftest import SCENARIOS, read_generic
 
 T_NS = 1_000_000  # control period of the paper scenario [ns]
 
@@ -163,6 +165,18 @@ def test_signal_inside_a_sink_write_neither_loses_nor_repeats_steps(tmp_path, sh
     assert [e.kind for e in result.events] == ["interrupted"]
     assert meta[RESULT_METADATA_NAME]["status"] == "interrupted"
     assert not list(tmp_path.glob("*.partial"))
+
+
+def test_check_of_a_run_interrupted_on_the_models_timestep(tmp_path):
+    """check re-runs an interrupted recording as far as it got, at the control period of the
+    prepared run: read from the file's scenario, it was unknown when the model gives the
+    timestep (reacher.xml's <option timestep>), and check failed with PendingError."""
+    asked = dataclasses.replace(load_scenario(SCENARIOS / "reacher.yaml"), duration=200.0)
+    assert asked.timestep is None and asked.control_period is None
+    result = simulate(asked, sinks=[McapSink(tmp_path / "r.mcap"), SignalInWrite()], keep_log=False)
+    assert result.status == "interrupted" and 0 < result.steps < prepare(asked).scenario.n_steps
+    checked = check_recording(tmp_path / "r.mcap")
+    assert checked.comparison.identical and checked.rerun.n_steps == result.steps
 
 
 class SignalAfterTheLastBlock(SignalInWrite):
