@@ -77,6 +77,13 @@ def _plural(n: int, word: str = "value") -> str:
     return f"{n} {word}" + ("" if n == 1 else "s")
 
 
+#: pydantic's errors of a number out of bounds: their words and the bound's key in ``ctx``.
+_BOUND = {"greater_than": ("a number >", "gt"), "greater_than_equal": ("a number >=", "ge"),
+          "less_than": ("a number <", "lt"), "less_than_equal": ("a number <=", "le")}
+#: pydantic's errors of a list too short or too long: their words and the length's key in ``ctx``.
+_LENGTH = {"too_short": ("at least", "min_length"), "too_long": ("at most", "max_length")}
+
+
 def _expected(item: Mapping[str, Any]) -> str | None:
     """What pydantic's error ``item`` expected, in words; ``None`` if it has no such phrase."""
     kind, ctx = item["type"], item.get("ctx") or {}
@@ -99,20 +106,14 @@ def _expected(item: Mapping[str, Any]) -> str | None:
     }
     if kind in simple:
         return simple[kind]
-    if kind == "greater_than":
-        return f"a number > {ctx['gt']:g}"
-    if kind == "greater_than_equal":
-        return f"a number >= {ctx['ge']:g}"
-    if kind == "less_than":
-        return f"a number < {ctx['lt']:g}"
-    if kind == "less_than_equal":
-        return f"a number <= {ctx['le']:g}"
+    if kind in _BOUND:
+        words, bound = _BOUND[kind]
+        return f"{words} {ctx[bound]:g}"
+    if kind in _LENGTH:
+        words, length = _LENGTH[kind]
+        return f"{words} {_plural(ctx[length])}"
     if kind == "literal_error":
         return f"one of {ctx['expected']}"
-    if kind == "too_short":
-        return f"at least {_plural(ctx['min_length'])}"
-    if kind == "too_long":
-        return f"at most {_plural(ctx['max_length'])}"
     if kind == "string_pattern_mismatch":
         if ctx["pattern"] == NAME_PATTERN:
             return "a name made of letters, digits, '_', '.' and '-' (it names the output files)"
