@@ -34,12 +34,13 @@ from .apps.sweep import Sweep, SweepResult, load_sweep, run_sweep
 from .errors import ScenarioError
 from .reading import read_text
 from .simulation.engine import simulate
+from .simulation.prepare import ResolvedScenario
 from .simulation.record import STEP_FIELDS, STEP_NAMES
 from .simulation.results import Event, Metrics, RunResult
 from .sinks.mcap import read_recording
 from .sinks.outputs import run_sinks
 from .spec import shipped
-from .spec.scenario import Scenario, parse_scenario
+from .spec.scenario import Scenario, ScenarioKeys, parse_scenario
 from .spec.scenario import load_scenario as _load_file
 from .spec.validation import parse_yaml
 from .spec.variants import blame_overrides, set_key
@@ -97,7 +98,7 @@ def _with_overrides(doc: dict, overrides: Mapping[str, Any], path: Path) -> Scen
         raise blame_overrides(exc, overrides, path) from None
 
 
-def _component_names(field: str, size: str, scenario: Scenario, param_names: Sequence[str], width: int) -> list[str]:
+def _component_names(field: str, size: str, scenario: ScenarioKeys, param_names: Sequence[str], width: int) -> list[str]:
     if size == "1":
         return [field]
     labels: Sequence[str]
@@ -135,13 +136,14 @@ class Result:
     ``lyapunov (N,)``; ``steps`` holds them by name.
 
     Attributes:
-      scenario: what was run; status: ``completed``, ``stopped`` or ``interrupted``;
+      scenario: what was run (the ``ResolvedScenario``: the model's timestep, start, ...
+        filled in); status: ``completed``, ``stopped`` or ``interrupted``;
         message: why it ended; events: what happened (bound crossed, ...), in order;
         metrics: the run's figures (``Metrics``: max |e|, margins, effort, ...);
         files: the MCAP and ``.rrd`` written (with ``out``); run: the engine's ``RunResult``.
     """
 
-    scenario: Scenario
+    scenario: ResolvedScenario
     status: str
     message: str
     events: tuple[Event, ...]
@@ -221,7 +223,7 @@ def run(scenario: str | Path | Scenario, overrides: Optional[Mapping[str, Any]] 
     result = simulate(sc, sinks=sinks, keep_log=True, compiling=compile_notice())
     _pass_on_signal(result.signum)
     log = result.kept_log()
-    return Result(scenario=sc, status=result.status, message=result.message, events=tuple(result.events),
+    return Result(scenario=result.scenario, status=result.status, message=result.message, events=tuple(result.events),
                   metrics=result.metrics, steps=log.columns(), files=tuple(files), run=result)
 
 

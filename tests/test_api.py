@@ -45,6 +45,7 @@ def test_run_without_out_writes_nothing_and_engine_overrides(tmp_path, monkeypat
     monkeypatch.chdir(tmp_path)
     res = ppc.run(SCENARIOS / "paper.yaml", overrides={"duration": 0.2}, engine="kinematic")
     assert res.scenario.engine == "kinematic" and res.files == () and list(tmp_path.iterdir()) == []
+    assert res.scenario.n_steps == res.metrics.steps == 200  # what was run: the resolved scenario
     np.testing.assert_array_equal(res.tau_servo, 0.0)  # no servo under the kinematic engine
     np.testing.assert_array_equal(res.tau_acting, 0.0)
 
