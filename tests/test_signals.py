@@ -3,6 +3,7 @@ up to the signal (real processes, real signals, recordings read back by mcap's r
 SIGINT and SIGTERM end the run after the block of ``BLOCK`` (1000) steps they arrive in:
 every step of that block is recorded, then an ``interrupted`` event."""
 
+import dataclasses
 import shutil
 import signal
 import subprocess
@@ -16,10 +17,12 @@ from mcap.reader import NonSeekingReader
 from mcap_ros2.decoder import DecoderFactory
 
 from ppc_mujoco.simulation.engine import BLOCK, simulate
+from ppc_mujoco.simulation.prepare import prepare
 from ppc_mujoco.sinks.mcap import RESULT_METADATA_NAME, STEP_TOPIC, McapSink
+from ppc_mujoco.sinks.replay import check_recording
 from ppc_mujoco.spec.scenario import load_scenario
 
-from .conftest import read_generic
+from .conftest import SCENARIOS, read_generic
 
 T_NS = 1_000_000  # control period of the paper scenario [ns]
 
@@ -144,13 +147,13 @@ class SignalInWrite:
 
 
 def test_signal_inside_a_sink_write_neither_loses_nor_repeats_steps(tmp_path, short_scenario):
-    scenario = load_scenario(short_scenario(30.0))
+    setup = prepare(load_scenario(short_scenario(30.0)))
     probe = SignalInWrite()
-    result = simulate(scenario, sinks=[McapSink(tmp_path / "a.mcap"), probe])
+    result = simulate(setup, sinks=[McapSink(tmp_path / "a.mcap"), probe])
     assert result.status == "interrupted" and getattr(probe, "after_signal", False)
     assert result.signum == signal.SIGINT
     n = result.log.count
-    assert n % BLOCK == 0 and 2 * BLOCK <= n < scenario.n_steps  # stopped after a whole block, well inside the run
+    assert n % BLOCK == 0 and 2 * BLOCK <= n < setup.scenario.n_steps  # stopped after a whole block, well inside the run
     # the sink got every block once, in order
     assert probe.writes == n // BLOCK and probe.ended
     np.testing.assert_array_equal(np.concatenate(probe.t), result.log.column("t"))
@@ -162,6 +165,18 @@ def test_signal_inside_a_sink_write_neither_loses_nor_repeats_steps(tmp_path, sh
     assert [e.kind for e in result.events] == ["interrupted"]
     assert meta[RESULT_METADATA_NAME]["status"] == "interrupted"
     assert not list(tmp_path.glob("*.partial"))
+
+
+def test_check_of_a_run_interrupted_on_the_models_timestep(tmp_path):
+    """check re-runs an interrupted recording as far as it got, at the control period of the
+    prepared run: read from the file's scenario, it was unknown when the model gives the
+    timestep (reacher.xml's <option timestep>), and check failed with PendingError."""
+    asked = dataclasses.replace(load_scenario(SCENARIOS / "reacher.yaml"), duration=200.0)
+    assert asked.timestep is None and asked.control_period is None
+    result = simulate(asked, sinks=[McapSink(tmp_path / "r.mcap"), SignalInWrite()], keep_log=False)
+    assert result.status == "interrupted" and 0 < result.steps < prepare(asked).scenario.n_steps
+    checked = check_recording(tmp_path / "r.mcap")
+    assert checked.comparison.identical and checked.rerun.n_steps == result.steps
 
 
 class SignalAfterTheLastBlock(SignalInWrite):
@@ -188,11 +203,11 @@ class SignalAfterTheLastBlock(SignalInWrite):
 
 
 def test_signal_while_the_recordings_are_finished_loses_nothing(tmp_path, short_scenario):
-    scenario = load_scenario(short_scenario(20.0))
-    probe = SignalAfterTheLastBlock(scenario.n_steps)
+    setup = prepare(load_scenario(short_scenario(20.0)))
+    probe = SignalAfterTheLastBlock(setup.scenario.n_steps)
     # probe first: the MCAP sink's end (which finalises the file) is handed over after it
     try:
-        result = simulate(scenario, sinks=[probe, McapSink(tmp_path / "a.mcap")], progress=probe.progress)
+        result = simulate(setup, sinks=[probe, McapSink(tmp_path / "a.mcap")], progress=probe.progress)
     except KeyboardInterrupt:  # reported as this test's failure, not as the end of the session
         time.sleep(1.0)  # let the sink threads finish whatever they were given
         partial = sorted(p.name for p in tmp_path.glob("*.partial"))
@@ -200,7 +215,7 @@ def test_signal_while_the_recordings_are_finished_loses_nothing(tmp_path, short_
                     f"KeyboardInterrupt; left unfinished: {partial or 'nothing'}")
     assert probe.signalled
     n = result.log.count
-    assert n == scenario.n_steps or (result.status == "interrupted" and n % BLOCK == 0)
+    assert n == setup.scenario.n_steps or (result.status == "interrupted" and n % BLOCK == 0)
     assert not list(tmp_path.glob("*.partial")), "the MCAP was not finalised"
     steps, _events, meta = read_steps(tmp_path / "a.mcap")
     assert_contiguous_from_zero([s for s, _ in steps])
