@@ -135,3 +135,12 @@ def test_a_study_file_with_a_misspelt_key(capsys, tmp_path):
     line = one_line(capsys)  # the typo, with its nearest key; not the "missing" line of that key
     assert line.startswith(f"ppc-mujoco: error: {path}: populaton: unknown key; did you mean 'population'?"), line
     assert not (tmp_path / "out").exists()
+
+
+def test_study_laws_names_the_shipped_laws_file_in_one_line(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # no ./scenarios/studies/: the shipped laws.yaml
+    assert run_main("study", "laws", "--out", str(tmp_path / "out")) == 2
+    line = one_line(capsys)  # was 17 lines, one per key of a study the laws file does not have
+    assert line.endswith("laws.yaml: this is a laws file (the laws the studies compare, named by a study's laws: key), "
+                         "not a study; studies: baseline, camera, control_period, monte_carlo, servo"), line
+    assert not (tmp_path / "out").exists()

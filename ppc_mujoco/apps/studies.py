@@ -638,6 +638,13 @@ def study_names() -> list[str]:
     return [n for n in shipped.names("study") if n != LAWS_FILE]
 
 
+def _is_laws_file(document: Any) -> bool:
+    """A laws file (``laws.yaml``): a mapping of law labels to mappings of scenario keys, with
+    none of a study's keys."""
+    return (isinstance(document, dict) and bool(document) and "study" not in document
+            and all(isinstance(v, dict) for v in document.values()))
+
+
 def load_study(name_or_path: str | Path) -> tuple[StudyFile, Path]:
     """A study file by path, or by name (``./scenarios/studies/NAME.yaml``, else the shipped one)."""
     path = shipped.find(name_or_path, "study")
@@ -650,8 +657,12 @@ def load_study(name_or_path: str | Path) -> tuple[StudyFile, Path]:
     except (OSError, UnicodeDecodeError) as exc:
         cause = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
         raise ScenarioError(f"cannot read it as a study file (YAML text): {cause}", path=str(path)) from None
+    document = parse_yaml(text, path=path)
+    if _is_laws_file(document):
+        raise ScenarioError(f"this is a laws file (the laws the studies compare, named by a study's laws: key), not a study; "
+                            f"studies: {', '.join(study_names())}", path=str(path))
     try:
-        sf = StudyFile.model_validate(parse_yaml(text, path=path))
+        sf = StudyFile.model_validate(document)
     except ValidationError as exc:  # one line per problem, each naming its key
         (key, message), *more = problems_from(exc, StudyFile)
         raise ScenarioError(message, path=str(path), key=key, more=more) from None
