@@ -1,5 +1,5 @@
 """The committed study tables reproduce. A run is a pure function of its scenario, and a
-draw's rows depend on that draw alone (its own bisection, its own runs), so re-running a
+draw's rows depend on that draw alone (its own scan, its own runs), so re-running a
 few draws of every study (into a temporary folder, never over the committed files) must
 give their committed rows byte for byte; the single runs of the paper's start (``points``,
 ``match``, the ``paper`` conditions) are re-run in full. The whole tables reproduce too,
@@ -12,15 +12,19 @@ The figures are drawn again from the committed tables."""
 from __future__ import annotations
 
 import csv
+import dataclasses
 import os
 
+import numpy as np
 import pytest
 
 from ppc_mujoco.apps.studies import Runner, load_study, read_tables, run_study
 from ppc_mujoco.apps.study_data import KEY_COLUMNS
 from ppc_mujoco.apps.study_figures import draw_study
+from ppc_mujoco.simulation.engine import simulate
 
 from .conftest import ROOT
+from .test_level_scan import bisected
 
 TABLES = ROOT / "recordings" / "studies"
 STUDIES = ROOT / "scenarios" / "studies"
@@ -76,3 +80,58 @@ def test_full_study_rewrites_its_committed_tables_byte_for_byte(name, tmp_path, 
     run_study(STUDIES / f"{name}.yaml", tmp_path / "out", figure=False, say=lambda line: None)
     for block in sf.blocks:
         assert (tmp_path / "out" / f"{name}_{block.name}.csv").read_bytes() == (TABLES / f"{name}_{block.name}.csv").read_bytes()
+
+
+def _one_draw_study(tmp_path):
+    """Draw 0 of the control period study (same population box and seed) under the kinematic
+    engine: its scan over T = 1..64 ms, and its run at T = 33 ms."""
+    path = tmp_path / "one_draw.yaml"
+    path.write_text(f"""\
+study: control_period
+base: {ROOT / 'scenarios' / 'paper.yaml'}
+laws: {STUDIES / 'laws.yaml'}
+duration: 10.0
+set: {{engine: kinematic}}
+population: {{n: 1, seed: 1, phi_hat0: [[0.1, 0.1], [1.0, 1.0]], q0_spread: [0.02, 0.02], start_within: 0.9}}
+blocks:
+  - {{kind: threshold, name: period, knob: control_period, levels: [1, 64], conditions: [{{label: ppc}}]}}
+  - {{kind: rate, name: at_33, laws: [ppc], at: [[control_period, 33]]}}
+""")
+    res = run_study(path, tmp_path / "out", figure=False, say=lambda line: None)
+    return path, res.tables
+
+
+def test_the_scan_finds_a_first_failure_below_the_bisected_threshold(tmp_path, monkeypatch):
+    """Draw 0 breaks at T = 33 ms and holds again at 34 ms; a bisection of 1..64 ms never
+    tries 33 and reports a later level (42 ms)."""
+    monkeypatch.chdir(tmp_path)
+    _, tables = _one_draw_study(tmp_path)
+    (row,) = tables["period"]
+    assert row["draw"] == 0 and len(row["outcomes"]) == 64 and row["evaluations"] == 64
+    assert row["broken_level"] == row["outcomes"].index("b") + 1 == 33
+    assert row["outcomes"][33] == "h" and row["held_above"] > 0  # holds again at 34 ms
+    broke = {1 + j for j, c in enumerate(row["outcomes"]) if c == "b"}
+    assert row["broken_level"] < bisected(broke, 1, 64) == 42
+
+
+def test_a_broken_run_s_table_figures_stop_at_its_first_crossing(tmp_path, monkeypatch):
+    """The row of a run that breaks holds its figures up to the step of its first crossing:
+    the same run carried on past the break has a far lower margin and larger peaks."""
+    monkeypatch.chdir(tmp_path)
+    path, tables = _one_draw_study(tmp_path)
+    (row,) = tables["at_33"]
+    assert row["held"] == 0 and row["status"] == "stopped"
+    sf, _ = load_study(path)
+    runner = Runner(sf, path, threads=1, say=lambda line: None)
+    stopped = runner.scenario({**runner.draws([0])[0], "control_period": 0.033})
+    assert stopped.on_violation == "stop"
+    full = simulate(dataclasses.replace(stopped, on_violation="continue"))
+    log = full.kept_log()
+    k = round(row["first_crossing"] / 0.033)  # the step of the first crossing, the last in the figures
+    e, delta = log.column("e_true")[: k + 1], log.column("delta")[: k + 1]
+    ratio = np.max(np.where(e >= 0, e / delta, -e / (np.asarray(stopped.bounds.lower) * delta)))
+    assert row["margin_min"] == pytest.approx(1.0 - ratio, rel=1e-5)
+    u_peak = np.max(np.abs(log.column("u")[: k + 1]), axis=0)
+    assert [row["u_peak_1"], row["u_peak_2"]] == pytest.approx(u_peak.tolist(), rel=1e-5)
+    after = full.metrics  # the motion after the break, which the table leaves out
+    assert after.margin_min < row["margin_min"] - 0.1 and max(after.u_peak) > max(u_peak)

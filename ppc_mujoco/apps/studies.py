@@ -6,15 +6,20 @@ a population of draws (initial estimate φ̂(0), joint angles q0, sensing seed),
 of analysis, each run on the batched engine (``simulation.engine.run_scenarios``, all runs of a
 round in one batch):
 
-* ``threshold``: per draw, the threshold of a knob (control period, servo gain, torque
-  limit, camera noise, latency) over integer levels, by integer bisection of all draws at
-  once (``apps.bisection``), for each condition (gains, engine, a latency under noise);
+* ``threshold``: per draw, the first failure of a knob (control period, servo gain, torque
+  limit, camera noise, latency): the smallest integer level that breaks, by scanning every
+  level from the lowest up, all draws of a level in one batch (``apps.level_scan``; breaking
+  is not monotone in the level, so no bisection), for each condition (gains, engine, a
+  latency under noise); the first ``whole_grid`` draws on every level (P(break | level));
 * ``rate``: P(break) of each law of ``laws.yaml`` (the paper's law, the constant gain, the
   rivals, the robust modifications, the mitigations) at fixed levels, on the same draws;
 * ``pareto``: the constant gain over a grid of gains, and the laws, on the same draws
   (P(break) against noise amplification: chatter, peak |u|, feedback effort);
 * ``points``: single runs of the paper's start (tables of steady error, drift, forces);
 * ``match``: constant gains matched to the paper run by a figure (``apps.baseline``).
+
+Every run stops at its first crossing of the bound (``UNTIL_CROSSING``), so the figures of
+a broken run are those up to its first crossing, never of the motion after the break.
 
 Each block writes ``DIR/NAME_BLOCK.csv`` (``DIR``: ``runs/studies/`` unless given; the
 committed tables ``recordings/studies/`` and figures ``docs/figures/`` only through
@@ -43,6 +48,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from ..arm.model import load_arm
 from ..errors import ScenarioError
+from ..maths.stats import wilson_interval
 from ..reading import kind_of, read_text
 from ..simulation.engine import Batch, group_key, run_scenarios
 from ..simulation.prepare import prepare
@@ -53,12 +59,13 @@ from ..spec.scenario import Scenario, parse_scenario, path_text
 from ..spec.validation import parse_yaml, problems_from
 from ..spec.variants import load_document, set_key
 from .baseline import constant_gain_overrides, match_baseline
-from .bisection import ABOVE, BELOW, INSIDE, bisect_levels
+from .level_scan import ABOVE, BELOW, INSIDE, scan_levels
 from .study_data import (
     COLUMNS,
     KEY_COLUMNS,
     KNOBS,
     Knob,
+    break_curve,
     estimate_mismatch,
     median_interval,
     parse_cell,
@@ -68,6 +75,7 @@ from .study_data import (
     regressor_norm2,
     sampled_data_bound,
     table_text,
+    whole_grid_rows,
 )
 from .study_figures import draw_study
 
@@ -81,6 +89,10 @@ OUT_DIR = Path("runs") / "studies"
 #: The committed references a ``golden update --studies`` rewrites.
 COMMITTED_TABLE_DIR = Path("recordings") / "studies"
 COMMITTED_FIGURE_DIR = Path("docs") / "figures"
+#: Every run of a study stops at its first crossing of the bound (the loop's ``on_violation:
+#: stop``): a broken run's figures (margins, peaks, effort, chatter, forces) are those up to
+#: and including the step of its first crossing, never of the motion after the break.
+UNTIL_CROSSING = {"on_violation": "stop"}
 #: A file of the studies' folder that is not a study.
 LAWS_FILE = "laws"
 
@@ -124,7 +136,10 @@ class ThresholdBlock(_Strict):
     kind: Literal["threshold"]
     name: str
     knob: str
-    levels: tuple[int, int] = Field(..., description="[lo, hi]: integer levels, lo expected to hold, hi to break")
+    levels: tuple[int, int] = Field(..., description="[lo, hi]: integer levels, every one scanned from lo up")
+    whole_grid: Optional[int] = Field(
+        None, ge=0, description="the first draws of each condition run on every level (the curve P(break | level), "
+        "holding again above the first failure); the others stop at their first failure; default: every draw")
     conditions: list[Condition]
     duration: Optional[float] = None
     bound: bool = Field(False, description="compute the sampled-data bound of docs/sampled_data.md per draw")
@@ -261,7 +276,7 @@ class Runner:
 
     def scenario(self, overrides: dict, *, duration: Optional[float] = None) -> Scenario:
         doc = copy.deepcopy(self.base)
-        for key, value in {**self.sf.set, **overrides, "duration": duration or self.sf.duration}.items():
+        for key, value in {**self.sf.set, **overrides, **UNTIL_CROSSING, "duration": duration or self.sf.duration}.items():
             set_key(doc, key, value)
         return parse_scenario(doc, path=self.anchor)
 
@@ -367,20 +382,24 @@ def _threshold(runner: Runner, block: ThresholdBlock, draws: dict[int, dict]) ->
                              duration=block.duration, label=f"{block.name} / {cond.label}")
             return [(bool(f["held"]), f) for f in map(_figures, res)]
 
-        found = bisect_levels(evaluate, list(mine), lo, hi)
+        order = list(mine)
+        whole = order if block.whole_grid is None else order[:block.whole_grid]
+        found = scan_levels(evaluate, order, lo, hi, whole_grid=whole)
         for d, th in found.items():
             base = th.results[lo]
+            above = th.held_above
             row = {"condition": cond.label, **runner.draw_columns(d, mine[d]), "where": th.where,
-                   "held_level": th.held, "broken_level": th.broken,
-                   "held_value": knob.value(th.held, nv) if th.where != BELOW else math.nan,
+                   "held_level": th.last_held, "broken_level": th.broken,
+                   "held_value": knob.value(th.last_held, nv) if th.where != BELOW else math.nan,
                    "broken_value": knob.value(th.broken, nv) if th.where != ABOVE else math.nan,
-                   "evaluations": th.evaluations,
+                   "evaluations": th.evaluations, "outcomes": th.outcomes,
+                   "held_above": math.nan if above is None else above,
                    "base_margin_1": base["margin_1"], "base_margin_2": base["margin_2"],
                    "base_u_peak_1": base["u_peak_1"], "base_u_peak_2": base["u_peak_2"],
                    "base_tau_acting_peak_1": base["tau_acting_peak_1"], "base_tau_acting_peak_2": base["tau_acting_peak_2"],
                    "base_tau_acting_rms_1": base["tau_acting_rms_1"], "base_tau_acting_rms_2": base["tau_acting_rms_2"]}
             if th.where != BELOW:
-                at = th.results[th.held]
+                at = th.results[th.last_held]
                 row.update(held_margin_min=at["margin_min"], held_kappa_peak_1=at["kappa_peak_1"],
                            held_kappa_peak_2=at["kappa_peak_2"])
             if th.where != ABOVE:
@@ -465,7 +484,7 @@ def _points(runner: Runner, block: PointsBlock) -> list[dict]:
 
 def _match(runner: Runner, block: MatchBlock) -> list[dict]:
     rows = []
-    overrides = {**runner.sf.set, "duration": block.duration or runner.sf.duration}
+    overrides = {**runner.sf.set, **UNTIL_CROSSING, "duration": block.duration or runner.sf.duration}
     ref = None
     for match in block.matches:
         b = match_baseline(runner.base_path, match, overrides=overrides)
@@ -516,8 +535,9 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
         dur = getattr(block, "duration", None) or sf.duration
         if isinstance(block, ThresholdBlock):
             knob = KNOBS[block.knob]
-            lines.append(f"{block.name}: threshold of {knob.name} per draw (first level that breaks; levels "
-                         f"{block.levels[0]}..{block.levels[1]}, {dur:g} s runs)")
+            lines.append(f"{block.name}: first failure of {knob.name} per draw (the smallest level that breaks, every "
+                         f"level scanned from {block.levels[0]} up to {block.levels[1]}; breaking is not monotone in the "
+                         f"level; {dur:g} s runs, each stopped at its first crossing)")
             for cond in block.conditions:
                 rs = [r for r in rows if r["condition"] == cond.label]
                 inside = [r for r in rs if r["where"] == INSIDE]
@@ -528,11 +548,12 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                 thresholds = [r["broken_value"] if r["where"] != ABOVE else math.inf for r in rs]
                 q = quantiles(thresholds)
                 mid = median_interval(thresholds)
-                lines.append(f"  {cond.label}: n = {len(rs)}; breaks from {knob.name} = {_show_q(knob, q)} (median's 95 % "
+                lines.append(f"  {cond.label}: n = {len(rs)}; first failure {knob.name} = {_show_q(knob, q)} (median's 95 % "
                              f"interval {_show_q(knob, (mid[0], q[1], mid[1]))}); "
                              f"{below} break at the lowest level, {above} hold at the highest; "
                              "first crossing at the first broken level "
                              f"{_fmt_q(quantiles([r['broken_first_crossing'] for r in inside]))} s")
+                lines += _non_monotone(knob, block, rs)
                 if inside:  # the distributions are lumpy: how many draws share the commonest threshold
                     values = [r["broken_value"] for r in inside]
                     mode = max(sorted(set(values)), key=values.count)
@@ -605,6 +626,24 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                              f"({r['tau_servo_peak_1']:.3g}, {r['tau_servo_peak_2']:.3g}) N m, RMS tau acting "
                              f"({r['tau_acting_rms_1']:.3g}, {r['tau_acting_rms_2']:.3g}) N m")
     return lines
+
+
+def _non_monotone(knob: Knob, block: ThresholdBlock, rows: Sequence[dict]) -> list[str]:
+    """How many draws scanned on every level hold again above their first failure, and the
+    curve P(break | level) (Wilson 95 %) at up to 9 levels."""
+    whole = whole_grid_rows(rows)
+    if not whole:
+        return []
+    broke = [r for r in whole if r["where"] != ABOVE]
+    again = sum(r["held_above"] > 0 for r in broke)
+    lo, hi = wilson_interval(again, len(broke))
+    curve = break_curve(rows, block.levels[0])
+    step = max(1, math.ceil(len(curve) / 9))
+    shown = "; ".join(f"{j}: {100 * b / n:.0f} [{100 * c[0]:.0f}, {100 * c[1]:.0f}]" for j, b, n, c in curve[::step])
+    return [f"    not monotone: {again} of the {len(broke)} broken draws scanned on every level ({len(whole)} scanned so) "
+            f"hold again at some level above their first failure ({100 * again / max(len(broke), 1):.0f} % "
+            f"[{100 * lo:.0f}, {100 * hi:.0f}] %)",
+            f"    P(break | level) on those {len(whole)} draws, level: % [95 % interval]: {shown}"]
 
 
 def _paired(knob: Knob, rows: Sequence[dict], a: str, b: str) -> str:

@@ -18,7 +18,8 @@ import numpy as np
 from ..maths.stats import wilson_interval
 
 __all__ = ["Knob", "KNOBS", "GRID", "TORQUE_GRID", "COLUMNS", "KEY_COLUMNS", "table_text", "parse_cell", "quantiles",
-           "median_interval", "rate_of", "incremental_gain", "barrier_feedback", "planar_jacobians", "planar_curvature",
+           "median_interval", "rate_of", "whole_grid_rows", "break_curve",
+           "incremental_gain", "barrier_feedback", "planar_jacobians", "planar_curvature",
            "estimate_mismatch", "regressor_norm2", "sampled_data_bound"]
 
 
@@ -80,7 +81,7 @@ FIGURE_COLUMNS = ["held", "status", "reason", "first_crossing", "margin_min", "m
 DRAW_COLUMNS = ["draw", "phi_hat0_1", "phi_hat0_2", "q0_1", "q0_2"]
 COLUMNS: dict[str, list[str]] = {
     "threshold": ["condition", *DRAW_COLUMNS, "where", "held_level", "broken_level", "held_value", "broken_value",
-                  "evaluations", "base_margin_1", "base_margin_2", "base_u_peak_1", "base_u_peak_2",
+                  "evaluations", "outcomes", "held_above", "base_margin_1", "base_margin_2", "base_u_peak_1", "base_u_peak_2",
                   "base_tau_acting_peak_1", "base_tau_acting_peak_2", "base_tau_acting_rms_1", "base_tau_acting_rms_2",
                   "held_margin_min", "held_kappa_peak_1",
                   "held_kappa_peak_2", "broken_first_crossing", "held_long", "rho_max", "w2_max", "remainder",
@@ -160,6 +161,25 @@ def rate_of(rows: Sequence[dict]) -> dict[str, Any]:
     return {"n": n, "broken": len(broken), "p": len(broken) / n if n else math.nan, "ci": (lo, hi),
             "crossing": quantiles([r["first_crossing"] for r in broken]),
             "margin": quantiles([r["margin_min"] for r in rows if r["held"]])}
+
+
+def whole_grid_rows(rows: Sequence[dict]) -> list[dict]:
+    """The threshold rows of draws scanned on every level (``held_above`` known)."""
+    return [r for r in rows if isinstance(r.get("held_above"), (int, float)) and not math.isnan(r["held_above"])]
+
+
+def break_curve(rows: Sequence[dict], lo: int) -> list[tuple[int, int, int, tuple[float, float]]]:
+    """P(break | level) from the ``outcomes`` of threshold rows scanned on every level
+    (``outcomes[j − lo]`` the letter of level ``j``): ``(level, broken, n, Wilson interval)``
+    per level."""
+    grids = [str(r["outcomes"]) for r in whole_grid_rows(rows)]
+    if not grids:
+        return []
+    out = []
+    for j in range(min(len(g) for g in grids)):
+        broken = sum(g[j] == "b" for g in grids)
+        out.append((lo + j, broken, len(grids), wilson_interval(broken, len(grids))))
+    return out
 
 
 # -- the sampled-data bound (docs/sampled_data.md) -------------------------------------------
