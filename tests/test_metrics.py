@@ -16,6 +16,7 @@ from ppc_mujoco.simulation.results import Metrics
 from ppc_mujoco.sinks.mcap import METADATA_NAME, RESULT_METADATA_NAME, STEP_TOPIC, McapSink
 from ppc_mujoco.spec.scenario import load_scenario
 from ppc_mujoco.spec.variants import variant
+from ppc_mujoco.version import __version__, dependency_versions
 
 from .conftest import ROOT, SCENARIOS
 
@@ -205,11 +206,13 @@ def test_study_writes_its_tables_and_figure_into_out_and_nothing_else(tmp_path, 
     code = main(["study", str(study), "--out", str(tmp_path / "out"), "-q"])
     printed = capsys.readouterr()
     assert code == 0, printed.err
-    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["tiny.png", "tiny_nominal.csv"]
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["tiny.png", "tiny_nominal.csv", "tiny_versions.json"]
     assert (tmp_path / "out" / "tiny.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     lines = (tmp_path / "out" / "tiny_nominal.csv").read_text().splitlines()
     assert len(lines) == 1 + 2 * 3  # a row per law and draw
     assert "ppc: 0/3 = 0.0 %" in printed.out
+    assert json.loads((tmp_path / "out" / "tiny_versions.json").read_text()) == {"ppc_mujoco": __version__,
+                                                                                 **dependency_versions()}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "tiny.yaml"]  # nothing else written (no runs/)
 
 

@@ -36,6 +36,7 @@ from __future__ import annotations
 import copy
 import csv
 import io
+import json
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -58,6 +59,7 @@ from ..spec import shipped
 from ..spec.scenario import Scenario, parse_scenario, path_text
 from ..spec.validation import parse_yaml, problems_from
 from ..spec.variants import load_document, set_key
+from ..version import __version__, dependency_versions
 from .baseline import constant_gain_overrides, match_baseline
 from .level_scan import ABOVE, BELOW, INSIDE, scan_levels
 from .study_data import (
@@ -89,6 +91,9 @@ OUT_DIR = Path("runs") / "studies"
 #: The committed references a ``golden update --studies`` rewrites.
 COMMITTED_TABLE_DIR = Path("recordings") / "studies"
 COMMITTED_FIGURE_DIR = Path("docs") / "figures"
+#: Beside a study's tables, the versions that made them (``NAME_versions.json``: ppc-mujoco,
+#: MuJoCo, numba, NumPy): a table reproduces bit for bit only on the same versions.
+VERSIONS_SUFFIX = "_versions.json"
 #: Every run of a study stops at its first crossing of the bound (the loop's ``on_violation:
 #: stop``): a broken run's figures (margins, peaks, effort, chatter, forces) are those up to
 #: and including the step of its first crossing, never of the motion after the break.
@@ -750,6 +755,10 @@ def run_study(name_or_path: str | Path, out: Path = OUT_DIR, *, figure_dir: Opti
         with atomic_write(target, "w", newline="") as f:
             f.write(table_text(block.kind, tables[block.name]))
         files.append(target)
+    target = out / f"{name}{VERSIONS_SUFFIX}"
+    with atomic_write(target, "w") as f:
+        f.write(json.dumps({"ppc_mujoco": __version__, **dependency_versions()}, indent=1) + "\n")
+    files.append(target)
     say(f"{name}: {runner.runs} runs, {runner.wall:.0f} s in the engine")
     # the summary from the tables as written (rounded), so that --from DIR prints the same
     written = {block.name: [{k: parse_cell(v) for k, v in r.items()} for r in csv.DictReader(io.StringIO(
