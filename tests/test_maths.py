@@ -15,6 +15,7 @@ from ppc_mujoco.maths.adaptation import adaptation_step
 from ppc_mujoco.maths.barrier import RATIO_MAX, barrier_gain, barrier_potential, barrier_ratio
 from ppc_mujoco.maths.kinematics import jacobian, planar_two_link, regressor
 from ppc_mujoco.maths.linalg import damped_least_squares, determinant, gram, min_eigenvalue_sym, solve
+from ppc_mujoco.maths.stats import exact_mcnemar, holm
 
 from .kernel_helpers import OneRun, observation
 
@@ -345,3 +346,17 @@ def test_a_controller_name_already_taken_is_refused():
 def test_unknown_controller_lists_the_registered_ones():
     with pytest.raises(RegistryError, match="unknown controller 'nope'; registered: .*constant_gain.*ppc.*ppc_redundant"):
         get_controller_class("nope")
+
+
+def test_exact_mcnemar_is_the_two_sided_binomial_test_of_the_discordant_pairs():
+    stats = pytest.importorskip("scipy.stats")
+    for b, c in ((0, 5), (5, 0), (1, 4), (3, 3), (7, 20), (0, 1), (12, 2)):
+        assert exact_mcnemar(b, c) == pytest.approx(stats.binomtest(b, b + c, 0.5).pvalue, rel=1e-12)
+    assert exact_mcnemar(0, 0) == 1.0
+    assert exact_mcnemar(0, 5) == pytest.approx(2 / 32)  # by hand: both tails of 5 fair coins all one way
+
+
+def test_holm_by_hand():
+    # p sorted 0.01, 0.02, 0.03, 0.5 (m = 4): 0.04, 0.06, max(0.06, 0.06), max(0.06, 0.5)
+    assert holm([0.03, 0.5, 0.01, 0.02]) == pytest.approx([0.06, 0.5, 0.04, 0.06])
+    assert holm([0.9, 0.8]) == pytest.approx([1.0, 1.0]) and holm([]) == []

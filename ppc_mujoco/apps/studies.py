@@ -49,7 +49,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from ..arm.model import load_arm
 from ..errors import ScenarioError
-from ..maths.stats import wilson_interval
+from ..maths.stats import exact_mcnemar, holm, wilson_interval
 from ..reading import kind_of, read_text
 from ..simulation.engine import Batch, group_key, run_scenarios
 from ..simulation.prepare import prepare
@@ -606,6 +606,7 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                         late = (f"; long check: {sum(v == 0 for v in longs)} of {len(longs)} held draws break in "
                                 f"{block.long_check.duration:g} s runs") if longs and block.long_check else ""
                         lines.append(f"    {law}: {_fmt_rate(rate_of(rs))}{late}")
+                lines += _against_ppc(here, block.laws)
         elif isinstance(block, ParetoBlock):
             lines.append(f"{block.name}: constant gain κ = c k and the laws ({dur:g} s runs, {block.set})")
             labels = [("constant_gain", c) for c in block.gains] + [(law, math.nan) for law in block.laws]
@@ -618,6 +619,9 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                                  f"{_fmt_q(quantiles([r['chatter'] for r in rs]))} rad/s; peak |u| "
                                  f"{_fmt_q(quantiles([max(r['u_peak_1'], r['u_peak_2']) for r in rs]))} rad/s; feedback effort "
                                  f"{_fmt_q(quantiles([r['feedback_effort'] for r in rs]))} rad^2/s")
+            named = [{**r, "law": r["law"] if r["law"] != "constant_gain" else f"constant_gain c = {r['gain_scale']:g}"}
+                     for r in rows]
+            lines += _against_ppc(named, [f"constant_gain c = {c:g}" for c in block.gains] + list(block.laws))
         else:
             lines.append(f"{block.name}: the paper's start ({dur:g} s runs)")
             for r in rows:
@@ -631,6 +635,27 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                              f"({r['tau_servo_peak_1']:.3g}, {r['tau_servo_peak_2']:.3g}) N m, RMS tau acting "
                              f"({r['tau_acting_rms_1']:.3g}, {r['tau_acting_rms_2']:.3g}) N m")
     return lines
+
+
+def _against_ppc(rows: Sequence[dict], laws: Sequence[str], reference: str = "ppc") -> list[str]:
+    """Every law against ``reference`` on the draws both ran: the discordant pairs, the exact
+    McNemar p-value and Holm's adjustment over the laws compared."""
+    ref = {r["draw"]: r["held"] for r in rows if r["law"] == reference}
+    if not ref:
+        return []
+    pairs = []
+    for law in laws:
+        mine = {r["draw"]: r["held"] for r in rows if r["law"] == law}
+        common = sorted(set(ref) & set(mine))
+        if law == reference or not common:
+            continue
+        only_ref = sum(not ref[d] and mine[d] for d in common)  # the reference broke, the law held
+        only_law = sum(ref[d] and not mine[d] for d in common)
+        pairs.append((law, len(common), only_ref, only_law, exact_mcnemar(only_ref, only_law)))
+    adjusted = holm([p for *_, p in pairs])
+    return [f"    {law} against {reference} on {n} paired draws: only {reference} broke {a}, only {law} broke {b}; exact "
+            f"McNemar p = {p:.2g}, Holm-adjusted over {len(pairs)} laws p = {q:.2g}"
+            for (law, n, a, b, p), q in zip(pairs, adjusted)]
 
 
 def _non_monotone(knob: Knob, block: ThresholdBlock, rows: Sequence[dict]) -> list[str]:
@@ -663,7 +688,7 @@ def _paired(knob: Knob, rows: Sequence[dict], a: str, b: str) -> str:
     counts = {v: diff.count(v) for v in sorted(set(diff))}
     up, down = sum(v > 0 for v in diff), sum(v < 0 for v in diff)
     n = up + down
-    p = min(1.0, 2 * sum(math.comb(n, i) for i in range(min(up, down) + 1)) / 2**n) if n else 1.0
+    p = exact_mcnemar(up, down)
     shown = ", ".join(f"{v:+d}: {c}" for v, c in counts.items())
     return (f"{a} minus {b}, first broken level, on {len(common)} common draws: {shown}; higher in {up}, lower in "
             f"{down}, equal in {len(diff) - n} (sign test p = {p:.2g})")

@@ -5,12 +5,16 @@
 # over a grid of c (P(break) against chatter and feedback effort, a Pareto front) and the
 # laws as points.
 # Run: ppc-mujoco study baseline --out DIR
+# The kappa cap: every law caps its gain kappa_i at controller.kappa_max, 1/T by default
+# (kernels/gain_law.py), a change to the paper's law (eq. 7 has no cap); the law
+# ppc_no_kappa_cap (laws.yaml: kappa_max = 1e12 /s) runs the same draws without it.
+# Every run stops at its first crossing: a broken run's figures end at that step.
 study: baseline
 description: constant gains matched to PPC by feedback measures, and the front of break rate against noise amplification
 base: ../paper.yaml
 duration: 2.0
 population:                     # draws: phi_hat(0) uniform in the box, q0 = the paper's + a uniform offset, sensing seed = index
-  n: 1000
+  n: 300                        # 300 draws (the machine's budget)
   seed: 1
   phi_hat0: [[0.1, 0.1], [1.0, 1.0]]   # [m] (true 0.6, 0.4)
   q0_spread: [0.02, 0.02]             # [rad]
@@ -37,6 +41,6 @@ blocks:
   - kind: pareto
     name: pareto
     gains: [0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0]
-    laws: [ppc, funnel_controller, bechlioulis_rovithakis_k2, ppc_error_filter]
+    laws: [ppc, ppc_no_kappa_cap, funnel_controller, bechlioulis_rovithakis_k2, ppc_error_filter]
     duration: 10.0
     set: {engine: kinematic, sensing.camera.noise: 0.0001}

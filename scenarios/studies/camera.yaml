@@ -1,4 +1,4 @@
-# Study 3: the camera measuring x. Per draw (start and noise seed) the noise threshold
+# Study 3: the camera measuring x. Per draw (start and noise seed) the first failure of the noise
 # sigma* (10 um 2^(j/8), both axes) with 0, 2 and 4 ms of latency (latency combined with
 # noise), over the seeds of the paper's own start, and the latency threshold (whole 1 ms
 # steps, no noise); every law, robust modification and mitigation at one sigma and one
@@ -6,6 +6,10 @@
 # ideal kinematic engine (sensing acts the same under both engines), paired with MuJoCo on
 # the first 200 draws.
 # Run: ppc-mujoco study camera --out DIR
+# The kappa cap: every law caps its gain kappa_i at controller.kappa_max, 1/T by default
+# (kernels/gain_law.py), a change to the paper's law (eq. 7 has no cap); the law
+# ppc_no_kappa_cap (laws.yaml: kappa_max = 1e12 /s) runs the same draws without it.
+# Every run stops at its first crossing: a broken run's figures end at that step.
 study: camera
 description: camera noise and latency, alone and together, as distributions over starts and seeds
 base: ../paper.yaml
@@ -21,30 +25,35 @@ blocks:
   - kind: threshold
     name: noise
     knob: noise
-    levels: [0, 64]               # sigma = 10 um .. 2.56 mm
-    long_check: {draws: 100, duration: 20.0}   # the first 100 draws again at their last held level for 20 s
+    levels: [0, 64]               # sigma = 10 um .. 2.56 mm, every level scanned
+    whole_grid: 20                # the first 20 draws of a condition on every level; the others stop at their first failure
+    long_check: {draws: 30, duration: 20.0}    # the first 30 draws again at the level below their first failure for 20 s
     conditions:
-      - {label: "no latency"}
-      - {label: "no latency, MuJoCo (first 200 draws)", first: 200, set: {engine: mujoco}}
-      - {label: "paper start, seeds", start: paper_seeds}
-      - {label: "latency 2 ms", set: {sensing.camera.latency: 0.002}}
-      - {label: "latency 4 ms", set: {sensing.camera.latency: 0.004}}
+      - {label: "no latency", first: 60}
+      - {label: "no latency, MuJoCo (first 20 draws)", first: 20, set: {engine: mujoco}}
+      - {label: "paper start, seeds", start: paper_seeds, first: 60}
+      - {label: "latency 2 ms", first: 60, set: {sensing.camera.latency: 0.002}}
+      - {label: "latency 4 ms", first: 60, set: {sensing.camera.latency: 0.004}}
     paired:
-      - ["no latency, MuJoCo (first 200 draws)", "no latency"]
+      - ["no latency, MuJoCo (first 20 draws)", "no latency"]
   - kind: threshold
     name: latency
     knob: latency
-    levels: [0, 40]               # 0 .. 40 ms
-    long_check: {draws: 100, duration: 20.0}
+    levels: [0, 40]               # 0 .. 40 ms, every level scanned
+    whole_grid: 30
+    long_check: {draws: 30, duration: 20.0}
     conditions:
-      - {label: ppc}
-      - {label: "ppc, MuJoCo (first 200 draws)", first: 200, set: {engine: mujoco}}
+      - {label: ppc, first: 100}
+      - {label: "ppc, no κ cap", first: 100, set: {controller.kappa_max: 1.0e12}}
+      - {label: "ppc, MuJoCo (first 20 draws)", first: 20, set: {engine: mujoco}}
       - {label: paper start, start: paper}
       - {label: "paper start, MuJoCo", start: paper, set: {engine: mujoco}}
     paired:
-      - ["ppc, MuJoCo (first 200 draws)", "ppc"]
+      - ["ppc, MuJoCo (first 20 draws)", "ppc"]
+      - ["ppc, no κ cap", "ppc"]
   - kind: rate
     name: camera_rates
-    laws: [ppc, constant_gain_peak_kappa, bechlioulis_rovithakis, bechlioulis_rovithakis_k2, funnel_controller, ppc_sigma_modification, ppc_dead_zone, ppc_normalised, ppc_projection, ppc_error_filter, ppc_freeze_near_pole, ppc_slow_near_pole]
+    laws: [ppc, ppc_no_kappa_cap, constant_gain_peak_kappa, bechlioulis_rovithakis, bechlioulis_rovithakis_k2, funnel_controller, ppc_sigma_modification, ppc_dead_zone, ppc_normalised, ppc_projection, ppc_error_filter, ppc_freeze_near_pole, ppc_slow_near_pole]
     at: [[noise, 39], [latency, 6]]   # sigma = 0.294 mm and 6 ms, near the old single-seed thresholds
-    long_check: {draws: 100, duration: 20.0}
+    first: 300                    # 300 draws (the machine's budget)
+    long_check: {draws: 30, duration: 20.0}

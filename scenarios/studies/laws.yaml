@@ -1,6 +1,10 @@
 # The laws every study compares on the same draws: overrides of the paper's ppc block
 # (scenarios/paper.yaml). The rivals and the robust modifications keep the paper's gains.
-ppc: {}                                        # the paper's law (eqs. 6, 7, 12)
+# Every law caps its gain kappa_i at controller.kappa_max, 1/T by default (kernels/gain_law.py): a
+# change to the paper's law, whose eq. 7 has no cap; ppc_no_kappa_cap lifts it.
+ppc: {}                                        # the paper's law (eqs. 6, 7, 12), kappa capped at 1/T
+ppc_no_kappa_cap:                              # the same without the cap (every law caps kappa at kappa_max, 1/T by default)
+  controller.kappa_max: 1.0e12
 constant_gain_peak_kappa:                      # same law and adaptation, kappa fixed at PPC's peak on the paper start
   controller.name: constant_gain
   controller.kappa: [4.109, 7.92]

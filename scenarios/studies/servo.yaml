@@ -1,9 +1,13 @@
-# Study 2: the velocity servo. Per draw the servo-gain threshold kv* (both gains scaled by
+# Study 2: the velocity servo. Per draw the first failure of the servo gain kv* (both gains scaled by
 # 2^(-j/8) from the MJCF's (2000, 600) N m s/rad) and the torque-limit threshold tau*
 # (forcerange +-10 N m 2^(-(j-1)/4), none at j = 0), against the peak of the force that
 # acts (tau_acting) without a limit; the paper's start at a few kv (20 s: steady error,
 # drift, forces); the laws at one kv and at one limit.
 # Run: ppc-mujoco study servo --out DIR
+# The kappa cap: every law caps its gain kappa_i at controller.kappa_max, 1/T by default
+# (kernels/gain_law.py), a change to the paper's law (eq. 7 has no cap); the law
+# ppc_no_kappa_cap (laws.yaml: kappa_max = 1e12 /s) runs the same draws without it.
+# Every run stops at its first crossing: a broken run's figures end at that step.
 study: servo
 description: servo stiffness and torque limits, judged on the force that acts over a step
 base: ../paper.yaml
@@ -18,20 +22,22 @@ blocks:
   - kind: threshold
     name: kv
     knob: kv
-    levels: [0, 128]              # kv scale 1 .. 2^-16
+    levels: [0, 128]              # kv scale 1 .. 2^-16, every level scanned
+    whole_grid: 10                # the first 10 draws on every level; the others stop at their first failure
     duration: 10.0                # soft servos break late: with 4 s runs 24 of 100 thresholds broke later
-    long_check: {draws: 100, duration: 20.0}   # the first 100 draws again at their last held level for 20 s
+    long_check: {draws: 20, duration: 20.0}    # the first 20 draws again at the level below their first failure for 20 s
     conditions:
-      - {label: ppc}
+      - {label: ppc, first: 20}   # 20 draws: 10 s MuJoCo runs on up to 129 levels are the costliest scans
       - {label: paper start, start: paper}
   - kind: threshold
     name: torque
     knob: torque
-    levels: [0, 24]               # no limit, 10 N m .. 0.19 N m
+    levels: [0, 24]               # no limit, 10 N m .. 0.19 N m, every level scanned
+    whole_grid: 20
     duration: 8.0                 # a torque limit bites once the circle reaches full speed: breaks at 3.7-7.8 s seen
-    long_check: {draws: 100, duration: 20.0}   # the first 100 draws again at their last held level for 20 s
+    long_check: {draws: 20, duration: 20.0}    # the first 20 draws again at the level below their first failure for 20 s
     conditions:
-      - {label: ppc}
+      - {label: ppc, first: 50}
       - {label: paper start, start: paper}
   - kind: points
     name: kv_points
@@ -47,14 +53,14 @@ blocks:
       - {label: "tau_max 0.3", set: {physics.forcerange: [-0.3, 0.3]}}
   - kind: rate
     name: kv_rates
-    laws: [ppc, constant_gain_peak_kappa, bechlioulis_rovithakis_k2, funnel_controller, ppc_normalised, ppc_projection,
+    laws: [ppc, ppc_no_kappa_cap, constant_gain_peak_kappa, bechlioulis_rovithakis_k2, funnel_controller, ppc_normalised, ppc_projection,
            ppc_error_filter, ppc_freeze_near_pole, ppc_slow_near_pole]
     duration: 10.0
-    first: 500                    # 500 draws: MuJoCo runs of 10 s are the costliest of the studies
+    first: 100                    # 100 draws: MuJoCo runs of 10 s are the costliest of the studies
     at: [[kv, 70]]                # kv scale 0.0023, the old single-start threshold
   - kind: rate
     name: torque_rates
-    laws: [ppc, constant_gain_peak_kappa, bechlioulis_rovithakis_k2, funnel_controller]
+    laws: [ppc, ppc_no_kappa_cap, constant_gain_peak_kappa, bechlioulis_rovithakis_k2, funnel_controller]
     duration: 8.0
-    first: 500
+    first: 100
     at: [[torque, 17]]            # +-0.625 N m
