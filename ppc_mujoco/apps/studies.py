@@ -42,10 +42,9 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated, Any, Literal, Optional, Union
+from typing import Any, Optional
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from ..arm.model import load_arm
 from ..errors import ScenarioError
@@ -56,8 +55,9 @@ from ..simulation.prepare import prepare
 from ..simulation.results import RunResult
 from ..sinks.files import atomic_write
 from ..spec import shipped
-from ..spec.scenario import Scenario, parse_scenario, path_text
-from ..spec.validation import parse_yaml, problems_from
+from ..spec.scenario import Scenario, parse_scenario
+from ..spec.study import MatchBlock, ParetoBlock, PointsBlock, RateBlock, StudyFile, ThresholdBlock, parse_study
+from ..spec.validation import parse_yaml
 from ..spec.variants import load_document, set_key
 from ..version import __version__, dependency_versions
 from .baseline import constant_gain_overrides, match_baseline
@@ -100,112 +100,6 @@ VERSIONS_SUFFIX = "_versions.json"
 UNTIL_CROSSING = {"on_violation": "stop"}
 #: A file of the studies' folder that is not a study.
 LAWS_FILE = "laws"
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-
-# -- study files -------------------------------------------------------------------------
-
-class PopulationFile(_Strict):
-    """The draws: ``φ̂(0)`` uniform in a box, ``q0`` the base's plus a uniform offset, the
-    sensing seed = the draw's index; draw ``i`` uses its own generator ``(seed, i)``."""
-
-    n: int = Field(..., ge=1, description="draws")
-    seed: int = 0
-    phi_hat0: Optional[list[list[float]]] = Field(None, description="[lower, upper] of φ̂(0) [m]; default: the base's")
-    q0_spread: Optional[list[float]] = Field(None, description="± offset of q0 per joint [rad]; default: none")
-    start_within: float = Field(0.9, gt=0, le=1, description="starts with |e_i(0)| >= start_within b_i are redrawn")
-
-
-class Condition(_Strict):
-    label: str
-    law: str = Field("ppc", description="a law of laws.yaml")
-    set: dict[str, Any] = Field(default_factory=dict, description="scenario keys")
-    start: Literal["draws", "paper", "paper_seeds"] = Field(
-        "draws", description="the population's draws; the base scenario's start alone (draw -1); or the base's start "
-        "with each draw's sensing seed")
-    first: Optional[int] = Field(None, ge=1, description="only the first draws of the population (a paired subset)")
-
-
-class LongCheck(_Strict):
-    """The first ``draws`` draws run again at their last held level for ``duration``: does a
-    longer run break after all (a threshold that the run's length censored)?"""
-
-    draws: int = Field(..., ge=1)
-    duration: float = Field(..., gt=0)
-
-
-class ThresholdBlock(_Strict):
-    kind: Literal["threshold"]
-    name: str
-    knob: str
-    levels: tuple[int, int] = Field(..., description="[lo, hi]: integer levels, every one scanned from lo up")
-    whole_grid: Optional[int] = Field(
-        None, ge=0, description="the first draws of each condition run on every level (the curve P(break | level), "
-        "holding again above the first failure); the others stop at their first failure; default: every draw")
-    conditions: list[Condition]
-    duration: Optional[float] = None
-    bound: bool = Field(False, description="compute the sampled-data bound of docs/sampled_data.md per draw")
-    long_check: Optional[LongCheck] = None
-    paired: list[tuple[str, str]] = Field(
-        default_factory=list, description="[condition a, condition b]: the difference of their thresholds on the draws both ran")
-
-
-class RateBlock(_Strict):
-    kind: Literal["rate"]
-    name: str
-    laws: list[str]
-    at: list[tuple[str, int]] = Field(default_factory=list, description="[knob, level] pairs; none: the nominal scenario")
-    set: dict[str, Any] = Field(default_factory=dict)
-    duration: Optional[float] = None
-    long_check: Optional[LongCheck] = Field(None, description="the first draws that held, again for longer")
-    first: Optional[int] = Field(None, ge=1, description="only the first draws of the population")
-
-
-class ParetoBlock(_Strict):
-    kind: Literal["pareto"]
-    name: str
-    gains: list[float] = Field(..., description="constant gains κ = c k, the values of c")
-    laws: list[str]
-    set: dict[str, Any] = Field(default_factory=dict)
-    duration: Optional[float] = None
-
-
-class PointsBlock(_Strict):
-    kind: Literal["points"]
-    name: str
-    runs: list[Condition]
-    duration: Optional[float] = None
-
-
-class MatchBlock(_Strict):
-    kind: Literal["match"]
-    name: str
-    matches: list[str]
-    duration: Optional[float] = None
-
-
-Block = Annotated[Union[ThresholdBlock, RateBlock, ParetoBlock, PointsBlock, MatchBlock], Field(discriminator="kind")]
-
-
-class StudyFile(_Strict):
-    """A study file (``scenarios/studies/NAME.yaml``)."""
-
-    study: str = Field(..., description="which figure to draw: control_period, servo, camera, baseline, monte_carlo")
-    description: str = ""
-    base: str = Field(..., description="scenario file, relative to this file")
-    laws: str = Field("laws.yaml", description="the laws file, relative to this file")
-    duration: float = Field(..., gt=0, description="of every run unless a block says otherwise [s]")
-    set: dict[str, Any] = Field(default_factory=dict, description="scenario keys applied to every run")
-    population: PopulationFile
-    blocks: list[Block]
-
-    @field_validator("base", "laws")
-    @classmethod
-    def _path(cls, value):
-        return path_text(value)
 
 
 @dataclass
@@ -707,13 +601,6 @@ def study_names() -> list[str]:
     return [n for n in shipped.names("study") if n != LAWS_FILE]
 
 
-def _is_laws_file(document: Any) -> bool:
-    """A laws file (``laws.yaml``): a mapping of law labels to mappings of scenario keys, with
-    none of a study's keys."""
-    return (isinstance(document, dict) and bool(document) and "study" not in document
-            and all(isinstance(v, dict) for v in document.values()))
-
-
 def load_study(name_or_path: str | Path) -> tuple[StudyFile, Path]:
     """A study file by path, or by name (``./scenarios/studies/NAME.yaml``, else the shipped one)."""
     path = shipped.find(name_or_path, "study")
@@ -726,15 +613,7 @@ def load_study(name_or_path: str | Path) -> tuple[StudyFile, Path]:
     except (OSError, UnicodeDecodeError) as exc:
         cause = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
         raise ScenarioError(f"cannot read it as a study file (YAML text): {cause}", path=str(path)) from None
-    document = parse_yaml(text, path=path)
-    if _is_laws_file(document):
-        raise ScenarioError(f"this is a laws file (the laws the studies compare, named by a study's laws: key), not a study; "
-                            f"studies: {', '.join(study_names())}", path=str(path))
-    try:
-        sf = StudyFile.model_validate(document)
-    except ValidationError as exc:  # one line per problem, each naming its key
-        (key, message), *more = problems_from(exc, StudyFile)
-        raise ScenarioError(message, path=str(path), key=key, more=more) from None
+    sf = parse_study(parse_yaml(text, path=path), path=path, studies=study_names())
     for block in sf.blocks:
         knobs = [block.knob] if isinstance(block, ThresholdBlock) else [k for k, _ in block.at] if isinstance(block, RateBlock) else []
         for knob in knobs:

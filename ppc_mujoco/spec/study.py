@@ -1,0 +1,145 @@
+"""Study files (``scenarios/studies/NAME.yaml``): the population of draws, the blocks of
+analysis and their conditions, parsed once into frozen validated objects with the same
+one-line errors as scenario files (``apps.studies`` runs them)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Annotated, Any, Literal, Optional, Union
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from ..errors import ScenarioError
+from .scenario import path_text
+from .validation import problems_from
+
+__all__ = ["PopulationFile", "Condition", "LongCheck", "ThresholdBlock", "RateBlock", "ParetoBlock", "PointsBlock",
+           "MatchBlock", "Block", "StudyFile", "is_laws_file", "parse_study"]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+# -- study files -------------------------------------------------------------------------
+
+class PopulationFile(_Strict):
+    """The draws: ``φ̂(0)`` uniform in a box, ``q0`` the base's plus a uniform offset, the
+    sensing seed = the draw's index; draw ``i`` uses its own generator ``(seed, i)``."""
+
+    n: int = Field(..., ge=1, description="draws")
+    seed: int = 0
+    phi_hat0: Optional[list[list[float]]] = Field(None, description="[lower, upper] of φ̂(0) [m]; default: the base's")
+    q0_spread: Optional[list[float]] = Field(None, description="± offset of q0 per joint [rad]; default: none")
+    start_within: float = Field(0.9, gt=0, le=1, description="starts with |e_i(0)| >= start_within b_i are redrawn")
+
+
+class Condition(_Strict):
+    label: str
+    law: str = Field("ppc", description="a law of laws.yaml")
+    set: dict[str, Any] = Field(default_factory=dict, description="scenario keys")
+    start: Literal["draws", "paper", "paper_seeds"] = Field(
+        "draws", description="the population's draws; the base scenario's start alone (draw -1); or the base's start "
+        "with each draw's sensing seed")
+    first: Optional[int] = Field(None, ge=1, description="only the first draws of the population (a paired subset)")
+
+
+class LongCheck(_Strict):
+    """The first ``draws`` draws run again at their last held level for ``duration``: does a
+    longer run break after all (a threshold that the run's length censored)?"""
+
+    draws: int = Field(..., ge=1)
+    duration: float = Field(..., gt=0)
+
+
+class ThresholdBlock(_Strict):
+    kind: Literal["threshold"]
+    name: str
+    knob: str
+    levels: tuple[int, int] = Field(..., description="[lo, hi]: integer levels, every one scanned from lo up")
+    whole_grid: Optional[int] = Field(
+        None, ge=0, description="the first draws of each condition run on every level (the curve P(break | level), "
+        "holding again above the first failure); the others stop at their first failure; default: every draw")
+    conditions: list[Condition]
+    duration: Optional[float] = None
+    bound: bool = Field(False, description="compute the sampled-data bound of docs/sampled_data.md per draw")
+    long_check: Optional[LongCheck] = None
+    paired: list[tuple[str, str]] = Field(
+        default_factory=list, description="[condition a, condition b]: the difference of their thresholds on the draws both ran")
+
+
+class RateBlock(_Strict):
+    kind: Literal["rate"]
+    name: str
+    laws: list[str]
+    at: list[tuple[str, int]] = Field(default_factory=list, description="[knob, level] pairs; none: the nominal scenario")
+    set: dict[str, Any] = Field(default_factory=dict)
+    duration: Optional[float] = None
+    long_check: Optional[LongCheck] = Field(None, description="the first draws that held, again for longer")
+    first: Optional[int] = Field(None, ge=1, description="only the first draws of the population")
+
+
+class ParetoBlock(_Strict):
+    kind: Literal["pareto"]
+    name: str
+    gains: list[float] = Field(..., description="constant gains κ = c k, the values of c")
+    laws: list[str]
+    set: dict[str, Any] = Field(default_factory=dict)
+    duration: Optional[float] = None
+
+
+class PointsBlock(_Strict):
+    kind: Literal["points"]
+    name: str
+    runs: list[Condition]
+    duration: Optional[float] = None
+
+
+class MatchBlock(_Strict):
+    kind: Literal["match"]
+    name: str
+    matches: list[str]
+    duration: Optional[float] = None
+
+
+Block = Annotated[Union[ThresholdBlock, RateBlock, ParetoBlock, PointsBlock, MatchBlock], Field(discriminator="kind")]
+
+
+class StudyFile(_Strict):
+    """A study file (``scenarios/studies/NAME.yaml``)."""
+
+    study: str = Field(..., description="which figure to draw: control_period, servo, camera, baseline, monte_carlo")
+    description: str = ""
+    base: str = Field(..., description="scenario file, relative to this file")
+    laws: str = Field("laws.yaml", description="the laws file, relative to this file")
+    duration: float = Field(..., gt=0, description="of every run unless a block says otherwise [s]")
+    set: dict[str, Any] = Field(default_factory=dict, description="scenario keys applied to every run")
+    population: PopulationFile
+    blocks: list[Block]
+
+    @field_validator("base", "laws")
+    @classmethod
+    def _path(cls, value):
+        return path_text(value)
+
+
+def is_laws_file(document: Any) -> bool:
+    """A laws file (``laws.yaml``): a mapping of law labels to mappings of scenario keys, with
+    none of a study's keys."""
+    return (isinstance(document, dict) and bool(document) and "study" not in document
+            and all(isinstance(v, dict) for v in document.values()))
+
+
+def parse_study(document: Any, *, path: str | Path, studies: Sequence[str] = ()) -> StudyFile:
+    """The study file ``document`` (parsed YAML) read from ``path``: one ``ScenarioError``
+    line per problem, each naming its key; a laws file (``laws.yaml``) is named as such, in
+    one line (``studies``: the names to suggest instead)."""
+    if is_laws_file(document):
+        raise ScenarioError(f"this is a laws file (the laws the studies compare, named by a study's laws: key), not a study; "
+                            f"studies: {', '.join(studies)}", path=str(path))
+    try:
+        return StudyFile.model_validate(document)
+    except ValidationError as exc:  # one line per problem, each naming its key
+        (key, message), *more = problems_from(exc, StudyFile)
+        raise ScenarioError(message, path=str(path), key=key, more=more) from None
