@@ -15,7 +15,7 @@ from ppc_mujoco.maths.adaptation import adaptation_step
 from ppc_mujoco.maths.barrier import RATIO_MAX, barrier_gain, barrier_potential, barrier_ratio
 from ppc_mujoco.maths.kinematics import jacobian, planar_two_link, regressor
 from ppc_mujoco.maths.linalg import damped_least_squares, determinant, gram, min_eigenvalue_sym, solve
-from ppc_mujoco.maths.stats import exact_mcnemar, holm
+from ppc_mujoco.maths.stats import exact_mcnemar, holm, kaplan_meier
 
 from .kernel_helpers import OneRun, observation
 
@@ -360,3 +360,15 @@ def test_holm_by_hand():
     # p sorted 0.01, 0.02, 0.03, 0.5 (m = 4): 0.04, 0.06, max(0.06, 0.06), max(0.06, 0.5)
     assert holm([0.03, 0.5, 0.01, 0.02]) == pytest.approx([0.06, 0.5, 0.04, 0.06])
     assert holm([0.9, 0.8]) == pytest.approx([1.0, 1.0]) and holm([]) == []
+
+
+def test_kaplan_meier_by_hand():
+    """Six runs: crossings at 1, 2, 3, 5 s, censored at 2 and 4 s (held to the end of their run).
+    S = 5/6 after 1 s, 5/6 · 4/5 = 2/3 after 2 s (the censored run of 2 s still at risk then),
+    2/3 · 2/3 = 4/9 after 3 s, 0 after 5 s; Greenwood's sum at 3 s 1/30 + 1/20 + 1/6 = 1/4, so the
+    log(−log) interval is (4/9)^exp(±1.96 · 0.5 / ln(9/4)) = [0.0662, 0.785]."""
+    times, events = [1, 2, 2, 3, 4, 5], [True, True, False, True, False, True]
+    (s0, *_), (s1, *_), (s2, *_), (s3, lo3, hi3), (s4, *_), (s5, *_) = kaplan_meier(times, events, [0.5, 1, 2.5, 3, 4.5, 5])
+    assert (s0, s1, s2, s3, s4, s5) == pytest.approx((1.0, 5 / 6, 2 / 3, 4 / 9, 4 / 9, 0.0))
+    assert (lo3, hi3) == pytest.approx((0.0662, 0.7849), abs=2e-4)
+    assert kaplan_meier([10.0] * 3, [False] * 3, [10.0]) == [(1.0, 1.0, 1.0)]  # all held: no event, no width

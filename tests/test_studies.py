@@ -29,8 +29,8 @@ from .test_level_scan import bisected
 TABLES = ROOT / "recordings" / "studies"
 STUDIES = ROOT / "scenarios" / "studies"
 NAMES = ["control_period", "servo", "camera", "baseline", "monte_carlo"]
-#: The draws re-run by default: the first and one more (every block runs at least 20 draws).
-SUBSET = (0, 13)
+#: The draws re-run by default: the first and one more (every block runs at least 10 draws).
+SUBSET = (0, 7)
 
 
 def _lines(path) -> tuple[str, list[str]]:

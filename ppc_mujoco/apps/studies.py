@@ -48,7 +48,7 @@ import numpy as np
 
 from ..arm.model import load_arm
 from ..errors import ScenarioError
-from ..maths.stats import exact_mcnemar, holm, wilson_interval
+from ..maths.stats import exact_mcnemar, holm, kaplan_meier, wilson_interval
 from ..reading import kind_of, read_text
 from ..simulation.engine import Batch, group_key, run_scenarios
 from ..simulation.prepare import prepare
@@ -310,7 +310,8 @@ def _threshold(runner: Runner, block: ThresholdBlock, draws: dict[int, dict]) ->
             res = runner.run([{**fixed, **knob.keys(r["held_level"], nv), **mine[r["draw"]]} for r in checked],
                              duration=block.long_check.duration, label=f"{block.name} / {cond.label}: long check")
             for r, result in zip(checked, res):
-                r["held_long"] = _figures(result)["held"]
+                f = _figures(result)
+                r.update(held_long=f["held"], long_first_crossing=f["first_crossing"])
         if block.bound:
             _bound(runner, fixed, {**knob.keys(lo, nv)}, mine, own, duration=block.duration)
     return rows
@@ -356,7 +357,8 @@ def _rate(runner: Runner, block: RateBlock, draws: dict[int, dict]) -> list[dict
                 longer = runner.run([{**fixed, **draws[r["draw"]]} for r in checked], duration=block.long_check.duration,
                                     label=f"{block.name} / {law}: long check")
                 for r, result in zip(checked, longer):
-                    r["held_long"] = _figures(result)["held"]
+                    f = _figures(result)
+                    r.update(held_long=f["held"], long_first_crossing=f["first_crossing"])
             rows += mine
     return rows
 
@@ -427,8 +429,9 @@ def _fmt_rate(s: dict) -> str:
 def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
     """The study's numbers, from its rows alone: per condition n, P(break) and Wilson 95 %
     interval, quantiles (median [5 %, 95 %]) of thresholds, first crossings and margins."""
-    lines = [f"{sf.study}: n = {sf.population.n} draws (seed {sf.population.seed}), runs of {sf.duration:g} s "
-             "unless stated; median [5 %, 95 %]; P(break) with its 95 % Wilson interval"]
+    lines = [f"{sf.study}: a population of {sf.population.n} draws (seed {sf.population.seed}), of which each block or "
+             f"condition runs the first n it states; runs of {sf.duration:g} s unless stated; median [5 %, 95 %]; P(break) "
+             "with its 95 % Wilson interval"]
     for block in sf.blocks:
         rows = tables.get(block.name, [])
         dur = getattr(block, "duration", None) or sf.duration
@@ -500,6 +503,8 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                         late = (f"; long check: {sum(v == 0 for v in longs)} of {len(longs)} held draws break in "
                                 f"{block.long_check.duration:g} s runs") if longs and block.long_check else ""
                         lines.append(f"    {law}: {_fmt_rate(rate_of(rs))}{late}")
+                        if longs and block.long_check:
+                            lines.append(_survival(rs, dur, block.long_check.duration))
                 lines += _against_ppc(here, block.laws)
         elif isinstance(block, ParetoBlock):
             lines.append(f"{block.name}: constant gain κ = c k and the laws ({dur:g} s runs, {block.set})")
@@ -529,6 +534,28 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                              f"({r['tau_servo_peak_1']:.3g}, {r['tau_servo_peak_2']:.3g}) N m, RMS tau acting "
                              f"({r['tau_acting_rms_1']:.3g}, {r['tau_acting_rms_2']:.3g}) N m")
     return lines
+
+
+def _survival(rows: Sequence[dict], duration: float, long: float) -> str:
+    """P(break by t) = 1 − S(t), Kaplan–Meier: a run's first crossing is its event time; a run
+    that held is censored at its end (``duration``), or, if its long check ran, at the long
+    run's end (``long``) or at the long run's first crossing (an event)."""
+    times, events = [], []
+    for r in rows:
+        if not r["held"]:
+            times.append(r["first_crossing"])
+            events.append(True)
+        elif isinstance(r.get("held_long"), int):
+            broke = r["held_long"] == 0
+            times.append(r["long_first_crossing"] if broke else long)
+            events.append(broke)
+        else:
+            times.append(duration)
+            events.append(False)
+    (s1, lo1, hi1), (s2, lo2, hi2) = kaplan_meier(times, events, [duration, long])
+    return (f"      survival (Kaplan–Meier over {len(rows)} runs, held runs censored at {duration:g} s, the long-checked at "
+            f"{long:g} s): P(break by {duration:g} s) = {100 * (1 - s1):.1f} [{100 * (1 - hi1):.1f}, {100 * (1 - lo1):.1f}] %, "
+            f"by {long:g} s = {100 * (1 - s2):.1f} [{100 * (1 - hi2):.1f}, {100 * (1 - lo2):.1f}] %")
 
 
 def _against_ppc(rows: Sequence[dict], laws: Sequence[str], reference: str = "ppc") -> list[str]:

@@ -99,13 +99,13 @@ def _control_period(sf, runner, tables, path: Path) -> Path:
     th = tables["period"]
     fig, axes = figure(2, 2, width=PAGE_WIDTH, row_height=2.5)
     block = next(b for b in sf.blocks if b.name == "period")
-    styles = {"ppc, kinematic engine": (RED, "-"), "ppc, MuJoCo (first 20 draws)": (BLUE, "--")}
+    styles = {"ppc, kinematic engine": (RED, "-"), "ppc, MuJoCo (first 10 draws)": (BLUE, "--")}
     ax = axes[0, 0]
     for label, (colour, ls) in styles.items():
         ecdf(ax, _threshold_values(th, label), label=label, colour=colour, ls=ls, factor=1e3)
-    paired = {r["draw"] for r in th if r["condition"] == "ppc, MuJoCo (first 20 draws)"}
+    paired = {r["draw"] for r in th if r["condition"] == "ppc, MuJoCo (first 10 draws)"}
     ecdf(ax, _threshold_values([r for r in th if r["draw"] in paired], "ppc, kinematic engine"),
-         label="kinematic, the same 20 draws", colour=RED, ls=":", factor=1e3)
+         label="kinematic, the same 10 draws", colour=RED, ls=":", factor=1e3)
     _paper_line(ax, th, "paper start, MuJoCo", label="paper start, MuJoCo: T*", colour=BLUE, factor=1e3, unit="ms")
     _paper_line(ax, th, "paper start, kinematic", label="paper start, kinematic: T*", colour=RED, factor=1e3,
                 unit="ms")
@@ -225,7 +225,7 @@ def _camera(sf, runner, tables, path: Path) -> Path:
     block = next(b for b in sf.blocks if b.name == "noise")
     colours = [RED, BLUE, "k", ORANGE, SERIES[2]]
     for i, cond in enumerate(block.conditions):
-        short = cond.label.replace("no latency, MuJoCo (first 20 draws)", "MuJoCo, 20 draws")  # the legend fits left of the curves
+        short = cond.label.replace("no latency, MuJoCo (first 10 draws)", "MuJoCo, 10 draws")  # the legend fits left of the curves
         ecdf(ax, _threshold_values(tables["noise"], cond.label), label=short, colour=colours[i % 5],
              ls=["-", "--", ":", "-.", (0, (3, 1, 1, 1))][i % 5], factor=1e3)
     ax.set(xscale="log", xlabel="camera noise σ [mm] (both axes)", ylabel="fraction of draws broken at σ (σ* ≤ σ)",
@@ -234,7 +234,7 @@ def _camera(sf, runner, tables, path: Path) -> Path:
     ax.legend(loc="upper left", fontsize=5.5, handlelength=1.6)
     ax = axes[0, 1]
     ecdf(ax, _threshold_values(tables["latency"], "ppc"), label="ppc, kinematic engine", colour=RED, factor=1e3)
-    ecdf(ax, _threshold_values(tables["latency"], "ppc, MuJoCo (first 20 draws)"), label="ppc, MuJoCo (first 20 draws)",
+    ecdf(ax, _threshold_values(tables["latency"], "ppc, MuJoCo (first 10 draws)"), label="ppc, MuJoCo (first 10 draws)",
          colour=BLUE, ls="--", factor=1e3)
     kin, muj = (_threshold_values(tables["latency"], c) for c in ("paper start", "paper start, MuJoCo"))
     if kin == muj:  # one line for both engines (two would hide each other)

@@ -14,7 +14,7 @@ description: constant gains matched to PPC by feedback measures, and the front o
 base: ../paper.yaml
 duration: 2.0
 population:                     # draws: phi_hat(0) uniform in the box, q0 = the paper's + a uniform offset, sensing seed = index
-  n: 300                        # 300 draws (the machine's budget)
+  n: 100                        # 100 draws (the machine's budget)
   seed: 1
   phi_hat0: [[0.1, 0.1], [1.0, 1.0]]   # [m] (true 0.6, 0.4)
   q0_spread: [0.02, 0.02]             # [rad]

@@ -4,7 +4,7 @@
 # steps, no noise); every law, robust modification and mitigation at one sigma and one
 # latency. The bound is judged on the true error; the controller sees x measured. Under the
 # ideal kinematic engine (sensing acts the same under both engines), paired with MuJoCo on
-# the first 200 draws.
+# the first draws (the machine's budget: every condition names how many it runs).
 # Run: ppc-mujoco study camera --out DIR
 # The kappa cap: every law caps its gain kappa_i at controller.kappa_max, 1/T by default
 # (kernels/gain_law.py), a change to the paper's law (eq. 7 has no cap); the law
@@ -26,34 +26,34 @@ blocks:
     name: noise
     knob: noise
     levels: [0, 64]               # sigma = 10 um .. 2.56 mm, every level scanned
-    whole_grid: 20                # the first 20 draws of a condition on every level; the others stop at their first failure
-    long_check: {draws: 30, duration: 20.0}    # the first 30 draws again at the level below their first failure for 20 s
+    whole_grid: 10                # the first 10 draws of a condition on every level; the others stop at their first failure
+    long_check: {draws: 20, duration: 20.0}    # the first 20 draws again at the level below their first failure for 20 s
     conditions:
-      - {label: "no latency", first: 60}
-      - {label: "no latency, MuJoCo (first 20 draws)", first: 20, set: {engine: mujoco}}
-      - {label: "paper start, seeds", start: paper_seeds, first: 60}
-      - {label: "latency 2 ms", first: 60, set: {sensing.camera.latency: 0.002}}
-      - {label: "latency 4 ms", first: 60, set: {sensing.camera.latency: 0.004}}
+      - {label: "no latency", first: 30}
+      - {label: "no latency, MuJoCo (first 10 draws)", first: 10, set: {engine: mujoco}}
+      - {label: "paper start, seeds", start: paper_seeds, first: 30}
+      - {label: "latency 2 ms", first: 30, set: {sensing.camera.latency: 0.002}}
+      - {label: "latency 4 ms", first: 30, set: {sensing.camera.latency: 0.004}}
     paired:
-      - ["no latency, MuJoCo (first 20 draws)", "no latency"]
+      - ["no latency, MuJoCo (first 10 draws)", "no latency"]
   - kind: threshold
     name: latency
     knob: latency
     levels: [0, 40]               # 0 .. 40 ms, every level scanned
-    whole_grid: 30
-    long_check: {draws: 30, duration: 20.0}
+    whole_grid: 20
+    long_check: {draws: 20, duration: 20.0}
     conditions:
-      - {label: ppc, first: 100}
-      - {label: "ppc, no κ cap", first: 100, set: {controller.kappa_max: 1.0e12}}
-      - {label: "ppc, MuJoCo (first 20 draws)", first: 20, set: {engine: mujoco}}
+      - {label: ppc, first: 50}
+      - {label: "ppc, no κ cap", first: 50, set: {controller.kappa_max: 1.0e12}}
+      - {label: "ppc, MuJoCo (first 10 draws)", first: 10, set: {engine: mujoco}}
       - {label: paper start, start: paper}
       - {label: "paper start, MuJoCo", start: paper, set: {engine: mujoco}}
     paired:
-      - ["ppc, MuJoCo (first 20 draws)", "ppc"]
+      - ["ppc, MuJoCo (first 10 draws)", "ppc"]
       - ["ppc, no κ cap", "ppc"]
   - kind: rate
     name: camera_rates
     laws: [ppc, ppc_no_kappa_cap, constant_gain_peak_kappa, bechlioulis_rovithakis, bechlioulis_rovithakis_k2, funnel_controller, ppc_sigma_modification, ppc_dead_zone, ppc_normalised, ppc_projection, ppc_error_filter, ppc_freeze_near_pole, ppc_slow_near_pole]
     at: [[noise, 39], [latency, 6]]   # sigma = 0.294 mm and 6 ms, near the old single-seed thresholds
-    first: 300                    # 300 draws (the machine's budget)
-    long_check: {draws: 30, duration: 20.0}
+    first: 100                    # 100 draws (the machine's budget)
+    long_check: {draws: 20, duration: 20.0}

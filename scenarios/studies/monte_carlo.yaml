@@ -10,7 +10,7 @@ description: break rate over initial estimates and joint angles for every law
 base: ../paper.yaml
 duration: 3.0                     # every constant-gain break of the exploratory 10 s runs came before 1 s
 population:                     # draws: phi_hat(0) uniform in the box, q0 = the paper's + a uniform offset, sensing seed = index
-  n: 400                        # 400 draws of MuJoCo runs (the machine's budget; the kinematic studies run more)
+  n: 200                        # 200 draws of MuJoCo runs (the machine's budget; the kinematic studies run more)
   seed: 1
   phi_hat0: [[0.1, 0.1], [1.0, 1.0]]   # [m] (true 0.6, 0.4)
   q0_spread: [0.02, 0.02]             # [rad]
@@ -18,5 +18,5 @@ population:                     # draws: phi_hat(0) uniform in the box, q0 = the
 blocks:
   - kind: rate
     name: nominal
-    long_check: {draws: 30, duration: 20.0}    # the first 30 draws that held, again for the paper's 20 s
+    long_check: {draws: 20, duration: 20.0}    # the first 20 draws that held, again for the paper's 20 s
     laws: [ppc, ppc_no_kappa_cap, constant_gain_peak_kappa, bechlioulis_rovithakis, bechlioulis_rovithakis_k2, funnel_controller, ppc_sigma_modification, ppc_dead_zone, ppc_normalised, ppc_projection, ppc_error_filter, ppc_freeze_near_pole, ppc_slow_near_pole]

@@ -23,21 +23,21 @@ blocks:
     name: kv
     knob: kv
     levels: [0, 128]              # kv scale 1 .. 2^-16, every level scanned
-    whole_grid: 10                # the first 10 draws on every level; the others stop at their first failure
+    whole_grid: 5                 # the first 5 draws on every level; the others stop at their first failure
     duration: 10.0                # soft servos break late: with 4 s runs 24 of 100 thresholds broke later
-    long_check: {draws: 20, duration: 20.0}    # the first 20 draws again at the level below their first failure for 20 s
+    long_check: {draws: 10, duration: 20.0}    # the first 10 draws again at the level below their first failure for 20 s
     conditions:
-      - {label: ppc, first: 20}   # 20 draws: 10 s MuJoCo runs on up to 129 levels are the costliest scans
+      - {label: ppc, first: 10}   # 10 draws: 10 s MuJoCo runs on up to 129 levels are the costliest scans
       - {label: paper start, start: paper}
   - kind: threshold
     name: torque
     knob: torque
     levels: [0, 24]               # no limit, 10 N m .. 0.19 N m, every level scanned
-    whole_grid: 20
+    whole_grid: 10
     duration: 8.0                 # a torque limit bites once the circle reaches full speed: breaks at 3.7-7.8 s seen
-    long_check: {draws: 20, duration: 20.0}    # the first 20 draws again at the level below their first failure for 20 s
+    long_check: {draws: 10, duration: 20.0}    # the first 10 draws again at the level below their first failure for 20 s
     conditions:
-      - {label: ppc, first: 50}
+      - {label: ppc, first: 20}
       - {label: paper start, start: paper}
   - kind: points
     name: kv_points
@@ -56,11 +56,11 @@ blocks:
     laws: [ppc, ppc_no_kappa_cap, constant_gain_peak_kappa, bechlioulis_rovithakis_k2, funnel_controller, ppc_normalised, ppc_projection,
            ppc_error_filter, ppc_freeze_near_pole, ppc_slow_near_pole]
     duration: 10.0
-    first: 100                    # 100 draws: MuJoCo runs of 10 s are the costliest of the studies
+    first: 40                     # 40 draws: MuJoCo runs of 10 s are the costliest of the studies
     at: [[kv, 70]]                # kv scale 0.0023, the old single-start threshold
   - kind: rate
     name: torque_rates
     laws: [ppc, ppc_no_kappa_cap, constant_gain_peak_kappa, bechlioulis_rovithakis_k2, funnel_controller]
     duration: 8.0
-    first: 100
+    first: 40
     at: [[torque, 17]]            # +-0.625 N m
