@@ -386,12 +386,16 @@ def _points(runner: Runner, block: PointsBlock) -> list[dict]:
 def _match(runner: Runner, block: MatchBlock) -> list[dict]:
     rows = []
     overrides = {**runner.sf.set, **UNTIL_CROSSING, "duration": block.duration or runner.sf.duration}
-    ref = None
+    (ref,) = runner.run([{}], duration=block.duration, label=f"{block.name}: the reference")
+    rows.append({"run": "ppc", "match": "", "kappa_1": math.nan, "kappa_2": math.nan, **_figures(ref)})
     for match in block.matches:
-        b = match_baseline(runner.base_path, match, overrides=overrides)
-        if ref is None:
-            ref = b.reference
-            rows.append({"run": "ppc", "match": "", "kappa_1": math.nan, "kappa_2": math.nan, **_figures(ref)})
+        try:
+            b = match_baseline(runner.base_path, match, overrides=overrides)
+        except ScenarioError as exc:  # a broken run stops at its crossing: its effort is cut short, and may match none
+            rows.append({"run": f"constant_gain matched {match}", "match": match, "kappa_1": math.nan, "kappa_2": math.nan,
+                         "held": math.nan, "status": "no match", "reason": str(exc).replace("--match: ", "")})
+            runner.say(f"  {block.name}: {match}: {exc}")
+            continue
         rows.append({"run": f"constant_gain matched {match}", "match": match, "kappa_1": float(b.kappa[0]),
                      "kappa_2": float(b.kappa[1]), "evaluations": b.evaluations, **_figures(b.matched)})
         runner.say(f"  {block.name}: {match}: kappa {np.round(b.kappa, 4).tolist()} ({b.evaluations} runs)")
@@ -524,6 +528,9 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
         else:
             lines.append(f"{block.name}: the paper's start ({dur:g} s runs)")
             for r in rows:
+                if r.get("status") == "no match":
+                    lines.append(f"  {r['run']}: no match ({r['reason']})")
+                    continue
                 kap = f"kappa ({r['kappa_1']:.4g}, {r['kappa_2']:.4g}); " if "kappa_1" in r and not math.isnan(r["kappa_1"]) else ""
                 lines.append(f"  {r['run']}: {kap}held {r['held']}, margin {r['margin_min']:+.3f} ({r['margin_1']:.3f}, "
                              f"{r['margin_2']:.3f}), first crossing {r['first_crossing']:.4g} s, effort {r['effort']:.4g}, "

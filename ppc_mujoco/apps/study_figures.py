@@ -331,6 +331,8 @@ def _baseline(sf, runner, tables, path: Path) -> Path:
     match = tables["match"]
     traces = []
     for r in match:
+        if r["run"] != "ppc" and r.get("status") == "no match":
+            continue
         over = {} if r["run"] == "ppc" else {"controller.name": "constant_gain", "controller.kappa": [r["kappa_1"], r["kappa_2"]],
                                              "controller.k": None, "controller.kappa_max": None}
         label = "ppc" if r["run"] == "ppc" else f"κ = {r['kappa_1']:.3g}, {r['kappa_2']:.3g} (matched {r['match']})"
