@@ -282,7 +282,8 @@ def _threshold(runner: Runner, block: ThresholdBlock, draws: dict[int, dict]) ->
             return [(bool(f["held"]), f) for f in map(_figures, res)]
 
         order = list(mine)
-        whole = order if block.whole_grid is None else order[:block.whole_grid]
+        # by the draw's index, as ``first``: a subset of draws gives the very rows of the full study
+        whole = [d for d in order if block.whole_grid is None or d < block.whole_grid]
         found = scan_levels(evaluate, order, lo, hi, whole_grid=whole)
         for d, th in found.items():
             base = th.results[lo]

@@ -59,7 +59,7 @@ class ThresholdBlock(_Strict):
     knob: str
     levels: tuple[int, int] = Field(..., description="[lo, hi]: integer levels, every one scanned from lo up")
     whole_grid: Optional[int] = Field(
-        None, ge=0, description="the first draws of each condition run on every level (the curve P(break | level), "
+        None, ge=0, description="the draws of index below it run on every level (the curve P(break | level), "
         "holding again above the first failure); the others stop at their first failure; default: every draw")
     conditions: list[Condition]
     duration: Optional[float] = None
