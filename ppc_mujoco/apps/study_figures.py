@@ -110,7 +110,7 @@ def _control_period(sf, runner, tables, path: Path) -> Path:
     _paper_line(ax, th, "paper start, kinematic", label="paper start, kinematic: T*", colour=RED, factor=1e3,
                 unit="ms")
     ax.set(xlabel="control period T [ms]", ylabel="fraction of draws broken at T (T* ≤ T)",
-           title="(a) T* over starts, paper gains, both engines")
+           title="(a) first failure T* over starts, paper gains")
     ax.legend(loc="center left", bbox_to_anchor=(0.0, 0.7), fontsize=6)
     ax = axes[0, 1]
     others = [c.label for c in block.conditions if c.label not in styles and c.start == "draws" and "MuJoCo" not in c.label]
@@ -120,7 +120,7 @@ def _control_period(sf, runner, tables, path: Path) -> Path:
         ecdf(ax, _threshold_values(th, label), label=label, colour=colours[i % len(colours)], ls=["-", "--", ":", "-."][i % 4],
              factor=1e3)
     ax.set(xscale="log", xlabel="control period T [ms] (kinematic engine)", ylabel="fraction of draws broken at T",
-           title="(b) T* over starts, other gains")
+           title="(b) first failure T* over starts, other gains")
     plain_log(ax)
     ax.legend(loc="upper left", fontsize=6)
     rates = tables.get("period_rates", [])
@@ -141,9 +141,9 @@ def _control_period(sf, runner, tables, path: Path) -> Path:
     ax.set(xscale="log", yscale="log")
     lo = min(ax.get_xlim()[0], ax.get_ylim()[0])
     hi = max(ax.get_xlim()[1], ax.get_ylim()[1])
-    ax.plot([lo, hi], [lo, hi], color="k", lw=0.8, label="T* = bound (below: the bound fails)")
-    ax.set(xlim=(lo, hi), ylim=(lo, hi), xlabel="sufficient bound min(T_barrier, T_adaptation) [ms]",
-           ylabel="measured T* [ms] (±1.5 % jitter)", title="(d) sampled-data bound against the measured T*")
+    ax.plot([lo, hi], [lo, hi], color="k", lw=0.8, label="T* = estimate")
+    ax.set(xlim=(lo, hi), ylim=(lo, hi), xlabel="estimate min(T_barrier, T_adaptation) [ms] (not a bound)",
+           ylabel="first failure T* [ms] (±1.5 % jitter)", title="(d) sampled-data estimates against the first failure")
     plain_log(ax, "x")
     plain_log(ax, "y")
     ax.legend(loc="lower right", fontsize=6)
