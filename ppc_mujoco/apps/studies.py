@@ -6,15 +6,20 @@ a population of draws (initial estimate φ̂(0), joint angles q0, sensing seed),
 of analysis, each run on the batched engine (``simulation.engine.run_scenarios``, all runs of a
 round in one batch):
 
-* ``threshold``: per draw, the threshold of a knob (control period, servo gain, torque
-  limit, camera noise, latency) over integer levels, by integer bisection of all draws at
-  once (``apps.bisection``), for each condition (gains, engine, a latency under noise);
+* ``threshold``: per draw, the first failure of a knob (control period, servo gain, torque
+  limit, camera noise, latency): the smallest integer level that breaks, by scanning every
+  level from the lowest up, all draws of a level in one batch (``apps.level_scan``; breaking
+  is not monotone in the level, so no bisection), for each condition (gains, engine, a
+  latency under noise); the first ``whole_grid`` draws on every level (P(break | level));
 * ``rate``: P(break) of each law of ``laws.yaml`` (the paper's law, the constant gain, the
   rivals, the robust modifications, the mitigations) at fixed levels, on the same draws;
 * ``pareto``: the constant gain over a grid of gains, and the laws, on the same draws
   (P(break) against noise amplification: chatter, peak |u|, feedback effort);
 * ``points``: single runs of the paper's start (tables of steady error, drift, forces);
 * ``match``: constant gains matched to the paper run by a figure (``apps.baseline``).
+
+Every run stops at its first crossing of the bound (``UNTIL_CROSSING``), so the figures of
+a broken run are those up to its first crossing, never of the motion after the break.
 
 Each block writes ``DIR/NAME_BLOCK.csv`` (``DIR``: ``runs/studies/`` unless given; the
 committed tables ``recordings/studies/`` and figures ``docs/figures/`` only through
@@ -31,34 +36,38 @@ from __future__ import annotations
 import copy
 import csv
 import io
+import json
 import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated, Any, Literal, Optional, Union
+from typing import Any, Optional
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from ..arm.model import load_arm
 from ..errors import ScenarioError
+from ..maths.stats import exact_mcnemar, holm, kaplan_meier, wilson_interval
 from ..reading import kind_of, read_text
 from ..simulation.engine import Batch, group_key, run_scenarios
 from ..simulation.prepare import prepare
 from ..simulation.results import RunResult
 from ..sinks.files import atomic_write
 from ..spec import shipped
-from ..spec.scenario import Scenario, parse_scenario, path_text
-from ..spec.validation import parse_yaml, problems_from
+from ..spec.scenario import Scenario, parse_scenario
+from ..spec.study import MatchBlock, ParetoBlock, PointsBlock, RateBlock, StudyFile, ThresholdBlock, parse_study
+from ..spec.validation import parse_yaml
 from ..spec.variants import load_document, set_key
+from ..version import __version__, dependency_versions
 from .baseline import constant_gain_overrides, match_baseline
-from .bisection import ABOVE, BELOW, INSIDE, bisect_levels
+from .level_scan import ABOVE, BELOW, INSIDE, scan_levels
 from .study_data import (
     COLUMNS,
     KEY_COLUMNS,
     KNOBS,
     Knob,
+    break_curve,
     estimate_mismatch,
     median_interval,
     parse_cell,
@@ -68,6 +77,7 @@ from .study_data import (
     regressor_norm2,
     sampled_data_bound,
     table_text,
+    whole_grid_rows,
 )
 from .study_figures import draw_study
 
@@ -81,111 +91,15 @@ OUT_DIR = Path("runs") / "studies"
 #: The committed references a ``golden update --studies`` rewrites.
 COMMITTED_TABLE_DIR = Path("recordings") / "studies"
 COMMITTED_FIGURE_DIR = Path("docs") / "figures"
+#: Beside a study's tables, the versions that made them (``NAME_versions.json``: ppc-mujoco,
+#: MuJoCo, numba, NumPy): a table reproduces bit for bit only on the same versions.
+VERSIONS_SUFFIX = "_versions.json"
+#: Every run of a study stops at its first crossing of the bound (the loop's ``on_violation:
+#: stop``): a broken run's figures (margins, peaks, effort, chatter, forces) are those up to
+#: and including the step of its first crossing, never of the motion after the break.
+UNTIL_CROSSING = {"on_violation": "stop"}
 #: A file of the studies' folder that is not a study.
 LAWS_FILE = "laws"
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-
-# -- study files -------------------------------------------------------------------------
-
-class PopulationFile(_Strict):
-    """The draws: ``φ̂(0)`` uniform in a box, ``q0`` the base's plus a uniform offset, the
-    sensing seed = the draw's index; draw ``i`` uses its own generator ``(seed, i)``."""
-
-    n: int = Field(..., ge=1, description="draws")
-    seed: int = 0
-    phi_hat0: Optional[list[list[float]]] = Field(None, description="[lower, upper] of φ̂(0) [m]; default: the base's")
-    q0_spread: Optional[list[float]] = Field(None, description="± offset of q0 per joint [rad]; default: none")
-    start_within: float = Field(0.9, gt=0, le=1, description="starts with |e_i(0)| >= start_within b_i are redrawn")
-
-
-class Condition(_Strict):
-    label: str
-    law: str = Field("ppc", description="a law of laws.yaml")
-    set: dict[str, Any] = Field(default_factory=dict, description="scenario keys")
-    start: Literal["draws", "paper", "paper_seeds"] = Field(
-        "draws", description="the population's draws; the base scenario's start alone (draw -1); or the base's start "
-        "with each draw's sensing seed")
-    first: Optional[int] = Field(None, ge=1, description="only the first draws of the population (a paired subset)")
-
-
-class LongCheck(_Strict):
-    """The first ``draws`` draws run again at their last held level for ``duration``: does a
-    longer run break after all (a threshold that the run's length censored)?"""
-
-    draws: int = Field(..., ge=1)
-    duration: float = Field(..., gt=0)
-
-
-class ThresholdBlock(_Strict):
-    kind: Literal["threshold"]
-    name: str
-    knob: str
-    levels: tuple[int, int] = Field(..., description="[lo, hi]: integer levels, lo expected to hold, hi to break")
-    conditions: list[Condition]
-    duration: Optional[float] = None
-    bound: bool = Field(False, description="compute the sampled-data bound of docs/sampled_data.md per draw")
-    long_check: Optional[LongCheck] = None
-    paired: list[tuple[str, str]] = Field(
-        default_factory=list, description="[condition a, condition b]: the difference of their thresholds on the draws both ran")
-
-
-class RateBlock(_Strict):
-    kind: Literal["rate"]
-    name: str
-    laws: list[str]
-    at: list[tuple[str, int]] = Field(default_factory=list, description="[knob, level] pairs; none: the nominal scenario")
-    set: dict[str, Any] = Field(default_factory=dict)
-    duration: Optional[float] = None
-    long_check: Optional[LongCheck] = Field(None, description="the first draws that held, again for longer")
-    first: Optional[int] = Field(None, ge=1, description="only the first draws of the population")
-
-
-class ParetoBlock(_Strict):
-    kind: Literal["pareto"]
-    name: str
-    gains: list[float] = Field(..., description="constant gains κ = c k, the values of c")
-    laws: list[str]
-    set: dict[str, Any] = Field(default_factory=dict)
-    duration: Optional[float] = None
-
-
-class PointsBlock(_Strict):
-    kind: Literal["points"]
-    name: str
-    runs: list[Condition]
-    duration: Optional[float] = None
-
-
-class MatchBlock(_Strict):
-    kind: Literal["match"]
-    name: str
-    matches: list[str]
-    duration: Optional[float] = None
-
-
-Block = Annotated[Union[ThresholdBlock, RateBlock, ParetoBlock, PointsBlock, MatchBlock], Field(discriminator="kind")]
-
-
-class StudyFile(_Strict):
-    """A study file (``scenarios/studies/NAME.yaml``)."""
-
-    study: str = Field(..., description="which figure to draw: control_period, servo, camera, baseline, monte_carlo")
-    description: str = ""
-    base: str = Field(..., description="scenario file, relative to this file")
-    laws: str = Field("laws.yaml", description="the laws file, relative to this file")
-    duration: float = Field(..., gt=0, description="of every run unless a block says otherwise [s]")
-    set: dict[str, Any] = Field(default_factory=dict, description="scenario keys applied to every run")
-    population: PopulationFile
-    blocks: list[Block]
-
-    @field_validator("base", "laws")
-    @classmethod
-    def _path(cls, value):
-        return path_text(value)
 
 
 @dataclass
@@ -261,7 +175,7 @@ class Runner:
 
     def scenario(self, overrides: dict, *, duration: Optional[float] = None) -> Scenario:
         doc = copy.deepcopy(self.base)
-        for key, value in {**self.sf.set, **overrides, "duration": duration or self.sf.duration}.items():
+        for key, value in {**self.sf.set, **overrides, **UNTIL_CROSSING, "duration": duration or self.sf.duration}.items():
             set_key(doc, key, value)
         return parse_scenario(doc, path=self.anchor)
 
@@ -367,20 +281,25 @@ def _threshold(runner: Runner, block: ThresholdBlock, draws: dict[int, dict]) ->
                              duration=block.duration, label=f"{block.name} / {cond.label}")
             return [(bool(f["held"]), f) for f in map(_figures, res)]
 
-        found = bisect_levels(evaluate, list(mine), lo, hi)
+        order = list(mine)
+        # by the draw's index, as ``first``: a subset of draws gives the very rows of the full study
+        whole = [d for d in order if block.whole_grid is None or d < block.whole_grid]
+        found = scan_levels(evaluate, order, lo, hi, whole_grid=whole)
         for d, th in found.items():
             base = th.results[lo]
+            above = th.held_above
             row = {"condition": cond.label, **runner.draw_columns(d, mine[d]), "where": th.where,
-                   "held_level": th.held, "broken_level": th.broken,
-                   "held_value": knob.value(th.held, nv) if th.where != BELOW else math.nan,
+                   "held_level": th.last_held, "broken_level": th.broken,
+                   "held_value": knob.value(th.last_held, nv) if th.where != BELOW else math.nan,
                    "broken_value": knob.value(th.broken, nv) if th.where != ABOVE else math.nan,
-                   "evaluations": th.evaluations,
+                   "evaluations": th.evaluations, "outcomes": th.outcomes,
+                   "held_above": math.nan if above is None else above,
                    "base_margin_1": base["margin_1"], "base_margin_2": base["margin_2"],
                    "base_u_peak_1": base["u_peak_1"], "base_u_peak_2": base["u_peak_2"],
                    "base_tau_acting_peak_1": base["tau_acting_peak_1"], "base_tau_acting_peak_2": base["tau_acting_peak_2"],
                    "base_tau_acting_rms_1": base["tau_acting_rms_1"], "base_tau_acting_rms_2": base["tau_acting_rms_2"]}
             if th.where != BELOW:
-                at = th.results[th.held]
+                at = th.results[th.last_held]
                 row.update(held_margin_min=at["margin_min"], held_kappa_peak_1=at["kappa_peak_1"],
                            held_kappa_peak_2=at["kappa_peak_2"])
             if th.where != ABOVE:
@@ -392,7 +311,8 @@ def _threshold(runner: Runner, block: ThresholdBlock, draws: dict[int, dict]) ->
             res = runner.run([{**fixed, **knob.keys(r["held_level"], nv), **mine[r["draw"]]} for r in checked],
                              duration=block.long_check.duration, label=f"{block.name} / {cond.label}: long check")
             for r, result in zip(checked, res):
-                r["held_long"] = _figures(result)["held"]
+                f = _figures(result)
+                r.update(held_long=f["held"], long_first_crossing=f["first_crossing"])
         if block.bound:
             _bound(runner, fixed, {**knob.keys(lo, nv)}, mine, own, duration=block.duration)
     return rows
@@ -438,7 +358,8 @@ def _rate(runner: Runner, block: RateBlock, draws: dict[int, dict]) -> list[dict
                 longer = runner.run([{**fixed, **draws[r["draw"]]} for r in checked], duration=block.long_check.duration,
                                     label=f"{block.name} / {law}: long check")
                 for r, result in zip(checked, longer):
-                    r["held_long"] = _figures(result)["held"]
+                    f = _figures(result)
+                    r.update(held_long=f["held"], long_first_crossing=f["first_crossing"])
             rows += mine
     return rows
 
@@ -465,13 +386,17 @@ def _points(runner: Runner, block: PointsBlock) -> list[dict]:
 
 def _match(runner: Runner, block: MatchBlock) -> list[dict]:
     rows = []
-    overrides = {**runner.sf.set, "duration": block.duration or runner.sf.duration}
-    ref = None
+    overrides = {**runner.sf.set, **UNTIL_CROSSING, "duration": block.duration or runner.sf.duration}
+    (ref,) = runner.run([{}], duration=block.duration, label=f"{block.name}: the reference")
+    rows.append({"run": "ppc", "match": "", "kappa_1": math.nan, "kappa_2": math.nan, **_figures(ref)})
     for match in block.matches:
-        b = match_baseline(runner.base_path, match, overrides=overrides)
-        if ref is None:
-            ref = b.reference
-            rows.append({"run": "ppc", "match": "", "kappa_1": math.nan, "kappa_2": math.nan, **_figures(ref)})
+        try:
+            b = match_baseline(runner.base_path, match, overrides=overrides)
+        except ScenarioError as exc:  # a broken run stops at its crossing: its effort is cut short, and may match none
+            rows.append({"run": f"constant_gain matched {match}", "match": match, "kappa_1": math.nan, "kappa_2": math.nan,
+                         "held": math.nan, "status": "no match", "reason": str(exc).replace("--match: ", "")})
+            runner.say(f"  {block.name}: {match}: {exc}")
+            continue
         rows.append({"run": f"constant_gain matched {match}", "match": match, "kappa_1": float(b.kappa[0]),
                      "kappa_2": float(b.kappa[1]), "evaluations": b.evaluations, **_figures(b.matched)})
         runner.say(f"  {block.name}: {match}: kappa {np.round(b.kappa, 4).tolist()} ({b.evaluations} runs)")
@@ -509,15 +434,17 @@ def _fmt_rate(s: dict) -> str:
 def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
     """The study's numbers, from its rows alone: per condition n, P(break) and Wilson 95 %
     interval, quantiles (median [5 %, 95 %]) of thresholds, first crossings and margins."""
-    lines = [f"{sf.study}: n = {sf.population.n} draws (seed {sf.population.seed}), runs of {sf.duration:g} s "
-             "unless stated; median [5 %, 95 %]; P(break) with its 95 % Wilson interval"]
+    lines = [f"{sf.study}: a population of {sf.population.n} draws (seed {sf.population.seed}), of which each block or "
+             f"condition runs the first n it states; runs of {sf.duration:g} s unless stated; median [5 %, 95 %]; P(break) "
+             "with its 95 % Wilson interval"]
     for block in sf.blocks:
         rows = tables.get(block.name, [])
         dur = getattr(block, "duration", None) or sf.duration
         if isinstance(block, ThresholdBlock):
             knob = KNOBS[block.knob]
-            lines.append(f"{block.name}: threshold of {knob.name} per draw (first level that breaks; levels "
-                         f"{block.levels[0]}..{block.levels[1]}, {dur:g} s runs)")
+            lines.append(f"{block.name}: first failure of {knob.name} per draw (the smallest level that breaks, every "
+                         f"level scanned from {block.levels[0]} up to {block.levels[1]}; breaking is not monotone in the "
+                         f"level; {dur:g} s runs, each stopped at its first crossing)")
             for cond in block.conditions:
                 rs = [r for r in rows if r["condition"] == cond.label]
                 inside = [r for r in rs if r["where"] == INSIDE]
@@ -528,11 +455,12 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                 thresholds = [r["broken_value"] if r["where"] != ABOVE else math.inf for r in rs]
                 q = quantiles(thresholds)
                 mid = median_interval(thresholds)
-                lines.append(f"  {cond.label}: n = {len(rs)}; breaks from {knob.name} = {_show_q(knob, q)} (median's 95 % "
+                lines.append(f"  {cond.label}: n = {len(rs)}; first failure {knob.name} = {_show_q(knob, q)} (median's 95 % "
                              f"interval {_show_q(knob, (mid[0], q[1], mid[1]))}); "
                              f"{below} break at the lowest level, {above} hold at the highest; "
                              "first crossing at the first broken level "
                              f"{_fmt_q(quantiles([r['broken_first_crossing'] for r in inside]))} s")
+                lines += _non_monotone(knob, block, rs)
                 if inside:  # the distributions are lumpy: how many draws share the commonest threshold
                     values = [r["broken_value"] for r in inside]
                     mode = max(sorted(set(values)), key=values.count)
@@ -580,6 +508,9 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                         late = (f"; long check: {sum(v == 0 for v in longs)} of {len(longs)} held draws break in "
                                 f"{block.long_check.duration:g} s runs") if longs and block.long_check else ""
                         lines.append(f"    {law}: {_fmt_rate(rate_of(rs))}{late}")
+                        if longs and block.long_check:
+                            lines.append(_survival(rs, dur, block.long_check.duration))
+                lines += _against_ppc(here, block.laws)
         elif isinstance(block, ParetoBlock):
             lines.append(f"{block.name}: constant gain κ = c k and the laws ({dur:g} s runs, {block.set})")
             labels = [("constant_gain", c) for c in block.gains] + [(law, math.nan) for law in block.laws]
@@ -592,9 +523,15 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                                  f"{_fmt_q(quantiles([r['chatter'] for r in rs]))} rad/s; peak |u| "
                                  f"{_fmt_q(quantiles([max(r['u_peak_1'], r['u_peak_2']) for r in rs]))} rad/s; feedback effort "
                                  f"{_fmt_q(quantiles([r['feedback_effort'] for r in rs]))} rad^2/s")
+            named = [{**r, "law": r["law"] if r["law"] != "constant_gain" else f"constant_gain c = {r['gain_scale']:g}"}
+                     for r in rows]
+            lines += _against_ppc(named, [f"constant_gain c = {c:g}" for c in block.gains] + list(block.laws))
         else:
             lines.append(f"{block.name}: the paper's start ({dur:g} s runs)")
             for r in rows:
+                if r.get("status") == "no match":
+                    lines.append(f"  {r['run']}: no match ({r['reason']})")
+                    continue
                 kap = f"kappa ({r['kappa_1']:.4g}, {r['kappa_2']:.4g}); " if "kappa_1" in r and not math.isnan(r["kappa_1"]) else ""
                 lines.append(f"  {r['run']}: {kap}held {r['held']}, margin {r['margin_min']:+.3f} ({r['margin_1']:.3f}, "
                              f"{r['margin_2']:.3f}), first crossing {r['first_crossing']:.4g} s, effort {r['effort']:.4g}, "
@@ -605,6 +542,67 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                              f"({r['tau_servo_peak_1']:.3g}, {r['tau_servo_peak_2']:.3g}) N m, RMS tau acting "
                              f"({r['tau_acting_rms_1']:.3g}, {r['tau_acting_rms_2']:.3g}) N m")
     return lines
+
+
+def _survival(rows: Sequence[dict], duration: float, long: float) -> str:
+    """P(break by t) = 1 − S(t), Kaplan–Meier: a run's first crossing is its event time; a run
+    that held is censored at its end (``duration``), or, if its long check ran, at the long
+    run's end (``long``) or at the long run's first crossing (an event)."""
+    times, events = [], []
+    for r in rows:
+        if not r["held"]:
+            times.append(r["first_crossing"])
+            events.append(True)
+        elif isinstance(r.get("held_long"), int):
+            broke = r["held_long"] == 0
+            times.append(r["long_first_crossing"] if broke else long)
+            events.append(broke)
+        else:
+            times.append(duration)
+            events.append(False)
+    (s1, lo1, hi1), (s2, lo2, hi2) = kaplan_meier(times, events, [duration, long])
+    return (f"      survival (Kaplan–Meier over {len(rows)} runs, held runs censored at {duration:g} s, the long-checked at "
+            f"{long:g} s): P(break by {duration:g} s) = {100 * (1 - s1):.1f} [{100 * (1 - hi1):.1f}, {100 * (1 - lo1):.1f}] %, "
+            f"by {long:g} s = {100 * (1 - s2):.1f} [{100 * (1 - hi2):.1f}, {100 * (1 - lo2):.1f}] %")
+
+
+def _against_ppc(rows: Sequence[dict], laws: Sequence[str], reference: str = "ppc") -> list[str]:
+    """Every law against ``reference`` on the draws both ran: the discordant pairs, the exact
+    McNemar p-value and Holm's adjustment over the laws compared."""
+    ref = {r["draw"]: r["held"] for r in rows if r["law"] == reference}
+    if not ref:
+        return []
+    pairs = []
+    for law in laws:
+        mine = {r["draw"]: r["held"] for r in rows if r["law"] == law}
+        common = sorted(set(ref) & set(mine))
+        if law == reference or not common:
+            continue
+        only_ref = sum(not ref[d] and mine[d] for d in common)  # the reference broke, the law held
+        only_law = sum(ref[d] and not mine[d] for d in common)
+        pairs.append((law, len(common), only_ref, only_law, exact_mcnemar(only_ref, only_law)))
+    adjusted = holm([p for *_, p in pairs])
+    return [f"    {law} against {reference} on {n} paired draws: only {reference} broke {a}, only {law} broke {b}; exact "
+            f"McNemar p = {p:.2g}, Holm-adjusted over {len(pairs)} laws p = {q:.2g}"
+            for (law, n, a, b, p), q in zip(pairs, adjusted)]
+
+
+def _non_monotone(knob: Knob, block: ThresholdBlock, rows: Sequence[dict]) -> list[str]:
+    """How many draws scanned on every level hold again above their first failure, and the
+    curve P(break | level) (Wilson 95 %) at up to 9 levels."""
+    whole = whole_grid_rows(rows)
+    if not whole:
+        return []
+    broke = [r for r in whole if r["where"] != ABOVE]
+    again = sum(r["held_above"] > 0 for r in broke)
+    lo, hi = wilson_interval(again, len(broke))
+    curve = break_curve(rows, block.levels[0])
+    step = max(1, math.ceil(len(curve) / 9))
+    shown = "; ".join(f"{j}: {100 * b / n:.0f} [{100 * c[0]:.0f}, {100 * c[1]:.0f}]" for j, b, n, c in curve[::step])
+    return [f"    not monotone: {again} of the {len(broke)} broken draws scanned on every level ({len(whole)} scanned so) "
+            f"hold again at some level above their first failure ({100 * again / max(len(broke), 1):.0f} % "
+            f"[{100 * lo:.0f}, {100 * hi:.0f}] %)",
+            f"    P(break | level) on those {len(whole)} draws, level: % [95 % interval]: {shown}"]
 
 
 def _paired(knob: Knob, rows: Sequence[dict], a: str, b: str) -> str:
@@ -619,7 +617,7 @@ def _paired(knob: Knob, rows: Sequence[dict], a: str, b: str) -> str:
     counts = {v: diff.count(v) for v in sorted(set(diff))}
     up, down = sum(v > 0 for v in diff), sum(v < 0 for v in diff)
     n = up + down
-    p = min(1.0, 2 * sum(math.comb(n, i) for i in range(min(up, down) + 1)) / 2**n) if n else 1.0
+    p = exact_mcnemar(up, down)
     shown = ", ".join(f"{v:+d}: {c}" for v, c in counts.items())
     return (f"{a} minus {b}, first broken level, on {len(common)} common draws: {shown}; higher in {up}, lower in "
             f"{down}, equal in {len(diff) - n} (sign test p = {p:.2g})")
@@ -650,11 +648,7 @@ def load_study(name_or_path: str | Path) -> tuple[StudyFile, Path]:
     except (OSError, UnicodeDecodeError) as exc:
         cause = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
         raise ScenarioError(f"cannot read it as a study file (YAML text): {cause}", path=str(path)) from None
-    try:
-        sf = StudyFile.model_validate(parse_yaml(text, path=path))
-    except ValidationError as exc:  # one line per problem, each naming its key
-        (key, message), *more = problems_from(exc, StudyFile)
-        raise ScenarioError(message, path=str(path), key=key, more=more) from None
+    sf = parse_study(parse_yaml(text, path=path), path=path, studies=study_names())
     for block in sf.blocks:
         knobs = [block.knob] if isinstance(block, ThresholdBlock) else [k for k, _ in block.at] if isinstance(block, RateBlock) else []
         for knob in knobs:
@@ -700,6 +694,10 @@ def run_study(name_or_path: str | Path, out: Path = OUT_DIR, *, figure_dir: Opti
         with atomic_write(target, "w", newline="") as f:
             f.write(table_text(block.kind, tables[block.name]))
         files.append(target)
+    target = out / f"{name}{VERSIONS_SUFFIX}"
+    with atomic_write(target, "w") as f:
+        f.write(json.dumps({"ppc_mujoco": __version__, **dependency_versions()}, indent=1) + "\n")
+    files.append(target)
     say(f"{name}: {runner.runs} runs, {runner.wall:.0f} s in the engine")
     # the summary from the tables as written (rounded), so that --from DIR prints the same
     written = {block.name: [{k: parse_cell(v) for k, v in r.items()} for r in csv.DictReader(io.StringIO(
