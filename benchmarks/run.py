@@ -7,8 +7,10 @@ from the repository root (prefix ``env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE`
 those are set). Each part prints a markdown table; ``benchmarks/README.md`` holds the
 results and how they were taken. Nothing here is a test: no threshold is asserted.
 
-* ``loop``: every shipped scenario, the engine without sinks against a bare Python loop of
-  ``mj_step1`` / ``ctrl`` / ``mj_step2`` (+ the scenario's substeps) on the same compiled model.
+* ``loop``: every shipped scenario, the engine without sinks against MuJoCo's own C rollout
+  (``mujoco.rollout.rollout``, one thread, a constant ctrl: the anchor) and a bare Python loop
+  of ``mj_step1`` / ``ctrl`` / ``mj_step2`` (+ the scenario's substeps) on the same compiled
+  model, the same steps and substeps, in rounds.
 * ``full``: the same with the MCAP and Rerun sinks.
 * ``live``: the paper scenario with its files, against the same also streamed live to a web
   viewer (``ppc-mujoco run --serve-web``), and streamed alone.
@@ -42,6 +44,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 from mujoco.batch import Batch
+from mujoco.rollout import Rollout
 
 from benchmarks.executors import bench_executors, print_executors
 from ppc_mujoco.apps.viewer import WebViewer
@@ -75,17 +78,24 @@ def _best(fn: Callable[[], object], repeat: int) -> float:
     return min(out)
 
 
-def _paired(bare: Callable[[], object], ours: Callable[[], object], repeat: int) -> tuple[float, float, float]:
-    """``(bare, ours, ratio)``: each timed ``repeat`` times, alternately, so that a slow spell
-    of the (shared) machine slows both; the median of each and of the per-round ratios."""
-    tb, to, ratio = [], [], []
+def _rounds(fns: dict[str, Callable[[], object]], repeat: int) -> tuple[dict[str, float], dict[str, float]]:
+    """Each of ``fns`` timed ``repeat`` times, in rounds (one call of each per round), so that
+    a slow spell of the (shared) machine slows all alike: ``(seconds, ratio)`` by name, the
+    median of each one's times and of its per-round ratios to the first of ``fns``."""
+    times: dict[str, list[float]] = {name: [] for name in fns}
     for _ in range(repeat):
-        b = _best(bare, 1)
-        o = _best(ours, 1)
-        tb.append(b)
-        to.append(o)
-        ratio.append(o / b)
-    return float(np.median(tb)), float(np.median(to)), float(np.median(ratio))
+        for name, fn in fns.items():
+            times[name].append(_best(fn, 1))
+    first = np.asarray(next(iter(times.values())))
+    return ({name: float(np.median(t)) for name, t in times.items()},
+            {name: float(np.median(np.asarray(t) / first)) for name, t in times.items()})
+
+
+def _paired(bare: Callable[[], object], ours: Callable[[], object], repeat: int) -> tuple[float, float, float]:
+    """``(bare, ours, ratio)``: each timed ``repeat`` times, alternately (``_rounds``); the
+    median of each and of the per-round ratios."""
+    seconds, ratio = _rounds({"bare": bare, "ours": ours}, repeat)
+    return seconds["bare"], seconds["ours"], ratio["ours"]
 
 
 def _for_steps(name: str, steps: int, **overrides) -> Scenario:
@@ -109,6 +119,24 @@ def bare_loop(model: mujoco.MjModel, qpos_adr, q0, n_steps: int, substeps: int) 
             step(model, data)
 
 
+def rollout_stepper(model: mujoco.MjModel, qpos_adr, q0, n_steps: int, substeps: int) -> Callable[[], object]:
+    """The anchor: ``mujoco.rollout`` of ``n_steps × substeps`` physics steps from the
+    scenario's start, one thread (no thread pool), ctrl held at 0.1, in MuJoCo's C loop with no
+    Python per step. Its arrays (the start state, the control, the states it writes) are made
+    here, before the timing."""
+    data = mujoco.MjData(model)
+    data.qpos[qpos_adr] = q0
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    start = np.empty((1, mujoco.mj_stateSize(model, spec)))
+    mujoco.mj_getState(model, data, start[0], spec)
+    nstep = n_steps * substeps
+    control = np.full((1, nstep, model.nu), 0.1)
+    state = np.empty((1, nstep, start.shape[1]))
+    sensordata = np.empty((1, nstep, model.nsensordata))
+    roll = Rollout(nthread=0)
+    return partial(roll.rollout, model, data, start, control, state=state, sensordata=sensordata)
+
+
 def _run_with_sinks(s: Scenario, stem: Path | None) -> None:
     """``simulate(s)``, with the MCAP and Rerun sinks writing ``stem.mcap`` and ``stem.rrd`` if ``stem``."""
     sinks = [McapSink(stem.with_suffix(".mcap")), RerunSink(stem.with_suffix(".rrd"))] if stem is not None else []
@@ -122,10 +150,13 @@ def bench_loop(steps: int, repeat: int, sinks: bool) -> list[dict]:
         s = _for_steps(name, steps)
         setup = prepare(s)
         simulate(dataclasses.replace(s, duration=10 * s.control_period), keep_log=False)  # compile / load once
-        bare, ours, ratio = _paired(partial(bare_loop, setup.arm.model, setup.arm.qpos_adr, s.q0, steps, s.substeps),
-                                    partial(_run_with_sinks, s, tmp / name if sinks else None), repeat)
-        rows.append({"scenario": name, "steps": steps, "bare_us": bare / steps * 1e6, "ours_us": ours / steps * 1e6,
-                     "ratio": ratio})
+        arm = setup.arm
+        seconds, ratio = _rounds({"rollout": rollout_stepper(arm.model, arm.qpos_adr, s.q0, steps, s.substeps),
+                                  "bare": partial(bare_loop, arm.model, arm.qpos_adr, s.q0, steps, s.substeps),
+                                  "ours": partial(_run_with_sinks, s, tmp / name if sinks else None)}, repeat)
+        rows.append({"scenario": name, "steps": steps, "substeps": s.substeps,
+                     **{f"{k}_us": v / steps * 1e6 for k, v in seconds.items()},
+                     "bare_x": ratio["bare"], "ours_x": ratio["ours"], "ratio": ratio["ours"] / ratio["bare"]})
     return rows
 
 
@@ -268,11 +299,14 @@ def main(argv: list[str] | None = None) -> int:
     for part, sinks in (("loop", False), ("full", True)):
         if a.what in (part, "all"):
             title = "engine, MCAP and .rrd sinks" if sinks else "engine, no sinks"
-            print(f"## {part}: {title}, {a.steps:,} control steps, against a bare mj_step1/mj_step2 Python loop\n")
-            print("| scenario | bare [µs/step] | ppc-mujoco [µs/step] | × bare (median of rounds) |\n| --- | --- | --- | --- |")
+            print(f"## {part}: {title}, {a.steps:,} control steps, against mujoco.rollout (one thread) "
+                  "and a bare mj_step1/mj_step2 Python loop\n")
+            print("| scenario | substeps | rollout [µs/step] | Python loop [µs/step] | ppc-mujoco [µs/step] | "
+                  "Python loop × rollout | **ppc-mujoco × rollout** |\n| --- | --- | --- | --- | --- | --- | --- |")
             for r in bench_loop(a.steps, a.repeat, sinks):
-                print(f"| {r['scenario']} | {r['bare_us']:.2f} | {r['ours_us']:.2f} | {r['ratio']:.2f} |")
-            print()
+                print(f"| {r['scenario']} | {r['substeps']} | {r['rollout_us']:.2f} | {r['bare_us']:.2f} | {r['ours_us']:.2f} | "
+                      f"{r['bare_x']:.2f} | **{r['ours_x']:.2f}** |")
+            print("\n(µs per control step; × rollout: the median of the per-round ratios)\n")
     if a.what in ("live", "all"):
         r = bench_live(a.steps, a.repeat)
         print(f"## live: the paper scenario, {a.steps:,} control steps, MCAP + .rrd, and the same streamed to a web viewer\n")
