@@ -51,10 +51,12 @@ from .loop import (
     Record,
     Sensing,
     ThreadData,
+    compiled_for,
     loop_function,
     new_scratch,
     ready_loop,
 )
+from .natives import stage_timers_off
 from .prepare import RunSetup, prepare
 from .results import Event, RunResult, StepLog, metrics_of
 from .sensing import SensingStreams
@@ -278,6 +280,7 @@ class Batch:
         )
         self.events = new_event_buffer(B, EVENT_CAPACITY)
         self.loop_ready = LoopReady(0.0, False)
+        self._run_rows: Callable[..., None] = loop_function()  # the dispatcher; compiled_for once ready
         self._rows = [np.arange(t, B, self.threads, dtype=np.int64) for t in range(self.threads)]
 
     # -- one block --------------------------------------------------------------------------
@@ -296,7 +299,7 @@ class Batch:
                 self.st, self.record, self.progress, self._work[t], self._scratch[t], self.events)
 
     def _step(self, k0: int, k1: int, pool: Optional[ThreadPoolExecutor]) -> None:
-        run_rows = loop_function()
+        run_rows = self._run_rows
 
         def call(t: int) -> None:
             run_rows(*self._arguments(t, k0, k1))
@@ -323,12 +326,14 @@ class Batch:
         The loop is made ready for the batch's types first (``loop.ready_loop``: compiled, or
         loaded from the cache), apart from the run's time (``RunResult.wall_time``); the time it
         took is each result's ``loop_ready``. ``compiling(expected)`` gives a context manager
-        entered while the loop compiles (to tell the user: see ``ready_loop``).
+        entered while the loop compiles (to tell the user: see ``ready_loop``). MuJoCo's
+        per-stage timers are off meanwhile (``natives.stage_timers_off``).
         """
-        if interruption is None:
-            with interruptions() as flag:
-                return self._run(sinks or {}, set(keep_log), progress, flag, compiling)
-        return self._run(sinks or {}, set(keep_log), progress, interruption, compiling)
+        with stage_timers_off():
+            if interruption is None:
+                with interruptions() as flag:
+                    return self._run(sinks or {}, set(keep_log), progress, flag, compiling)
+            return self._run(sinks or {}, set(keep_log), progress, interruption, compiling)
 
     def _run(self, sinks: dict[int, list[Sink]], keep: set[int], progress: Optional[Callable[[int], None]],
              flag: Interruption, compiling: Optional[Compiling] = None) -> list[RunResult]:
@@ -348,6 +353,7 @@ class Batch:
             # sweep notes it, as always, and keeps the rows it has)
             with flag.acting() if sinks else contextlib.nullcontext():
                 self.loop_ready = ready_loop(self._arguments(0, 0, 0), compiling)
+            self._run_rows = compiled_for(self._arguments(0, 0, 0))
             wall0 = _time.perf_counter()
             for k0 in range(0, int(self.plant.steps.max()), BLOCK):
                 if flag and sinks and not int(stop.k_next.sum()):

@@ -51,7 +51,7 @@ from .natives import get_state, mj_kinematics, mj_step1, mj_step2, mul_inertia, 
 
 __all__ = ["Plant", "ThreadData", "DesiredPath", "BoundArrays", "Sensing", "Record", "Progress", "run_rows",
            "RUNNING", "COMPLETED", "STOPPED", "NEAR_BOUND", "MAX_VALUE", "Scratch", "new_scratch",
-           "loop_function", "ready_loop", "LoopReady", "Compiling"]
+           "loop_function", "ready_loop", "compiled_for", "LoopReady", "Compiling"]
 
 #: Status of a run.
 RUNNING, COMPLETED, STOPPED = 0, 1, 2
@@ -576,6 +576,19 @@ def ready_loop(args: tuple, compiling: Optional[Compiling] = None) -> LoopReady:
         with contextlib.suppress(OSError):
             marker.write_text(str(signature))
     return LoopReady(time.perf_counter() - start, compiled)
+
+
+def compiled_for(args: tuple) -> Callable[..., None]:
+    """``run_rows`` as compiled for the types of ``args`` (after ``ready_loop(args)``), to be
+    called with arguments of exactly those types: numba's compiled entry point itself, without
+    the dispatcher, which works out the types of every argument at every call (for the
+    loop's tuples of arrays, about 1 ms a call: 1 µs per control step of a block of 1000).
+    Under ``NUMBA_DISABLE_JIT`` the plain Python function."""
+    function = loop_function()
+    overloads = getattr(function, "overloads", None)
+    if overloads is None:
+        return function
+    return overloads[tuple(numba.typeof(a) for a in args)].entry_point
 
 
 def _marker(signature: tuple) -> Optional[Path]:

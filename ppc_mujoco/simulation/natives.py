@@ -6,11 +6,19 @@ In compiled code each is a direct call of the library's symbol (``ExternalFuncti
 resolved by name when the code is linked, so the code can be cached across processes);
 called from Python (or with ``NUMBA_DISABLE_JIT=1``) the same functions go through
 ``ctypes``. Both paths call the same C code on the same memory.
+
+``stage_timers_off()`` switches off, while the engine steps, the per-stage timers that the
+``mujoco`` Python bindings install at import (``mjcb_time``, a clock read at the start and
+end of each of some fifteen stages of every step, for ``MjData.timer``): on the paper's
+two-link arm they were about half of MuJoCo's own step (``benchmarks/README.md``).
 """
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
+import threading
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +28,8 @@ import numpy as np
 from numba import types
 from numba.extending import overload
 
-__all__ = ["LIBRARY", "mj_step1", "mj_step2", "mj_kinematics", "mul_inertia", "set_state", "get_state"]
+__all__ = ["LIBRARY", "mj_step1", "mj_step2", "mj_kinematics", "mul_inertia", "set_state", "get_state",
+           "stage_timers_off"]
 
 
 def _library() -> Path:
@@ -43,6 +52,33 @@ def _ctypes(name: str, *args: Any) -> Any:
 
 
 _P = ctypes.c_void_p
+#: MuJoCo's global timer callback (``mjcb_time``); NULL: no stage is timed.
+_MJCB_TIME = ctypes.c_void_p.in_dll(_LIB, "mjcb_time")
+_timers_lock = threading.Lock()
+_timers_users = 0
+_timers_saved: int | None = None
+
+
+@contextlib.contextmanager
+def stage_timers_off() -> Iterator[None]:
+    """MuJoCo's ``mjcb_time`` set to NULL inside (``MjData.timer`` stays as it was; the physics
+    is the same to the bit: the timers only measure), and put back when the last of the
+    threads inside leaves. It is one global of the library: MuJoCo stepped elsewhere in the
+    process meanwhile is not timed either."""
+    global _timers_users, _timers_saved
+    with _timers_lock:
+        if _timers_users == 0:
+            _timers_saved = _MJCB_TIME.value
+            _MJCB_TIME.value = None
+        _timers_users += 1
+    try:
+        yield
+    finally:
+        with _timers_lock:
+            _timers_users -= 1
+            if _timers_users == 0:
+                _MJCB_TIME.value = _timers_saved
+
 _c_step1 = _ctypes("mj_step1", _P, _P)
 _c_step2 = _ctypes("mj_step2", _P, _P)
 _c_kinematics = _ctypes("mj_kinematics", _P, _P)
