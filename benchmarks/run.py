@@ -1,7 +1,7 @@
 """Benchmarks: ratios against bare MuJoCo stepping, measured in the same process (or, for
 whole processes, against a bare process on the same model).
 
-    python -m benchmarks.run [loop|full|live|process|sweep|executors|startup|all] [--steps N] [--runs B] [--repeat R]
+    python -m benchmarks.run [loop|full|live|process|sweep|executors|startup|all ...] [--steps N] [--runs B] [--repeat R]
 
 from the repository root (prefix ``env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE`` where
 those are set). Each part prints a markdown table; ``benchmarks/README.md`` holds the
@@ -22,12 +22,14 @@ results and how they were taken. Nothing here is a test: no threshold is asserte
 * ``executors``: the shipped ``phi_hat0.yaml`` sweep with the local executor and through
   Ray on this machine, runs per second, and the overhead of a batch (``benchmarks/executors.py``).
 * ``startup``: ``ppc-mujoco run scenarios/paper.yaml`` with an empty compilation cache
-  (compilation included) and again with the cache filled, wall seconds.
+  (compilation included) and again with the cache filled, wall seconds; then the start-up by
+  part (the imports, by ``python -X importtime``, and numba's load of the cached loop).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import os
 import platform
@@ -49,6 +51,7 @@ from mujoco.rollout import Rollout
 from benchmarks.executors import bench_executors, print_executors
 from ppc_mujoco.apps.viewer import WebViewer
 from ppc_mujoco.simulation.engine import run_scenarios, simulate
+from ppc_mujoco.simulation.natives import stage_timers_off
 from ppc_mujoco.simulation.prepare import prepare
 from ppc_mujoco.sinks.mcap import McapSink
 from ppc_mujoco.sinks.rerun import RerunSink
@@ -119,11 +122,13 @@ def bare_loop(model: mujoco.MjModel, qpos_adr, q0, n_steps: int, substeps: int) 
             step(model, data)
 
 
-def rollout_stepper(model: mujoco.MjModel, qpos_adr, q0, n_steps: int, substeps: int) -> Callable[[], object]:
+def rollout_stepper(model: mujoco.MjModel, qpos_adr, q0, n_steps: int, substeps: int,
+                    timers: bool = False) -> Callable[[], object]:
     """The anchor: ``mujoco.rollout`` of ``n_steps × substeps`` physics steps from the
     scenario's start, one thread (no thread pool), ctrl held at 0.1, in MuJoCo's C loop with no
-    Python per step. Its arrays (the start state, the control, the states it writes) are made
-    here, before the timing."""
+    Python per step; MuJoCo's stage timers off, as the engine steps (``timers=True``: on, as
+    ``import mujoco`` leaves them). Its arrays (the start state, the control, the states it
+    writes) are made here, before the timing."""
     data = mujoco.MjData(model)
     data.qpos[qpos_adr] = q0
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -134,7 +139,12 @@ def rollout_stepper(model: mujoco.MjModel, qpos_adr, q0, n_steps: int, substeps:
     state = np.empty((1, nstep, start.shape[1]))
     sensordata = np.empty((1, nstep, model.nsensordata))
     roll = Rollout(nthread=0)
-    return partial(roll.rollout, model, data, start, control, state=state, sensordata=sensordata)
+
+    def run() -> None:
+        with contextlib.nullcontext() if timers else stage_timers_off():
+            roll.rollout(model, data, start, control, state=state, sensordata=sensordata)
+
+    return run
 
 
 def _run_with_sinks(s: Scenario, stem: Path | None) -> None:
@@ -152,11 +162,13 @@ def bench_loop(steps: int, repeat: int, sinks: bool) -> list[dict]:
         simulate(dataclasses.replace(s, duration=10 * s.control_period), keep_log=False)  # compile / load once
         arm = setup.arm
         seconds, ratio = _rounds({"rollout": rollout_stepper(arm.model, arm.qpos_adr, s.q0, steps, s.substeps),
+                                  "timed": rollout_stepper(arm.model, arm.qpos_adr, s.q0, steps, s.substeps, timers=True),
                                   "bare": partial(bare_loop, arm.model, arm.qpos_adr, s.q0, steps, s.substeps),
                                   "ours": partial(_run_with_sinks, s, tmp / name if sinks else None)}, repeat)
         rows.append({"scenario": name, "steps": steps, "substeps": s.substeps,
                      **{f"{k}_us": v / steps * 1e6 for k, v in seconds.items()},
-                     "bare_x": ratio["bare"], "ours_x": ratio["ours"], "ratio": ratio["ours"] / ratio["bare"]})
+                     "timed_x": ratio["timed"], "bare_x": ratio["bare"], "ours_x": ratio["ours"],
+                     "ratio": ratio["ours"] / ratio["bare"]})
     return rows
 
 
@@ -275,6 +287,57 @@ def bench_startup(repeat: int = 3) -> dict:
     return {"first": first, "later": best}
 
 
+#: The packages whose import ``startup`` reports apart (cumulative, where first imported).
+STARTUP_PACKAGES = ("numpy", "mujoco", "numba", "scipy", "pydantic", "rerun", "mcap", "pyarrow", "pandas", "ppc_mujoco")
+
+_LOAD_LOOP = """
+import sys, time
+t0 = time.perf_counter()
+from ppc_mujoco.simulation.engine import Batch
+from ppc_mujoco.simulation.loop import ready_loop
+from ppc_mujoco.simulation.prepare import prepare
+from ppc_mujoco.spec.variants import variant
+t1 = time.perf_counter()
+batch = Batch([prepare(variant(sys.argv[1], {}))], recorded=[0])
+t2 = time.perf_counter()
+ready = ready_loop(batch._arguments(0, 0, 0))
+t3 = time.perf_counter()
+print(t1 - t0, t2 - t1, t3 - t2, ready.compiled)
+"""
+
+
+def bench_startup_parts(repeat: int = 3) -> dict:
+    """Where the start-up of ``ppc-mujoco run scenarios/paper.yaml`` goes (cache filled), best of
+    ``repeat``: ``python -X importtime`` of the command (the import of each of
+    ``STARTUP_PACKAGES``, cumulative, where it is first imported, and of everything), and, in a
+    process of its own, the engine's import, the run made ready (``prepare``, ``Batch``) and
+    numba's load of the cached loop (``loop.ready_loop``)."""
+    out = Path(tempfile.mkdtemp())
+    cmd = [sys.executable, "-X", "importtime", "-m", "ppc_mujoco", "run", str(SCENARIOS / "paper.yaml"), "--out", str(out), "-q"]
+    best: dict[str, float] = {}
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        proc = subprocess.run(cmd, check=True, cwd=ROOT, capture_output=True, text=True)
+        parts = {"whole command": time.perf_counter() - t0, "all imports": 0.0}
+        for line in proc.stderr.splitlines():
+            found = re.match(r"import time:\s+(\d+) \|\s+(\d+) \|( *)(\S+)", line)
+            if not found:
+                continue
+            cumulative, depth, name = int(found.group(2)) / 1e6, len(found.group(3)), found.group(4)
+            if depth == 1:
+                parts["all imports"] += cumulative
+            top = name.split(".")[0]
+            if top in STARTUP_PACKAGES and f"import {top}" not in parts and (name == top or depth == 1):
+                parts[f"import {top}"] = cumulative
+        load = subprocess.run([sys.executable, "-c", _LOAD_LOOP, str(SCENARIOS / "paper.yaml")], check=True, cwd=ROOT,
+                              capture_output=True, text=True).stdout.split()
+        parts.update({"engine's import (own process)": float(load[0]), "prepare + Batch": float(load[1]),
+                      "numba loads the cached loop": float(load[2])})
+        for k, v in parts.items():
+            best[k] = min(best.get(k, v), v)
+    return best
+
+
 def machine() -> str:
     cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name")),
                platform.processor())
@@ -285,7 +348,7 @@ def machine() -> str:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m benchmarks.run")
-    p.add_argument("what", nargs="?", default="all", choices=["loop", "full", "live", "process", "sweep", "executors", "startup", "all"])
+    p.add_argument("what", nargs="*", default=["all"], choices=["loop", "full", "live", "process", "sweep", "executors", "startup", "all"])
     p.add_argument("--steps", type=int, default=100_000, help="loop/full: control steps per run (default 100000)")
     p.add_argument("--runs", type=int, default=500, help="sweep: runs (default 500)")
     p.add_argument("--sweep-steps", type=int, default=2000, help="sweep: control steps per run (default 2000)")
@@ -297,17 +360,19 @@ def main(argv: list[str] | None = None) -> int:
     a = p.parse_args(argv)
     print(f"machine: {machine()}\n")
     for part, sinks in (("loop", False), ("full", True)):
-        if a.what in (part, "all"):
+        if {part, "all"} & set(a.what):
             title = "engine, MCAP and .rrd sinks" if sinks else "engine, no sinks"
             print(f"## {part}: {title}, {a.steps:,} control steps, against mujoco.rollout (one thread) "
                   "and a bare mj_step1/mj_step2 Python loop\n")
-            print("| scenario | substeps | rollout [µs/step] | Python loop [µs/step] | ppc-mujoco [µs/step] | "
-                  "Python loop × rollout | **ppc-mujoco × rollout** |\n| --- | --- | --- | --- | --- | --- | --- |")
+            print("| scenario | substeps | rollout [µs/step] | rollout, stage timers on [µs/step] | Python loop [µs/step] | "
+                  "ppc-mujoco [µs/step] | timers on × rollout | Python loop × rollout | **ppc-mujoco × rollout** |\n"
+                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
             for r in bench_loop(a.steps, a.repeat, sinks):
-                print(f"| {r['scenario']} | {r['substeps']} | {r['rollout_us']:.2f} | {r['bare_us']:.2f} | {r['ours_us']:.2f} | "
-                      f"{r['bare_x']:.2f} | **{r['ours_x']:.2f}** |")
-            print("\n(µs per control step; × rollout: the median of the per-round ratios)\n")
-    if a.what in ("live", "all"):
+                print(f"| {r['scenario']} | {r['substeps']} | {r['rollout_us']:.2f} | {r['timed_us']:.2f} | {r['bare_us']:.2f} | "
+                      f"{r['ours_us']:.2f} | {r['timed_x']:.2f} | {r['bare_x']:.2f} | **{r['ours_x']:.2f}** |")
+            print("\n(µs per control step; rollout: one thread, MuJoCo's stage timers off as in the engine; the Python "
+                  "loop with the timers on, as `import mujoco` leaves them; × rollout: the median of the per-round ratios)\n")
+    if {"live", "all"} & set(a.what):
         r = bench_live(a.steps, a.repeat)
         print(f"## live: the paper scenario, {a.steps:,} control steps, MCAP + .rrd, and the same streamed to a web viewer\n")
         print("| | µs/step |\n| --- | --- |")
@@ -315,23 +380,23 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| the same, streamed live to `rerun --serve-web` (`run --serve-web`) | {r['live_us']:.2f} |")
         print(f"| streamed live only (`run --serve-web --no-mcap --no-rrd`) | {r['live_only_us']:.2f} |")
         print(f"\nlive / files: **{r['ratio']:.2f}** (median of rounds)\n")
-    if a.what in ("process", "all"):
+    if {"process", "all"} & set(a.what):
         r = bench_process(a.repeat, a.python)
         print(f"## process: `ppc-mujoco run` of paper.yaml for 200 s (MCAP + .rrd), whole process ({a.python})\n")
         print("| | wall [s] |\n| --- | --- |")
         print(f"| bare process (import mujoco, 200,000 mj_step1/mj_step2) | {r['bare_s']:.2f} |")
         print(f"| ppc-mujoco run | {r['ours_s']:.2f} |")
         print(f"\nratio **{r['ratio']:.2f}**; files: MCAP {r['mcap_MB']:.1f} MB, .rrd {r['rrd_MB']:.1f} MB\n")
-    if a.what in ("sweep", "all"):
+    if {"sweep", "all"} & set(a.what):
         print(f"## sweep: {a.runs} runs × {a.sweep_steps:,} control steps, {a.threads} threads, against bare mujoco.batch\n")
         print("| kind | bare batch [s] | ppc-mujoco [s] | throughput / bare | control steps/s |\n| --- | --- | --- | --- | --- |")
         for r in bench_sweep(a.runs, a.sweep_steps, a.threads, a.repeat):
             print(f"| {r['kind']} | {r['bare_s']:.2f} | {r['ours_s']:.2f} | {r['throughput_ratio']:.2f} | "
                   f"{r['ours_steps_per_s']:,.0f} |")
         print()
-    if a.what in ("executors", "all"):
+    if {"executors", "all"} & set(a.what):
         print_executors(bench_executors(a.repeat, a.ray_cpus))
-    if a.what in ("startup", "all"):
+    if {"startup", "all"} & set(a.what):
         r = bench_startup(a.repeat)
         print("## startup: `ppc-mujoco run scenarios/paper.yaml` (MCAP + .rrd), whole process\n")
         print("| | wall [s] | CPU [s] | loop compiled [s] | 20,000 steps [s] |\n| --- | --- | --- | --- | --- |")
@@ -339,6 +404,13 @@ def main(argv: list[str] | None = None) -> int:
             x = r[key]
             print(f"| {label} | {x['wall']:.2f} | {x['cpu']:.2f} | {x['compile']:.1f} | {x['steps']:.2f} |")
         print(f"\nthe first line a user sees: `{r['first']['first_line']}`\n")
+        parts = bench_startup_parts(a.repeat)
+        print(f"### startup by part (cache filled, best of {a.repeat}; imports by `python -X importtime`, cumulative "
+              "where first imported: nested ones are inside their importer's)\n")
+        print("| part | s |\n| --- | --- |")
+        for k, v in parts.items():
+            print(f"| {k} | {v:.3f} |")
+        print()
     return 0
 
 
