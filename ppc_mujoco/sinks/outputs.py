@@ -9,7 +9,6 @@ from typing import Optional
 
 from ..simulation.engine import Sink
 from .mcap import McapSink
-from .rerun import RerunSink
 
 __all__ = ["run_sinks"]
 
@@ -28,5 +27,8 @@ def run_sinks(folder: Optional[Path], stem: str, *, mcap: bool = True, rrd: bool
     if rrd_path is not None:
         paths.append(rrd_path)
     if rrd_path is not None or live:
+        # imported here for start-up only: Rerun's import (about 0.3 s) when a run writes an .rrd or streams
+        from .rerun import RerunSink  # noqa: PLC0415
+
         sinks.append(RerunSink(rrd_path, live=live))
     return sinks, paths

@@ -32,7 +32,6 @@ from ..spec.scenario import Scenario, load_scenario, loads_scenario
 from .compare import Comparison, Tolerances, compare_recordings
 from .files import PARTIAL
 from .mcap import CONTRACT_VERSION, MODEL_FILE_PREFIX, RESULT_METADATA_NAME, McapSink, Recording, read_recording
-from .rerun import RerunSink, ending
 
 __all__ = ["scenario_from_recording", "recorded_model_files", "recorded_decimation", "rerun_recording", "check_recording",
            "CheckResult", "write_rrd", "at_times", "interrupted", "verify_reference"]
@@ -252,6 +251,9 @@ def recorded_columns(rec: Recording, setup) -> dict[str, np.ndarray]:
 def write_rrd(rec: Recording, out: Path) -> Path:
     """Rebuild the Rerun file of a recording with the sink ``run`` uses (same blueprint,
     same blocks, events at the same points), from the recorded steps."""
+    # imported here for start-up only: Rerun's import (about 0.3 s) for the commands that write an .rrd
+    from .rerun import RerunSink, ending  # noqa: PLC0415
+
     with tempfile.TemporaryDirectory(prefix="ppc-view-") as tmp:
         scenario = scenario_from_recording(rec, Path(tmp))
         try:
