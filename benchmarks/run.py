@@ -274,12 +274,13 @@ def _timed_process(cmd: list[str], env: dict) -> dict:
             "steps": float(ran.group(1)) if ran else float("nan"), "first_line": (proc.stderr or proc.stdout).splitlines()[0]}
 
 
-def bench_startup(repeat: int = 3) -> dict:
+def bench_startup(repeat: int = 3, cold: bool = True) -> dict:
     """``ppc-mujoco run`` of the paper scenario (MCAP and ``.rrd``) with an empty compilation
-    cache, then ``repeat`` times with it filled: wall, CPU, the compilation and the steps."""
+    cache (``cold``; else the user's cache, filled by a first run), then ``repeat`` times with
+    it filled: wall, CPU, the compilation and the steps."""
     cache = Path(tempfile.mkdtemp())
     out = Path(tempfile.mkdtemp())
-    env = dict(os.environ, PPC_MUJOCO_CACHE_DIR=str(cache))
+    env = dict(os.environ, PPC_MUJOCO_CACHE_DIR=str(cache)) if cold else dict(os.environ)
     cmd = [sys.executable, "-m", "ppc_mujoco", "run", str(SCENARIOS / "paper.yaml"), "--out", str(out)]
     first = _timed_process(cmd, env)
     later = [_timed_process(cmd, env) for _ in range(repeat)]
@@ -354,6 +355,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--sweep-steps", type=int, default=2000, help="sweep: control steps per run (default 2000)")
     p.add_argument("--threads", type=int, default=os.cpu_count() or 1)
     p.add_argument("--repeat", type=int, default=5, help="rounds of bare and ours, alternately; medians (default 5)")
+    p.add_argument("--warm-only", action="store_true", help="startup: skip the run with an empty compilation cache")
     p.add_argument("--ray-cpus", type=int, help="executors: CPUs of the private Ray instance (default: all)")
     p.add_argument("--python", default=sys.executable,
                    help="process: the interpreter of both processes (default: this one), e.g. a virtualenv's")
@@ -397,10 +399,11 @@ def main(argv: list[str] | None = None) -> int:
     if {"executors", "all"} & set(a.what):
         print_executors(bench_executors(a.repeat, a.ray_cpus))
     if {"startup", "all"} & set(a.what):
-        r = bench_startup(a.repeat)
+        r = bench_startup(a.repeat, cold=not a.warm_only)
         print("## startup: `ppc-mujoco run scenarios/paper.yaml` (MCAP + .rrd), whole process\n")
         print("| | wall [s] | CPU [s] | loop compiled [s] | 20,000 steps [s] |\n| --- | --- | --- | --- | --- |")
-        for label, key in (("first run, empty cache", "first"), (f"later run (best of {a.repeat})", "later")):
+        first = "first run, empty cache" if not a.warm_only else "first run, cache filled"
+        for label, key in ((first, "first"), (f"later run (best of {a.repeat})", "later")):
             x = r[key]
             print(f"| {label} | {x['wall']:.2f} | {x['cpu']:.2f} | {x['compile']:.1f} | {x['steps']:.2f} |")
         print(f"\nthe first line a user sees: `{r['first']['first_line']}`\n")
