@@ -288,8 +288,9 @@ def bench_startup(repeat: int = 3, cold: bool = True) -> dict:
     return {"first": first, "later": best}
 
 
-#: The packages whose import ``startup`` reports apart (cumulative, where first imported).
-STARTUP_PACKAGES = ("numpy", "mujoco", "numba", "scipy", "pydantic", "rerun", "mcap", "pyarrow", "pandas", "ppc_mujoco")
+#: The modules whose import ``startup`` reports apart (cumulative, where first imported).
+STARTUP_PACKAGES = ("numpy", "mujoco", "numba", "scipy", "scipy.linalg", "pydantic", "rerun", "mcap", "pyarrow", "pandas",
+                    "ppc_mujoco.cli", "ppc_mujoco.simulation.engine", "ppc_mujoco.sinks.rerun")
 
 _LOAD_LOOP = """
 import sys, time
@@ -327,9 +328,8 @@ def bench_startup_parts(repeat: int = 3) -> dict:
             cumulative, depth, name = int(found.group(2)) / 1e6, len(found.group(3)), found.group(4)
             if depth == 1:
                 parts["all imports"] += cumulative
-            top = name.split(".")[0]
-            if top in STARTUP_PACKAGES and f"import {top}" not in parts and (name == top or depth == 1):
-                parts[f"import {top}"] = cumulative
+            if name in STARTUP_PACKAGES and f"import {name}" not in parts:
+                parts[f"import {name}"] = cumulative
         load = subprocess.run([sys.executable, "-c", _LOAD_LOOP, str(SCENARIOS / "paper.yaml")], check=True, cwd=ROOT,
                               capture_output=True, text=True).stdout.split()
         parts.update({"engine's import (own process)": float(load[0]), "prepare + Batch": float(load[1]),
