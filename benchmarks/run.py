@@ -1,14 +1,16 @@
 """Benchmarks: ratios against bare MuJoCo stepping, measured in the same process (or, for
 whole processes, against a bare process on the same model).
 
-    python -m benchmarks.run [loop|full|live|process|sweep|executors|startup|all] [--steps N] [--runs B] [--repeat R]
+    python -m benchmarks.run [loop|full|live|process|sweep|executors|startup|all ...] [--steps N] [--runs B] [--repeat R]
 
 from the repository root (prefix ``env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE`` where
 those are set). Each part prints a markdown table; ``benchmarks/README.md`` holds the
 results and how they were taken. Nothing here is a test: no threshold is asserted.
 
-* ``loop``: every shipped scenario, the engine without sinks against a bare Python loop of
-  ``mj_step1`` / ``ctrl`` / ``mj_step2`` (+ the scenario's substeps) on the same compiled model.
+* ``loop``: every shipped scenario, the engine without sinks against MuJoCo's own C rollout
+  (``mujoco.rollout.rollout``, one thread, a constant ctrl: the anchor) and a bare Python loop
+  of ``mj_step1`` / ``ctrl`` / ``mj_step2`` (+ the scenario's substeps) on the same compiled
+  model, the same steps and substeps, in rounds.
 * ``full``: the same with the MCAP and Rerun sinks.
 * ``live``: the paper scenario with its files, against the same also streamed live to a web
   viewer (``ppc-mujoco run --serve-web``), and streamed alone.
@@ -20,12 +22,14 @@ results and how they were taken. Nothing here is a test: no threshold is asserte
 * ``executors``: the shipped ``phi_hat0.yaml`` sweep with the local executor and through
   Ray on this machine, runs per second, and the overhead of a batch (``benchmarks/executors.py``).
 * ``startup``: ``ppc-mujoco run scenarios/paper.yaml`` with an empty compilation cache
-  (compilation included) and again with the cache filled, wall seconds.
+  (compilation included) and again with the cache filled, wall seconds; then the start-up by
+  part (the imports, by ``python -X importtime``, and numba's load of the cached loop).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import os
 import platform
@@ -42,10 +46,12 @@ from pathlib import Path
 import mujoco
 import numpy as np
 from mujoco.batch import Batch
+from mujoco.rollout import Rollout
 
 from benchmarks.executors import bench_executors, print_executors
 from ppc_mujoco.apps.viewer import WebViewer
 from ppc_mujoco.simulation.engine import run_scenarios, simulate
+from ppc_mujoco.simulation.natives import stage_timers_off
 from ppc_mujoco.simulation.prepare import prepare
 from ppc_mujoco.sinks.mcap import McapSink
 from ppc_mujoco.sinks.rerun import RerunSink
@@ -75,17 +81,24 @@ def _best(fn: Callable[[], object], repeat: int) -> float:
     return min(out)
 
 
-def _paired(bare: Callable[[], object], ours: Callable[[], object], repeat: int) -> tuple[float, float, float]:
-    """``(bare, ours, ratio)``: each timed ``repeat`` times, alternately, so that a slow spell
-    of the (shared) machine slows both; the median of each and of the per-round ratios."""
-    tb, to, ratio = [], [], []
+def _rounds(fns: dict[str, Callable[[], object]], repeat: int) -> tuple[dict[str, float], dict[str, float]]:
+    """Each of ``fns`` timed ``repeat`` times, in rounds (one call of each per round), so that
+    a slow spell of the (shared) machine slows all alike: ``(seconds, ratio)`` by name, the
+    median of each one's times and of its per-round ratios to the first of ``fns``."""
+    times: dict[str, list[float]] = {name: [] for name in fns}
     for _ in range(repeat):
-        b = _best(bare, 1)
-        o = _best(ours, 1)
-        tb.append(b)
-        to.append(o)
-        ratio.append(o / b)
-    return float(np.median(tb)), float(np.median(to)), float(np.median(ratio))
+        for name, fn in fns.items():
+            times[name].append(_best(fn, 1))
+    first = np.asarray(next(iter(times.values())))
+    return ({name: float(np.median(t)) for name, t in times.items()},
+            {name: float(np.median(np.asarray(t) / first)) for name, t in times.items()})
+
+
+def _paired(bare: Callable[[], object], ours: Callable[[], object], repeat: int) -> tuple[float, float, float]:
+    """``(bare, ours, ratio)``: each timed ``repeat`` times, alternately (``_rounds``); the
+    median of each and of the per-round ratios."""
+    seconds, ratio = _rounds({"bare": bare, "ours": ours}, repeat)
+    return seconds["bare"], seconds["ours"], ratio["ours"]
 
 
 def _for_steps(name: str, steps: int, **overrides) -> Scenario:
@@ -109,6 +122,31 @@ def bare_loop(model: mujoco.MjModel, qpos_adr, q0, n_steps: int, substeps: int) 
             step(model, data)
 
 
+def rollout_stepper(model: mujoco.MjModel, qpos_adr, q0, n_steps: int, substeps: int,
+                    timers: bool = False) -> Callable[[], object]:
+    """The anchor: ``mujoco.rollout`` of ``n_steps × substeps`` physics steps from the
+    scenario's start, one thread (no thread pool), ctrl held at 0.1, in MuJoCo's C loop with no
+    Python per step; MuJoCo's stage timers off, as the engine steps (``timers=True``: on, as
+    ``import mujoco`` leaves them). Its arrays (the start state, the control, the states it
+    writes) are made here, before the timing."""
+    data = mujoco.MjData(model)
+    data.qpos[qpos_adr] = q0
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    start = np.empty((1, mujoco.mj_stateSize(model, spec)))
+    mujoco.mj_getState(model, data, start[0], spec)
+    nstep = n_steps * substeps
+    control = np.full((1, nstep, model.nu), 0.1)
+    state = np.empty((1, nstep, start.shape[1]))
+    sensordata = np.empty((1, nstep, model.nsensordata))
+    roll = Rollout(nthread=0)
+
+    def run() -> None:
+        with contextlib.nullcontext() if timers else stage_timers_off():
+            roll.rollout(model, data, start, control, state=state, sensordata=sensordata)
+
+    return run
+
+
 def _run_with_sinks(s: Scenario, stem: Path | None) -> None:
     """``simulate(s)``, with the MCAP and Rerun sinks writing ``stem.mcap`` and ``stem.rrd`` if ``stem``."""
     sinks = [McapSink(stem.with_suffix(".mcap")), RerunSink(stem.with_suffix(".rrd"))] if stem is not None else []
@@ -122,11 +160,15 @@ def bench_loop(steps: int, repeat: int, sinks: bool) -> list[dict]:
         s = _for_steps(name, steps)
         setup = prepare(s)
         simulate(setup.with_duration(10 * setup.scenario.control_period), keep_log=False)  # compile / load once
-        bare, ours, ratio = _paired(partial(bare_loop, setup.arm.model, setup.arm.qpos_adr, setup.scenario.q0, steps,
-                                            setup.scenario.substeps),
-                                    partial(_run_with_sinks, s, tmp / name if sinks else None), repeat)
-        rows.append({"scenario": name, "steps": steps, "bare_us": bare / steps * 1e6, "ours_us": ours / steps * 1e6,
-                     "ratio": ratio})
+        arm, resolved = setup.arm, setup.scenario
+        seconds, ratio = _rounds({"rollout": rollout_stepper(arm.model, arm.qpos_adr, resolved.q0, steps, resolved.substeps),
+                                  "timed": rollout_stepper(arm.model, arm.qpos_adr, resolved.q0, steps, resolved.substeps, timers=True),
+                                  "bare": partial(bare_loop, arm.model, arm.qpos_adr, resolved.q0, steps, resolved.substeps),
+                                  "ours": partial(_run_with_sinks, s, tmp / name if sinks else None)}, repeat)
+        rows.append({"scenario": name, "steps": steps, "substeps": resolved.substeps,
+                     **{f"{k}_us": v / steps * 1e6 for k, v in seconds.items()},
+                     "timed_x": ratio["timed"], "bare_x": ratio["bare"], "ours_x": ratio["ours"],
+                     "ratio": ratio["ours"] / ratio["bare"]})
     return rows
 
 
@@ -234,17 +276,69 @@ def _timed_process(cmd: list[str], env: dict) -> dict:
             "steps": float(ran.group(1)) if ran else float("nan"), "first_line": (proc.stderr or proc.stdout).splitlines()[0]}
 
 
-def bench_startup(repeat: int = 3) -> dict:
+def bench_startup(repeat: int = 3, cold: bool = True) -> dict:
     """``ppc-mujoco run`` of the paper scenario (MCAP and ``.rrd``) with an empty compilation
-    cache, then ``repeat`` times with it filled: wall, CPU, the compilation and the steps."""
+    cache (``cold``; else the user's cache, filled by a first run), then ``repeat`` times with
+    it filled: wall, CPU, the compilation and the steps."""
     cache = Path(tempfile.mkdtemp())
     out = Path(tempfile.mkdtemp())
-    env = dict(os.environ, PPC_MUJOCO_CACHE_DIR=str(cache))
+    env = dict(os.environ, PPC_MUJOCO_CACHE_DIR=str(cache)) if cold else dict(os.environ)
     cmd = [sys.executable, "-m", "ppc_mujoco", "run", str(SCENARIOS / "paper.yaml"), "--out", str(out)]
     first = _timed_process(cmd, env)
     later = [_timed_process(cmd, env) for _ in range(repeat)]
     best = min(later, key=lambda r: r["wall"])
     return {"first": first, "later": best}
+
+
+#: The modules whose import ``startup`` reports apart (cumulative, where first imported).
+STARTUP_PACKAGES = ("numpy", "mujoco", "numba", "scipy", "scipy.linalg", "pydantic", "rerun", "mcap", "pyarrow", "pandas",
+                    "ppc_mujoco.cli", "ppc_mujoco.simulation.engine", "ppc_mujoco.sinks.rerun")
+
+_LOAD_LOOP = """
+import sys, time
+t0 = time.perf_counter()
+from ppc_mujoco.simulation.engine import Batch
+from ppc_mujoco.simulation.loop import ready_loop
+from ppc_mujoco.simulation.prepare import prepare
+from ppc_mujoco.spec.variants import variant
+t1 = time.perf_counter()
+batch = Batch([prepare(variant(sys.argv[1], {}))], recorded=[0])
+t2 = time.perf_counter()
+ready = ready_loop(batch._arguments(0, 0, 0))
+t3 = time.perf_counter()
+print(t1 - t0, t2 - t1, t3 - t2, ready.compiled)
+"""
+
+
+def bench_startup_parts(repeat: int = 3) -> dict:
+    """Where the start-up of ``ppc-mujoco run scenarios/paper.yaml`` goes (cache filled), best of
+    ``repeat``: ``python -X importtime`` of the command (the import of each of
+    ``STARTUP_PACKAGES``, cumulative, where it is first imported, and of everything), and, in a
+    process of its own, the engine's import, the run made ready (``prepare``, ``Batch``) and
+    numba's load of the cached loop (``loop.ready_loop``)."""
+    out = Path(tempfile.mkdtemp())
+    cmd = [sys.executable, "-X", "importtime", "-m", "ppc_mujoco", "run", str(SCENARIOS / "paper.yaml"), "--out", str(out), "-q"]
+    best: dict[str, float] = {}
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        proc = subprocess.run(cmd, check=True, cwd=ROOT, capture_output=True, text=True)
+        parts = {"whole command": time.perf_counter() - t0, "all imports": 0.0}
+        for line in proc.stderr.splitlines():
+            found = re.match(r"import time:\s+(\d+) \|\s+(\d+) \|( *)(\S+)", line)
+            if not found:
+                continue
+            cumulative, depth, name = int(found.group(2)) / 1e6, len(found.group(3)), found.group(4)
+            if depth == 1:
+                parts["all imports"] += cumulative
+            if name in STARTUP_PACKAGES and f"import {name}" not in parts:
+                parts[f"import {name}"] = cumulative
+        load = subprocess.run([sys.executable, "-c", _LOAD_LOOP, str(SCENARIOS / "paper.yaml")], check=True, cwd=ROOT,
+                              capture_output=True, text=True).stdout.split()
+        parts.update({"engine's import (own process)": float(load[0]), "prepare + Batch": float(load[1]),
+                      "numba loads the cached loop": float(load[2])})
+        for k, v in parts.items():
+            best[k] = min(best.get(k, v), v)
+    return best
 
 
 def machine() -> str:
@@ -257,26 +351,32 @@ def machine() -> str:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m benchmarks.run")
-    p.add_argument("what", nargs="?", default="all", choices=["loop", "full", "live", "process", "sweep", "executors", "startup", "all"])
+    p.add_argument("what", nargs="*", default=["all"], choices=["loop", "full", "live", "process", "sweep", "executors", "startup", "all"])
     p.add_argument("--steps", type=int, default=100_000, help="loop/full: control steps per run (default 100000)")
     p.add_argument("--runs", type=int, default=500, help="sweep: runs (default 500)")
     p.add_argument("--sweep-steps", type=int, default=2000, help="sweep: control steps per run (default 2000)")
     p.add_argument("--threads", type=int, default=os.cpu_count() or 1)
     p.add_argument("--repeat", type=int, default=5, help="rounds of bare and ours, alternately; medians (default 5)")
+    p.add_argument("--warm-only", action="store_true", help="startup: skip the run with an empty compilation cache")
     p.add_argument("--ray-cpus", type=int, help="executors: CPUs of the private Ray instance (default: all)")
     p.add_argument("--python", default=sys.executable,
                    help="process: the interpreter of both processes (default: this one), e.g. a virtualenv's")
     a = p.parse_args(argv)
     print(f"machine: {machine()}\n")
     for part, sinks in (("loop", False), ("full", True)):
-        if a.what in (part, "all"):
+        if {part, "all"} & set(a.what):
             title = "engine, MCAP and .rrd sinks" if sinks else "engine, no sinks"
-            print(f"## {part}: {title}, {a.steps:,} control steps, against a bare mj_step1/mj_step2 Python loop\n")
-            print("| scenario | bare [µs/step] | ppc-mujoco [µs/step] | × bare (median of rounds) |\n| --- | --- | --- | --- |")
+            print(f"## {part}: {title}, {a.steps:,} control steps, against mujoco.rollout (one thread) "
+                  "and a bare mj_step1/mj_step2 Python loop\n")
+            print("| scenario | substeps | rollout [µs/step] | rollout, stage timers on [µs/step] | Python loop [µs/step] | "
+                  "ppc-mujoco [µs/step] | timers on × rollout | Python loop × rollout | **ppc-mujoco × rollout** |\n"
+                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
             for r in bench_loop(a.steps, a.repeat, sinks):
-                print(f"| {r['scenario']} | {r['bare_us']:.2f} | {r['ours_us']:.2f} | {r['ratio']:.2f} |")
-            print()
-    if a.what in ("live", "all"):
+                print(f"| {r['scenario']} | {r['substeps']} | {r['rollout_us']:.2f} | {r['timed_us']:.2f} | {r['bare_us']:.2f} | "
+                      f"{r['ours_us']:.2f} | {r['timed_x']:.2f} | {r['bare_x']:.2f} | **{r['ours_x']:.2f}** |")
+            print("\n(µs per control step; rollout: one thread, MuJoCo's stage timers off as in the engine; the Python "
+                  "loop with the timers on, as `import mujoco` leaves them; × rollout: the median of the per-round ratios)\n")
+    if {"live", "all"} & set(a.what):
         r = bench_live(a.steps, a.repeat)
         print(f"## live: the paper scenario, {a.steps:,} control steps, MCAP + .rrd, and the same streamed to a web viewer\n")
         print("| | µs/step |\n| --- | --- |")
@@ -284,30 +384,38 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| the same, streamed live to `rerun --serve-web` (`run --serve-web`) | {r['live_us']:.2f} |")
         print(f"| streamed live only (`run --serve-web --no-mcap --no-rrd`) | {r['live_only_us']:.2f} |")
         print(f"\nlive / files: **{r['ratio']:.2f}** (median of rounds)\n")
-    if a.what in ("process", "all"):
+    if {"process", "all"} & set(a.what):
         r = bench_process(a.repeat, a.python)
         print(f"## process: `ppc-mujoco run` of paper.yaml for 200 s (MCAP + .rrd), whole process ({a.python})\n")
         print("| | wall [s] |\n| --- | --- |")
         print(f"| bare process (import mujoco, 200,000 mj_step1/mj_step2) | {r['bare_s']:.2f} |")
         print(f"| ppc-mujoco run | {r['ours_s']:.2f} |")
         print(f"\nratio **{r['ratio']:.2f}**; files: MCAP {r['mcap_MB']:.1f} MB, .rrd {r['rrd_MB']:.1f} MB\n")
-    if a.what in ("sweep", "all"):
+    if {"sweep", "all"} & set(a.what):
         print(f"## sweep: {a.runs} runs × {a.sweep_steps:,} control steps, {a.threads} threads, against bare mujoco.batch\n")
         print("| kind | bare batch [s] | ppc-mujoco [s] | throughput / bare | control steps/s |\n| --- | --- | --- | --- | --- |")
         for r in bench_sweep(a.runs, a.sweep_steps, a.threads, a.repeat):
             print(f"| {r['kind']} | {r['bare_s']:.2f} | {r['ours_s']:.2f} | {r['throughput_ratio']:.2f} | "
                   f"{r['ours_steps_per_s']:,.0f} |")
         print()
-    if a.what in ("executors", "all"):
+    if {"executors", "all"} & set(a.what):
         print_executors(bench_executors(a.repeat, a.ray_cpus))
-    if a.what in ("startup", "all"):
-        r = bench_startup(a.repeat)
+    if {"startup", "all"} & set(a.what):
+        r = bench_startup(a.repeat, cold=not a.warm_only)
         print("## startup: `ppc-mujoco run scenarios/paper.yaml` (MCAP + .rrd), whole process\n")
         print("| | wall [s] | CPU [s] | loop compiled [s] | 20,000 steps [s] |\n| --- | --- | --- | --- | --- |")
-        for label, key in (("first run, empty cache", "first"), (f"later run (best of {a.repeat})", "later")):
+        first = "first run, empty cache" if not a.warm_only else "first run, cache filled"
+        for label, key in ((first, "first"), (f"later run (best of {a.repeat})", "later")):
             x = r[key]
             print(f"| {label} | {x['wall']:.2f} | {x['cpu']:.2f} | {x['compile']:.1f} | {x['steps']:.2f} |")
         print(f"\nthe first line a user sees: `{r['first']['first_line']}`\n")
+        parts = bench_startup_parts(a.repeat)
+        print(f"### startup by part (cache filled, best of {a.repeat}; imports by `python -X importtime`, cumulative "
+              "where first imported: nested ones are inside their importer's)\n")
+        print("| part | s |\n| --- | --- |")
+        for k, v in parts.items():
+            print(f"| {k} | {v:.3f} |")
+        print()
     return 0
 
 
