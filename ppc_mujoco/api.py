@@ -22,7 +22,7 @@ import copy
 import signal
 import tempfile
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Optional
 
@@ -50,10 +50,11 @@ __all__ = ["run", "sweep", "load_scenario", "read_recording", "Result", "SweepRo
 _AXES = "xyz"
 
 
-def load_scenario(scenario: str | Path | Scenario, overrides: Optional[Mapping[str, Any]] = None, *,
+def load_scenario(scenario: str | Path | Scenario | ResolvedScenario, overrides: Optional[Mapping[str, Any]] = None, *,
                   engine: Optional[str] = None) -> Scenario:
     """A validated scenario: a file path, the name of a shipped one (``paper``, ``funnel``, ...;
-    ``./scenarios/NAME.yaml`` first), or a ``Scenario`` (returned as it is without overrides).
+    ``./scenarios/NAME.yaml`` first), a ``Scenario`` (returned as it is without overrides), or
+    a run's ``Result.scenario`` (the scenario it was resolved from).
 
     ``overrides``: dotted keys of the scenario file and their new values
     (``{"controller.k": [2, 2], "duration": 5.0, "physics.kv": [400, 120]}``; ``None`` removes a
@@ -61,6 +62,8 @@ def load_scenario(scenario: str | Path | Scenario, overrides: Optional[Mapping[s
     ``paper.yaml, overrides: controller.Gama: unknown key; ... (the override 'controller.Gama' ...)``. ``engine``: ``mujoco`` or
     ``kinematic`` instead of the file's.
     """
+    if isinstance(scenario, ResolvedScenario):
+        scenario = _asked(scenario)
     if isinstance(scenario, Scenario):
         base = scenario
         if overrides:
@@ -71,6 +74,17 @@ def load_scenario(scenario: str | Path | Scenario, overrides: Optional[Mapping[s
         path = shipped.find(scenario)
         base = _load_file(path) if not overrides else _with_overrides(_document(path), overrides, path)
     return base.with_engine(engine) if engine else base
+
+
+def _asked(resolved: ResolvedScenario) -> Scenario:
+    """The scenario ``resolved`` was resolved from (``Result.scenario`` given back to ``run``):
+    its text read again for what the model fills in (timestep, q0, ``start + offset``
+    points, sensing), every other key as ``resolved`` has it (engine, outputs, ...)."""
+    path = resolved.source_path or Path("<scenario>")
+    if not resolved.source_text:
+        raise ScenarioError("a resolved scenario without its text cannot be run again: give its file", path=str(path))
+    asked = parse_scenario(parse_yaml(resolved.source_text, path=path), path=path, text=resolved.source_text)
+    return replace(asked, **resolved.key_values())
 
 
 def _document(path: Path) -> dict:
@@ -199,12 +213,13 @@ class Result:
                 f"max e/bound {np.round(self.metrics.max_ratio, 3).tolist()})")
 
 
-def run(scenario: str | Path | Scenario, overrides: Optional[Mapping[str, Any]] = None, *, engine: Optional[str] = None,
+def run(scenario: str | Path | Scenario | ResolvedScenario, overrides: Optional[Mapping[str, Any]] = None, *, engine: Optional[str] = None,
         out: Optional[str | Path] = None, mcap: bool = True, rrd: bool = True, live: Sequence[str] = ()) -> Result:
     """Run a scenario and return its steps, events and metrics.
 
     Args:
-      scenario: a scenario file, the name of a shipped one, or a ``Scenario``.
+      scenario: a scenario file, the name of a shipped one, a ``Scenario``, or an earlier
+        run's ``Result.scenario`` (run again as it was asked).
       overrides: dotted scenario keys and values (see ``load_scenario``).
       engine: ``mujoco`` or ``kinematic`` instead of the scenario's.
       out: a folder to write ``NAME.mcap`` and ``NAME.rrd`` into (``mcap``/``rrd`` pick which);

@@ -91,3 +91,15 @@ def test_plot_draws_the_recorded_asymmetric_funnel_and_true_against_measured(tmp
     np.testing.assert_allclose(drawn["e₁ true"], 1e3 * rec.steps["e_true"][:, 0])
     np.testing.assert_allclose(drawn["e₁ measured"], 1e3 * rec.steps["e"][:, 0])
     assert ROOT.is_dir()
+
+
+def test_a_results_scenario_runs_again_as_it_was_asked():
+    # Result.scenario is the resolved scenario (the model's timestep filled in): given back to
+    # run or load_scenario it is the same run (it raised TypeError once it was resolved)
+    res = ppc.run(SCENARIOS / "paper.yaml", overrides={"duration": 0.2, "timestep": None, "control_period": None},
+                  engine="kinematic")
+    again = ppc.run(res.scenario)
+    assert again.scenario.engine == "kinematic" and again.scenario.timestep == res.scenario.timestep
+    np.testing.assert_array_equal(again.e_true, res.e_true)
+    shorter = ppc.load_scenario(res.scenario, {"duration": 0.1})
+    assert shorter.duration == 0.1 and shorter.timestep is None
