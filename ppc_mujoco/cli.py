@@ -54,7 +54,7 @@ from .sinks.files import atomic_write, writing
 from .sinks.foxglove_live import DEFAULT_PORT, HOST, FoxgloveSink
 from .sinks.mcap import ROS2_MESSAGES, read_recording
 from .sinks.outputs import run_sinks
-from .sinks.replay import check_recording, interrupted, write_rrd
+from .sinks.replay import check_recording, interrupted, steps_reached, write_rrd
 from .spec import shipped
 from .spec.scenario import load_scenario
 from .spec.schema import schema_text
@@ -283,7 +283,8 @@ def cmd_check(args: argparse.Namespace) -> int:
         t_last = f"{rec.steps['t'][-1]:.3f} s" if rec.n_steps and "t" in rec.steps else "its start"
         verdict = "match" if cmp.ok else f"do not match ({cmp.first})"
         raise RecordingError(
-            f"{args.recording}: the recorded run was interrupted at t = {t_last}, after {rec.n_steps} of {planned} planned steps; "
+            f"{args.recording}: the recorded run was interrupted at t = {t_last}, after "
+            f"{steps_reached(rec, int(rec.info.get('record_every', '1')))} of {planned} planned steps; "
             f"these steps {verdict} a re-run of {res.source} as far, but an interrupted run cannot serve as a reference (re-record it)"
         )
     if rec.damage:

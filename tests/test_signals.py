@@ -179,6 +179,18 @@ def test_check_of_a_run_interrupted_on_the_models_timestep(tmp_path):
     assert checked.comparison.identical and checked.rerun.n_steps == result.steps
 
 
+def test_check_of_an_interrupted_run_that_recorded_every_kth_step(tmp_path):
+    """A run recording every 7th step (run --every) that a signal ended: check re-runs as far
+    as its last recorded step, not as far as its count of recorded rows (which re-ran a
+    seventh of it and failed: count: recorded 715 messages, new 103)."""
+    asked = dataclasses.replace(load_scenario(SCENARIOS / "reacher.yaml"), duration=200.0).with_record_every(7)
+    result = simulate(asked, sinks=[McapSink(tmp_path / "r.mcap"), SignalInWrite()], keep_log=False)
+    assert result.status == "interrupted"
+    checked = check_recording(tmp_path / "r.mcap")
+    assert checked.recording.n_steps > 1 and checked.comparison.identical, checked.comparison.first
+    assert checked.rerun.n_steps == checked.recording.n_steps
+
+
 class SignalAfterTheLastBlock(SignalInWrite):
     """A slow sink that delivers SIGINT once the engine has stepped the last block (its
     ``progress`` callback saw every step), while the sinks are still writing the blocks

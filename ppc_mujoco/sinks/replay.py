@@ -34,7 +34,7 @@ from .files import PARTIAL
 from .mcap import CONTRACT_VERSION, MODEL_FILE_PREFIX, RESULT_METADATA_NAME, McapSink, Recording, read_recording
 from .rerun import RerunSink, ending
 
-__all__ = ["scenario_from_recording", "recorded_model_files", "recorded_decimation", "rerun_recording", "check_recording",
+__all__ = ["scenario_from_recording", "recorded_model_files", "recorded_decimation", "steps_reached", "rerun_recording", "check_recording",
            "CheckResult", "write_rrd", "at_times", "interrupted", "verify_reference"]
 
 
@@ -156,6 +156,12 @@ def recorded_decimation(rec: Recording, scenario: Scenario) -> Scenario:
     return scenario.with_record_every(int(text))
 
 
+def steps_reached(rec: Recording, record_every: int) -> int:
+    """Control steps up to and with the last one ``rec`` holds: of a recording of every
+    ``record_every``-th step (``run --every``, ``output.period``), ``(rows - 1) * record_every + 1``."""
+    return (rec.n_steps - 1) * record_every + 1 if rec.n_steps else 0
+
+
 def rerun_recording(setup: RunSetup, out: Path, compiling: Optional[Compiling] = None) -> Recording:
     """Simulate the prepared run ``setup`` into the MCAP file ``out`` and read it back
     (``compiling``: see ``simulation.engine.Batch.run``)."""
@@ -220,8 +226,8 @@ def check_recording(path: str | Path, *, against: Optional[str | Path] = None,
             source = f"the recorded scenario {rec.info.get('scenario_attachment')} ({scenario.engine} engine)"
         setup = prepare(scenario)
         if interrupted(rec) and not rec.damage and rec.n_steps:
-            # a signal ended it: re-run as far as it got (not the whole duration) and compare those steps
-            setup = setup.with_duration(rec.n_steps * setup.scenario.control_period)
+            # a signal ended it: re-run as far as its last recorded step (not the whole duration) and compare those steps
+            setup = setup.with_duration(steps_reached(rec, setup.scenario.record_every) * setup.scenario.control_period)
         new = rerun_recording(setup, tmp / "rerun.mcap", compiling)
     new = dataclasses.replace(new, path=Path("re-run"))
     reference = rec
