@@ -4,10 +4,12 @@
     python docs/make_api_reference.py --check  # exit 1 if docs/api.md is not what the docstrings give
 
 Documents every name the package exports (``ppc_mujoco.__all__``: the functions, the result
-and recording types, the errors) and the two ways to add a controller (``Controller``,
-``GainLaw``): each one's signature as written in the source and its docstring, and for a
-class its public methods and properties defined in it. Standard library only (``inspect``);
-``tests/test_docs.py`` checks that the committed file is up to date.
+and recording types, the errors), the types they return without exporting them
+(``ResolvedScenario``, ``Result.scenario``) and the two ways to add a controller
+(``Controller``, ``GainLaw``): each one's signature as written in the source and its
+docstring, and for a class its public methods and properties (its own and those of its
+bases in the package). Standard library only (``inspect``); ``tests/test_docs.py`` checks
+that the committed file is up to date.
 """
 
 from __future__ import annotations
@@ -20,8 +22,12 @@ from pathlib import Path
 import ppc_mujoco
 from ppc_mujoco.kernels import Controller
 from ppc_mujoco.kernels.gain_law import GainLaw
+from ppc_mujoco.simulation.prepare import ResolvedScenario
+from ppc_mujoco.spec.scenario import ScenarioKeys
 
 OUT = Path(__file__).resolve().parent / "api.md"
+#: Types the API hands back without exporting them (``Result.scenario``), and their base.
+RETURNED = {"ppc_mujoco.simulation.prepare.ResolvedScenario": ResolvedScenario, "ppc_mujoco.spec.scenario.ScenarioKeys": ScenarioKeys}
 EXTENSIONS = {"ppc_mujoco.kernels.Controller": Controller, "ppc_mujoco.kernels.gain_law.GainLaw": GainLaw}
 
 HEADER = """\
@@ -70,10 +76,15 @@ def _doc(obj) -> str:
 
 
 def _members(cls: type) -> list[str]:
+    """The public methods and properties of ``cls`` and of its bases in this package (a
+    ``Scenario`` has those of ``ScenarioKeys``), each once, the class's own first."""
     out = []
-    for name, value in cls.__dict__.items():
-        if name.startswith("_"):
+    seen: set[str] = set()
+    own = [c for c in cls.__mro__ if c.__module__.startswith("ppc_mujoco")] or [cls]
+    for name, value in ((n, v) for c in own for n, v in c.__dict__.items()):
+        if name.startswith("_") or name in seen:
             continue
+        seen.add(name)
         if isinstance(value, property):
             out.append(f"* `{name}` (property): {_doc(value)}" if value.__doc__ else f"* `{name}` (property)")
         elif isinstance(value, (classmethod, staticmethod)) or inspect.isfunction(value):
@@ -100,6 +111,8 @@ def render() -> str:
     names = [n for n in ppc_mujoco.__all__ if not n.startswith("__")]
     parts = [HEADER, "## `ppc_mujoco`\n", _doc(ppc_mujoco) + "\n"]
     parts += [entry(f"ppc_mujoco.{n}", getattr(ppc_mujoco, n)) for n in names]
+    parts += ["## Types the API returns\n", "Not exported, reached through the results (``Result.scenario``).\n"]
+    parts += [entry(q, obj) for q, obj in RETURNED.items()]
     parts += ["## Adding a controller\n", "The two base classes ([developing.md](developing.md), *Adding a controller*).\n"]
     parts += [entry(q, obj) for q, obj in EXTENSIONS.items()]
     return "\n".join(parts)

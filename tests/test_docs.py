@@ -48,3 +48,12 @@ def test_the_api_reference_is_what_the_docstrings_give():
     make = runpy.run_path(str(ROOT / "docs" / "make_api_reference.py"))
     assert (ROOT / "docs" / "api.md").read_text() == make["render"](), \
         "docs/api.md is out of date: run python docs/make_api_reference.py"
+
+
+def test_the_api_reference_documents_what_a_result_holds():
+    """``Result.scenario`` is a ``ResolvedScenario`` (not exported): the reference shows it, and
+    a class's inherited members (``Scenario.digest``, from ``ScenarioKeys``) with its own."""
+    text = (ROOT / "docs" / "api.md").read_text()
+    assert "### `ppc_mujoco.simulation.prepare.ResolvedScenario`" in text and "* `n_steps` (property)" in text
+    scenario = text.split("### `ppc_mujoco.Scenario`")[1].split("\n### ")[0]
+    assert "* `digest` (property)" in scenario and "* `controller` (property)" in scenario
