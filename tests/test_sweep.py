@@ -305,6 +305,8 @@ def test_yaml_syntax_error_is_the_scenario_loaders_line(tmp_path):
 
 @pytest.mark.parametrize("body, line", [
     ("set: {duraton: 0.2}\nvary: {controller.k: [1, 2]}\n", "set.duraton: unknown key; did you mean 'duration'?"),
+    # a key both fixed and varied: vary won silently
+    ("set: {duration: 0.2}\nvary: {duration: [0.1, 0.3]}\n", "set.duration: also in vary (vary.duration would replace it"),
     # the typo first, though n: 2 repeats identical runs
     ("n: 2\nvary: {controller.Gama: [1, 2]}\n", "vary.controller.Gama: unknown key; did you mean 'Gamma'?"),
     ("vary: {physic.kv: [[20, 6]]}\n", "vary.physic.kv: physic: unknown key; did you mean 'physics'?"),

@@ -147,6 +147,8 @@ def _vary_problems(raw: SweepFile) -> tuple[Vary, list[Problem]]:
         for key in keys:
             if not key:
                 problems.append((block, f"keys are dotted scenario keys, got {show(key)}"))
+    for key in (raw.set or {}).keys() & (raw.vary or {}).keys():
+        problems.append((f"set.{key}", f"also in vary (vary.{key} would replace it in every run): give it in one of them"))
     if not raw.vary:
         problems.append(("vary", "nothing varies; give a grid (KEY: [a, b, ...]) or a draw (KEY: uniform(lo, hi) or "
                                  "normal(mean, std)); one scenario alone is `ppc-mujoco run`"))
