@@ -188,6 +188,18 @@ def test_baseline_cli_matches_the_reference(short_paper, tmp_path, match, capsys
     assert "constant_gain, matched" in printed.out and "reference: ppc" in printed.out
 
 
+def test_baseline_of_a_model_in_an_installed_package_keeps_its_package_path(tmp_path, capsys):
+    # reacher.yaml names gymnasium's reacher.xml as package:...; the matched file made it a path
+    # relative to the output folder (../package:gymnasium/...), which no file is
+    pytest.importorskip("gymnasium")
+    short = tmp_path / "reacher.yaml"
+    short.write_text((SCENARIOS / "reacher.yaml").read_text().replace("duration: 20.0", "duration: 1.0"))
+    code = main(["baseline", str(short), "--match", "effort", "--out", str(tmp_path / "out"), "--no-rrd", "--no-mcap"])
+    assert code == 0, capsys.readouterr().err
+    matched = load_scenario(tmp_path / "out" / "reacher_matched_effort.yaml")
+    assert matched.model_path == load_scenario(SCENARIOS / "reacher.yaml").model_path
+
+
 def test_baseline_cli_bad_input_is_one_line(tmp_path, capsys):
     code = main(["baseline", str(tmp_path / "missing.yaml")])
     err = capsys.readouterr().err

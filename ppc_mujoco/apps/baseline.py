@@ -33,7 +33,7 @@ from ..errors import ScenarioError
 from ..simulation.engine import simulate
 from ..simulation.results import Metrics, RunResult
 from ..sinks.files import atomic_write
-from ..spec.scenario import Scenario, parse_scenario
+from ..spec.scenario import PACKAGE_PREFIX, Scenario, parse_scenario
 from ..spec.variants import variant, variant_text
 
 __all__ = ["MATCHES", "MATCH_FIGURES", "Baseline", "constant_gain_overrides", "match_baseline", "format_comparison"]
@@ -168,11 +168,13 @@ def match_baseline(base: str | Path, match: str, *, engine: Optional[str] = None
 
 
 def write_matched(b: Baseline, base: str | Path, path: str | Path) -> Scenario:
-    """Write the matched scenario to ``path`` (``model`` made relative to it); return it parsed."""
+    """Write the matched scenario to ``path`` (``model`` made relative to it, unless it names a
+    file of an installed package); return it parsed."""
     path = Path(path)
     doc = yaml.safe_load(b.text)
-    model = (Path(base).parent / doc["model"]).resolve() if not Path(doc["model"]).is_absolute() else Path(doc["model"])
-    doc["model"] = os.path.relpath(model, path.parent.resolve())
+    if not doc["model"].startswith(PACKAGE_PREFIX):  # package:NAME/path is found wherever the file is
+        model = (Path(base).parent / doc["model"]).resolve() if not Path(doc["model"]).is_absolute() else Path(doc["model"])
+        doc["model"] = os.path.relpath(model, path.parent.resolve())
     doc["description"] = (f"constant_gain matched to {Path(base).name} by {b.match} "
                           f"(written by ppc-mujoco baseline)")
     text = (f"# The constant-gain baseline matched to {Path(base).name} by {b.match}: kappa = "
