@@ -86,3 +86,21 @@ def test_the_compiled_entry_point_steps_as_the_dispatcher_does():
     assert batches[0].progress.k_next[0] == batches[1].progress.k_next[0] == 500
     np.testing.assert_array_equal(batches[0].record.rows[0, :500], batches[1].record.rows[0, :500])
     np.testing.assert_array_equal(batches[0].plant.state, batches[1].plant.state)
+
+
+def test_a_timer_installed_during_a_run_is_kept(arm):
+    model, data = arm
+    calls = []
+
+    def users_clock() -> float:
+        calls.append(1)
+        return 0.0
+
+    try:
+        with stage_timers_off():
+            mujoco.set_mjcb_time(users_clock)  # e.g. by another thread of the user's while a run steps
+        mujoco.mj_step(model, data)
+        assert calls  # theirs, not the bindings' default put back over it
+    finally:
+        mujoco.set_mjcb_time(None)
+    assert _timed(model, data)

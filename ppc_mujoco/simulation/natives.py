@@ -63,8 +63,9 @@ _timers_saved: int | None = None
 def stage_timers_off() -> Iterator[None]:
     """MuJoCo's ``mjcb_time`` set to NULL inside (``MjData.timer`` stays as it was; the physics
     is the same to the bit: the timers only measure), and put back when the last of the
-    threads inside leaves. It is one global of the library: MuJoCo stepped elsewhere in the
-    process meanwhile is not timed either."""
+    threads inside leaves, unless a callback was set meanwhile (``mujoco.set_mjcb_time``: it
+    is kept). It is one global of the library: MuJoCo stepped elsewhere in the process
+    meanwhile is not timed either."""
     global _timers_users, _timers_saved
     with _timers_lock:
         if _timers_users == 0:
@@ -76,7 +77,7 @@ def stage_timers_off() -> Iterator[None]:
     finally:
         with _timers_lock:
             _timers_users -= 1
-            if _timers_users == 0:
+            if _timers_users == 0 and _MJCB_TIME.value is None:  # not one the user set meanwhile
                 _MJCB_TIME.value = _timers_saved
 
 _c_step1 = _ctypes("mj_step1", _P, _P)
