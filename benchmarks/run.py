@@ -52,7 +52,7 @@ from benchmarks.executors import bench_executors, print_executors
 from ppc_mujoco.apps.viewer import WebViewer
 from ppc_mujoco.simulation.engine import run_scenarios, simulate
 from ppc_mujoco.simulation.natives import stage_timers_off
-from ppc_mujoco.simulation.prepare import prepare
+from ppc_mujoco.simulation.prepare import RunSetup, prepare
 from ppc_mujoco.sinks.mcap import McapSink
 from ppc_mujoco.sinks.rerun import RerunSink
 from ppc_mujoco.spec.scenario import Scenario
@@ -147,7 +147,7 @@ def rollout_stepper(model: mujoco.MjModel, qpos_adr, q0, n_steps: int, substeps:
     return run
 
 
-def _run_with_sinks(s: Scenario, stem: Path | None) -> None:
+def _run_with_sinks(s: Scenario | RunSetup, stem: Path | None) -> None:
     """``simulate(s)``, with the MCAP and Rerun sinks writing ``stem.mcap`` and ``stem.rrd`` if ``stem``."""
     sinks = [McapSink(stem.with_suffix(".mcap")), RerunSink(stem.with_suffix(".rrd"))] if stem is not None else []
     simulate(s, sinks=sinks, keep_log=False)
@@ -159,7 +159,8 @@ def bench_loop(steps: int, repeat: int, sinks: bool) -> list[dict]:
     for name in SHIPPED:
         s = _for_steps(name, steps)
         setup = prepare(s)
-        simulate(setup.with_duration(10 * setup.scenario.control_period), keep_log=False)  # compile / load once
+        # compile / load once: the loop and, for ``full``, the sinks' compiled encoders (not in the first round)
+        _run_with_sinks(setup.with_duration(10 * setup.scenario.control_period), tmp / f"{name}_warm" if sinks else None)
         arm, resolved = setup.arm, setup.scenario
         seconds, ratio = _rounds({"rollout": rollout_stepper(arm.model, arm.qpos_adr, resolved.q0, steps, resolved.substeps),
                                   "timed": rollout_stepper(arm.model, arm.qpos_adr, resolved.q0, steps, resolved.substeps, timers=True),
