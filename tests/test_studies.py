@@ -21,6 +21,7 @@ import pytest
 from ppc_mujoco.apps.studies import Runner, load_study, read_tables, run_study
 from ppc_mujoco.apps.study_data import KEY_COLUMNS
 from ppc_mujoco.apps.study_figures import draw_study
+from ppc_mujoco.cli import main
 from ppc_mujoco.simulation.engine import simulate
 
 from .conftest import ROOT
@@ -135,3 +136,27 @@ def test_a_broken_run_s_table_figures_stop_at_its_first_crossing(tmp_path, monke
     assert [row["u_peak_1"], row["u_peak_2"]] == pytest.approx(u_peak.tolist(), rel=1e-5)
     after = full.metrics  # the motion after the break, which the table leaves out
     assert after.margin_min < row["margin_min"] - 0.1 and max(after.u_peak) > max(u_peak)
+
+
+_HEAD = (f"base: {ROOT / 'scenarios' / 'paper.yaml'}\nlaws: {STUDIES / 'laws.yaml'}\nduration: 0.2\n"
+         "set: {engine: kinematic}\npopulation: {n: 2, seed: 1}\nblocks:\n")
+
+
+@pytest.mark.parametrize("text, key", [
+    ("study: control_period\n" + _HEAD + "  - {kind: threshold, name: p, knob: control_period, levels: [5, 1], "
+     "conditions: [{label: a}]}\n", "levels"),
+    ("study: control_period\n" + _HEAD + "  - {kind: threshold, name: p, knob: control_period, levels: [1, 2], "
+     "conditions: [{label: a}], paired: [[a, b]]}\n", "paired"),
+    ("study: my_study\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc]}\n", "study"),
+])
+def test_a_hostile_study_file_is_one_line_naming_the_file_and_the_key_before_any_run(text, key, tmp_path, monkeypatch,
+                                                                                     capsys):
+    """Reversed levels, a pairing of an unknown condition and a study that names no figure
+    were tracebacks (the last after every run of the study)."""
+    monkeypatch.chdir(tmp_path)
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    assert main(["study", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(path) in err[0] and key in err[0], err
+    assert not (tmp_path / "out").exists()

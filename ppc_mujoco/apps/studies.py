@@ -79,7 +79,7 @@ from .study_data import (
     table_text,
     whole_grid_rows,
 )
-from .study_figures import draw_study
+from .study_figures import FIGURES, draw_study
 
 __all__ = ["OUT_DIR", "COMMITTED_TABLE_DIR", "COMMITTED_FIGURE_DIR", "StudyFile", "StudyResult", "Runner", "COLUMNS", "KEY_COLUMNS",
            "load_study", "run_study", "draw_figure", "summarise", "read_tables", "study_names"]
@@ -649,6 +649,9 @@ def load_study(name_or_path: str | Path) -> tuple[StudyFile, Path]:
         cause = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
         raise ScenarioError(f"cannot read it as a study file (YAML text): {cause}", path=str(path)) from None
     sf = parse_study(parse_yaml(text, path=path), path=path, studies=study_names())
+    if sf.study not in FIGURES:
+        raise ScenarioError(f"unknown study {sf.study!r} (it names the figure to draw); studies: {', '.join(FIGURES)}",
+                            path=str(path), key="study")
     for block in sf.blocks:
         knobs = [block.knob] if isinstance(block, ThresholdBlock) else [k for k, _ in block.at] if isinstance(block, RateBlock) else []
         for knob in knobs:

@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal, Optional, Union
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ..errors import ScenarioError
 from .scenario import path_text
@@ -67,6 +67,22 @@ class ThresholdBlock(_Strict):
     long_check: Optional[LongCheck] = None
     paired: list[tuple[str, str]] = Field(
         default_factory=list, description="[condition a, condition b]: the difference of their thresholds on the draws both ran")
+
+    @field_validator("levels")
+    @classmethod
+    def _ordered(cls, value):
+        if value[0] > value[1]:
+            raise ValueError(f"expected [lo, hi] with lo <= hi, got {list(value)}")
+        return value
+
+    @model_validator(mode="after")
+    def _paired_conditions(self):
+        labels = [c.label for c in self.conditions]
+        for pair in self.paired:
+            unknown = [label for label in pair if label not in labels]
+            if unknown:
+                raise ValueError(f"paired: unknown condition {unknown[0]!r}; conditions: {', '.join(map(repr, labels))}")
+        return self
 
 
 class RateBlock(_Strict):
