@@ -18,7 +18,7 @@ import os
 import numpy as np
 import pytest
 
-from ppc_mujoco.apps.studies import Runner, load_study, read_tables, run_study
+from ppc_mujoco.apps.studies import Runner, load_study, read_tables, run_study, summarise
 from ppc_mujoco.apps.study_data import KEY_COLUMNS
 from ppc_mujoco.apps.study_figures import draw_study
 from ppc_mujoco.cli import main
@@ -160,3 +160,15 @@ def test_a_hostile_study_file_is_one_line_naming_the_file_and_the_key_before_any
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and str(path) in err[0] and key in err[0], err
     assert not (tmp_path / "out").exists()
+
+
+def test_the_survival_line_shows_no_zero_width_interval_and_how_many_runs_were_followed_past_the_horizon():
+    """Kaplan–Meier over the committed Monte Carlo rows: ppc breaks none of 200 starts, so
+    Greenwood gives no interval (it printed [0.0, 0.0] %); the constant gain's interval at 20 s
+    rests on the 19 held draws that were long-checked, which the line says."""
+    sf, _ = load_study(STUDIES / "monte_carlo.yaml")
+    lines = summarise(sf, read_tables(sf, "monte_carlo", TABLES))
+    survival = {lines[i - 1].split(":")[0].strip(): line for i, line in enumerate(lines) if "Kaplan–Meier" in line}
+    assert "[0.0, 0.0]" not in survival["ppc"] and "no break: no Greenwood interval" in survival["ppc"]
+    assert "by 20 s = 7.5 [4.6, 12.1] %" in survival["constant_gain_peak_kappa"]
+    assert "19 runs followed past 3 s, 0 of them broke there" in survival["constant_gain_peak_kappa"]

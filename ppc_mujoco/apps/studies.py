@@ -561,9 +561,16 @@ def _survival(rows: Sequence[dict], duration: float, long: float) -> str:
             times.append(duration)
             events.append(False)
     (s1, lo1, hi1), (s2, lo2, hi2) = kaplan_meier(times, events, [duration, long])
+    followed = sum(t > duration for t in times)
+    late = sum(e and t > duration for t, e in zip(times, events))
+
+    def shown(s: float, lo: float, hi: float) -> str:  # Greenwood's interval has no width without an event
+        return f"{100 * (1 - s):.1f} % (no break: no Greenwood interval)" if s == 1.0 else \
+            f"{100 * (1 - s):.1f} [{100 * (1 - hi):.1f}, {100 * (1 - lo):.1f}] %"
     return (f"      survival (Kaplan–Meier over {len(rows)} runs, held runs censored at {duration:g} s, the long-checked at "
-            f"{long:g} s): P(break by {duration:g} s) = {100 * (1 - s1):.1f} [{100 * (1 - hi1):.1f}, {100 * (1 - lo1):.1f}] %, "
-            f"by {long:g} s = {100 * (1 - s2):.1f} [{100 * (1 - hi2):.1f}, {100 * (1 - lo2):.1f}] %")
+            f"{long:g} s): P(break by {duration:g} s) = {shown(s1, lo1, hi1)}, by {long:g} s = {shown(s2, lo2, hi2)}; "
+            f"{followed} runs followed past {duration:g} s, {late} of them broke there (the interval at {long:g} s widens "
+            "only with a break past it)")
 
 
 def _against_ppc(rows: Sequence[dict], laws: Sequence[str], reference: str = "ppc") -> list[str]:
