@@ -233,6 +233,14 @@ def test_every_registered_law_has_its_own_colour(monkeypatch):
     assert style.law_marker("tanh_barrier_k2") == style.law_marker("tanh_barrier") != style.law_marker("ppc")
 
 
+def test_ppc_without_its_kappa_cap_is_drawn_apart_from_ppc_and_its_modifications():
+    """``ppc_no_kappa_cap`` (scenarios/studies/laws.yaml) is the paper's law itself, not a robust
+    modification: a style of its own, neither ppc's nor the σ-modification's."""
+    styles = {label: (style.law_colour(label), style.law_marker(label))
+              for label in ("ppc", "ppc_no_kappa_cap", "ppc_sigma_modification", "ppc_error_filter")}
+    assert len(set(styles.values())) == len(styles), styles
+
+
 CACHED = """
 import json
 from ppc_mujoco.simulation.engine import simulate

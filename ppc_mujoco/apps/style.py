@@ -62,9 +62,10 @@ LAW_COLOURS = {
     "funnel_controller": PURPLE,
     "robust": ORANGE,
     "mitigation": "#138d90",
+    "uncapped": "#4d4d4d",
 }
 LAW_MARKERS = {"ppc": "o", "constant_gain": "s", "bechlioulis_rovithakis": "^", "funnel_controller": "D",
-               "robust": "v", "mitigation": "P"}
+               "robust": "v", "mitigation": "P", "uncapped": "d"}
 EXTRA_COLOURS = ["#b8860b", "#d6489b", "#1aa3c4", "#8c564b", GREY]
 EXTRA_MARKERS = ["X", "h", "*", "p", "<"]
 
@@ -77,11 +78,14 @@ def _laws() -> list[str]:
 
 def _family(label: str) -> str:
     """The law family of a study label: ``ppc``, a registered law the label starts with
-    (``constant_gain``, the rivals), a robust modification of ppc (sigma, dead zone,
-    normalised, projection) or a mitigation (filter, freezing, slowing)."""
+    (``constant_gain``, the rivals), ppc without its κ cap (``uncapped``: the paper's own law,
+    not a modification), a robust modification of ppc (sigma, dead zone, normalised,
+    projection) or a mitigation (filter, freezing, slowing)."""
     for name in sorted(_laws(), key=len, reverse=True):
         if label.startswith(name):
             return name
+    if "no_kappa_cap" in label:
+        return "uncapped"
     if any(word in label for word in ("filter", "freeze", "slow")):
         return "mitigation"
     if label != "ppc" and label.startswith("ppc"):
