@@ -9,6 +9,7 @@ import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
+from ppc_mujoco.apps.baseline import match_baseline
 from ppc_mujoco.cli import main
 from ppc_mujoco.maths.stats import wilson_interval
 from ppc_mujoco.simulation.engine import simulate
@@ -167,7 +168,7 @@ def short_paper(tmp_path):
     return path
 
 
-@pytest.mark.parametrize("match", ["peak_kappa", "effort"])
+@pytest.mark.parametrize("match", ["peak_kappa", "feedback_effort"])
 def test_baseline_cli_matches_the_reference(short_paper, tmp_path, match, capsys):
     out = tmp_path / "out"
     code = main(["baseline", str(short_paper), "--match", match, "--out", str(out), "--no-rrd"])
@@ -185,8 +186,19 @@ def test_baseline_cli_matches_the_reference(short_paper, tmp_path, match, capsys
         np.testing.assert_allclose(matched.controller_params.kappa, ref_m.kappa_peak)
         np.testing.assert_allclose(m.kappa_peak, ref_m.kappa_peak)
     else:
-        assert float(m.effort) == pytest.approx(float(ref_m.effort), rel=1e-3)
+        assert float(m.feedback_effort) == pytest.approx(float(ref_m.feedback_effort), rel=1e-3)
     assert "constant_gain, matched" in printed.out and "reference: ppc" in printed.out
+
+
+def test_a_baseline_matches_on_runs_stopped_at_their_first_crossing():
+    """The feedback effort of the paper run is matched by a constant gain that holds (κ ≈ 13.9
+    c k, as the baseline study's table gives), not by a gain so low that the arm leaves the
+    bound in 0.16 s and the motion after the break makes up the effort (κ ≈ 0.153, margin −8.4:
+    what the search found when its runs carried on past the break)."""
+    b = match_baseline(PAPER, "feedback_effort")
+    assert np.all(np.isnan(b.matched_metrics.first_crossing)), b.matched_metrics.first_crossing
+    assert np.all(np.asarray(b.matched_metrics.margin) > 0), b.matched_metrics.margin
+    assert float(b.matched_metrics.feedback_effort) == pytest.approx(float(b.reference_metrics.feedback_effort), rel=1e-3)
 
 
 def test_baseline_cli_bad_input_is_one_line(tmp_path, capsys):

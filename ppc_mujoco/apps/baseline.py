@@ -97,6 +97,9 @@ def match_baseline(base: str | Path, match: str, *, engine: Optional[str] = None
                    log: Callable[[str], None] = lambda s: None, keep_log: bool = False) -> Baseline:
     """Run ``base`` (the reference) and find and run its matched constant-gain variant.
 
+    Every run (the reference, the search's, the matched one) stops at its first crossing
+    (``on_violation: stop``), so the figures matched are those up to a break, never after it.
+
     Args:
       base: scenario file of the reference run.
       match: one of ``MATCHES``.
@@ -110,7 +113,9 @@ def match_baseline(base: str | Path, match: str, *, engine: Optional[str] = None
     """
     if match not in MATCHES:
         raise ScenarioError(f"unknown match {match!r}; choose one of {', '.join(MATCHES)}", key="--match")
-    extra = {**(overrides or {}), **({"engine": engine} if engine else {})}
+    # Every run stops at its first crossing: the figures of a broken run are not those of the
+    # law (the motion after the break is chaotic), so a search on them matched a broken run.
+    extra = {**(overrides or {}), **({"engine": engine} if engine else {}), "on_violation": "stop"}
     ref_scenario = variant(base, extra)
     reference = simulate(ref_scenario, keep_log=keep_log)
     ref_m = reference.metrics
@@ -153,7 +158,8 @@ def match_baseline(base: str | Path, match: str, *, engine: Optional[str] = None
             c_prev, f_prev, c = c, fc, c * factor
         if bracket is None:
             raise ScenarioError(
-                f"no constant gain c k with c in [{lo:g}, {hi:g}] matches the reference {match} {target:.6g}", key="--match")
+                f"no constant gain c k with c in [{lo:g}, {hi:g}] matches the reference {match} {target:.6g} "
+                f"(every run stopped at its first crossing, so a broken run's {match} ends there)", key="--match")
         if bracket[0] == bracket[1]:
             c_star = bracket[0]
         else:
