@@ -172,3 +172,16 @@ def test_the_survival_line_shows_no_zero_width_interval_and_how_many_runs_were_f
     assert "[0.0, 0.0]" not in survival["ppc"] and "no break: no Greenwood interval" in survival["ppc"]
     assert "by 20 s = 7.5 [4.6, 12.1] %" in survival["constant_gain_peak_kappa"]
     assert "19 runs followed past 3 s, 0 of them broke there" in survival["constant_gain_peak_kappa"]
+
+
+def test_the_pareto_magnitudes_are_over_held_runs_only():
+    """A broken run stops at its first crossing, so its chatter and feedback effort cover a
+    shorter run: the Pareto summary takes their medians over the held runs and says how many
+    (κ = 0.5 c k holds on 5 of the 100 starts; over all 100 its chatter median was 0.00154,
+    over the 5 held ones it is 0.00225 rad/s)."""
+    sf, _ = load_study(STUDIES / "baseline.yaml")
+    tables = read_tables(sf, "baseline", TABLES)
+    line = next(s for s in summarise(sf, tables) if s.strip().startswith("constant_gain c = 0.5:"))
+    held = [r["chatter"] for r in tables["pareto"] if r["law"] == "constant_gain" and r["gain_scale"] == 0.5 and r["held"]]
+    assert len(held) == 5 and "over its 5 held runs" in line
+    assert f"chatter {float(np.median(held)):.3g} [" in line, line

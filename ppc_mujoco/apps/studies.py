@@ -518,11 +518,16 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                 rs = [r for r in rows if r["law"] == law and (math.isnan(c) or r["gain_scale"] == c)]
                 if rs:
                     s = rate_of(rs)
-                    lines.append(f"  {law}{'' if math.isnan(c) else f' c = {c:g}'}: P(break) {s['broken']}/{s['n']} "
-                                 f"[{100 * s['ci'][0]:.1f}, {100 * s['ci'][1]:.1f}] %; chatter "
-                                 f"{_fmt_q(quantiles([r['chatter'] for r in rs]))} rad/s; peak |u| "
-                                 f"{_fmt_q(quantiles([max(r['u_peak_1'], r['u_peak_2']) for r in rs]))} rad/s; feedback effort "
-                                 f"{_fmt_q(quantiles([r['feedback_effort'] for r in rs]))} rad^2/s")
+                    # The magnitudes over the held runs only: a broken run stops at its crossing, so
+                    # its chatter and effort cover a shorter run and are not on the same axes.
+                    held = [r for r in rs if r["held"]]
+                    rate = (f"  {law}{'' if math.isnan(c) else f' c = {c:g}'}: P(break) {s['broken']}/{s['n']} "
+                            f"[{100 * s['ci'][0]:.1f}, {100 * s['ci'][1]:.1f}] %")
+                    lines.append(rate + (f"; over its {len(held)} held runs: chatter "
+                                         f"{_fmt_q(quantiles([r['chatter'] for r in held]))} rad/s; peak |u| "
+                                         f"{_fmt_q(quantiles([max(r['u_peak_1'], r['u_peak_2']) for r in held]))} rad/s; "
+                                         f"feedback effort {_fmt_q(quantiles([r['feedback_effort'] for r in held]))} rad^2/s"
+                                         if held else "; no run held"))
             named = [{**r, "law": r["law"] if r["law"] != "constant_gain" else f"constant_gain c = {r['gain_scale']:g}"}
                      for r in rows]
             lines += _against_ppc(named, [f"constant_gain c = {c:g}" for c in block.gains] + list(block.laws))

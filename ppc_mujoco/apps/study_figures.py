@@ -306,12 +306,16 @@ def _baseline(sf, runner, tables, path: Path) -> Path:
     fig, axes = figure(2, 2, width=PAGE_WIDTH, row_height=2.5)
     block = next(b for b in sf.blocks if b.name == "pareto")
     rows = tables["pareto"]
-    for ax, (x, xlabel) in zip(axes[0], (("chatter", "chatter: RMS step change of u [rad/s] (median)"),
-                                         ("feedback_effort", "feedback effort ∫‖u − Ĵ⁻¹ẋ_d‖² dt [rad²/s] (median)"))):
+    # The magnitudes are medians over the held runs: a broken run stops at its crossing, so its
+    # chatter and effort cover a shorter run (the rate is over every run).
+    for ax, (x, xlabel) in zip(axes[0], (("chatter", "chatter: RMS step change of u [rad/s] (median of held runs)"),
+                                         ("feedback_effort", "feedback effort ∫‖u − Ĵ⁻¹ẋ_d‖² dt [rad²/s] (median of held runs)"))):
         pts = []
         for c in block.gains:
             rs = [r for r in rows if r["law"] == "constant_gain" and r["gain_scale"] == c]
-            pts.append((quantiles([r[x] for r in rs])[1], 100 * rate_of(rs)["p"], c))
+            held = [r[x] for r in rs if r["held"]]
+            if held:
+                pts.append((quantiles(held)[1], 100 * rate_of(rs)["p"], c))
         xs, ys, _cs = zip(*pts)
         ax.plot(xs, ys, "-", color=law_colour("constant_gain"), lw=0.8, marker=law_marker("constant_gain"), mfc="none",
                 label="constant gain κ = c k (c marked)")
@@ -321,7 +325,10 @@ def _baseline(sf, runner, tables, path: Path) -> Path:
         sizes = np.linspace(8.0, 3.5, max(1, len(block.laws)))
         for law, size in zip(block.laws, sizes):
             rs = [r for r in rows if r["law"] == law]
-            ax.plot(quantiles([r[x] for r in rs])[1], 100 * rate_of(rs)["p"], law_marker(law), color=law_colour(law),
+            held = [r[x] for r in rs if r["held"]]
+            if not held:
+                continue
+            ax.plot(quantiles(held)[1], 100 * rate_of(rs)["p"], law_marker(law), color=law_colour(law),
                     ms=size, mfc="none", mew=1.0, label=law, zorder=3)
         ax.set(xscale="log", xlabel=xlabel, ylabel="P(break) over starts [%]")
         plain_log(ax)
@@ -338,13 +345,17 @@ def _baseline(sf, runner, tables, path: Path) -> Path:
         label = "ppc" if r["run"] == "ppc" else f"κ = {r['kappa_1']:.3g}, {r['kappa_2']:.3g} (matched {r['match']})"
         traces.append((label, _with_log(runner, over, duration=4.0)))
     colours = [BLUE, RED, ORANGE, SERIES[2], SERIES[3], GREY]
+    ratios = [[np.abs(res.kept_log().column("e_true")[:, i]) / res.scenario.bounds.rho0[i] for _, res in traces] for i in range(2)]
+    clip = 2.5
+    # the bound and the largest ratio in view, up to the clip (a run that leaves the bound is cut there)
+    top = min(clip, max(1.2, 1.1 * max(float(np.max(r)) for rs in ratios for r in rs)))
     for i, ax in enumerate(axes[1]):
         for j, (label, res) in enumerate(traces):
-            log = res.kept_log()
-            ax.plot(log.column("t"), np.abs(log.column("e_true")[:, i]) / res.scenario.bounds.rho0[i], color=colours[j % 6],
+            ax.plot(res.kept_log().column("t"), ratios[i][j], color=colours[j % 6],
                     lw=0.8, ls="-" if j == 0 else ["--", ":", "-.", (0, (3, 1, 1, 1))][(j - 1) % 4], label=label)
         ax.axhline(1.0, color="k", lw=0.8, label="the bound")
-        ax.set(xlim=(0, 4), ylim=(0, 2.5), xlabel="time t [s]", ylabel=f"|e{i + 1}| / Δ{i + 1} (clipped at 2.5)",
+        ax.set(xlim=(0, 4), ylim=(0, top), xlabel="time t [s]",
+               ylabel=f"|e{i + 1}| / Δ{i + 1}" + (f" (clipped at {clip:g})" if top == clip else ""),
                title=f"({'cd'[i]}) paper start, axis {i + 1}")
     handles, labels = axes[1, 0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncols=3, fontsize=6,
