@@ -18,9 +18,10 @@ import os
 import numpy as np
 import pytest
 
-from ppc_mujoco.apps.studies import Runner, load_study, read_tables, run_study
+from ppc_mujoco.apps.studies import Runner, load_study, read_tables, run_study, summarise
 from ppc_mujoco.apps.study_data import KEY_COLUMNS
 from ppc_mujoco.apps.study_figures import draw_study
+from ppc_mujoco.cli import main
 from ppc_mujoco.simulation.engine import simulate
 
 from .conftest import ROOT
@@ -135,3 +136,52 @@ def test_a_broken_run_s_table_figures_stop_at_its_first_crossing(tmp_path, monke
     assert [row["u_peak_1"], row["u_peak_2"]] == pytest.approx(u_peak.tolist(), rel=1e-5)
     after = full.metrics  # the motion after the break, which the table leaves out
     assert after.margin_min < row["margin_min"] - 0.1 and max(after.u_peak) > max(u_peak)
+
+
+_HEAD = (f"base: {ROOT / 'scenarios' / 'paper.yaml'}\nlaws: {STUDIES / 'laws.yaml'}\nduration: 0.2\n"
+         "set: {engine: kinematic}\npopulation: {n: 2, seed: 1}\nblocks:\n")
+
+
+@pytest.mark.parametrize("text, key", [
+    ("study: control_period\n" + _HEAD + "  - {kind: threshold, name: p, knob: control_period, levels: [5, 1], "
+     "conditions: [{label: a}]}\n", "levels"),
+    ("study: control_period\n" + _HEAD + "  - {kind: threshold, name: p, knob: control_period, levels: [1, 2], "
+     "conditions: [{label: a}], paired: [[a, b]]}\n", "paired"),
+    ("study: my_study\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc]}\n", "study"),
+])
+def test_a_hostile_study_file_is_one_line_naming_the_file_and_the_key_before_any_run(text, key, tmp_path, monkeypatch,
+                                                                                     capsys):
+    """Reversed levels, a pairing of an unknown condition and a study that names no figure
+    were tracebacks (the last after every run of the study)."""
+    monkeypatch.chdir(tmp_path)
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    assert main(["study", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(path) in err[0] and key in err[0], err
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_survival_line_shows_no_zero_width_interval_and_how_many_runs_were_followed_past_the_horizon():
+    """Kaplan–Meier over the committed Monte Carlo rows: ppc breaks none of 200 starts, so
+    Greenwood gives no interval (it printed [0.0, 0.0] %); the constant gain's interval at 20 s
+    rests on the 19 held draws that were long-checked, which the line says."""
+    sf, _ = load_study(STUDIES / "monte_carlo.yaml")
+    lines = summarise(sf, read_tables(sf, "monte_carlo", TABLES))
+    survival = {lines[i - 1].split(":")[0].strip(): line for i, line in enumerate(lines) if "Kaplan–Meier" in line}
+    assert "[0.0, 0.0]" not in survival["ppc"] and "no break: no Greenwood interval" in survival["ppc"]
+    assert "by 20 s = 7.5 [4.6, 12.1] %" in survival["constant_gain_peak_kappa"]
+    assert "19 runs followed past 3 s, 0 of them broke there" in survival["constant_gain_peak_kappa"]
+
+
+def test_the_pareto_magnitudes_are_over_held_runs_only():
+    """A broken run stops at its first crossing, so its chatter and feedback effort cover a
+    shorter run: the Pareto summary takes their medians over the held runs and says how many
+    (κ = 0.5 c k holds on 5 of the 100 starts; over all 100 its chatter median was 0.00154,
+    over the 5 held ones it is 0.00225 rad/s)."""
+    sf, _ = load_study(STUDIES / "baseline.yaml")
+    tables = read_tables(sf, "baseline", TABLES)
+    line = next(s for s in summarise(sf, tables) if s.strip().startswith("constant_gain c = 0.5:"))
+    held = [r["chatter"] for r in tables["pareto"] if r["law"] == "constant_gain" and r["gain_scale"] == 0.5 and r["held"]]
+    assert len(held) == 5 and "over its 5 held runs" in line
+    assert f"chatter {float(np.median(held)):.3g} [" in line, line

@@ -79,7 +79,7 @@ from .study_data import (
     table_text,
     whole_grid_rows,
 )
-from .study_figures import draw_study
+from .study_figures import FIGURES, draw_study
 
 __all__ = ["OUT_DIR", "COMMITTED_TABLE_DIR", "COMMITTED_FIGURE_DIR", "StudyFile", "StudyResult", "Runner", "COLUMNS", "KEY_COLUMNS",
            "load_study", "run_study", "draw_figure", "summarise", "read_tables", "study_names"]
@@ -518,11 +518,16 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                 rs = [r for r in rows if r["law"] == law and (math.isnan(c) or r["gain_scale"] == c)]
                 if rs:
                     s = rate_of(rs)
-                    lines.append(f"  {law}{'' if math.isnan(c) else f' c = {c:g}'}: P(break) {s['broken']}/{s['n']} "
-                                 f"[{100 * s['ci'][0]:.1f}, {100 * s['ci'][1]:.1f}] %; chatter "
-                                 f"{_fmt_q(quantiles([r['chatter'] for r in rs]))} rad/s; peak |u| "
-                                 f"{_fmt_q(quantiles([max(r['u_peak_1'], r['u_peak_2']) for r in rs]))} rad/s; feedback effort "
-                                 f"{_fmt_q(quantiles([r['feedback_effort'] for r in rs]))} rad^2/s")
+                    # The magnitudes over the held runs only: a broken run stops at its crossing, so
+                    # its chatter and effort cover a shorter run and are not on the same axes.
+                    held = [r for r in rs if r["held"]]
+                    rate = (f"  {law}{'' if math.isnan(c) else f' c = {c:g}'}: P(break) {s['broken']}/{s['n']} "
+                            f"[{100 * s['ci'][0]:.1f}, {100 * s['ci'][1]:.1f}] %")
+                    lines.append(rate + (f"; over its {len(held)} held runs: chatter "
+                                         f"{_fmt_q(quantiles([r['chatter'] for r in held]))} rad/s; peak |u| "
+                                         f"{_fmt_q(quantiles([max(r['u_peak_1'], r['u_peak_2']) for r in held]))} rad/s; "
+                                         f"feedback effort {_fmt_q(quantiles([r['feedback_effort'] for r in held]))} rad^2/s"
+                                         if held else "; no run held"))
             named = [{**r, "law": r["law"] if r["law"] != "constant_gain" else f"constant_gain c = {r['gain_scale']:g}"}
                      for r in rows]
             lines += _against_ppc(named, [f"constant_gain c = {c:g}" for c in block.gains] + list(block.laws))
@@ -561,9 +566,16 @@ def _survival(rows: Sequence[dict], duration: float, long: float) -> str:
             times.append(duration)
             events.append(False)
     (s1, lo1, hi1), (s2, lo2, hi2) = kaplan_meier(times, events, [duration, long])
+    followed = sum(t > duration for t in times)
+    late = sum(e and t > duration for t, e in zip(times, events))
+
+    def shown(s: float, lo: float, hi: float) -> str:  # Greenwood's interval has no width without an event
+        return f"{100 * (1 - s):.1f} % (no break: no Greenwood interval)" if s == 1.0 else \
+            f"{100 * (1 - s):.1f} [{100 * (1 - hi):.1f}, {100 * (1 - lo):.1f}] %"
     return (f"      survival (Kaplan–Meier over {len(rows)} runs, held runs censored at {duration:g} s, the long-checked at "
-            f"{long:g} s): P(break by {duration:g} s) = {100 * (1 - s1):.1f} [{100 * (1 - hi1):.1f}, {100 * (1 - lo1):.1f}] %, "
-            f"by {long:g} s = {100 * (1 - s2):.1f} [{100 * (1 - hi2):.1f}, {100 * (1 - lo2):.1f}] %")
+            f"{long:g} s): P(break by {duration:g} s) = {shown(s1, lo1, hi1)}, by {long:g} s = {shown(s2, lo2, hi2)}; "
+            f"{followed} runs followed past {duration:g} s, {late} of them broke there (the interval at {long:g} s widens "
+            "only with a break past it)")
 
 
 def _against_ppc(rows: Sequence[dict], laws: Sequence[str], reference: str = "ppc") -> list[str]:
@@ -649,6 +661,9 @@ def load_study(name_or_path: str | Path) -> tuple[StudyFile, Path]:
         cause = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
         raise ScenarioError(f"cannot read it as a study file (YAML text): {cause}", path=str(path)) from None
     sf = parse_study(parse_yaml(text, path=path), path=path, studies=study_names())
+    if sf.study not in FIGURES:
+        raise ScenarioError(f"unknown study {sf.study!r} (it names the figure to draw); studies: {', '.join(FIGURES)}",
+                            path=str(path), key="study")
     for block in sf.blocks:
         knobs = [block.knob] if isinstance(block, ThresholdBlock) else [k for k, _ in block.at] if isinstance(block, RateBlock) else []
         for knob in knobs:
