@@ -5,6 +5,7 @@ pyproject.toml)."""
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
@@ -15,7 +16,9 @@ from .conftest import ROOT
 
 
 def _run(*cmd: str) -> subprocess.CompletedProcess:
-    return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=600)
+    # This checkout's package first, whichever ppc_mujoco the tool's own interpreter has installed.
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=600, env=env)
 
 
 def _tool(name: str) -> str:
@@ -39,3 +42,4 @@ def test_imports_point_one_way():
     proc = _run(_tool("lint-imports"))
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "0 broken" in proc.stdout
+    assert "Pure maths" in proc.stdout and "KEPT" in proc.stdout.split("Pure maths", 1)[1]

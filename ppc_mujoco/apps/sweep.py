@@ -38,8 +38,8 @@ import mujoco
 import numpy as np
 import yaml
 
+from ..compile_cache import source_digest
 from ..errors import PpcError, ScenarioError, WriteError
-from ..maths.jit import source_digest
 from ..maths.stats import wilson_interval
 from ..reading import kind_of, read_text
 from ..reals import MAX_COUNT

@@ -27,8 +27,8 @@ from xml.etree import ElementTree
 import mujoco
 import numpy as np
 
+from ..compile_cache import compiled_cache_dir
 from ..errors import ModelError, ResourceError, ScenarioError
-from ..maths.jit import compiled_cache_dir
 from ..reading import kind_of, read_text
 from ..spec.model_keys import HOLD_ALL
 from ..spec.physics import as_list, as_pairs

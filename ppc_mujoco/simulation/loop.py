@@ -43,10 +43,11 @@ from typing import Any, NamedTuple, Optional
 import numba
 import numpy as np
 
+from ..compile_cache import compiled_cache_dir
 from ..kernels import Observation, Output, controller_files, controller_lyapunov, controller_step
 from ..kernels.events import BOUND_CROSSED, BOUND_REENTERED, NON_FINITE_COMMAND, RUN_STOPPED, UNSTABLE, emit
 from ..maths.bounds import active_bound, bound_rate, bound_ratio, steady_bound, upper_bound
-from ..maths.jit import compiled_cache_dir, njit
+from ..maths.jit import njit
 from .natives import get_state, mj_kinematics, mj_step1, mj_step2, mul_inertia, set_state
 
 __all__ = ["Plant", "ThreadData", "DesiredPath", "BoundArrays", "Sensing", "Record", "Progress", "run_rows",
@@ -525,7 +526,7 @@ def loop_function() -> Any:
 
     It is compiled on first use, after the controllers of other packages are registered:
     their steps are compiled into it, so their source files are part of its cache key
-    (``maths.jit.compiled_cache_dir``), and an edit of theirs takes effect too."""
+    (``compile_cache.compiled_cache_dir``), and an edit of theirs takes effect too."""
     if "run_rows" not in _COMPILED:
         cache_dir = compiled_cache_dir(controller_files())
         _COMPILED["run_rows"] = njit(run_rows, cache_dir=cache_dir)

@@ -1,0 +1,70 @@
+"""Where numba's compiled code of the package is cached: the one place of the cache's file I/O.
+
+numba invalidates a cached function when *its own* file changes, not when a function it
+calls in another file does; a cache directory of its own for each state of the sources
+makes every edit of the compiled code take effect: the directory is named by a digest of
+the compiled layers' source files (``maths/``, ``kernels/``, ``simulation/``) and numba's
+version. It lives under ``$PPC_MUJOCO_CACHE_DIR``, else ``$XDG_CACHE_HOME/ppc-mujoco``,
+else ``~/.cache/ppc-mujoco``; ``compiled_cache_dir(extra)`` gives the directory for code
+that also depends on other files (a third-party controller's module).
+
+This module sits below every layer (with ``errors``, ``reals``, ``version`` and
+``reading``) so that ``maths.jit`` can decorate with it while ``maths`` itself reads and
+writes no file.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+from collections.abc import Iterable
+from pathlib import Path
+
+import numba
+
+__all__ = ["COMPILED_FOLDERS", "source_digest", "compiled_cache_dir", "package_cache_dir"]
+
+#: The package's folders whose modules hold compiled code (their sources key the cache).
+COMPILED_FOLDERS = ("maths", "kernels", "simulation")
+
+_PACKAGE = Path(__file__).resolve().parent
+
+
+def source_digest(extra: Iterable[str | Path] = ()) -> str:
+    """sha256 (16 hex digits) of numba's version and the compiled sources (plus ``extra`` files)."""
+    h = hashlib.sha256(numba.__version__.encode())
+    files = [f for folder in COMPILED_FOLDERS for f in sorted((_PACKAGE / folder).rglob("*.py"))]
+    for f in [*files, *(Path(p) for p in extra)]:
+        h.update(str(f.name).encode())
+        try:
+            h.update(f.read_bytes())
+        except OSError:
+            h.update(b"<unreadable>")
+    return h.hexdigest()[:16]
+
+
+def _cache_root() -> Path:
+    explicit = os.environ.get("PPC_MUJOCO_CACHE_DIR")
+    if explicit:
+        return Path(explicit)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "ppc-mujoco"
+
+
+def compiled_cache_dir(extra: Iterable[str | Path] = ()) -> str:
+    """The cache directory for code built from the package's sources and ``extra`` files,
+    created if needed; ``""`` (numba's default, next to the sources) if it cannot be."""
+    path = _cache_root() / f"numba-{source_digest(extra)}"
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return ""
+    return str(path) if os.access(path, os.W_OK) else ""
+
+
+@functools.cache
+def package_cache_dir() -> str:
+    """``compiled_cache_dir()`` of the package's own sources, found once per process (at the
+    first decoration of a compiled function)."""
+    return compiled_cache_dir()
