@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import re
 import subprocess
+import tomllib
 
 import pytest
 import yaml
@@ -88,8 +89,10 @@ def test_foxglove_layout_names_fields_of_the_step_message():
 def test_license_changelog_and_citation():
     license_text = (ROOT / "LICENSE").read_text()
     assert license_text.startswith("MIT License") and "Permission is hereby granted, free of charge" in license_text
-    pyproject = (ROOT / "pyproject.toml").read_text()
-    assert 'license = { text = "MIT" }' in pyproject
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    # an SPDX expression: setuptools deprecates the table form ({text = ...}) and stops building
+    # it after 2027-02-18, which a fresh machine's build would then refuse
+    assert project["license"] == "MIT" and project["license-files"] == ["LICENSE"]
     changelog = (ROOT / "CHANGELOG.md").read_text()
     assert "## Unreleased" in changelog
     for v in range(1, int(CONTRACT_VERSION) + 1):
