@@ -2,6 +2,7 @@
 the same run worked out by hand; the tau field and the metadata of a recording; fair
 baselines and the study runner (the command line, ``ppc_mujoco.cli.main``)."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -13,6 +14,7 @@ from ppc_mujoco.apps.baseline import match_baseline
 from ppc_mujoco.cli import main
 from ppc_mujoco.maths.stats import wilson_interval
 from ppc_mujoco.simulation.engine import simulate
+from ppc_mujoco.simulation.record import FIGURE_FIELDS
 from ppc_mujoco.simulation.results import Metrics
 from ppc_mujoco.sinks.mcap import METADATA_NAME, RESULT_METADATA_NAME, STEP_TOPIC, McapSink
 from ppc_mujoco.spec.scenario import load_scenario
@@ -258,3 +260,14 @@ def test_golden_update_studies_rewrites_the_committed_tables_and_figure_of_a_che
     assert main(["golden", "update", "monte_carlo", "--studies", "--root", str(tmp_path)]) == 0
     assert f"{table}: unchanged" in capsys.readouterr().out
     assert main(["golden", "update", "no_such_study", "--studies", "--root", str(tmp_path)]) == 2
+
+
+def test_the_running_figures_and_metrics_name_a_quantity_the_same_way():
+    """A figure the loop keeps and the metric made from it as it is (a peak, the largest rise of
+    V, a first crossing, a last value) have one name, the metric's: the step table said
+    ``peak_u`` where ``Metrics`` says ``u_peak``. Sums and counts (``sumsq_*``, ``near``) are
+    what a metric is computed from, not the metric, and keep their own names."""
+    metric_names = {f.name for f in dataclasses.fields(Metrics)}
+    kept_as_is = [f.name for f in FIGURE_FIELDS if not f.name.startswith(("sumsq_", "near", "at_pole", "rows", "tail_", "v_last",
+                                                                            "u_last"))]
+    assert set(kept_as_is) <= metric_names, sorted(set(kept_as_is) - metric_names)

@@ -310,11 +310,11 @@ def _update_figures(fig: np.ndarray, fo: Any, k: int, tail_from: int, obs: Any, 
         if ratio >= NEAR_BOUND:
             fig[fo.near + i] += 1.0
             near_any = True
-        if out.kappa[i] > fig[fo.peak_kappa + i]:
-            fig[fo.peak_kappa + i] = out.kappa[i]
+        if out.kappa[i] > fig[fo.kappa_peak + i]:
+            fig[fo.kappa_peak + i] = out.kappa[i]
         kappa_e = abs(out.kappa[i] * obs.e[i])
-        if kappa_e > fig[fo.peak_kappa_e + i]:
-            fig[fo.peak_kappa_e + i] = kappa_e
+        if kappa_e > fig[fo.kappa_e_peak + i]:
+            fig[fo.kappa_e_peak + i] = kappa_e
         if bound_ratio(obs.e[i], obs.upper[i], obs.lower[i]) >= 1.0:
             at_pole = True
     if k >= tail_from:
@@ -330,8 +330,8 @@ def _update_figures(fig: np.ndarray, fo: Any, k: int, tail_from: int, obs: Any, 
     change2 = 0.0
     for j in range(out.u.shape[0]):
         u = out.u[j]
-        if abs(u) > fig[fo.peak_u + j]:
-            fig[fo.peak_u + j] = abs(u)
+        if abs(u) > fig[fo.u_peak + j]:
+            fig[fo.u_peak + j] = abs(u)
         fig[fo.sumsq_u + j] += u * u
         norm2 += u * u
         fb = u - out.u_feedforward[j]
@@ -345,8 +345,8 @@ def _update_figures(fig: np.ndarray, fo: Any, k: int, tail_from: int, obs: Any, 
         fig[fo.sumsq_du] += change2
     for j in range(out.phi_used.shape[0]):
         fig[fo.phi_final + j] = out.phi_used[j]
-    if rows_before > 0.0 and v - fig[fo.v_last] > fig[fo.v_rise]:
-        fig[fo.v_rise] = v - fig[fo.v_last]
+    if rows_before > 0.0 and v - fig[fo.v_last] > fig[fo.v_max_rise]:
+        fig[fo.v_max_rise] = v - fig[fo.v_last]
     fig[fo.v_last] = v
 
 
@@ -355,12 +355,12 @@ def _update_force_figures(fig: np.ndarray, fo: Any, tau_servo: np.ndarray, tau_a
     """The running figures of the forces of the plant's step."""
     for j in range(tau_servo.shape[0]):
         a = abs(tau_servo[j])
-        if a > fig[fo.peak_tau_servo + j]:
-            fig[fo.peak_tau_servo + j] = a
+        if a > fig[fo.tau_servo_peak + j]:
+            fig[fo.tau_servo_peak + j] = a
         fig[fo.sumsq_tau_servo + j] += tau_servo[j] * tau_servo[j]
         a = abs(tau_acting[j])
-        if a > fig[fo.peak_tau_acting + j]:
-            fig[fo.peak_tau_acting + j] = a
+        if a > fig[fo.tau_acting_peak + j]:
+            fig[fo.tau_acting_peak + j] = a
         fig[fo.sumsq_tau_acting + j] += tau_acting[j] * tau_acting[j]
 
 

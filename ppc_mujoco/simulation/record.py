@@ -66,25 +66,25 @@ FIGURE_FIELDS: tuple[Field, ...] = (
     Field("sumsq_e", "m", "m^2", "sum of e_true^2"),
     Field("first_crossing", "m", "", "first step with e_true on or outside its bound (-1: none)"),
     Field("final_e", "m", "m", "e_true at the last step"),
-    Field("peak_u", "n", "rad/s", "largest |u|"),
+    Field("u_peak", "n", "rad/s", "largest |u|"),
     Field("sumsq_u", "n", "rad^2/s^2", "sum of u^2"),
     Field("sumsq_u_norm", "1", "rad^2/s^2", "sum of |u|^2"),
-    Field("peak_kappa", "m", "1/s", "largest kappa"),
+    Field("kappa_peak", "m", "1/s", "largest kappa"),
     Field("near", "m", "", "steps with e_true at 90 % of its bound or more"),
     Field("near_any", "1", "", "steps with some axis so"),
     Field("at_pole", "1", "", "steps with the measured e on or outside its bound on some axis"),
     Field("phi_final", "p", "m", "the estimate used at the last step"),
-    Field("v_rise", "1", "", "largest increase of V from one step to the next"),
+    Field("v_max_rise", "1", "", "largest increase of V from one step to the next"),
     Field("v_last", "1", "", "V at the last step"),
     Field("tail_rows", "1", "", "control steps in the last quarter of the planned run (from step floor(3 N / 4))"),
     Field("sumsq_e_tail", "m", "m^2", "sum of e_true^2 over them"),
     Field("sumsq_u_feedback", "1", "rad^2/s^2", "sum of |u - u_feedforward|^2 (NaN if the law gives no feedforward)"),
-    Field("peak_kappa_e", "m", "m/s", "largest |kappa_i e_i| (measured e)"),
+    Field("kappa_e_peak", "m", "m/s", "largest |kappa_i e_i| (measured e)"),
     Field("sumsq_du", "1", "rad^2/s^2", "sum of |u_k - u_(k-1)|^2 from the second step on"),
     Field("u_last", "n", "rad/s", "the command of the last step"),
-    Field("peak_tau_servo", "n", "N m", "largest |tau_servo|"),
+    Field("tau_servo_peak", "n", "N m", "largest |tau_servo|"),
     Field("sumsq_tau_servo", "n", "N^2 m^2", "sum of tau_servo^2"),
-    Field("peak_tau_acting", "n", "N m", "largest |tau_acting|"),
+    Field("tau_acting_peak", "n", "N m", "largest |tau_acting|"),
     Field("sumsq_tau_acting", "n", "N^2 m^2", "sum of tau_acting^2"),
 )
 
@@ -94,7 +94,7 @@ def _offsets_of(name: str, fields: tuple[Field, ...]) -> Any:
 
 
 #: Where each field of a table starts in a flat row, by the field's name: the compiled loop
-#: writes ``row[o.t]``, ``fig[o.peak_u + j]`` (a named tuple of integers: constants to numba).
+#: writes ``row[o.t]``, ``fig[o.u_peak + j]`` (a named tuple of integers: constants to numba).
 StepOffsets = _offsets_of("StepOffsets", STEP_FIELDS)
 FigureOffsets = _offsets_of("FigureOffsets", FIGURE_FIELDS)
 
@@ -136,7 +136,7 @@ def new_figures(runs: int, lay: Layout) -> np.ndarray:
     """``(runs, width)`` figures at their starting values."""
     fig = np.zeros((runs, lay.width))
     fig[:, lay.slice("first_crossing")] = -1.0
-    fig[:, lay.slice("v_rise")] = -np.inf
+    fig[:, lay.slice("v_max_rise")] = -np.inf
     return fig
 
 

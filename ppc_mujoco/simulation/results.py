@@ -142,17 +142,17 @@ def metrics_of(figures: np.ndarray, lay: R.Layout, period: float) -> Metrics:
         max_abs_e=get("max_abs_e"), rms_e=np.sqrt(get("sumsq_e") / div), final_e=get("final_e"), rms_e_tail=rms_tail,
         max_ratio=max_ratio, margin=1.0 - max_ratio,
         first_crossing=np.where(first >= 0, first * period, np.nan),
-        u_peak=get("peak_u"), u_rms=np.sqrt(get("sumsq_u") / div), effort=float(period * get("sumsq_u_norm")[0]),
-        kappa_peak=get("peak_kappa"),
+        u_peak=get("u_peak"), u_rms=np.sqrt(get("sumsq_u") / div), effort=float(period * get("sumsq_u_norm")[0]),
+        kappa_peak=get("kappa_peak"),
         time_near_bound=period * get("near"), time_near_any=float(period * get("near_any")[0]),
         time_measured_at_pole=float(period * get("at_pole")[0]),
         phi_final=get("phi_final"),
-        v_max_rise=float(get("v_rise")[0]) if rows >= 2 else float("nan"),
+        v_max_rise=float(get("v_max_rise")[0]) if rows >= 2 else float("nan"),
         feedback_effort=float(period * get("sumsq_u_feedback")[0]),
-        kappa_e_peak=get("peak_kappa_e"),
+        kappa_e_peak=get("kappa_e_peak"),
         chatter=float(np.sqrt(get("sumsq_du")[0] / max(rows - 1, 1))),
-        tau_servo_peak=get("peak_tau_servo"), tau_servo_rms=np.sqrt(get("sumsq_tau_servo") / div),
-        tau_acting_peak=get("peak_tau_acting"), tau_acting_rms=np.sqrt(get("sumsq_tau_acting") / div),
+        tau_servo_peak=get("tau_servo_peak"), tau_servo_rms=np.sqrt(get("sumsq_tau_servo") / div),
+        tau_acting_peak=get("tau_acting_peak"), tau_acting_rms=np.sqrt(get("sumsq_tau_acting") / div),
     )
 
 
