@@ -386,7 +386,8 @@ def _points(runner: Runner, block: PointsBlock) -> list[dict]:
 
 def _match(runner: Runner, block: MatchBlock) -> list[dict]:
     rows = []
-    overrides = {**runner.sf.set, **UNTIL_CROSSING, "duration": block.duration or runner.sf.duration}
+    # match_baseline stops every run at its first crossing itself (UNTIL_CROSSING's rule)
+    overrides = {**runner.sf.set, "duration": block.duration or runner.sf.duration}
     (ref,) = runner.run([{}], duration=block.duration, label=f"{block.name}: the reference")
     rows.append({"run": "ppc", "match": "", "kappa_1": math.nan, "kappa_2": math.nan, **_figures(ref)})
     for match in block.matches:

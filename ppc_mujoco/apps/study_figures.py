@@ -345,13 +345,15 @@ def _baseline(sf, runner, tables, path: Path) -> Path:
         label = "ppc" if r["run"] == "ppc" else f"κ = {r['kappa_1']:.3g}, {r['kappa_2']:.3g} (matched {r['match']})"
         traces.append((label, _with_log(runner, over, duration=4.0)))
     colours = [BLUE, RED, ORANGE, SERIES[2], SERIES[3], GREY]
-    ratios = [[np.abs(res.kept_log().column("e_true")[:, i]) / res.scenario.bounds.rho0[i] for _, res in traces] for i in range(2)]
+    logs = [res.kept_log() for _, res in traces]
+    ratios = [[np.abs(log.column("e_true")[:, i]) / res.scenario.bounds.rho0[i] for log, (_, res) in zip(logs, traces)]
+              for i in range(2)]
     clip = 2.5
     # the bound and the largest ratio in view, up to the clip (a run that leaves the bound is cut there)
     top = min(clip, max(1.2, 1.1 * max(float(np.max(r)) for rs in ratios for r in rs)))
     for i, ax in enumerate(axes[1]):
-        for j, (label, res) in enumerate(traces):
-            ax.plot(res.kept_log().column("t"), ratios[i][j], color=colours[j % 6],
+        for j, ((label, _), log) in enumerate(zip(traces, logs)):
+            ax.plot(log.column("t"), ratios[i][j], color=colours[j % 6],
                     lw=0.8, ls="-" if j == 0 else ["--", ":", "-.", (0, (3, 1, 1, 1))][(j - 1) % 4], label=label)
         ax.axhline(1.0, color="k", lw=0.8, label="the bound")
         ax.set(xlim=(0, 4), ylim=(0, top), xlabel="time t [s]",
