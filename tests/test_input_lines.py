@@ -144,3 +144,22 @@ def test_study_laws_names_the_shipped_laws_file_in_one_line(capsys, tmp_path, mo
     assert line.endswith("laws.yaml: this is a laws file (the laws the studies compare, named by a study's laws: key), "
                          "not a study; studies: baseline, camera, control_period, monte_carlo, servo"), line
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("command, given, words", [
+    ("sweep", "paper.yaml", "model: this is a scenario file (one run: model, trajectory, controller, ...), not a sweep file; "
+                            "run it with `ppc-mujoco run {path}` or name it as the base: of a sweep"),
+    ("run", "sweeps/phi_hat0.yaml", "vary: this is a sweep file (a base: scenario and what to vary: over it), not a "
+                                    "scenario file; run it with `ppc-mujoco sweep {path}`"),
+    ("study", "paper.yaml", "model: this is a scenario file (one run: model, trajectory, controller, ...), not a study file; "
+                            "run it with `ppc-mujoco run {path}`"),
+    ("run", "studies/servo.yaml", "study: this is a study file (study:, base: and blocks:), not a scenario file; "
+                                  "run it with `ppc-mujoco study {path}`"),
+    ("sweep", "studies/laws.yaml", "this is a laws file (the laws the studies compare, named by a study's laws: key), "
+                                   "not a sweep file"),
+])
+def test_a_file_given_to_the_wrong_command_is_named_as_what_it_is(capsys, tmp_path, command, given, words):
+    path = SCENARIOS / given  # was one line per key the command did not expect (14 for a scenario given as a sweep)
+    assert run_main(command, str(path), "--out", str(tmp_path / "out")) == 2
+    assert one_line(capsys) == f"ppc-mujoco: error: {path}: " + words.format(path=path)
+    assert not (tmp_path / "out").exists()

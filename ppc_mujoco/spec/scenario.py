@@ -22,6 +22,7 @@ from ..errors import RegistryError, ScenarioError
 from ..kernels import Controller, ControllerParams, Dims, get_controller_class, registered_controllers
 from ..reading import read_text
 from ..reals import MAX_COUNT, MAX_SUBSTEPS, NonNegativeReal, PositiveReal, Real
+from .file_kind import refuse_other_kind
 from .model_keys import DEFAULT_SITE, HOLD_ALL, EndEffector, EndEffectorFile, ServoFile, parse_hold, parse_start_offset
 from .physics import PhysicsFile
 from .sensing import SensingFile, SensingSpec, resolve_sensing
@@ -489,6 +490,7 @@ def parse_scenario(data: Any, *, path: str | Path = "<scenario>", text: str = ""
         raise ScenarioError("empty file; expected a mapping of scenario keys (model, joints, q0, ...)", path=shown)
     if not isinstance(data, dict):
         raise ScenarioError(f"expected a mapping of scenario keys (model, joints, q0, ...), got {show(data)}", path=shown)
+    refuse_other_kind(data, "scenario", path=shown)
     errors = string_key_problems(data)
     if errors:
         _raise(errors, shown)

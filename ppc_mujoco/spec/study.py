@@ -11,6 +11,7 @@ from typing import Annotated, Any, Literal, Optional, Union
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ..errors import ScenarioError
+from .file_kind import refuse_other_kind
 from .scenario import path_text
 from .validation import problems_from
 
@@ -154,6 +155,7 @@ def parse_study(document: Any, *, path: str | Path, studies: Sequence[str] = ())
     if is_laws_file(document):
         raise ScenarioError(f"this is a laws file (the laws the studies compare, named by a study's laws: key), not a study; "
                             f"studies: {', '.join(studies)}", path=str(path))
+    refuse_other_kind(document, "study", path=path)
     try:
         return StudyFile.model_validate(document)
     except ValidationError as exc:  # one line per problem, each naming its key

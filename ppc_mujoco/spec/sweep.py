@@ -30,6 +30,7 @@ from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, fiel
 
 from ..errors import ScenarioError
 from ..reals import MAX_COUNT
+from .file_kind import refuse_other_kind
 from .validation import NAME_PATTERN, Problem, problems_from, show, string_key_problems
 
 __all__ = ["Draw", "SweepFile", "SweepOutput", "Vary", "parse_draw", "parse_sweep_file", "MAX_BATCH"]
@@ -175,6 +176,7 @@ def parse_sweep_file(data: Any, *, path: str | Path) -> tuple[SweepFile, Vary]:
     shown = str(path)
     if not isinstance(data, dict):
         raise ScenarioError(f"a sweep must be a mapping of keys (base, set, vary, ...), got {show(data)}", path=shown)
+    refuse_other_kind(data, "sweep", path=shown)
     errors = string_key_problems(data)
     raw = None
     if not errors:
