@@ -317,6 +317,9 @@ def test_yaml_syntax_error_is_the_scenario_loaders_line(tmp_path):
     # through a value that is not a mapping: the message of the one dotted-key setter (spec.variants.set_key)
     ("set: {duration.x: 1}\nvary: {controller.k: [1, 2]}\n",
      "set.duration.x: cannot set 'duration.x': 'duration' is not a mapping in the base scenario paper.yaml"),
+    # an empty part of a dotted key: was blamed on base ("base: paper.yaml: controller['']: unknown key")
+    ("vary: {controller.: [1, 2]}\n", "vary.controller.: a dotted scenario key names a key at every dot"),
+    ("set: {controller..k: [1, 1]}\nvary: {duration: [0.1, 0.2]}\n", "set.controller..k: a dotted scenario key"),
 ])
 def test_sweep_keys_are_set_and_vary_paths(tmp_path, body, line):
     msg = sweep_error(tmp_path, body)

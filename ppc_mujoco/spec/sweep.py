@@ -148,6 +148,9 @@ def _vary_problems(raw: SweepFile) -> tuple[Vary, list[Problem]]:
         for key in keys:
             if not key:
                 problems.append((block, f"keys are dotted scenario keys, got {show(key)}"))
+            elif "" in key.split("."):
+                problems.append((f"{block}.{key}", "a dotted scenario key names a key at every dot "
+                                                   f"(controller.phi_hat0), got {show(key)} with an empty part"))
     for key in (raw.set or {}).keys() & (raw.vary or {}).keys():
         problems.append((f"set.{key}", f"also in vary (vary.{key} would replace it in every run): give it in one of them"))
     if not raw.vary:
