@@ -388,3 +388,22 @@ def test_resume_with_out_or_rows_is_refused(tmp_path, capsys):
         code, err = main_sweep(capsys, path, "--resume", rows, option, tmp_path / "elsewhere")
         assert code == 2 and err.count("\n") == 1 and err.startswith(f"ppc-mujoco: error: {option} "), err
     assert not (tmp_path / "elsewhere").exists()
+
+
+def test_a_sweep_varies_q0_over_keyframe_names_when_the_base_gives_numbers(tmp_path):
+    """A keyframe's name is not broadcast over the base's list of joint positions (it became
+    ['start', 'start']: "vary.q0[0]: expected a number, got 'start'")."""
+    model = (ROOT / "models" / "two_link.xml").read_text().replace(
+        "</mujoco>", '<keyframe><key name="start" qpos="0.135 1.82"/><key name="near" qpos="0.14 1.81"/></keyframe></mujoco>')
+    (tmp_path / "two_link.xml").write_text(model)
+    scenario = (SCENARIOS / "paper.yaml").read_text()
+    scenario = "\n".join(f"model: {tmp_path / 'two_link.xml'}" if line.startswith("model:") else line
+                         for line in scenario.splitlines())
+    (tmp_path / "base.yaml").write_text(scenario)
+    path = tmp_path / "s.yaml"
+    path.write_text(f"name: s\nbase: {tmp_path / 'base.yaml'}\nset: {{duration: 0.05}}\nvary:\n  q0: [start, near]\n")
+    sweep = load_sweep(path)
+    runs = list(scenarios(sweep))
+    assert [run.keyframe for _, _, run in runs] == ["start", "near"]
+    started = [prepare(run).scenario.q0 for _, _, run in runs]
+    assert np.array_equal(started[0], [0.135, 1.82]) and np.array_equal(started[1], [0.14, 1.81])

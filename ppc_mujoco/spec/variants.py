@@ -51,7 +51,7 @@ def set_key(doc: dict, key: str, value: Any, *, broadcast: bool = False) -> None
     """``doc[a][b][c] = value`` for ``key = "a.b.c"``, creating mappings on the way (the one
     setter of dotted keys: variants, overrides, studies, sweeps); ``value = None`` removes the
     key. ``broadcast``: a single value given for a list gives every component that value (a
-    sweep's ``controller.k: 2.0`` for ``k: [1.0, 1.0]``). ``ScenarioError`` (with ``key``) when
+    sweep's ``controller.k: 2.0`` for ``k: [1.0, 1.0]``; a number only: ``q0: home`` names a keyframe). ``ScenarioError`` (with ``key``) when
     a part of the path is not a mapping."""
     parts = key.split(".")
     node = doc
@@ -64,7 +64,7 @@ def set_key(doc: dict, key: str, value: Any, *, broadcast: bool = False) -> None
         return
     value = _plain(value)
     base = node.get(parts[-1])
-    if broadcast and isinstance(base, list) and not isinstance(value, list):
+    if broadcast and isinstance(base, list) and isinstance(value, (int, float)):  # a name (q0: home) is not broadcast
         value = [value] * len(base)
     node[parts[-1]] = value
 
