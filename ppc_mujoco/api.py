@@ -70,6 +70,8 @@ def load_scenario(scenario: str | Path | Scenario | ResolvedScenario, overrides:
             text = base.source_text
             path = base.source_path or Path("<scenario>")
             base = _with_overrides(parse_yaml(text, path=path) if text else {}, overrides, path)
+            if "engine" not in overrides:  # the engine chosen in memory (with_engine) is not the text's
+                base = base.with_engine(scenario.engine)
     else:
         path = shipped.find(scenario)
         base = _load_file(path) if not overrides else _with_overrides(_document(path), overrides, path)

@@ -50,6 +50,13 @@ def test_run_without_out_writes_nothing_and_engine_overrides(tmp_path, monkeypat
     np.testing.assert_array_equal(res.tau_acting, 0.0)
 
 
+def test_overrides_of_a_scenario_keep_the_engine_chosen_in_memory():
+    kinematic = ppc.load_scenario("paper").with_engine("kinematic")
+    shorter = ppc.load_scenario(kinematic, {"duration": 0.1})  # was read again from the text: mujoco
+    assert (shorter.engine, shorter.duration) == ("kinematic", 0.1)
+    assert ppc.load_scenario(kinematic, {"engine": "mujoco"}).engine == "mujoco"  # unless an override sets it
+
+
 def test_a_bad_override_is_blamed_on_the_override_not_the_file():
     with pytest.raises(ppc.ScenarioError) as info:
         ppc.load_scenario("paper", {"controller.Gama": [1.0, 1.0]})
