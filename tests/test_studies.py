@@ -148,11 +148,22 @@ _HEAD = (f"base: {ROOT / 'scenarios' / 'paper.yaml'}\nlaws: {STUDIES / 'laws.yam
     ("study: control_period\n" + _HEAD + "  - {kind: threshold, name: p, knob: control_period, levels: [1, 2], "
      "conditions: [{label: a}], paired: [[a, b]]}\n", "paired"),
     ("study: my_study\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc]}\n", "study"),
+    # a population that does not fit the block's arm: two joints' spread for the 3-DOF arm
+    ("study: arms\n" + _HEAD + f"  - {{kind: rate, name: r, laws: [ppc], base: {ROOT / 'scenarios' / 'three_dof.yaml'}, "
+     "population: {n: 2, q0_spread: [0.02, 0.02]}}\n", "blocks.r.population.q0_spread"),
+    ("study: arms\n" + _HEAD.replace("{n: 2, seed: 1}", "{n: 2, phi_hat0: [[0.1, 0.1, 0.1], [1.0, 1.0, 1.0]]}")
+     + "  - {kind: rate, name: r, laws: [ppc]}\n", "population.phi_hat0"),
+    ("study: arms\n" + _HEAD.replace("{n: 2, seed: 1}", "{n: 2, phi_hat0: [[0.5, 0.1], [0.2, 1.0]]}")
+     + "  - {kind: rate, name: r, laws: [ppc]}\n", "phi_hat0"),
+    ("study: arms\n" + _HEAD.replace("set: {engine: kinematic}\n", "")
+     + "  - {kind: between, name: b, levels: [5], first: 1}\n", "blocks.b.set"),
 ])
 def test_a_hostile_study_file_is_one_line_naming_the_file_and_the_key_before_any_run(text, key, tmp_path, monkeypatch,
                                                                                      capsys):
     """Reversed levels, a pairing of an unknown condition and a study that names no figure
-    were tracebacks (the last after every run of the study)."""
+    were tracebacks (the last after every run of the study); so were a population whose box
+    or spread does not fit the arm (a NumPy broadcasting error) and the between-samples check
+    asked of the MuJoCo engine."""
     monkeypatch.chdir(tmp_path)
     path = tmp_path / "bad.yaml"
     path.write_text(text)

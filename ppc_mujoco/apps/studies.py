@@ -56,11 +56,22 @@ from ..simulation.results import RunResult
 from ..sinks.files import atomic_write
 from ..spec import shipped
 from ..spec.scenario import Scenario, parse_scenario
-from ..spec.study import MatchBlock, ParetoBlock, PointsBlock, RateBlock, StudyFile, ThresholdBlock, parse_study
+from ..spec.study import (
+    BetweenBlock,
+    MatchBlock,
+    ParetoBlock,
+    PointsBlock,
+    PopulationFile,
+    RateBlock,
+    StudyFile,
+    ThresholdBlock,
+    parse_study,
+)
 from ..spec.validation import parse_yaml
 from ..spec.variants import load_document, set_key
 from ..version import __version__, dependency_versions
 from .baseline import constant_gain_overrides, match_baseline
+from .between_samples import judge_run
 from .level_scan import ABOVE, BELOW, INSIDE, scan_levels
 from .study_data import (
     COLUMNS,
@@ -144,10 +155,14 @@ class Runner:
     """Builds the scenarios of a study (parsed from the base document with the overrides,
     no YAML round trip) and runs them in batches."""
 
-    def __init__(self, sf: StudyFile, path: Path, *, threads: int, say: Callable[[str], None]):
+    def __init__(self, sf: StudyFile, path: Path, *, threads: int, say: Callable[[str], None], base: Optional[str] = None,
+                 population: Optional[PopulationFile] = None, key: str = "population"):
         self.sf = sf
-        self.base_path = (path.parent / sf.base).resolve()
+        self.path = path
+        self.base_path = (path.parent / (base or sf.base)).resolve()
         self.base = load_document(self.base_path)
+        self.population = population or sf.population
+        self._fits(path, key)
         self.anchor = self.base_path.parent / f"{self.base_path.stem}-study.yaml"
         laws_path = (path.parent / sf.laws).resolve()
         try:
@@ -167,6 +182,16 @@ class Runner:
                        "kv": arm.model.actuator_gainprm[:, 0].tolist()}
         self.runs = 0
         self.wall = 0.0
+
+    def _fits(self, path: Path, key: str) -> None:
+        """The population's box and spread have one value per link and per joint of the base."""
+        pop = self.population
+        sizes = [("phi_hat0", pop.phi_hat0 and pop.phi_hat0[0], self.base["controller"]["phi_hat0"], "link (phi_hat0)"),
+                 ("q0_spread", pop.q0_spread, self.base["q0"], "joint (q0)")]
+        for name, given, of_base, what in sizes:
+            if given is not None and len(given) != len(of_base):
+                raise ScenarioError(f"expected one value per {what} of {self.base_path.name}, {len(of_base)}, got {len(given)}",
+                                    path=str(path), key=f"{key}.{name}")
 
     def law(self, label: str) -> dict:
         if label not in self.laws:
@@ -229,7 +254,7 @@ class Runner:
 
     def draws(self, indices: Sequence[int]) -> dict[int, dict]:
         """The draws ``indices`` of the population: ``{i: overrides}``."""
-        pop = self.sf.population
+        pop = self.population
         q0 = np.asarray(self.base["q0"], dtype=float)
         phi0 = np.asarray(self.base["controller"]["phi_hat0"], dtype=float)
         arm = load_arm(self.nominal)
@@ -297,7 +322,8 @@ def _threshold(runner: Runner, block: ThresholdBlock, draws: dict[int, dict]) ->
                    "base_margin_1": base["margin_1"], "base_margin_2": base["margin_2"],
                    "base_u_peak_1": base["u_peak_1"], "base_u_peak_2": base["u_peak_2"],
                    "base_tau_acting_peak_1": base["tau_acting_peak_1"], "base_tau_acting_peak_2": base["tau_acting_peak_2"],
-                   "base_tau_acting_rms_1": base["tau_acting_rms_1"], "base_tau_acting_rms_2": base["tau_acting_rms_2"]}
+                   "base_tau_acting_rms_1": base["tau_acting_rms_1"], "base_tau_acting_rms_2": base["tau_acting_rms_2"],
+                   **{f"base_{c}_3": base[f"{c}_3"] for c in ("margin", "u_peak") if f"{c}_3" in base}}
             if th.where != BELOW:
                 at = th.results[th.last_held]
                 row.update(held_margin_min=at["margin_min"], held_kappa_peak_1=at["kappa_peak_1"],
@@ -338,6 +364,37 @@ def _bound(runner: Runner, fixed: dict, keys: dict, draws: dict[int, dict], rows
             peak = np.max(np.abs(log.column("e_true")), axis=0)
             t_b, t_a = sampled_data_bound(peak, res.scenario.bounds.rho0, params.k, params.Gamma, rho, w2, remainder)
             r.update(rho_max=rho, w2_max=w2, remainder=remainder, t_barrier=t_b, t_adaptation=t_a)
+
+
+def _kinematic_only(runner: Runner, block: BetweenBlock) -> None:
+    if runner.scenario(block.set).engine != "kinematic":
+        raise ScenarioError("the motion between samples is rebuilt for the kinematic engine only (set engine: kinematic)",
+                            path=str(runner.path), key=f"blocks.{block.name}.set")
+
+
+def _between(runner: Runner, block: BetweenBlock, draws: dict[int, dict]) -> list[dict]:
+    """The first draws at each level, judged at their control instants and between them
+    (``apps.between_samples``: the motion of a hold rebuilt from the run's log)."""
+    knob = KNOBS[block.knob]
+    chosen = runner.starts("draws", draws, block.first)
+    rows = []
+    chunk = 20  # a log is ~0.5 MB a run
+    for level in block.levels:
+        keys = {**block.set, **knob.keys(level, runner.values)}
+        order = list(chosen)
+        for start in range(0, len(order), chunk):
+            part = order[start:start + chunk]
+            t0 = time.perf_counter()
+            logs = runner.logged([{**keys, **chosen[d]} for d in part], duration=block.duration)
+            for d, res in zip(part, logs):
+                b = judge_run(res, block.samples)
+                f = _figures(res)
+                rows.append({"level": level, "value": knob.value(level, runner.values), **runner.draw_columns(d, chosen[d]),
+                             "held": f["held"], "first_crossing": f["first_crossing"], "dense_first_crossing": b.crossing_dense,
+                             "ratio_samples": b.ratio_samples, "ratio_between": b.ratio_between, "rebuilt": b.rebuilt})
+            runner.say(f"  {block.name} at level {level}: {len(part)} runs judged between samples in "
+                       f"{time.perf_counter() - t0:.1f} s")
+    return rows
 
 
 def _rate(runner: Runner, block: RateBlock, draws: dict[int, dict]) -> list[dict]:
@@ -512,6 +569,8 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                         if longs and block.long_check:
                             lines.append(_survival(rs, dur, block.long_check.duration))
                 lines += _against_ppc(here, block.laws)
+        elif isinstance(block, BetweenBlock):
+            lines += _between_lines(block, rows, dur)
         elif isinstance(block, ParetoBlock):
             lines.append(f"{block.name}: constant gain κ = c k and the laws ({dur:g} s runs, {block.set})")
             labels = [("constant_gain", c) for c in block.gains] + [(law, math.nan) for law in block.laws]
@@ -547,6 +606,34 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                              f"({r['tau_acting_peak_1']:.3g}, {r['tau_acting_peak_2']:.3g}) / servo "
                              f"({r['tau_servo_peak_1']:.3g}, {r['tau_servo_peak_2']:.3g}) N m, RMS tau acting "
                              f"({r['tau_acting_rms_1']:.3g}, {r['tau_acting_rms_2']:.3g}) N m")
+    return lines
+
+
+def _between_lines(block: BetweenBlock, rows: Sequence[dict], duration: float) -> list[str]:
+    """Per level: the verdicts at the control instants and on the motion between them."""
+    knob = KNOBS[block.knob]
+    lines = [f"{block.name}: the bound at the control instants and between them ({block.samples} points a hold, "
+             f"{duration:g} s runs, each stopped at its first crossing at an instant)"]
+    for level in block.levels:
+        rs = [r for r in rows if r["level"] == level]
+        if not rs:
+            continue
+        held = [r for r in rs if r["held"]]
+        dense_broke = [r for r in held if not math.isnan(r["dense_first_crossing"])]
+        broken = [r for r in rs if not r["held"]]
+        earlier = [r["first_crossing"] - r["dense_first_crossing"] for r in broken]
+        # the motion left the bound before the hold that ends at the instant that saw it
+        sooner = sum(v > r["value"] * (1 + 1e-9) for v, r in zip(earlier, broken))
+        gap = [r["ratio_between"] - r["ratio_samples"] for r in held]
+        lines.append(f"  {knob.name} = {knob.show(rs[0]['value'])}: n = {len(rs)}; broken at the instants {len(broken)}, "
+                     f"on the motion {len(broken) + len(dense_broke)}; held at every instant but crossed between two: "
+                     f"{len(dense_broke)} of {len(held)}")
+        lines.append(f"    largest ratio |e_i|/bound_i of the held: between samples minus at samples "
+                     f"{_fmt_q(quantiles(gap))}, largest between samples {max((r['ratio_between'] for r in held), default=math.nan):.4g}; "
+                     f"of the broken, the motion crossed {_fmt_q(quantiles(earlier), 1e3)} ms before the instant that "
+                     f"saw it ({sooner} of {len(broken)} more than one hold before); rebuilt x_true at the instants off the "
+                     "recorded by at most "
+                     f"{max(r['rebuilt'] for r in rs):.3g} m")
     return lines
 
 
@@ -690,13 +777,33 @@ def run_study(name_or_path: str | Path, out: Path = OUT_DIR, *, figure_dir: Opti
     runner = Runner(sf, path, threads=threads, say=say)
     indices = list(range(sf.population.n)) if draws is None else sorted(set(draws))
     population = runner.draws(indices)
+    # the blocks on another arm (base, population of their own): their runners and draws, and
+    # every block's checks, before any run
+    own: dict[tuple, tuple[Runner, dict[int, dict]]] = {}
+    chosen: dict[str, tuple[Runner, dict[int, dict]]] = {}
+    for block in sf.blocks:
+        if isinstance(block, (ThresholdBlock, RateBlock, BetweenBlock)) and (block.base or block.population):
+            key = (block.base, block.population.model_dump_json() if block.population else None)
+            if key not in own:
+                other = Runner(sf, path, threads=threads, say=say, base=block.base, population=block.population,
+                               key=f"blocks.{block.name}.population")
+                n = other.population.n
+                own[key] = (other, other.draws(list(range(n)) if draws is None else sorted(i for i in set(draws) if i < n)))
+            chosen[block.name] = own[key]
+        else:
+            chosen[block.name] = (runner, population)
+        if isinstance(block, BetweenBlock):
+            _kinematic_only(chosen[block.name][0], block)
     tables: dict[str, list[dict]] = {}
     for block in sf.blocks:
         say(f"{name}: {block.name} ({block.kind})")
-        if isinstance(block, ThresholdBlock):
-            tables[block.name] = _threshold(runner, block, population)
+        block_runner, block_draws = chosen[block.name]
+        if isinstance(block, BetweenBlock):
+            tables[block.name] = _between(block_runner, block, block_draws)
+        elif isinstance(block, ThresholdBlock):
+            tables[block.name] = _threshold(block_runner, block, block_draws)
         elif isinstance(block, RateBlock):
-            tables[block.name] = _rate(runner, block, population)
+            tables[block.name] = _rate(block_runner, block, block_draws)
         elif isinstance(block, ParetoBlock):
             tables[block.name] = _pareto(runner, block, population)
         elif isinstance(block, PointsBlock):
@@ -714,7 +821,8 @@ def run_study(name_or_path: str | Path, out: Path = OUT_DIR, *, figure_dir: Opti
     with atomic_write(target, "w") as f:
         f.write(json.dumps({"ppc_mujoco": __version__, **dependency_versions()}, indent=1) + "\n")
     files.append(target)
-    say(f"{name}: {runner.runs} runs, {runner.wall:.0f} s in the engine")
+    runners = [runner, *(r for r, _ in own.values())]
+    say(f"{name}: {sum(r.runs for r in runners)} runs, {sum(r.wall for r in runners):.0f} s in the engine")
     # the summary from the tables as written (rounded), so that --from DIR prints the same
     written = {block.name: [{k: parse_cell(v) for k, v in r.items()} for r in csv.DictReader(io.StringIO(
         table_text(block.kind, tables[block.name])))] for block in sf.blocks}

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..maths.stats import wilson_interval
 
-__all__ = ["Knob", "KNOBS", "GRID", "TORQUE_GRID", "COLUMNS", "KEY_COLUMNS", "table_text", "parse_cell", "quantiles",
+__all__ = ["Knob", "KNOBS", "GRID", "TORQUE_GRID", "COLUMNS", "KEY_COLUMNS", "THIRD_COLUMNS", "table_text", "parse_cell", "quantiles",
            "median_interval", "rate_of", "whole_grid_rows", "break_curve",
            "incremental_gain", "barrier_feedback", "planar_jacobians", "planar_curvature",
            "estimate_mismatch", "regressor_norm2", "sampled_data_bound"]
@@ -93,9 +93,15 @@ COLUMNS: dict[str, list[str]] = {
                "effort", "feedback_effort", "chatter"],
     "points": ["run", *FIGURE_COLUMNS],
     "match": ["run", "match", "kappa_1", "kappa_2", "evaluations", *FIGURE_COLUMNS],
+    # the bound at the control instants and between them (apps.between_samples)
+    "between": ["level", "value", *DRAW_COLUMNS, "held", "first_crossing", "dense_first_crossing", "ratio_samples",
+                "ratio_between", "rebuilt"],
 }
 KEY_COLUMNS = {"threshold": ("condition", "draw"), "rate": ("law", "knob", "level", "draw"),
-               "pareto": ("law", "gain_scale", "draw"), "points": ("run",), "match": ("run",)}
+               "pareto": ("law", "gain_scale", "draw"), "points": ("run",), "match": ("run",), "between": ("level", "draw")}
+#: Columns of arms with a third joint, link or task axis, after the fixed ones, in a table only
+#: if a row has them (the two-link tables keep their columns).
+THIRD_COLUMNS = ["phi_hat0_3", "q0_3", "u_peak_3", "tau_acting_peak_3", "base_margin_3", "base_u_peak_3"]
 
 
 def _cell(v: Any) -> str:
@@ -110,7 +116,7 @@ def table_text(kind: str, rows: Sequence[dict]) -> str:
     """The CSV text of a block's rows (fixed columns, numbers to 6 significant digits)."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    cols = COLUMNS[kind]
+    cols = COLUMNS[kind] + [c for c in THIRD_COLUMNS if any(c in r for r in rows)]
     w.writerow(cols)
     for r in rows:
         w.writerow([_cell(r.get(c, "")) for c in cols])

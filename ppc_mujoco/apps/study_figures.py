@@ -417,8 +417,64 @@ def _monte_carlo(sf, runner, tables, path: Path) -> Path:
     return _finish(fig, path)
 
 
+def _arms(sf, runner, tables, path: Path) -> Path:
+    """The other arms: P(break) nominal, the first failure of T, and the bound between samples."""
+    fig, axes = figure(2, 2, width=PAGE_WIDTH, row_height=2.5)
+    arms = [(prefix, label, colour) for prefix, label, colour in
+            (("paper", "two-link (the paper's)", "k"), ("three_dof", "spatial 3-DOF", BLUE), ("redundant", "redundant 3-link", RED))]
+    entries = []
+    for b in sf.blocks:
+        if b.kind == "rate":
+            arm = b.name.removesuffix("_nominal")
+            entries += [(f"{arm}: {law}", s) for law, s in _rate_entries(tables[b.name], b.laws)]
+    rate_bars(axes[0, 0], entries, title="(a) P(break) over starts, nominal (MuJoCo, 1 ms)")
+    ax = axes[0, 1]
+    for prefix, label, colour in arms:
+        rows = tables.get(f"{prefix}_period", [])
+        if rows:
+            ecdf(ax, _threshold_values(rows, "ppc, kinematic engine"), label=label, colour=colour, factor=1e3)
+            ecdf(ax, _threshold_values(rows, "ppc, no κ cap"), label=f"{label}, no κ cap", colour=colour, ls=":", factor=1e3)
+            _paper_line(ax, rows, "arm's own start, kinematic", label=f"{label}, own start: T*", colour=colour, factor=1e3,
+                        unit="ms")
+    ax.set(xlabel="control period T [ms] (kinematic engine)", ylabel="fraction of draws broken at T (T* ≤ T)",
+           title="(b) first failure T* over starts")
+    ax.legend(loc="upper left", fontsize=5.5)
+    ax = axes[1, 0]
+    markers = ["o", "^", "s"]
+    top = 1.0
+    for (prefix, label, colour), marker in zip(arms, markers):
+        rows = tables.get(f"{prefix}_between", [])
+        if rows:
+            ax.scatter([r["ratio_samples"] for r in rows], [r["ratio_between"] for r in rows], s=6, marker=marker,
+                       facecolors="none", edgecolors=colour, linewidths=0.5, label=f"{label} ({len(rows)} runs)")
+            top = max(top, max(max(r["ratio_samples"], r["ratio_between"]) for r in rows))
+    ax.plot([0, top], [0, top], color=GREY, lw=0.6, label="between = at the instants")
+    ax.axhline(1.0, color="k", lw=0.6, ls="--", label="the bound")
+    ax.axvline(1.0, color="k", lw=0.6, ls="--")
+    ax.set(xlabel="largest |e_i|/bound_i at the control instants", ylabel="largest |e_i|/bound_i between them",
+           title="(c) every run of the between blocks, all T")
+    ax.legend(loc="upper left", fontsize=5.5)
+    ax = axes[1, 1]
+    for (prefix, label, colour), marker in zip(arms, markers):
+        rows = tables.get(f"{prefix}_between", [])
+        levels = sorted({r["level"] for r in rows})
+        for what, ls in (("instants", "-"), ("motion", "--")):
+            share = []
+            for level in levels:
+                rs = [r for r in rows if r["level"] == level]
+                broke = [r for r in rs if not r["held"] or (what == "motion" and not math.isnan(r["dense_first_crossing"]))]
+                share.append(100 * len(broke) / len(rs))
+            if levels:
+                ax.plot([1e3 * rows[[r["level"] for r in rows].index(v)]["value"] for v in levels], share, ls=ls, marker=marker,
+                        ms=3, mfc="none", color=colour, label=f"{label}: judged on the {what}")
+    ax.set(xlabel="control period T [ms] (kinematic engine)", ylabel="P(break) over the first draws [%]",
+           title="(d) broken at the instants and on the motion between them")
+    ax.legend(loc="upper left", fontsize=5.5)
+    return _finish(fig, path)
+
+
 FIGURES = {"control_period": _control_period, "servo": _servo, "camera": _camera, "baseline": _baseline,
-           "monte_carlo": _monte_carlo}
+           "monte_carlo": _monte_carlo, "arms": _arms}
 
 
 def draw_study(sf, runner, tables: dict[str, list[dict]], path: Path) -> Path:

@@ -15,7 +15,7 @@ from .scenario import path_text
 from .validation import problems_from
 
 __all__ = ["PopulationFile", "Condition", "LongCheck", "ThresholdBlock", "RateBlock", "ParetoBlock", "PointsBlock",
-           "MatchBlock", "Block", "StudyFile", "is_laws_file", "parse_study"]
+           "MatchBlock", "BetweenBlock", "Block", "StudyFile", "is_laws_file", "parse_study"]
 
 
 class _Strict(BaseModel):
@@ -33,6 +33,27 @@ class PopulationFile(_Strict):
     phi_hat0: Optional[list[list[float]]] = Field(None, description="[lower, upper] of φ̂(0) [m]; default: the base's")
     q0_spread: Optional[list[float]] = Field(None, description="± offset of q0 per joint [rad]; default: none")
     start_within: float = Field(0.9, gt=0, le=1, description="starts with |e_i(0)| >= start_within b_i are redrawn")
+
+    @field_validator("phi_hat0")
+    @classmethod
+    def _box(cls, value):
+        if value is not None and (len(value) != 2 or len(value[0]) != len(value[1])
+                                  or any(lo > hi for lo, hi in zip(*value))):
+            raise ValueError(f"expected [lower, upper], two lists of one value per link with lower <= upper, got {value}")
+        return value
+
+
+class _OwnBase(_Strict):
+    """A block that runs on a scenario and population of its own (another arm): ``base`` and
+    ``population`` replace the study's for this block."""
+
+    base: Optional[str] = Field(None, description="scenario file of this block, relative to the study file; default: the study's")
+    population: Optional[PopulationFile] = Field(None, description="the draws of this block; default: the study's")
+
+    @field_validator("base")
+    @classmethod
+    def _path(cls, value):
+        return None if value is None else path_text(value)
 
 
 class Condition(_Strict):
@@ -53,7 +74,7 @@ class LongCheck(_Strict):
     duration: float = Field(..., gt=0)
 
 
-class ThresholdBlock(_Strict):
+class ThresholdBlock(_OwnBase):
     kind: Literal["threshold"]
     name: str
     knob: str
@@ -85,7 +106,7 @@ class ThresholdBlock(_Strict):
         return self
 
 
-class RateBlock(_Strict):
+class RateBlock(_OwnBase):
     kind: Literal["rate"]
     name: str
     laws: list[str]
@@ -119,13 +140,30 @@ class MatchBlock(_Strict):
     duration: Optional[float] = None
 
 
-Block = Annotated[Union[ThresholdBlock, RateBlock, ParetoBlock, PointsBlock, MatchBlock], Field(discriminator="kind")]
+class BetweenBlock(_OwnBase):
+    """The bound judged between the control instants too (``apps.between_samples``): the
+    runs of the first ``first`` draws at each level of ``knob``, their motion between two
+    samples rebuilt ``samples`` times a hold (the kinematic engine: ``q̇ = u`` is constant over
+    a hold, so ``q`` is linear in t) and its error checked against the bound."""
+
+    kind: Literal["between"]
+    name: str
+    knob: Literal["control_period"] = "control_period"
+    levels: list[int] = Field(..., min_length=1, description="the levels run, e.g. control periods in whole timesteps")
+    samples: int = Field(16, ge=2, description="points a hold is cut into (the samples themselves included)")
+    first: int = Field(..., ge=1, description="the first draws of the population")
+    set: dict[str, Any] = Field(default_factory=dict)
+    duration: Optional[float] = None
+
+
+Block = Annotated[Union[ThresholdBlock, RateBlock, ParetoBlock, PointsBlock, MatchBlock, BetweenBlock],
+                  Field(discriminator="kind")]
 
 
 class StudyFile(_Strict):
     """A study file (``scenarios/studies/NAME.yaml``)."""
 
-    study: str = Field(..., description="which figure to draw: control_period, servo, camera, baseline, monte_carlo")
+    study: str = Field(..., description="which figure to draw: control_period, servo, camera, baseline, monte_carlo, arms")
     description: str = ""
     base: str = Field(..., description="scenario file, relative to this file")
     laws: str = Field("laws.yaml", description="the laws file, relative to this file")
