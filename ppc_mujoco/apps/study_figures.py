@@ -441,18 +441,22 @@ def _arms(sf, runner, tables, path: Path) -> Path:
     ax.legend(loc="upper left", fontsize=5.5)
     ax = axes[1, 0]
     markers = ["o", "^", "s"]
-    top = 1.0
+    lo, hi = 0.6, 1.3  # the runs near the bound; a broken run's ratio at its crossing can be far above it
+    off = 0
     for (prefix, label, colour), marker in zip(arms, markers):
         rows = tables.get(f"{prefix}_between", [])
         if rows:
             ax.scatter([r["ratio_samples"] for r in rows], [r["ratio_between"] for r in rows], s=6, marker=marker,
                        facecolors="none", edgecolors=colour, linewidths=0.5, label=f"{label} ({len(rows)} runs)")
-            top = max(top, max(max(r["ratio_samples"], r["ratio_between"]) for r in rows))
-    ax.plot([0, top], [0, top], color=GREY, lw=0.6, label="between = at the instants")
+            off += sum(max(r["ratio_samples"], r["ratio_between"]) > hi for r in rows)
+    ax.plot([lo, hi], [lo, hi], color=GREY, lw=0.6, label="between = at the instants")
     ax.axhline(1.0, color="k", lw=0.6, ls="--", label="the bound")
     ax.axvline(1.0, color="k", lw=0.6, ls="--")
-    ax.set(xlabel="largest |e_i|/bound_i at the control instants", ylabel="largest |e_i|/bound_i between them",
-           title="(c) every run of the between blocks, all T")
+    ax.set(xlim=(lo, hi), ylim=(lo, hi), xlabel="largest |e_i|/bound_i at the control instants",
+           ylabel="largest |e_i|/bound_i between them",
+           title="(c) every run of the between blocks near the bound")
+    ax.text(0.98, 0.02, f"{off} broken runs beyond {hi:g} not shown", transform=ax.transAxes, ha="right", va="bottom",
+            fontsize=6)
     ax.legend(loc="upper left", fontsize=5.5)
     ax = axes[1, 1]
     for (prefix, label, colour), marker in zip(arms, markers):
@@ -468,7 +472,7 @@ def _arms(sf, runner, tables, path: Path) -> Path:
                 ax.plot([1e3 * rows[[r["level"] for r in rows].index(v)]["value"] for v in levels], share, ls=ls, marker=marker,
                         ms=3, mfc="none", color=colour, label=f"{label}: judged on the {what}")
     ax.set(xlabel="control period T [ms] (kinematic engine)", ylabel="P(break) over the first draws [%]",
-           title="(d) broken at the instants and on the motion between them")
+           title="(d) broken at the instants (solid) and on the motion (dashed)")
     ax.legend(loc="upper left", fontsize=5.5)
     return _finish(fig, path)
 
