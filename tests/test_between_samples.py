@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from ppc_mujoco import load_scenario
-from ppc_mujoco.apps.between_samples import dense_motion, judge, judge_run
+from ppc_mujoco.apps.between_samples import dense_motion, judge, judge_run, physics_steps
 from ppc_mujoco.apps.studies import Runner, load_study
 from ppc_mujoco.arm.model import load_arm
 from ppc_mujoco.simulation.engine import simulate
@@ -68,3 +68,22 @@ def test_a_real_run_rebuilt_at_its_instants_is_the_engine_s_own_and_the_motion_c
     crossing = float(np.nanmin(res.metrics.first_crossing))
     assert b.crossing_samples == crossing and b.ratio_samples >= 1.0
     assert crossing - 0.033 < b.crossing_dense <= crossing
+
+
+def test_a_mujoco_run_replayed_is_the_loop_s_own_at_every_instant(tmp_path, monkeypatch):
+    """Draw 0 at T = 33 ms under MuJoCo (33 physics steps a hold): the replay by the loop's calls
+    gives the recorded x_true at every instant bit for bit, its crossing at the instants is the
+    loop's, and the physics steps between them are judged too."""
+    monkeypatch.chdir(tmp_path)
+    sf, path = load_study(ROOT / "scenarios" / "studies" / "control_period.yaml")
+    runner = Runner(sf, path, threads=1, say=lambda line: None)
+    draw = runner.draws([0])[0]
+    (res,) = runner.logged([{**draw, "control_period": 0.033}])
+    assert res.scenario.engine == "mujoco" and res.scenario.substeps == 33
+    t, x, every = physics_steps(res)
+    assert x.shape == (len(t), 2)
+    assert every == 33 and len(t) == 33 * (len(res.kept_log().column("t")) - 1) + 1
+    b = judge_run(res, 16)
+    assert b.rebuilt == 0.0 and not math.isnan(b.ratio_between)
+    crossing = float(np.nanmin(res.metrics.first_crossing))
+    assert b.crossing_samples == crossing and crossing - 0.033 < b.crossing_dense <= crossing

@@ -155,15 +155,12 @@ _HEAD = (f"base: {ROOT / 'scenarios' / 'paper.yaml'}\nlaws: {STUDIES / 'laws.yam
      + "  - {kind: rate, name: r, laws: [ppc]}\n", "population.phi_hat0"),
     ("study: arms\n" + _HEAD.replace("{n: 2, seed: 1}", "{n: 2, phi_hat0: [[0.5, 0.1], [0.2, 1.0]]}")
      + "  - {kind: rate, name: r, laws: [ppc]}\n", "phi_hat0"),
-    ("study: arms\n" + _HEAD.replace("set: {engine: kinematic}\n", "")
-     + "  - {kind: between, name: b, levels: [5], first: 1}\n", "blocks.b.set"),
 ])
 def test_a_hostile_study_file_is_one_line_naming_the_file_and_the_key_before_any_run(text, key, tmp_path, monkeypatch,
                                                                                      capsys):
     """Reversed levels, a pairing of an unknown condition and a study that names no figure
     were tracebacks (the last after every run of the study); so were a population whose box
-    or spread does not fit the arm (a NumPy broadcasting error) and the between-samples check
-    asked of the MuJoCo engine."""
+    or spread does not fit the arm (a NumPy broadcasting error); a box with lower > upper ran."""
     monkeypatch.chdir(tmp_path)
     path = tmp_path / "bad.yaml"
     path.write_text(text)

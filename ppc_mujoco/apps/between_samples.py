@@ -27,9 +27,10 @@ import mujoco
 import numpy as np
 
 from ..maths.bounds import bound_ratio, upper_bound
+from ..simulation.engine import STATE_SPEC
 from ..simulation.results import RunResult
 
-__all__ = ["dense_motion", "site_positions", "bound_ratios", "Between", "judge"]
+__all__ = ["dense_motion", "site_positions", "bound_ratios", "Between", "judge", "judge_points", "physics_steps", "judge_run"]
 
 
 def dense_motion(t: np.ndarray, q: np.ndarray, u: np.ndarray, period: float, samples: int) -> tuple[np.ndarray, np.ndarray]:
@@ -107,20 +108,64 @@ def judge(t: np.ndarray, q: np.ndarray, u: np.ndarray, period: float, samples: i
     ``samples`` points a hold (``trajectory`` gives ``x_d(t)``, ``bounds`` the bound); ``x_true``,
     the recorded positions at the instants, checks the rebuild."""
     t_dense, q_dense = dense_motion(t, q, u, period, samples)
-    x = site_positions(arm, q_dense)
+    return judge_points(t_dense, site_positions(arm, q_dense), samples, trajectory, bounds, x_true)
+
+
+def judge_points(t_dense: np.ndarray, x: np.ndarray, every: int, trajectory: Any, bounds: Any,
+                 x_true: np.ndarray | None = None) -> Between:
+    """The end effector at ``x (M, m)`` at times ``t_dense (M,)``, every ``every``-th point an
+    instant, judged against the bound at the instants and between them."""
     x_d = np.asarray(trajectory.evaluate(t_dense)[0])
     ratio = np.max(bound_ratios(t_dense, x_d - x, bounds), axis=1)
     at = np.zeros(len(t_dense), dtype=bool)
-    at[::samples] = True
+    at[::every] = True
     rebuilt = math.nan if x_true is None else float(np.max(np.abs(x[at] - np.asarray(x_true))))
     between = ratio[~at]
     return Between(float(np.max(ratio[at])), float(np.max(between)) if between.size else math.nan,
                    _first(t_dense[at], ratio[at]), _first(t_dense, ratio), rebuilt)
 
 
+def physics_steps(result: RunResult) -> tuple[np.ndarray, np.ndarray, int]:
+    """``(t (M,), x (M, m), substeps)``: a MuJoCo run replayed from its start with its recorded
+    commands, the end effector at every physics step (``substeps`` of them a hold, the first of
+    each at the control instant), by the calls the loop makes: ``mj_step1`` (positions at t),
+    the command into ``ctrl``, ``mj_step2``, then ``mj_step1``/``mj_step2`` for each further
+    substep of the hold. A run that stopped at its crossing is replayed up to that instant."""
+    sc, arm = result.scenario, result.setup.arm
+    log = result.kept_log()
+    u, steps = log.column("u"), len(log.column("t"))
+    model = arm.model
+    start = mujoco.MjData(model)
+    arm.reset(start, sc.q0)
+    state = np.empty(mujoco.mj_stateSize(model, STATE_SPEC))
+    mujoco.mj_getState(model, start, state, STATE_SPEC)
+    data = mujoco.MjData(model)
+    mujoco.mj_setState(model, data, state, STATE_SPEC)  # the engine's start, as the loop's set_state
+    substeps, h = sc.substeps, model.opt.timestep
+    t = np.empty(steps * substeps - (substeps - 1))
+    x = np.empty((len(t), len(arm.task_axes)))
+    i = 0
+    for k in range(steps):
+        for sub in range(substeps):
+            mujoco.mj_step1(model, data)
+            t[i] = k * sc.control_period + sub * h
+            x[i] = arm.site_position(data)
+            i += 1
+            if k == steps - 1:  # the last recorded instant: its command's hold is not in the log
+                return t, x, substeps
+            if sub == 0:
+                data.ctrl[arm.actuator_ids] = arm.ctrl_per_u * u[k]
+            mujoco.mj_step2(model, data)
+    return t, x, substeps
+
+
 def judge_run(result: RunResult, samples: int) -> Between:
-    """``judge`` on a run made with its step log (``keep_log``) under the kinematic engine."""
+    """``judge`` on a run made with its step log (``keep_log``): under the kinematic engine its
+    hold rebuilt at ``samples`` points; under MuJoCo its physics steps replayed (``physics_steps``)."""
     log = result.kept_log()
     sc = result.scenario
+    if sc.engine == "mujoco":
+        t, x, every = physics_steps(result)
+        return judge_points(t, x, every, sc.trajectory, sc.bounds, x_true=log.column("x_true"))
     return judge(log.column("t"), log.column("q_true"), log.column("u"), sc.control_period, samples, result.setup.arm,
                  sc.trajectory, sc.bounds, x_true=log.column("x_true"))

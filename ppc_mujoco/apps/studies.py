@@ -366,15 +366,10 @@ def _bound(runner: Runner, fixed: dict, keys: dict, draws: dict[int, dict], rows
             r.update(rho_max=rho, w2_max=w2, remainder=remainder, t_barrier=t_b, t_adaptation=t_a)
 
 
-def _kinematic_only(runner: Runner, block: BetweenBlock) -> None:
-    if runner.scenario(block.set).engine != "kinematic":
-        raise ScenarioError("the motion between samples is rebuilt for the kinematic engine only (set engine: kinematic)",
-                            path=str(runner.path), key=f"blocks.{block.name}.set")
-
-
 def _between(runner: Runner, block: BetweenBlock, draws: dict[int, dict]) -> list[dict]:
     """The first draws at each level, judged at their control instants and between them
-    (``apps.between_samples``: the motion of a hold rebuilt from the run's log)."""
+    (``apps.between_samples``: the motion of a hold rebuilt from the run's log under the
+    kinematic engine, the physics steps replayed under MuJoCo)."""
     knob = KNOBS[block.knob]
     chosen = runner.starts("draws", draws, block.first)
     rows = []
@@ -612,8 +607,8 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
 def _between_lines(block: BetweenBlock, rows: Sequence[dict], duration: float) -> list[str]:
     """Per level: the verdicts at the control instants and on the motion between them."""
     knob = KNOBS[block.knob]
-    lines = [f"{block.name}: the bound at the control instants and between them ({block.samples} points a hold, "
-             f"{duration:g} s runs, each stopped at its first crossing at an instant)"]
+    lines = [f"{block.name}: the bound at the control instants and between them (kinematic engine: {block.samples} points "
+             f"a hold; MuJoCo: every physics step; {duration:g} s runs, each stopped at its first crossing at an instant)"]
     for level in block.levels:
         rs = [r for r in rows if r["level"] == level]
         if not rs:
@@ -792,8 +787,6 @@ def run_study(name_or_path: str | Path, out: Path = OUT_DIR, *, figure_dir: Opti
             chosen[block.name] = own[key]
         else:
             chosen[block.name] = (runner, population)
-        if isinstance(block, BetweenBlock):
-            _kinematic_only(chosen[block.name][0], block)
     tables: dict[str, list[dict]] = {}
     for block in sf.blocks:
         say(f"{name}: {block.name} ({block.kind})")

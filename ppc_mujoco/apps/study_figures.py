@@ -444,11 +444,13 @@ def _arms(sf, runner, tables, path: Path) -> Path:
     lo, hi = 0.6, 1.3  # the runs near the bound; a broken run's ratio at its crossing can be far above it
     off = 0
     for (prefix, label, colour), marker in zip(arms, markers):
-        rows = tables.get(f"{prefix}_between", [])
-        if rows:
-            ax.scatter([r["ratio_samples"] for r in rows], [r["ratio_between"] for r in rows], s=6, marker=marker,
-                       facecolors="none", edgecolors=colour, linewidths=0.5, label=f"{label} ({len(rows)} runs)")
-            off += sum(max(r["ratio_samples"], r["ratio_between"]) > hi for r in rows)
+        for suffix, engine, filled in (("_between", "kinematic", False), ("_between_mujoco", "MuJoCo", True)):
+            rows = tables.get(prefix + suffix, [])
+            if rows:
+                ax.scatter([r["ratio_samples"] for r in rows], [r["ratio_between"] for r in rows], s=6 if not filled else 4,
+                           marker=marker, facecolors=colour if filled else "none", edgecolors=colour, linewidths=0.5,
+                           label=f"{label}, {engine} ({len(rows)} runs)")
+                off += sum(max(r["ratio_samples"], r["ratio_between"]) > hi for r in rows)
     ax.plot([lo, hi], [lo, hi], color=GREY, lw=0.6, label="between = at the instants")
     ax.axhline(1.0, color="k", lw=0.6, ls="--", label="the bound")
     ax.axvline(1.0, color="k", lw=0.6, ls="--")

@@ -143,14 +143,16 @@ class MatchBlock(_Strict):
 class BetweenBlock(_OwnBase):
     """The bound judged between the control instants too (``apps.between_samples``): the
     runs of the first ``first`` draws at each level of ``knob``, their motion between two
-    samples rebuilt ``samples`` times a hold (the kinematic engine: ``q̇ = u`` is constant over
-    a hold, so ``q`` is linear in t) and its error checked against the bound."""
+    instants rebuilt at ``samples`` points a hold (the kinematic engine: ``q̇ = u`` is constant
+    over a hold, so ``q`` is linear in t) or replayed at every physics step (MuJoCo), and its
+    error checked against the bound."""
 
     kind: Literal["between"]
     name: str
     knob: Literal["control_period"] = "control_period"
     levels: list[int] = Field(..., min_length=1, description="the levels run, e.g. control periods in whole timesteps")
-    samples: int = Field(16, ge=2, description="points a hold is cut into (the samples themselves included)")
+    samples: int = Field(16, ge=2, description="points a hold is cut into under the kinematic engine (the instant included); "
+                         "MuJoCo: its physics steps")
     first: int = Field(..., ge=1, description="the first draws of the population")
     set: dict[str, Any] = Field(default_factory=dict)
     duration: Optional[float] = None

@@ -8,7 +8,9 @@
 # The bound between samples: the loop judges the bound at the control instants only; under
 # the kinematic engine q_dot = u is constant over a hold, so the motion between two instants is
 # rebuilt exactly from a run's log (q linear in t, x_true = f(q) by the model's kinematics) and
-# judged at 16 points a hold, for the paper's arm and both arms (apps/between_samples.py).
+# judged at 16 points a hold, for the paper's arm and both arms (apps/between_samples.py); under
+# MuJoCo (T a multiple of the 1 ms timestep) the physics steps of a hold, which the loop steps but
+# does not judge, replayed from each run's start with its recorded commands and judged.
 # Run: ppc-mujoco study arms --out DIR
 # The kappa cap: every law caps its gain kappa_i at controller.kappa_max, 1/T by default
 # (kernels/gain_law.py), a change to the paper's law (eq. 7 has no cap); the law
@@ -119,3 +121,31 @@ blocks:
     samples: 16
     first: 30
     set: {engine: kinematic}
+  # under MuJoCo (1 ms physics steps, T/1 ms of them a hold): the physics steps between the
+  # instants replayed from each run's start with its recorded commands and judged
+  - kind: between
+    name: paper_between_mujoco
+    levels: [5, 10, 20, 30, 40, 50]
+    first: 20                     # 20 draws a level and arm (the machine's budget)
+  - kind: between
+    name: three_dof_between_mujoco
+    base: ../three_dof.yaml
+    population:                 # the same draws as three_dof_nominal
+      n: 200
+      seed: 1
+      phi_hat0: [[0.1, 0.1], [1.0, 0.8]]   # [m] (true L2 0.5, L3 0.4)
+      q0_spread: [0.02, 0.02, 0.02]       # [rad]
+      start_within: 0.9
+    levels: [5, 10, 20, 30, 40, 50, 70]
+    first: 20
+  - kind: between
+    name: redundant_between_mujoco
+    base: ../three_link_redundant.yaml
+    population:                 # the same draws as redundant_nominal
+      n: 200
+      seed: 1
+      phi_hat0: [[0.1, 0.1, 0.1], [0.8, 0.7, 0.5]]   # [m] (true L1..L3 0.4, 0.35, 0.25)
+      q0_spread: [0.02, 0.02, 0.02]                 # [rad]
+      start_within: 0.9
+    levels: [5, 10, 20, 30, 40, 50]
+    first: 20
