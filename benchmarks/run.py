@@ -12,6 +12,10 @@ results and how they were taken. Nothing here is a test: no threshold is asserte
   of ``mj_step1`` / ``ctrl`` / ``mj_step2`` (+ the scenario's substeps) on the same compiled
   model, the same steps and substeps, in rounds.
 * ``full``: the same with the MCAP and Rerun sinks.
+* ``sinks``: the paper scenario (``--scenario``) with no sinks, the MCAP sink only, the Rerun
+  sink only and both, in rounds: µs per control step of the whole ``simulate`` call and the
+  marginal µs per step (runs of ``--steps`` and a tenth of it differenced, so that a run's
+  fixed cost, its sinks' ``begin`` and ``end`` and the files' finishing, is not counted).
 * ``live``: the paper scenario with its files, against the same also streamed live to a web
   viewer (``ppc-mujoco run --serve-web``), and streamed alone.
 * ``process``: ``ppc-mujoco run`` of the paper scenario for 200 s, the whole process,
@@ -170,6 +174,48 @@ def bench_loop(steps: int, repeat: int, sinks: bool) -> list[dict]:
                      **{f"{k}_us": v / steps * 1e6 for k, v in seconds.items()},
                      "timed_x": ratio["timed"], "bare_x": ratio["bare"], "ours_x": ratio["ours"],
                      "ratio": ratio["ours"] / ratio["bare"]})
+    return rows
+
+
+#: The sink sets of ``sinks``: name and the sinks it writes into ``stem.*``.
+SINK_SETS: dict[str, Callable[[Path], list]] = {
+    "no sinks": lambda stem: [],
+    "MCAP only": lambda stem: [McapSink(stem.with_suffix(".mcap"))],
+    ".rrd only": lambda stem: [RerunSink(stem.with_suffix(".rrd"))],
+    "MCAP + .rrd": lambda stem: [McapSink(stem.with_suffix(".mcap")), RerunSink(stem.with_suffix(".rrd"))],
+}
+
+
+def bench_sinks(name: str, steps: int, repeat: int) -> list[dict]:
+    """The scenario ``name`` for ``steps`` and ``steps // 10`` control steps with each of
+    ``SINK_SETS``, all in the same rounds: µs/step of the long run (the whole ``simulate``
+    call) and the marginal µs/step (long − short over the steps between), each the median
+    of its rounds; the sinks' cost is each set's marginal less that of no sinks."""
+    tmp = Path(tempfile.mkdtemp())
+    short = max(1, steps // 10)
+    long_s, short_s = _for_steps(name, steps), _for_steps(name, short)
+    warm = prepare(long_s)
+    for make in SINK_SETS.values():  # the loop and the sinks' compiled encoders loaded
+        simulate(warm.with_duration(10 * warm.scenario.control_period), sinks=make(tmp / "warm"), keep_log=False)
+    fns: dict[str, Callable[[], object]] = {}
+    for label, make in SINK_SETS.items():
+        for length, s in (("long", long_s), ("short", short_s)):
+            fns[f"{label}|{length}"] = partial(lambda s, make: simulate(s, sinks=make(tmp / "run"), keep_log=False),
+                                               s, make)
+    times: dict[str, list[float]] = {k: [] for k in fns}
+    for _ in range(repeat):
+        for k, fn in fns.items():
+            times[k].append(_best(fn, 1))
+    rows = []
+    base_marginal = None
+    for label in SINK_SETS:
+        whole = np.asarray(times[f"{label}|long"])
+        marginal = (whole - np.asarray(times[f"{label}|short"])) / (steps - short) * 1e6
+        row = {"sinks": label, "whole_us": float(np.median(whole)) / steps * 1e6, "marginal_us": float(np.median(marginal))}
+        if base_marginal is None:
+            base_marginal = marginal
+        row["added_us"] = float(np.median(marginal - base_marginal))
+        rows.append(row)
     return rows
 
 
@@ -352,8 +398,10 @@ def machine() -> str:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m benchmarks.run")
-    p.add_argument("what", nargs="*", default=["all"], choices=["loop", "full", "live", "process", "sweep", "executors", "startup", "all"])
+    p.add_argument("what", nargs="*", default=["all"],
+                   choices=["loop", "full", "sinks", "live", "process", "sweep", "executors", "startup", "all"])
     p.add_argument("--steps", type=int, default=100_000, help="loop/full: control steps per run (default 100000)")
+    p.add_argument("--scenario", default="paper", help="sinks: the shipped scenario (default paper)")
     p.add_argument("--runs", type=int, default=500, help="sweep: runs (default 500)")
     p.add_argument("--sweep-steps", type=int, default=2000, help="sweep: control steps per run (default 2000)")
     p.add_argument("--threads", type=int, default=os.cpu_count() or 1)
@@ -377,6 +425,15 @@ def main(argv: list[str] | None = None) -> int:
                       f"{r['ours_us']:.2f} | {r['timed_x']:.2f} | {r['bare_x']:.2f} | **{r['ours_x']:.2f}** |")
             print("\n(µs per control step; rollout: one thread, MuJoCo's stage timers off as in the engine; the Python "
                   "loop with the timers on, as `import mujoco` leaves them; × rollout: the median of the per-round ratios)\n")
+    if {"sinks", "all"} & set(a.what):
+        print(f"## sinks: {a.scenario}, {a.steps:,} control steps, each sink set in the same rounds (load "
+              f"{os.getloadavg()[0]:.2f})\n")
+        print("| sinks | whole run [µs/step] | marginal [µs/step] | sinks' marginal cost [µs/step] |\n| --- | --- | --- | --- |")
+        for r in bench_sinks(a.scenario, a.steps, a.repeat):
+            print(f"| {r['sinks']} | {r['whole_us']:.2f} | {r['marginal_us']:.2f} | {r['added_us']:+.2f} |")
+        print(f"\n(whole run: the `simulate` call over its steps; marginal: runs of {a.steps:,} and {a.steps // 10:,} "
+              "steps differenced; sinks' cost: the per-round difference of the marginals to no sinks; medians of "
+              f"{a.repeat} rounds)\n")
     if {"live", "all"} & set(a.what):
         r = bench_live(a.steps, a.repeat)
         print(f"## live: the paper scenario, {a.steps:,} control steps, MCAP + .rrd, and the same streamed to a web viewer\n")

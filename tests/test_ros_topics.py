@@ -153,6 +153,24 @@ def test_templates_fill_the_same_bytes_as_the_serializer():
         assert rows[k].tobytes() == encode(make(f8[k].tolist(), i4[k].tolist()))
 
 
+@pytest.mark.parametrize("points", [1, 101, 102])
+def test_the_block_markers_template_fills_the_same_bytes_as_the_serializer(points):
+    """A block's ``/ppc/scene`` markers (both paths' stretch and the bounds' box) are filled
+    into a template of their number of points: the serializer's own bytes for the same values."""
+    from functools import partial
+
+    from ppc_mujoco.sinks.ros_topics import _BOX_POINTS, _ENCODERS, Template, _scene
+
+    encode = _ENCODERS["visualization_msgs/msg/MarkerArray"]
+    template = Template(encode, partial(_scene, points), 6 * points + 3 * _BOX_POINTS, 8)
+    rng = np.random.default_rng(points)
+    f8 = rng.normal(size=(3, 6 * points + 3 * _BOX_POINTS))
+    i4 = np.concatenate([rng.integers(0, 2**31 - 1, (3, 6)), rng.integers(0, 10**6, (3, 1)).repeat(2, axis=1)], axis=1)
+    rows = template.fill(f8, i4)
+    for k in range(3):
+        assert rows[k].tobytes() == encode(_scene(points, f8[k].tolist(), i4[k].tolist()))
+
+
 def test_foxglove_layout_names_only_topics_and_fields_the_recording_has(recorded, root):
     """Every panel of ``foxglove/ppc_paper_layout.json`` against a recording: each plotted
     path is a field (and an index in range) of a message on that topic, the raw-message

@@ -81,12 +81,10 @@ class _Channels:
     def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int, sequence: int) -> None:
         self.channels[channel_id].log(data, log_time=log_time)
 
-    def add_block(self, writer: _Channels, channel_id: int, log_times: np.ndarray, payloads: np.ndarray,
-                  sequence: int) -> int:
+    def add_block(self, channel_id: int, log_times: np.ndarray, payloads: np.ndarray) -> None:
         channel = self.channels[channel_id]
         for ns, row in zip(log_times.tolist(), payloads):
             channel.log(row.tobytes(), log_time=ns)
-        return sequence + len(payloads)
 
     def close(self) -> None:
         for channel in self.channels:
@@ -117,7 +115,7 @@ class FoxgloveSink:
         self._step = ch.register_channel(STEP_TOPIC, "cdr", ch.register_schema(STEP_SCHEMA_NAME, "ros2msg", STEP_SCHEMA.encode()))
         self._event = ch.register_channel(EVENT_TOPIC, "cdr",
                                           ch.register_schema(EVENT_SCHEMA_NAME, "ros2msg", EVENT_SCHEMA.encode()))
-        self._ros = RosTopics(ch, ctx, ch.add_block)
+        self._ros = RosTopics(ch, ctx)
         if self.wait > 0:
             self.listener.event.wait(self.wait)
 
@@ -126,8 +124,9 @@ class FoxgloveSink:
         stamps = time_ns(block["t"])
         if len(stamps):
             self._ros.repeat_static(int(stamps[0]))
-        self._channels.add_block(self._channels, self._step, stamps, encode_steps(block), 0)
-        self._ros.write(block, stamps)
+        self._channels.add_block(self._step, stamps, encode_steps(block))
+        for group in self._ros.messages(block, stamps):
+            self._channels.add_block(group.channel_id, group.log_times, group.payloads)
 
     def event(self, ev: Event) -> None:
         assert self._channels is not None

@@ -35,7 +35,6 @@ import contextlib
 import io
 import json
 import platform
-from functools import partial
 from pathlib import Path
 from typing import Optional
 
@@ -67,7 +66,7 @@ from .mcap_codec import (
     time_ns,
 )
 from .mcap_reader import Recording, read_recording
-from .mcap_writer import add_messages
+from .mcap_writer import Messages, add_messages
 from .ros_topics import RosTopics
 
 __all__ = [
@@ -148,7 +147,7 @@ class McapSink:
     it. A write the system refuses is raised as a ``WriteError`` naming ``path``."""
 
     def __init__(self, path: str | Path, *, chunk_size: int = 1 << 20, bulk: bool = True):
-        """``bulk=False`` adds the step messages one ``Writer.add_message`` at a time (the
+        """``bulk=False`` adds the messages one ``Writer.add_message`` at a time (the
         reference the bulk path is tested against; same bytes, slower)."""
         self.path = Path(path)
         self.tmp: Optional[Path] = None
@@ -178,15 +177,15 @@ class McapSink:
                 for f in files.others:
                     media = "application/xml" if f.path.lower().endswith(".xml") else "application/octet-stream"
                     w.add_attachment(0, 0, MODEL_FILE_PREFIX + f.path, media, f.data)
-            self._ros = RosTopics(w, ctx, partial(add_messages, bulk=self.bulk))  # /joint_states, /tf, /tf_static, /clock, /ppc/scene
+            self._ros = RosTopics(w, ctx)  # /joint_states, /tf, /tf_static, /clock, /ppc/scene
         self._writer = w
 
     def write(self, block: dict[str, np.ndarray]) -> None:
-        payloads = encode_steps(block)
+        """The block's steps and its messages on the ROS 2 topics, added in one call."""
         stamps = time_ns(block["t"])
+        groups = [Messages(self._step, stamps, encode_steps(block), self._seq), *self._ros.messages(block, stamps)]
         with writing(self.path):
-            self._seq = add_messages(self._writer, self._step, stamps, payloads, self._seq, bulk=self.bulk)
-            self._ros.write(block, stamps)
+            self._seq = add_messages(self._writer, groups, bulk=self.bulk)[0]
 
     def event(self, ev: Event) -> None:
         ts = int(time_ns(np.asarray(ev.t)))

@@ -1,6 +1,8 @@
-"""Adding many messages to an MCAP file at once: ``add_messages`` builds a block's Message
-records with NumPy and hands them to ``mcap.writer.Writer``'s current chunk, byte for byte
-what ``Writer.add_message`` per message writes (tested), at a fraction of the cost.
+"""Adding many messages to an MCAP file at once: ``add_messages`` builds the Message records
+of a block of messages (of one or several channels, ``Messages``) with NumPy into one buffer
+and hands it to ``mcap.writer.Writer``'s current chunk in as many pieces as there are chunks
+it closes, byte for byte what ``Writer.add_message`` per message writes (tested), at a
+fraction of the cost.
 
 mcap (1.6) has no public call for this; the writer's private state the fast path needs is
 read in one place, ``chunk_internals`` (tests/test_mcap.py fails if an mcap release moves it;
@@ -9,7 +11,8 @@ the path then falls back to ``add_message`` per message, slower but the same fil
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import struct
+from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple, Optional
 
 import numpy as np
@@ -17,7 +20,7 @@ from mcap.opcode import Opcode
 from mcap.records import MessageIndex
 from mcap.writer import Writer
 
-__all__ = ["add_messages", "chunk_internals", "ChunkInternals"]
+__all__ = ["Messages", "add_messages", "records", "chunk_internals", "ChunkInternals"]
 
 _MESSAGE_OPCODE = 0x05
 _MESSAGE_HEADER = 2 + 4 + 8 + 8  # channel id, sequence, log time, publish time
@@ -26,16 +29,24 @@ _MESSAGE_HEADER = 2 + 4 + 8 + 8  # channel id, sequence, log time, publish time
 class _BulkMessageIndex(MessageIndex):
     """A chunk's message index kept as arrays of (time, offset) pairs and written in one
     piece (``MessageIndex`` keeps a tuple per message and writes each with two Python
-    calls): the same bytes."""
+    calls): the same bytes. Entries ``Writer.add_message`` appends to ``records`` (the
+    messages added one at a time on the same channel, before or after) keep their place."""
 
-    def __init__(self, channel_id: int):
-        super().__init__(channel_id=channel_id, records=[])
+    def __init__(self, channel_id: int, records: Optional[list] = None):
+        super().__init__(channel_id=channel_id, records=records if records is not None else [])
         self.parts: list[np.ndarray] = []
 
+    def _take_records(self) -> None:
+        if self.records:
+            self.parts.append(np.array(self.records, dtype="<u8").reshape(-1, 2))
+            self.records.clear()
+
     def add(self, times: np.ndarray, offsets: np.ndarray) -> None:
+        self._take_records()
         self.parts.append(np.stack([times, offsets], axis=1).astype("<u8"))
 
     def write(self, stream) -> None:
+        self._take_records()
         entries = np.concatenate(self.parts) if self.parts else np.zeros((0, 2), "<u8")
         stream.start_record(Opcode.MESSAGE_INDEX)
         stream.write2(self.channel_id)
@@ -75,59 +86,94 @@ def chunk_internals(writer: Writer) -> Optional[ChunkInternals]:
     return ChunkInternals(builder, stats, chunk_size, finalize)
 
 
-def add_messages(writer: Writer, channel_id: int, log_times: np.ndarray, payloads: np.ndarray, sequence: int,
-                 *, bulk: bool = True) -> int:
-    """Add one message per row of ``payloads`` ``(N, L)`` uint8 with ``log_times`` ``(N,)``
-    [ns] (publish time = log time, sequences from ``sequence``); return the next sequence.
+class Messages(NamedTuple):
+    """One channel's messages: a row of ``payloads`` ``(N, L)`` uint8 each, at ``log_times``
+    ``(N,)`` [ns] (publish time = log time), sequences from ``sequence``."""
 
-    The bulk path builds the N Message records with NumPy and hands them to the writer's
-    current chunk in slices that end exactly where ``Writer.add_message`` would close a
-    chunk, updating its message index and statistics as it would: the file is byte for
-    byte the same as with ``add_message`` per row (tested), at a fraction of the cost.
-    It reaches into ``mcap.writer.Writer``'s private state (``chunk_internals``); if that is
-    not there (another mcap version), it falls back to ``add_message`` per row.
+    channel_id: int
+    log_times: np.ndarray
+    payloads: np.ndarray
+    sequence: int
+
+
+def records(groups: Sequence[Messages]) -> tuple[np.ndarray, np.ndarray]:
+    """The Message records of ``groups``, one after the other in one buffer: ``(buffer,
+    ends)``, ``ends[i]`` the offset just past message ``i`` (of all the groups' messages in order)."""
+    sizes = [9 + _MESSAGE_HEADER + g.payloads.shape[1] for g in groups]
+    counts = [len(g.payloads) for g in groups]
+    buf = np.empty(sum(n * size for n, size in zip(counts, sizes)), dtype=np.uint8)
+    ends = []
+    at = 0
+    for g, n, size in zip(groups, counts, sizes):
+        rec = buf[at:at + n * size].reshape(n, size)
+        # opcode, record length, channel id; then the sequence, the log and publish times, the payload
+        rec[:, :11] = np.frombuffer(struct.pack("<BQH", _MESSAGE_OPCODE, size - 9, g.channel_id), np.uint8)
+        rec[:, 11:15] = (np.arange(g.sequence, g.sequence + n) & 0xFFFFFFFF).astype("<u4").view(np.uint8).reshape(n, 4)
+        stamps = np.ascontiguousarray(g.log_times, dtype="<u8").view(np.uint8).reshape(n, 8)
+        rec[:, 15:23] = stamps
+        rec[:, 23:31] = stamps
+        rec[:, 31:] = g.payloads
+        ends.append(at + size * np.arange(1, n + 1, dtype=np.int64))
+        at += n * size
+    return buf, np.concatenate(ends) if ends else np.zeros(0, dtype=np.int64)
+
+
+def add_messages(writer: Writer, groups: Sequence[Messages], *, bulk: bool = True) -> list[int]:
+    """Add the messages of ``groups`` in their order (each group's rows in order, then the next
+    group's); return each group's next sequence.
+
+    The bulk path builds all their Message records with NumPy into one buffer (``records``) and
+    hands it to the writer's current chunk in slices that end exactly where
+    ``Writer.add_message`` would close a chunk (after the first message that takes it past the
+    chunk size), updating the chunk's message index and the file's statistics as it would: the
+    file is byte for byte the same as with ``add_message`` per message (tested), at a fraction
+    of the cost. It reaches into ``mcap.writer.Writer``'s private state (``chunk_internals``);
+    if that is not there (another mcap version), it falls back to ``add_message`` per message.
     """
-    n = len(payloads)
-    internals = chunk_internals(writer) if bulk and n else None
+    nexts = [g.sequence + len(g.payloads) for g in groups]
+    groups = [g for g in groups if len(g.payloads)]
+    internals = chunk_internals(writer) if bulk and groups else None
     if internals is None:
-        for i in range(n):
-            ts = int(log_times[i])
-            writer.add_message(channel_id, ts, payloads[i].tobytes(), ts, sequence + i)
-        return sequence + n
+        for g in groups:
+            for i, ts in enumerate(np.asarray(g.log_times).tolist()):
+                writer.add_message(g.channel_id, ts, g.payloads[i].tobytes(), ts, g.sequence + i)
+        return nexts
     builder, stats, chunk_size, finalize = internals
-    size = 9 + _MESSAGE_HEADER + payloads.shape[1]
-    rec = np.empty((n, size), dtype=np.uint8)
-    rec[:, 0] = _MESSAGE_OPCODE
-    rec[:, 1:9] = np.full(n, _MESSAGE_HEADER + payloads.shape[1], "<u8").view(np.uint8).reshape(n, 8)
-    rec[:, 9:11] = np.full(n, channel_id, "<u2").view(np.uint8).reshape(n, 2)
-    rec[:, 11:15] = (np.arange(sequence, sequence + n) & 0xFFFFFFFF).astype("<u4").view(np.uint8).reshape(n, 4)
-    stamps = np.asarray(log_times, dtype="<u8")
-    rec[:, 15:23] = stamps.view(np.uint8).reshape(n, 8)
-    rec[:, 23:31] = rec[:, 15:23]
-    rec[:, 31:] = payloads
+    buf, ends = records(groups)
+    stamps = np.concatenate([np.asarray(g.log_times, dtype=np.int64) for g in groups])
+    first = np.cumsum([0] + [len(g.payloads) for g in groups])  # each group's first message
+    start_time, end_time = int(stamps.min()), int(stamps.max())
     if stats.message_count == 0:
         stats.message_start_time = int(stamps[0])
-    stats.message_start_time = min(stats.message_start_time, int(stamps.min()))
-    stats.message_end_time = max(stats.message_end_time, int(stamps.max()))
-    stats.channel_message_counts[channel_id] += n
-    stats.message_count += n
-    i = 0
-    while i < n:
+    stats.message_start_time = min(stats.message_start_time, start_time)
+    stats.message_end_time = max(stats.message_end_time, end_time)
+    for g in groups:
+        stats.channel_message_counts[g.channel_id] += len(g.payloads)
+    stats.message_count += len(stamps)
+    starts = np.concatenate([[0], ends[:-1]])
+    i, at = 0, 0  # the next message, its offset in buf
+    while i < len(stamps):
         count = builder.count
-        # add_message closes the chunk after the first message that takes it past chunk_size
-        j = min(n, i + max(1, (chunk_size - count) // size + 1))
+        # the chunk closes after the first message that takes it past chunk_size
+        j = min(len(stamps), max(i, int(np.searchsorted(ends, at + chunk_size - count, side="right"))) + 1)
         part = stamps[i:j]
         if builder.num_messages == 0:
             builder.message_start_time = int(part[0])
         builder.message_start_time = min(builder.message_start_time, int(part.min()))
         builder.message_end_time = max(builder.message_end_time, int(part.max()))
-        index = builder.message_indices.get(channel_id)
-        if index is None:
-            index = builder.message_indices[channel_id] = _BulkMessageIndex(channel_id)
-        index.add(part, count + size * np.arange(j - i, dtype=np.uint64))
+        for k, g in enumerate(groups):
+            lo, hi = max(i, int(first[k])), min(j, int(first[k + 1]))
+            if lo >= hi:
+                continue
+            index = builder.message_indices.get(g.channel_id)
+            if not isinstance(index, _BulkMessageIndex):  # none yet, or add_message's (its entries kept)
+                index = builder.message_indices[g.channel_id] = _BulkMessageIndex(
+                    g.channel_id, index.records if index is not None else None)
+            index.add(stamps[lo:hi], (count - at + starts[lo:hi]).astype(np.uint64))
         builder.num_messages += j - i
-        builder.record_writer.write(rec[i:j].tobytes())
+        end = int(ends[j - 1])
+        builder.record_writer.write(buf[at:end].data)
         if builder.count > chunk_size:
             finalize()
-        i = j
-    return sequence + n
+        i, at = j, end
+    return nexts

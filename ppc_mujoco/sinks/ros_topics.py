@@ -31,12 +31,16 @@ message definitions below (the text a ROS 2 bag stores as the schema). The per-s
 one layout for a whole run, so each is serialized once as a template (``Template``: the
 serializer's bytes with marked values) whose numbers NumPy then fills in for a block of steps
 at once (tested byte for byte against the serializer), and the MCAP sink adds them with its
-bulk writer: Python per message would make a recorded run ten times slower.
+bulk writer: Python per message would make a recorded run ten times slower. The block's
+markers too are a template, one per number of points in the paths' stretch (a block of 1000
+steps has 101 or 102: serializing their dicts each block cost as much as the rest of the
+MCAP sink).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 from typing import Any, Protocol
 
 import mujoco
@@ -45,6 +49,7 @@ from mcap_ros2._dynamic import serialize_dynamic
 
 from ..simulation.poses import PoseSampler
 from ..simulation.prepare import RunSetup
+from .mcap_writer import Messages
 
 __all__ = [
     "JOINT_STATES_TOPIC", "TF_TOPIC", "TF_STATIC_TOPIC", "CLOCK_TOPIC", "SCENE_TOPIC", "DEFINITIONS", "RosTopics",
@@ -268,14 +273,14 @@ def _qrot(q: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 class RosTopics:
-    """The standard topics of a run, written into the MCAP sink's ``Writer``: the constructor
-    registers the channels and writes what is static; ``write`` takes each block of steps in
-    the sink's thread and hands the per-step payloads to ``add(writer, channel, log_times,
-    payloads, sequence) -> next sequence`` (the sink's bulk message writer)."""
+    """The standard topics of a run, written into the MCAP sink's ``Writer`` (or the live
+    stream's channels): the constructor registers the channels and writes what is static;
+    ``messages`` makes each block's messages in the sink's thread (``mcap_writer.Messages``,
+    one per topic) for the sink to add (the MCAP sink: together with the block's steps, in one
+    ``mcap_writer.add_messages``)."""
 
-    def __init__(self, writer: MessageWriter, ctx: RunSetup, add: Callable[..., int]):
+    def __init__(self, writer: MessageWriter, ctx: RunSetup):
         self.writer = writer
-        self.add = add
         arm = ctx.arm
         self.model = model = arm.model
         start = mujoco.MjData(model)
@@ -312,6 +317,7 @@ class RosTopics:
             CLOCK_TOPIC: Template(_ENCODERS[_TOPICS[CLOCK_TOPIC]], lambda f, i: {"clock": {"sec": i[0], "nanosec": i[1]}},
                                   0, 2),
         }
+        self.scenes: dict[int, Template] = {}  # the block's markers, by the paths' number of points
         self.blocks = 0
         self.last: dict[str, np.ndarray] | None = None
         self._begin()
@@ -329,8 +335,10 @@ class RosTopics:
             self.writer.add_message(self.channels[topic], ns, payload, ns, self.seq[topic])
             self.seq[topic] += 1
 
-    def _add_block(self, topic: str, stamps: np.ndarray, payloads: np.ndarray) -> None:
-        self.seq[topic] = self.add(self.writer, self.channels[topic], stamps, payloads, self.seq[topic])
+    def _messages(self, topic: str, stamps: np.ndarray, payloads: np.ndarray) -> Messages:
+        group = Messages(self.channels[topic], stamps, payloads, self.seq[topic])
+        self.seq[topic] += len(payloads)
+        return group
 
     def _begin(self) -> None:
         model = self.model
@@ -345,25 +353,28 @@ class RosTopics:
         self.static = [(TF_STATIC_TOPIC, self._add(TF_STATIC_TOPIC, 0, {"transforms": static})),
                        (SCENE_TOPIC, self._add(SCENE_TOPIC, 0, {"markers": geoms}))]
 
-    def write(self, block: dict[str, np.ndarray], stamps: np.ndarray) -> None:
-        """One message per step of ``block`` on each per-step topic, the block's markers."""
+    def messages(self, block: dict[str, np.ndarray], stamps: np.ndarray) -> list[Messages]:
+        """The block's messages, in the order they are written: one per step of ``block`` on
+        each per-step topic, then the block's markers (one message); each topic's sequence
+        counted on."""
         N = len(stamps)
         if N == 0:
-            return
+            return []
         secs = _split_ns(stamps)
-        self._add_block(JOINT_STATES_TOPIC, stamps, self.templates[JOINT_STATES_TOPIC].fill(
-            np.hstack([block["q_true"], block["qdot"], block["tau_acting"]]), secs))
+        out = [self._messages(JOINT_STATES_TOPIC, stamps, self.templates[JOINT_STATES_TOPIC].fill(
+            np.hstack([block["q_true"], block["qdot"], block["tau_acting"]]), secs))]
         xpos, xquat, site = self.poses(block["q_true"])  # MuJoCo's mj_kinematics at each row, compiled
         # each moving body in its parent's frame
         inv = _qconj(xquat[:, self.parents])
         pos = _qrot(inv, xpos[:, self.moving] - xpos[:, self.parents])
         quat = _qmul(inv, xquat[:, self.moving])[..., [1, 2, 3, 0]]  # ROS order x y z w
-        self._add_block(TF_TOPIC, stamps, self.templates[TF_TOPIC].fill(
-            np.concatenate([pos, quat], axis=2).reshape(N, -1), np.tile(secs, (1, len(self.moving)))))
-        self._add_block(CLOCK_TOPIC, stamps, self.templates[CLOCK_TOPIC].fill(np.zeros((N, 0)), secs))
-        self._markers(block, stamps, site)
+        out.append(self._messages(TF_TOPIC, stamps, self.templates[TF_TOPIC].fill(
+            np.concatenate([pos, quat], axis=2).reshape(N, -1), np.tile(secs, (1, len(self.moving))))))
+        out.append(self._messages(CLOCK_TOPIC, stamps, self.templates[CLOCK_TOPIC].fill(np.zeros((N, 0)), secs)))
+        out.append(self._markers(block, stamps, site))
+        return out
 
-    def _markers(self, block: dict[str, np.ndarray], stamps: np.ndarray, sites: np.ndarray) -> None:
+    def _markers(self, block: dict[str, np.ndarray], stamps: np.ndarray, sites: np.ndarray) -> Messages:
         """The block's stretch of both paths (joined to the previous block's) and the bounds."""
         rows = np.unique(np.append(np.arange(0, len(stamps), PATH_STRIDE), len(stamps) - 1))
         desired, travelled = sites[rows], sites[rows]
@@ -378,13 +389,38 @@ class RosTopics:
         lo, hi = centre.copy(), centre.copy()
         lo[self.axes] -= block["delta"][-1]
         hi[self.axes] += self.lower * block["delta"][-1]
-        width = (_LINE_WIDTH, 0.0, 0.0)
-        self._add(SCENE_TOPIC, ns, {"markers": [
-            _marker(ns, WORLD_FRAME, "desired path", self.blocks, _LINE_STRIP, scale=width, rgba=_DESIRED_RGBA,
-                    points=desired),
-            _marker(ns, WORLD_FRAME, "travelled path", self.blocks, _LINE_STRIP, scale=width, rgba=_TRAVELLED_RGBA,
-                    points=travelled),
-            _marker(ns, WORLD_FRAME, "bounds", 0, _LINE_LIST, scale=(_LINE_WIDTH / 2, 0.0, 0.0), rgba=_BOUNDS_RGBA,
-                    points=_box_edges(lo, hi)),
-        ]})
+        k = len(desired)
+        template = self.scenes.get(k)
+        if template is None:
+            template = self.scenes[k] = Template(_ENCODERS[_TOPICS[SCENE_TOPIC]], partial(_scene, k), 6 * k + 3 * _BOX_POINTS,
+                                                 2 * 3 + 2)
+        f8 = np.concatenate([desired.ravel(), travelled.ravel(), np.ravel(_box_edges(lo, hi))])
+        i4 = np.concatenate([np.tile(_split_ns(np.array([ns]))[0], 3), [self.blocks, self.blocks]])
         self.blocks += 1
+        return self._messages(SCENE_TOPIC, np.array([ns], dtype=np.int64), template.fill(f8[None], i4[None]))
+
+
+#: Points of the bounds' box as a LINE_LIST: its 12 edges.
+_BOX_POINTS = 24
+
+
+def _scene(k: int, f8: list, i4: list) -> dict[str, Any]:
+    """A block's markers (``RosTopics._markers``) of paths of ``k`` points: ``f8`` the desired
+    path's points, the travelled one's and the box's edges (x y z each), ``i4`` the three
+    markers' stamps (sec, nanosec each) and the paths' ids (the block's number); as ``visualization_msgs/MarkerArray``."""
+    width = (_LINE_WIDTH, 0.0, 0.0)
+
+    def points(at: int, count: int) -> list:
+        return [f8[at + 3 * p:at + 3 * p + 3] for p in range(count)]
+
+    markers = [
+        _marker(0, WORLD_FRAME, "desired path", 0, _LINE_STRIP, scale=width, rgba=_DESIRED_RGBA, points=points(0, k)),
+        _marker(0, WORLD_FRAME, "travelled path", 0, _LINE_STRIP, scale=width, rgba=_TRAVELLED_RGBA,
+                points=points(3 * k, k)),
+        _marker(0, WORLD_FRAME, "bounds", 0, _LINE_LIST, scale=(_LINE_WIDTH / 2, 0.0, 0.0), rgba=_BOUNDS_RGBA,
+                points=points(6 * k, _BOX_POINTS)),
+    ]
+    for m, marker in enumerate(markers):
+        marker["header"]["stamp"] = {"sec": i4[2 * m], "nanosec": i4[2 * m + 1]}
+    markers[0]["id"], markers[1]["id"] = i4[6], i4[7]
+    return {"markers": markers}
