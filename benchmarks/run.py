@@ -49,6 +49,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+from mcap.writer import CompressionType
 from mujoco.batch import Batch
 from mujoco.rollout import Rollout
 
@@ -181,6 +182,7 @@ def bench_loop(steps: int, repeat: int, sinks: bool) -> list[dict]:
 SINK_SETS: dict[str, Callable[[Path], list]] = {
     "no sinks": lambda stem: [],
     "MCAP only": lambda stem: [McapSink(stem.with_suffix(".mcap"))],
+    "MCAP only, chunks not compressed": lambda stem: [McapSink(stem.with_suffix(".mcap"), compression=CompressionType.NONE)],
     ".rrd only": lambda stem: [RerunSink(stem.with_suffix(".rrd"))],
     "MCAP + .rrd": lambda stem: [McapSink(stem.with_suffix(".mcap")), RerunSink(stem.with_suffix(".rrd"))],
 }

@@ -146,12 +146,15 @@ class McapSink:
     share one); ``end`` finishes the file, ``commit`` moves it onto ``path``, ``abort`` removes
     it. A write the system refuses is raised as a ``WriteError`` naming ``path``."""
 
-    def __init__(self, path: str | Path, *, chunk_size: int = 1 << 20, bulk: bool = True):
+    def __init__(self, path: str | Path, *, chunk_size: int = 1 << 20, bulk: bool = True,
+                 compression: CompressionType = COMPRESSION):
         """``bulk=False`` adds the messages one ``Writer.add_message`` at a time (the
-        reference the bulk path is tested against; same bytes, slower)."""
+        reference the bulk path is tested against; same bytes, slower). ``compression``: of
+        the chunks (``COMPRESSION`` unless measuring another)."""
         self.path = Path(path)
         self.tmp: Optional[Path] = None
         self.chunk_size = chunk_size
+        self.compression = compression
         self.bulk = bulk
         self._seq = 0
         self._file: Optional[io.BufferedWriter] = None
@@ -160,7 +163,7 @@ class McapSink:
         self.tmp = temporary_path(self.path)
         with writing(self.path):
             self._file = open(self.tmp, "wb")
-            w = Writer(self._file, chunk_size=self.chunk_size, compression=COMPRESSION)
+            w = Writer(self._file, chunk_size=self.chunk_size, compression=self.compression)
             w.start(profile=PROFILE, library=LIBRARY)
             step_schema = w.register_schema(STEP_SCHEMA_NAME, "ros2msg", STEP_SCHEMA.encode())
             event_schema = w.register_schema(EVENT_SCHEMA_NAME, "ros2msg", EVENT_SCHEMA.encode())

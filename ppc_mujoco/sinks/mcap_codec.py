@@ -9,6 +9,8 @@ The contract as a whole (topics, metadata, attachments) is described in ``sinks.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from mcap_ros2._dynamic import serialize_dynamic
 
@@ -98,23 +100,42 @@ def step_layout(widths: dict[str, int]) -> tuple[list[tuple[str, int, int]], int
 _HEADER = np.array([0, 1, 0, 0], dtype=np.uint8)  # CDR, little endian
 
 
-def encode_steps(columns: dict[str, np.ndarray]) -> np.ndarray:
-    """Encode N steps at once: ``(N, 4 + size)`` uint8, one CDR payload a row."""
-    n_rows = len(columns["t"])
-    widths = {f: (0 if f in SCALAR_FIELDS else columns[f].shape[1]) for f in STEP_NAMES}
-    parts, size = step_layout(widths)
-    buf = np.zeros((n_rows, 4 + size), dtype=np.uint8)
-    buf[:, :4] = _HEADER
+@functools.lru_cache(maxsize=32)
+def _word_layout(widths: tuple[tuple[str, int], ...]) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+    """A step payload of these vector ``widths`` as 4-byte words (every CDR value of a step is
+    4-aligned, so a payload is whole words): the words that do not change from step to step
+    (the encapsulation header, the vectors' lengths, the padding) and where the data words go,
+    in the order of ``STEP_NAMES``' values (each float64 two words)."""
+    width = dict(widths)
+    parts, size = step_layout(width)
+    words = np.zeros((4 + size) // 4, dtype="<u4")
+    words[0] = np.frombuffer(_HEADER.tobytes(), "<u4")[0]
+    data = []
     for f, len_off, off in parts:
-        col = np.ascontiguousarray(columns[f], dtype="<f8")
+        w = width.get(f, 1)
         if len_off >= 0:
-            buf[:, 4 + len_off : 8 + len_off] = np.frombuffer(np.uint32(widths[f]).astype("<u4").tobytes(), np.uint8)
-            w = widths[f]
-        else:
-            w = 1
-        if w:
-            buf[:, 4 + off : 4 + off + 8 * w] = col.reshape(n_rows, w).view(np.uint8)
-    return buf
+            words[(4 + len_off) // 4] = w
+        data.append((4 + off) // 4 + np.arange(2 * w))
+    return words, np.concatenate(data), tuple(f for f, _, _ in parts)
+
+
+def encode_steps(columns: dict[str, np.ndarray]) -> np.ndarray:
+    """Encode N steps at once: ``(N, 4 + size)`` uint8, one CDR payload a row (the fields'
+    values gathered into one array, written into the payloads' words in one step)."""
+    n_rows = len(columns["t"])
+    widths = tuple((f, columns[f].shape[1]) for f in STEP_NAMES if f not in SCALAR_FIELDS)
+    words, data, names = _word_layout(widths)
+    values = np.empty((n_rows, len(data) // 2), dtype="<f8")
+    at = 0
+    for f in names:
+        col = columns[f]
+        w = 1 if col.ndim == 1 else col.shape[1]
+        values[:, at:at + w] = col.reshape(n_rows, w)
+        at += w
+    out = np.empty((n_rows, len(words)), dtype="<u4")
+    out[:] = words
+    out[:, data] = values.view("<u4")
+    return out.view(np.uint8)
 
 
 def decode_steps(payloads: list[bytes]) -> dict[str, np.ndarray]:

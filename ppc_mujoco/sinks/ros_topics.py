@@ -215,21 +215,27 @@ class Template:
         f8 = [_mark_f8(k) for k in range(n_f8)]
         i4 = [_mark_i4(k) for k in range(n_i4)]
         raw = encode(make(f8, i4))
-        self.bytes = np.frombuffer(raw, np.uint8)
-        self.f8 = np.array([_find(raw, np.float64(v).astype("<f8").tobytes()) for v in f8], dtype=np.int64)
-        self.i4 = np.array([_find(raw, np.uint32(v).astype("<u4").tobytes()) for v in i4], dtype=np.int64)
+        self.size = len(raw)
+        # CDR puts every float64 and int32 of a message at a multiple of 4 (of 8 after the 4-byte
+        # header): the message is filled as 4-byte words, padded to whole words
+        self.words = np.frombuffer(raw + bytes(-len(raw) % 4), "<u4")
+        f8_at = np.array([_find(raw, np.float64(v).astype("<f8").tobytes()) for v in f8], dtype=np.int64)
+        i4_at = np.array([_find(raw, np.uint32(v).astype("<u4").tobytes()) for v in i4], dtype=np.int64)
+        if np.any(f8_at % 4) or np.any(i4_at % 4):
+            raise ValueError("a template's value is not at a multiple of 4 bytes")
+        self.f8_words = (f8_at[:, None] // 4 + np.arange(2)).ravel()
+        self.i4_words = i4_at // 4
 
     def fill(self, f8: np.ndarray, i4: np.ndarray) -> np.ndarray:
         """``(N, L)`` uint8 payloads from ``f8`` ``(N, n_f8)`` and ``i4`` ``(N, n_i4)``."""
-        n = len(f8) if len(self.f8) else len(i4)
-        out = np.tile(self.bytes, (n, 1))
-        if len(self.f8):
-            vals = np.ascontiguousarray(f8, dtype="<f8").view(np.uint8).reshape(n, -1, 8)
-            out[:, self.f8[:, None] + np.arange(8)] = vals
-        if len(self.i4):
-            vals = np.ascontiguousarray(np.asarray(i4).astype("<u4")).view(np.uint8).reshape(n, -1, 4)
-            out[:, self.i4[:, None] + np.arange(4)] = vals
-        return out
+        n = len(f8) if len(self.f8_words) else len(i4)
+        out = np.empty((n, len(self.words)), dtype="<u4")
+        out[:] = self.words
+        if len(self.f8_words):
+            out[:, self.f8_words] = np.ascontiguousarray(f8, dtype="<f8").view("<u4").reshape(n, -1)
+        if len(self.i4_words):
+            out[:, self.i4_words] = np.asarray(i4).astype("<u4")
+        return out.view(np.uint8)[:, :self.size]
 
 
 def _mark_f8(k: int) -> float:
