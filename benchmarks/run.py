@@ -167,14 +167,26 @@ def bench_loop(steps: int, repeat: int, sinks: bool) -> list[dict]:
         # compile / load once: the loop and, for ``full``, the sinks' compiled encoders (not in the first round)
         _run_with_sinks(setup.with_duration(10 * setup.scenario.control_period), tmp / f"{name}_warm" if sinks else None)
         arm, resolved = setup.arm, setup.scenario
-        seconds, ratio = _rounds({"rollout": rollout_stepper(arm.model, arm.qpos_adr, resolved.q0, steps, resolved.substeps),
-                                  "timed": rollout_stepper(arm.model, arm.qpos_adr, resolved.q0, steps, resolved.substeps, timers=True),
-                                  "bare": partial(bare_loop, arm.model, arm.qpos_adr, resolved.q0, steps, resolved.substeps),
-                                  "ours": partial(_run_with_sinks, s, tmp / name if sinks else None)}, repeat)
+        short = max(1, steps // 10)
+        fns = {"rollout": rollout_stepper(arm.model, arm.qpos_adr, resolved.q0, steps, resolved.substeps),
+               "timed": rollout_stepper(arm.model, arm.qpos_adr, resolved.q0, steps, resolved.substeps, timers=True),
+               "bare": partial(bare_loop, arm.model, arm.qpos_adr, resolved.q0, steps, resolved.substeps),
+               "ours": partial(_run_with_sinks, s, tmp / name if sinks else None),
+               "rollout_short": rollout_stepper(arm.model, arm.qpos_adr, resolved.q0, short, resolved.substeps),
+               "ours_short": partial(_run_with_sinks, _for_steps(name, short), tmp / name if sinks else None)}
+        times: dict[str, list[float]] = {k: [] for k in fns}
+        for _ in range(repeat):
+            for k, fn in fns.items():
+                times[k].append(_best(fn, 1))
+        t = {k: np.asarray(v) for k, v in times.items()}
+        # marginal: the long run less the short one over the steps between (a run's fixed cost not counted)
+        ours_m, roll_m = (t["ours"] - t["ours_short"]) / (steps - short), (t["rollout"] - t["rollout_short"]) / (steps - short)
         rows.append({"scenario": name, "steps": steps, "substeps": resolved.substeps,
-                     **{f"{k}_us": v / steps * 1e6 for k, v in seconds.items()},
-                     "timed_x": ratio["timed"], "bare_x": ratio["bare"], "ours_x": ratio["ours"],
-                     "ratio": ratio["ours"] / ratio["bare"]})
+                     **{f"{k}_us": float(np.median(t[k])) / steps * 1e6 for k in ("rollout", "timed", "bare", "ours")},
+                     "timed_x": float(np.median(t["timed"] / t["rollout"])), "bare_x": float(np.median(t["bare"] / t["rollout"])),
+                     "ours_x": float(np.median(t["ours"] / t["rollout"])),
+                     "ours_marginal_us": float(np.median(ours_m)) * 1e6, "rollout_marginal_us": float(np.median(roll_m)) * 1e6,
+                     "marginal_x": float(np.median(ours_m / roll_m))})
     return rows
 
 
@@ -188,11 +200,20 @@ SINK_SETS: dict[str, Callable[[Path], list]] = {
 }
 
 
+def _wall_and_cpu(fn: Callable[[], object]) -> tuple[float, float]:
+    """Wall seconds of ``fn()`` and the CPU seconds of the process meanwhile (every thread)."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    fn()
+    return time.perf_counter() - t0, time.process_time() - c0
+
+
 def bench_sinks(name: str, steps: int, repeat: int) -> list[dict]:
     """The scenario ``name`` for ``steps`` and ``steps // 10`` control steps with each of
     ``SINK_SETS``, all in the same rounds: µs/step of the long run (the whole ``simulate``
-    call) and the marginal µs/step (long − short over the steps between), each the median
-    of its rounds; the sinks' cost is each set's marginal less that of no sinks."""
+    call), the marginal µs/step (long − short over the steps between) of wall and of the
+    process's CPU (all threads: what the sinks cost where no core is free for their
+    threads), each the median of its rounds; the sinks' cost is each set's marginal less
+    that of no sinks, round by round."""
     tmp = Path(tempfile.mkdtemp())
     short = max(1, steps // 10)
     long_s, short_s = _for_steps(name, steps), _for_steps(name, short)
@@ -204,20 +225,20 @@ def bench_sinks(name: str, steps: int, repeat: int) -> list[dict]:
         for length, s in (("long", long_s), ("short", short_s)):
             fns[f"{label}|{length}"] = partial(lambda s, make: simulate(s, sinks=make(tmp / "run"), keep_log=False),
                                                s, make)
-    times: dict[str, list[float]] = {k: [] for k in fns}
+    times: dict[str, list[tuple[float, float]]] = {k: [] for k in fns}
     for _ in range(repeat):
         for k, fn in fns.items():
-            times[k].append(_best(fn, 1))
+            times[k].append(_wall_and_cpu(fn))
     rows = []
-    base_marginal = None
+    base: dict[str, np.ndarray] = {}
     for label in SINK_SETS:
-        whole = np.asarray(times[f"{label}|long"])
-        marginal = (whole - np.asarray(times[f"{label}|short"])) / (steps - short) * 1e6
-        row = {"sinks": label, "whole_us": float(np.median(whole)) / steps * 1e6, "marginal_us": float(np.median(marginal))}
-        if base_marginal is None:
-            base_marginal = marginal
-        row["added_us"] = float(np.median(marginal - base_marginal))
-        rows.append(row)
+        long_t, short_t = np.asarray(times[f"{label}|long"]), np.asarray(times[f"{label}|short"])
+        marginal = (long_t - short_t) / (steps - short) * 1e6  # (rounds, wall / CPU)
+        base = base or {"marginal": marginal}
+        added = np.median(marginal - base["marginal"], axis=0)
+        rows.append({"sinks": label, "whole_us": float(np.median(long_t[:, 0])) / steps * 1e6,
+                     "marginal_us": float(np.median(marginal[:, 0])), "added_us": float(added[0]),
+                     "cpu_us": float(np.median(marginal[:, 1])), "cpu_added_us": float(added[1])})
     return rows
 
 
@@ -420,22 +441,28 @@ def main(argv: list[str] | None = None) -> int:
             print(f"## {part}: {title}, {a.steps:,} control steps, against mujoco.rollout (one thread) "
                   "and a bare mj_step1/mj_step2 Python loop\n")
             print("| scenario | substeps | rollout [µs/step] | rollout, stage timers on [µs/step] | Python loop [µs/step] | "
-                  "ppc-mujoco [µs/step] | timers on × rollout | Python loop × rollout | **ppc-mujoco × rollout** |\n"
-                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+                  "ppc-mujoco [µs/step] | timers on × rollout | Python loop × rollout | **ppc-mujoco × rollout** | "
+                  "rollout, marginal [µs/step] | ppc-mujoco, marginal [µs/step] | **marginal × rollout** |\n"
+                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
             for r in bench_loop(a.steps, a.repeat, sinks):
                 print(f"| {r['scenario']} | {r['substeps']} | {r['rollout_us']:.2f} | {r['timed_us']:.2f} | {r['bare_us']:.2f} | "
-                      f"{r['ours_us']:.2f} | {r['timed_x']:.2f} | {r['bare_x']:.2f} | **{r['ours_x']:.2f}** |")
+                      f"{r['ours_us']:.2f} | {r['timed_x']:.2f} | {r['bare_x']:.2f} | **{r['ours_x']:.2f}** | "
+                      f"{r['rollout_marginal_us']:.2f} | {r['ours_marginal_us']:.2f} | **{r['marginal_x']:.2f}** |")
             print("\n(µs per control step; rollout: one thread, MuJoCo's stage timers off as in the engine; the Python "
-                  "loop with the timers on, as `import mujoco` leaves them; × rollout: the median of the per-round ratios)\n")
+                  "loop with the timers on, as `import mujoco` leaves them; × rollout: the median of the per-round ratios; "
+                  f"marginal: runs of {a.steps:,} and {a.steps // 10:,} steps differenced, so that a run's fixed cost "
+                  f"(setup, the sinks' begin and end) is not counted; load {os.getloadavg()[0]:.2f} at the end)\n")
     if {"sinks", "all"} & set(a.what):
         print(f"## sinks: {a.scenario}, {a.steps:,} control steps, each sink set in the same rounds (load "
               f"{os.getloadavg()[0]:.2f})\n")
-        print("| sinks | whole run [µs/step] | marginal [µs/step] | sinks' marginal cost [µs/step] |\n| --- | --- | --- | --- |")
+        print("| sinks | whole run [µs/step] | marginal [µs/step] | sinks' cost [µs/step] | CPU, marginal [µs/step] | "
+              "sinks' CPU [µs/step] |\n| --- | --- | --- | --- | --- | --- |")
         for r in bench_sinks(a.scenario, a.steps, a.repeat):
-            print(f"| {r['sinks']} | {r['whole_us']:.2f} | {r['marginal_us']:.2f} | {r['added_us']:+.2f} |")
-        print(f"\n(whole run: the `simulate` call over its steps; marginal: runs of {a.steps:,} and {a.steps // 10:,} "
-              "steps differenced; sinks' cost: the per-round difference of the marginals to no sinks; medians of "
-              f"{a.repeat} rounds)\n")
+            print(f"| {r['sinks']} | {r['whole_us']:.2f} | {r['marginal_us']:.2f} | {r['added_us']:+.2f} | {r['cpu_us']:.2f} | "
+                  f"{r['cpu_added_us']:+.2f} |")
+        print(f"\n(whole run: the `simulate` call over its steps, wall; marginal: runs of {a.steps:,} and {a.steps // 10:,} "
+              "steps differenced; sinks' cost: the per-round difference of the marginals to no sinks; CPU: of the process, "
+              f"every thread; medians of {a.repeat} rounds; load {os.getloadavg()[0]:.2f} at the end)\n")
     if {"live", "all"} & set(a.what):
         r = bench_live(a.steps, a.repeat)
         print(f"## live: the paper scenario, {a.steps:,} control steps, MCAP + .rrd, and the same streamed to a web viewer\n")
