@@ -16,6 +16,9 @@ results and how they were taken. Nothing here is a test: no threshold is asserte
   sink only and both, in rounds: µs per control step of the whole ``simulate`` call and the
   marginal µs per step (runs of ``--steps`` and a tenth of it differenced, so that a run's
   fixed cost, its sinks' ``begin`` and ``end`` and the files' finishing, is not counted).
+* ``gil``: whether the compiled loop releases the GIL while it steps: a Python thread counts
+  while the main thread steps the paper scenario through the engine's compiled entry point,
+  and while it runs Python for as long (increments per second in each).
 * ``live``: the paper scenario with its files, against the same also streamed live to a web
   viewer (``ppc-mujoco run --serve-web``), and streamed alone.
 * ``process``: ``ppc-mujoco run`` of the paper scenario for 200 s, the whole process,
@@ -42,6 +45,7 @@ import resource
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Callable
 from functools import partial
@@ -55,7 +59,9 @@ from mujoco.rollout import Rollout
 
 from benchmarks.executors import bench_executors, print_executors
 from ppc_mujoco.apps.viewer import WebViewer
-from ppc_mujoco.simulation.engine import run_scenarios, simulate
+from ppc_mujoco.simulation.engine import BLOCK, run_scenarios, simulate
+from ppc_mujoco.simulation.engine import Batch as EngineBatch
+from ppc_mujoco.simulation.loop import compiled_for, ready_loop
 from ppc_mujoco.simulation.natives import stage_timers_off
 from ppc_mujoco.simulation.prepare import RunSetup, prepare
 from ppc_mujoco.sinks.mcap import McapSink
@@ -242,6 +248,41 @@ def bench_sinks(name: str, steps: int, repeat: int) -> list[dict]:
     return rows
 
 
+def bench_gil(steps: int) -> dict:
+    """Increments per second of a Python thread counting while the main thread steps the paper
+    scenario ``steps`` control steps block by block through the loop's compiled entry point
+    (as the engine does), and while the main thread runs Python for as long: near the same
+    (or more) if the compiled loop releases the GIL, near none if it held it."""
+    setup = prepare(_for_steps("paper", steps))
+    batch = EngineBatch([setup])
+    ready_loop(batch._arguments(0, 0, 0))
+    run = compiled_for(batch._arguments(0, 0, 0))
+    count, stop = [0], threading.Event()
+
+    def counter() -> None:
+        while not stop.is_set():
+            count[0] += 1
+
+    thread = threading.Thread(target=counter)
+    thread.start()
+    try:
+        time.sleep(0.05)
+        with stage_timers_off():
+            c0, t0 = count[0], time.perf_counter()
+            for k0 in range(0, steps, BLOCK):
+                batch._fill_block(k0)
+                run(*batch._arguments(0, k0, k0 + BLOCK))
+            c1, t1 = count[0], time.perf_counter()
+        x = 0
+        while time.perf_counter() - t1 < t1 - t0:
+            x += 1
+        c2, t2 = count[0], time.perf_counter()
+    finally:
+        stop.set()
+        thread.join()
+    return {"loop_s": t1 - t0, "during_loop": (c1 - c0) / (t1 - t0), "during_python": (c2 - c1) / (t2 - t1)}
+
+
 def bench_live(steps: int, repeat: int) -> dict:
     """The paper scenario with the MCAP and .rrd sinks, against the same streamed live to a
     ``rerun --serve-web`` server as it goes (``ppc-mujoco run --serve-web``: blocks of 1000
@@ -422,7 +463,7 @@ def machine() -> str:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m benchmarks.run")
     p.add_argument("what", nargs="*", default=["all"],
-                   choices=["loop", "full", "sinks", "live", "process", "sweep", "executors", "startup", "all"])
+                   choices=["loop", "full", "sinks", "gil", "live", "process", "sweep", "executors", "startup", "all"])
     p.add_argument("--steps", type=int, default=100_000, help="loop/full: control steps per run (default 100000)")
     p.add_argument("--scenario", default="paper", help="sinks: the shipped scenario (default paper)")
     p.add_argument("--runs", type=int, default=500, help="sweep: runs (default 500)")
@@ -463,6 +504,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\n(whole run: the `simulate` call over its steps, wall; marginal: runs of {a.steps:,} and {a.steps // 10:,} "
               "steps differenced; sinks' cost: the per-round difference of the marginals to no sinks; CPU: of the process, "
               f"every thread; medians of {a.repeat} rounds; load {os.getloadavg()[0]:.2f} at the end)\n")
+    if {"gil", "all"} & set(a.what):
+        r = bench_gil(a.steps)
+        print(f"## gil: a Python thread counting while the compiled loop steps the paper scenario ({a.steps:,} steps, "
+              f"{r['loop_s']:.2f} s) and while the main thread runs Python\n")
+        print("| main thread | counter [M increments/s] |\n| --- | --- |")
+        print(f"| in the compiled loop | {r['during_loop'] / 1e6:.2f} |\n| running Python | {r['during_python'] / 1e6:.2f} |\n")
     if {"live", "all"} & set(a.what):
         r = bench_live(a.steps, a.repeat)
         print(f"## live: the paper scenario, {a.steps:,} control steps, MCAP + .rrd, and the same streamed to a web viewer\n")
