@@ -12,6 +12,13 @@ results and how they were taken. Nothing here is a test: no threshold is asserte
   of ``mj_step1`` / ``ctrl`` / ``mj_step2`` (+ the scenario's substeps) on the same compiled
   model, the same steps and substeps, in rounds.
 * ``full``: the same with the MCAP and Rerun sinks.
+* ``sinks``: the paper scenario (``--scenario``) with no sinks, the MCAP sink only, the Rerun
+  sink only and both, in rounds: µs per control step of the whole ``simulate`` call and the
+  marginal µs per step (runs of ``--steps`` and a tenth of it differenced, so that a run's
+  fixed cost, its sinks' ``begin`` and ``end`` and the files' finishing, is not counted).
+* ``gil``: whether the compiled loop releases the GIL while it steps: a Python thread counts
+  while the main thread steps the paper scenario through the engine's compiled entry point,
+  and while it runs Python for as long (increments per second in each).
 * ``live``: the paper scenario with its files, against the same also streamed live to a web
   viewer (``ppc-mujoco run --serve-web``), and streamed alone.
 * ``process``: ``ppc-mujoco run`` of the paper scenario for 200 s, the whole process,
@@ -38,6 +45,7 @@ import resource
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Callable
 from functools import partial
@@ -45,12 +53,15 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+from mcap.writer import CompressionType
 from mujoco.batch import Batch
 from mujoco.rollout import Rollout
 
 from benchmarks.executors import bench_executors, print_executors
 from ppc_mujoco.apps.viewer import WebViewer
-from ppc_mujoco.simulation.engine import run_scenarios, simulate
+from ppc_mujoco.simulation.engine import BLOCK, run_scenarios, simulate
+from ppc_mujoco.simulation.engine import Batch as EngineBatch
+from ppc_mujoco.simulation.loop import compiled_for, ready_loop
 from ppc_mujoco.simulation.natives import stage_timers_off
 from ppc_mujoco.simulation.prepare import RunSetup, prepare
 from ppc_mujoco.sinks.mcap import McapSink
@@ -162,15 +173,114 @@ def bench_loop(steps: int, repeat: int, sinks: bool) -> list[dict]:
         # compile / load once: the loop and, for ``full``, the sinks' compiled encoders (not in the first round)
         _run_with_sinks(setup.with_duration(10 * setup.scenario.control_period), tmp / f"{name}_warm" if sinks else None)
         arm, resolved = setup.arm, setup.scenario
-        seconds, ratio = _rounds({"rollout": rollout_stepper(arm.model, arm.qpos_adr, resolved.q0, steps, resolved.substeps),
-                                  "timed": rollout_stepper(arm.model, arm.qpos_adr, resolved.q0, steps, resolved.substeps, timers=True),
-                                  "bare": partial(bare_loop, arm.model, arm.qpos_adr, resolved.q0, steps, resolved.substeps),
-                                  "ours": partial(_run_with_sinks, s, tmp / name if sinks else None)}, repeat)
+        short = max(1, steps // 10)
+        fns = {"rollout": rollout_stepper(arm.model, arm.qpos_adr, resolved.q0, steps, resolved.substeps),
+               "timed": rollout_stepper(arm.model, arm.qpos_adr, resolved.q0, steps, resolved.substeps, timers=True),
+               "bare": partial(bare_loop, arm.model, arm.qpos_adr, resolved.q0, steps, resolved.substeps),
+               "ours": partial(_run_with_sinks, s, tmp / name if sinks else None),
+               "rollout_short": rollout_stepper(arm.model, arm.qpos_adr, resolved.q0, short, resolved.substeps),
+               "ours_short": partial(_run_with_sinks, _for_steps(name, short), tmp / name if sinks else None)}
+        times: dict[str, list[float]] = {k: [] for k in fns}
+        for _ in range(repeat):
+            for k, fn in fns.items():
+                times[k].append(_best(fn, 1))
+        t = {k: np.asarray(v) for k, v in times.items()}
+        # marginal: the long run less the short one over the steps between (a run's fixed cost not counted)
+        ours_m, roll_m = (t["ours"] - t["ours_short"]) / (steps - short), (t["rollout"] - t["rollout_short"]) / (steps - short)
         rows.append({"scenario": name, "steps": steps, "substeps": resolved.substeps,
-                     **{f"{k}_us": v / steps * 1e6 for k, v in seconds.items()},
-                     "timed_x": ratio["timed"], "bare_x": ratio["bare"], "ours_x": ratio["ours"],
-                     "ratio": ratio["ours"] / ratio["bare"]})
+                     **{f"{k}_us": float(np.median(t[k])) / steps * 1e6 for k in ("rollout", "timed", "bare", "ours")},
+                     "timed_x": float(np.median(t["timed"] / t["rollout"])), "bare_x": float(np.median(t["bare"] / t["rollout"])),
+                     "ours_x": float(np.median(t["ours"] / t["rollout"])),
+                     "ours_marginal_us": float(np.median(ours_m)) * 1e6, "rollout_marginal_us": float(np.median(roll_m)) * 1e6,
+                     "marginal_x": float(np.median(ours_m / roll_m))})
     return rows
+
+
+#: The sink sets of ``sinks``: name and the sinks it writes into ``stem.*``.
+SINK_SETS: dict[str, Callable[[Path], list]] = {
+    "no sinks": lambda stem: [],
+    "MCAP only": lambda stem: [McapSink(stem.with_suffix(".mcap"))],
+    "MCAP only, chunks not compressed": lambda stem: [McapSink(stem.with_suffix(".mcap"), compression=CompressionType.NONE)],
+    ".rrd only": lambda stem: [RerunSink(stem.with_suffix(".rrd"))],
+    "MCAP + .rrd": lambda stem: [McapSink(stem.with_suffix(".mcap")), RerunSink(stem.with_suffix(".rrd"))],
+}
+
+
+def _wall_and_cpu(fn: Callable[[], object]) -> tuple[float, float]:
+    """Wall seconds of ``fn()`` and the CPU seconds of the process meanwhile (every thread)."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    fn()
+    return time.perf_counter() - t0, time.process_time() - c0
+
+
+def bench_sinks(name: str, steps: int, repeat: int) -> list[dict]:
+    """The scenario ``name`` for ``steps`` and ``steps // 10`` control steps with each of
+    ``SINK_SETS``, all in the same rounds: µs/step of the long run (the whole ``simulate``
+    call), the marginal µs/step (long − short over the steps between) of wall and of the
+    process's CPU (all threads: what the sinks cost where no core is free for their
+    threads), each the median of its rounds; the sinks' cost is each set's marginal less
+    that of no sinks, round by round."""
+    tmp = Path(tempfile.mkdtemp())
+    short = max(1, steps // 10)
+    long_s, short_s = _for_steps(name, steps), _for_steps(name, short)
+    warm = prepare(long_s)
+    for make in SINK_SETS.values():  # the loop and the sinks' compiled encoders loaded
+        simulate(warm.with_duration(10 * warm.scenario.control_period), sinks=make(tmp / "warm"), keep_log=False)
+    fns: dict[str, Callable[[], object]] = {}
+    for label, make in SINK_SETS.items():
+        for length, s in (("long", long_s), ("short", short_s)):
+            fns[f"{label}|{length}"] = partial(lambda s, make: simulate(s, sinks=make(tmp / "run"), keep_log=False),
+                                               s, make)
+    times: dict[str, list[tuple[float, float]]] = {k: [] for k in fns}
+    for _ in range(repeat):
+        for k, fn in fns.items():
+            times[k].append(_wall_and_cpu(fn))
+    rows = []
+    base: dict[str, np.ndarray] = {}
+    for label in SINK_SETS:
+        long_t, short_t = np.asarray(times[f"{label}|long"]), np.asarray(times[f"{label}|short"])
+        marginal = (long_t - short_t) / (steps - short) * 1e6  # (rounds, wall / CPU)
+        base = base or {"marginal": marginal}
+        added = np.median(marginal - base["marginal"], axis=0)
+        rows.append({"sinks": label, "whole_us": float(np.median(long_t[:, 0])) / steps * 1e6,
+                     "marginal_us": float(np.median(marginal[:, 0])), "added_us": float(added[0]),
+                     "cpu_us": float(np.median(marginal[:, 1])), "cpu_added_us": float(added[1])})
+    return rows
+
+
+def bench_gil(steps: int) -> dict:
+    """Increments per second of a Python thread counting while the main thread steps the paper
+    scenario ``steps`` control steps block by block through the loop's compiled entry point
+    (as the engine does), and while the main thread runs Python for as long: near the same
+    (or more) if the compiled loop releases the GIL, near none if it held it."""
+    setup = prepare(_for_steps("paper", steps))
+    batch = EngineBatch([setup])
+    ready_loop(batch._arguments(0, 0, 0))
+    run = compiled_for(batch._arguments(0, 0, 0))
+    count, stop = [0], threading.Event()
+
+    def counter() -> None:
+        while not stop.is_set():
+            count[0] += 1
+
+    thread = threading.Thread(target=counter)
+    thread.start()
+    try:
+        time.sleep(0.05)
+        with stage_timers_off():
+            c0, t0 = count[0], time.perf_counter()
+            for k0 in range(0, steps, BLOCK):
+                batch._fill_block(k0)
+                run(*batch._arguments(0, k0, k0 + BLOCK))
+            c1, t1 = count[0], time.perf_counter()
+        x = 0
+        while time.perf_counter() - t1 < t1 - t0:
+            x += 1
+        c2, t2 = count[0], time.perf_counter()
+    finally:
+        stop.set()
+        thread.join()
+    return {"loop_s": t1 - t0, "during_loop": (c1 - c0) / (t1 - t0), "during_python": (c2 - c1) / (t2 - t1)}
 
 
 def bench_live(steps: int, repeat: int) -> dict:
@@ -352,8 +462,10 @@ def machine() -> str:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m benchmarks.run")
-    p.add_argument("what", nargs="*", default=["all"], choices=["loop", "full", "live", "process", "sweep", "executors", "startup", "all"])
+    p.add_argument("what", nargs="*", default=["all"],
+                   choices=["loop", "full", "sinks", "gil", "live", "process", "sweep", "executors", "startup", "all"])
     p.add_argument("--steps", type=int, default=100_000, help="loop/full: control steps per run (default 100000)")
+    p.add_argument("--scenario", default="paper", help="sinks: the shipped scenario (default paper)")
     p.add_argument("--runs", type=int, default=500, help="sweep: runs (default 500)")
     p.add_argument("--sweep-steps", type=int, default=2000, help="sweep: control steps per run (default 2000)")
     p.add_argument("--threads", type=int, default=os.cpu_count() or 1)
@@ -370,13 +482,34 @@ def main(argv: list[str] | None = None) -> int:
             print(f"## {part}: {title}, {a.steps:,} control steps, against mujoco.rollout (one thread) "
                   "and a bare mj_step1/mj_step2 Python loop\n")
             print("| scenario | substeps | rollout [µs/step] | rollout, stage timers on [µs/step] | Python loop [µs/step] | "
-                  "ppc-mujoco [µs/step] | timers on × rollout | Python loop × rollout | **ppc-mujoco × rollout** |\n"
-                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+                  "ppc-mujoco [µs/step] | timers on × rollout | Python loop × rollout | **ppc-mujoco × rollout** | "
+                  "rollout, marginal [µs/step] | ppc-mujoco, marginal [µs/step] | **marginal × rollout** |\n"
+                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
             for r in bench_loop(a.steps, a.repeat, sinks):
                 print(f"| {r['scenario']} | {r['substeps']} | {r['rollout_us']:.2f} | {r['timed_us']:.2f} | {r['bare_us']:.2f} | "
-                      f"{r['ours_us']:.2f} | {r['timed_x']:.2f} | {r['bare_x']:.2f} | **{r['ours_x']:.2f}** |")
+                      f"{r['ours_us']:.2f} | {r['timed_x']:.2f} | {r['bare_x']:.2f} | **{r['ours_x']:.2f}** | "
+                      f"{r['rollout_marginal_us']:.2f} | {r['ours_marginal_us']:.2f} | **{r['marginal_x']:.2f}** |")
             print("\n(µs per control step; rollout: one thread, MuJoCo's stage timers off as in the engine; the Python "
-                  "loop with the timers on, as `import mujoco` leaves them; × rollout: the median of the per-round ratios)\n")
+                  "loop with the timers on, as `import mujoco` leaves them; × rollout: the median of the per-round ratios; "
+                  f"marginal: runs of {a.steps:,} and {a.steps // 10:,} steps differenced, so that a run's fixed cost "
+                  f"(setup, the sinks' begin and end) is not counted; load {os.getloadavg()[0]:.2f} at the end)\n")
+    if {"sinks", "all"} & set(a.what):
+        print(f"## sinks: {a.scenario}, {a.steps:,} control steps, each sink set in the same rounds (load "
+              f"{os.getloadavg()[0]:.2f})\n")
+        print("| sinks | whole run [µs/step] | marginal [µs/step] | sinks' cost [µs/step] | CPU, marginal [µs/step] | "
+              "sinks' CPU [µs/step] |\n| --- | --- | --- | --- | --- | --- |")
+        for r in bench_sinks(a.scenario, a.steps, a.repeat):
+            print(f"| {r['sinks']} | {r['whole_us']:.2f} | {r['marginal_us']:.2f} | {r['added_us']:+.2f} | {r['cpu_us']:.2f} | "
+                  f"{r['cpu_added_us']:+.2f} |")
+        print(f"\n(whole run: the `simulate` call over its steps, wall; marginal: runs of {a.steps:,} and {a.steps // 10:,} "
+              "steps differenced; sinks' cost: the per-round difference of the marginals to no sinks; CPU: of the process, "
+              f"every thread; medians of {a.repeat} rounds; load {os.getloadavg()[0]:.2f} at the end)\n")
+    if {"gil", "all"} & set(a.what):
+        r = bench_gil(a.steps)
+        print(f"## gil: a Python thread counting while the compiled loop steps the paper scenario ({a.steps:,} steps, "
+              f"{r['loop_s']:.2f} s) and while the main thread runs Python\n")
+        print("| main thread | counter [M increments/s] |\n| --- | --- |")
+        print(f"| in the compiled loop | {r['during_loop'] / 1e6:.2f} |\n| running Python | {r['during_python'] / 1e6:.2f} |\n")
     if {"live", "all"} & set(a.what):
         r = bench_live(a.steps, a.repeat)
         print(f"## live: the paper scenario, {a.steps:,} control steps, MCAP + .rrd, and the same streamed to a web viewer\n")

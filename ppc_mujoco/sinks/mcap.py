@@ -35,7 +35,6 @@ import contextlib
 import io
 import json
 import platform
-from functools import partial
 from pathlib import Path
 from typing import Optional
 
@@ -67,7 +66,7 @@ from .mcap_codec import (
     time_ns,
 )
 from .mcap_reader import Recording, read_recording
-from .mcap_writer import add_messages
+from .mcap_writer import Messages, add_messages
 from .ros_topics import RosTopics
 
 __all__ = [
@@ -147,12 +146,15 @@ class McapSink:
     share one); ``end`` finishes the file, ``commit`` moves it onto ``path``, ``abort`` removes
     it. A write the system refuses is raised as a ``WriteError`` naming ``path``."""
 
-    def __init__(self, path: str | Path, *, chunk_size: int = 1 << 20, bulk: bool = True):
-        """``bulk=False`` adds the step messages one ``Writer.add_message`` at a time (the
-        reference the bulk path is tested against; same bytes, slower)."""
+    def __init__(self, path: str | Path, *, chunk_size: int = 1 << 20, bulk: bool = True,
+                 compression: CompressionType = COMPRESSION):
+        """``bulk=False`` adds the messages one ``Writer.add_message`` at a time (the
+        reference the bulk path is tested against; same bytes, slower). ``compression``: of
+        the chunks (``COMPRESSION`` unless measuring another)."""
         self.path = Path(path)
         self.tmp: Optional[Path] = None
         self.chunk_size = chunk_size
+        self.compression = compression
         self.bulk = bulk
         self._seq = 0
         self._file: Optional[io.BufferedWriter] = None
@@ -161,7 +163,7 @@ class McapSink:
         self.tmp = temporary_path(self.path)
         with writing(self.path):
             self._file = open(self.tmp, "wb")
-            w = Writer(self._file, chunk_size=self.chunk_size, compression=COMPRESSION)
+            w = Writer(self._file, chunk_size=self.chunk_size, compression=self.compression)
             w.start(profile=PROFILE, library=LIBRARY)
             step_schema = w.register_schema(STEP_SCHEMA_NAME, "ros2msg", STEP_SCHEMA.encode())
             event_schema = w.register_schema(EVENT_SCHEMA_NAME, "ros2msg", EVENT_SCHEMA.encode())
@@ -178,15 +180,15 @@ class McapSink:
                 for f in files.others:
                     media = "application/xml" if f.path.lower().endswith(".xml") else "application/octet-stream"
                     w.add_attachment(0, 0, MODEL_FILE_PREFIX + f.path, media, f.data)
-            self._ros = RosTopics(w, ctx, partial(add_messages, bulk=self.bulk))  # /joint_states, /tf, /tf_static, /clock, /ppc/scene
+            self._ros = RosTopics(w, ctx)  # /joint_states, /tf, /tf_static, /clock, /ppc/scene
         self._writer = w
 
     def write(self, block: dict[str, np.ndarray]) -> None:
-        payloads = encode_steps(block)
+        """The block's steps and its messages on the ROS 2 topics, added in one call."""
         stamps = time_ns(block["t"])
+        groups = [Messages(self._step, stamps, encode_steps(block), self._seq), *self._ros.messages(block, stamps)]
         with writing(self.path):
-            self._seq = add_messages(self._writer, self._step, stamps, payloads, self._seq, bulk=self.bulk)
-            self._ros.write(block, stamps)
+            self._seq = add_messages(self._writer, groups, bulk=self.bulk)[0]
 
     def event(self, ev: Event) -> None:
         ts = int(time_ns(np.asarray(ev.t)))
