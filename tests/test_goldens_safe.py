@@ -70,7 +70,7 @@ def test_golden_list_names_the_study_tables_too():
     assert listed.returncode == 0, listed.stderr
     lines = listed.stdout.splitlines()
     for table in sorted((ROOT / "recordings" / "studies").glob("*.csv")):  # every committed table is some study's
-        name = next(n for n in ("control_period", "monte_carlo", "baseline", "camera", "servo") if table.name.startswith(n + "_"))
+        name = next(n for n in ("control_period", "monte_carlo", "baseline", "camera", "servo", "sensitivity") if table.name.startswith(n + "_"))
         assert any(line.startswith(f"{name}: ") and f"recordings/studies/{name}_*.csv" in line for line in lines), table
 
 

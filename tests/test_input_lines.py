@@ -142,5 +142,5 @@ def test_study_laws_names_the_shipped_laws_file_in_one_line(capsys, tmp_path, mo
     assert run_main("study", "laws", "--out", str(tmp_path / "out")) == 2
     line = one_line(capsys)  # was 17 lines, one per key of a study the laws file does not have
     assert line.endswith("laws.yaml: this is a laws file (the laws the studies compare, named by a study's laws: key), "
-                         "not a study; studies: baseline, camera, control_period, monte_carlo, servo"), line
+                         "not a study; studies: baseline, camera, control_period, monte_carlo, sensitivity, servo"), line
     assert not (tmp_path / "out").exists()

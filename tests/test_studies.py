@@ -21,6 +21,7 @@ import pytest
 from ppc_mujoco.apps.studies import Runner, load_study, read_tables, run_study, summarise
 from ppc_mujoco.apps.study_data import KEY_COLUMNS
 from ppc_mujoco.apps.study_figures import draw_study
+from ppc_mujoco.arm.model import load_arm
 from ppc_mujoco.cli import main
 from ppc_mujoco.simulation.engine import simulate
 
@@ -148,6 +149,10 @@ _HEAD = (f"base: {ROOT / 'scenarios' / 'paper.yaml'}\nlaws: {STUDIES / 'laws.yam
     ("study: control_period\n" + _HEAD + "  - {kind: threshold, name: p, knob: control_period, levels: [1, 2], "
      "conditions: [{label: a}], paired: [[a, b]]}\n", "paired"),
     ("study: my_study\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc]}\n", "study"),
+    ("study: sensitivity\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc], population: {phi_hat0: [[0.5, 0.1], [0.2, 1.0]]}}\n",
+     "population.phi_hat0"),
+    ("study: sensitivity\n" + _HEAD + "  - {kind: threshold, name: p, knob: control_period, levels: [1, 2], "
+     "conditions: [{label: a, population: {start_within: 1.5}}]}\n", "population.start_within"),
 ])
 def test_a_hostile_study_file_is_one_line_naming_the_file_and_the_key_before_any_run(text, key, tmp_path, monkeypatch,
                                                                                      capsys):
@@ -185,3 +190,32 @@ def test_the_pareto_magnitudes_are_over_held_runs_only():
     held = [r["chatter"] for r in tables["pareto"] if r["law"] == "constant_gain" and r["gain_scale"] == 0.5 and r["held"]]
     assert len(held) == 5 and "over its 5 held runs" in line
     assert f"chatter {float(np.median(held)):.3g} [" in line, line
+
+
+def test_a_condition_that_moves_the_bound_or_the_box_draws_its_starts_again_and_one_that_moves_omega_does_not(tmp_path):
+    """The start rule is judged on the condition's own bound: with Δ / 2 the population's
+    starts (within 0.9 of the paper's Δ) would leave the bound at t = 0 and refuse to run;
+    a box or a start rule of its own draws inside it; ω keeps the very same starts."""
+    sf, path = load_study(STUDIES / "sensitivity.yaml")
+    runner = Runner(sf, path, threads=1, say=lambda line: None)
+    population = runner.draws(range(10))
+    cond = {c.label: c for b in sf.blocks if b.kind == "threshold" for c in b.conditions}
+    half = cond["Δ / 2"]
+    redrawn = runner.redrawn(population, half.population, half.set)
+    reference = runner.scenario(half.set)
+    arm = load_arm(reference)
+    x_d0 = np.asarray(reference.trajectory.evaluate(0.0)[0])
+    ratio = [np.max(np.abs(x_d0 - arm.x0(np.asarray(d["q0"]))) / reference.bounds.rho0) for d in redrawn.values()]
+    assert max(ratio) < 0.9 and sorted(redrawn) == sorted(population)
+    before = [np.max(np.abs(x_d0 - arm.x0(np.asarray(d["q0"]))) / reference.bounds.rho0) for d in population.values()]
+    assert max(before) >= 1.0  # the population's own starts: some outside Δ / 2 at t = 0
+    wide = cond["box [0.05, 1.5] m"]
+    lo, hi = wide.population.phi_hat0
+    inside = runner.redrawn(population, wide.population, wide.set)
+    assert all(lo[j] <= d["controller.phi_hat0"][j] <= hi[j] for d in inside.values() for j in range(2))
+    assert any(d["controller.phi_hat0"][0] > 1.0 for d in inside.values())  # beyond the population's box
+    edge = cond["start within 0.5 Δ"]
+    near = runner.redrawn(population, edge.population, edge.set)
+    assert max(np.max(np.abs(x_d0 - arm.x0(np.asarray(d["q0"]))) / runner.nominal.bounds.rho0) for d in near.values()) < 0.5
+    fast = cond["ω × 2"]
+    assert runner.redrawn(population, fast.population, fast.set) is population

@@ -56,7 +56,16 @@ from ..simulation.results import RunResult
 from ..sinks.files import atomic_write
 from ..spec import shipped
 from ..spec.scenario import Scenario, parse_scenario
-from ..spec.study import MatchBlock, ParetoBlock, PointsBlock, RateBlock, StudyFile, ThresholdBlock, parse_study
+from ..spec.study import (
+    MatchBlock,
+    ParetoBlock,
+    PointsBlock,
+    PopulationChange,
+    RateBlock,
+    StudyFile,
+    ThresholdBlock,
+    parse_study,
+)
 from ..spec.validation import parse_yaml
 from ..spec.variants import load_document, set_key
 from ..version import __version__, dependency_versions
@@ -227,14 +236,19 @@ class Runner:
         return {"draw": i, **{f"phi_hat0_{j + 1}": float(v) for j, v in enumerate(phi)},
                 **{f"q0_{j + 1}": float(v) for j, v in enumerate(q)}}
 
-    def draws(self, indices: Sequence[int]) -> dict[int, dict]:
-        """The draws ``indices`` of the population: ``{i: overrides}``."""
-        pop = self.sf.population
+    def draws(self, indices: Sequence[int], *, change: Optional[PopulationChange] = None,
+              overrides: Optional[dict] = None) -> dict[int, dict]:
+        """The draws ``indices`` of the population (with ``change``: in its box, under its
+        start rule), the start rule judged on the scenario with ``overrides``: ``{i: overrides}``."""
+        pop = self.sf.population if change is None else self.sf.population.model_copy(
+            update=change.model_dump(exclude_none=True))
+        overrides = overrides or {}
+        reference = self.scenario(overrides)
         q0 = np.asarray(self.base["q0"], dtype=float)
         phi0 = np.asarray(self.base["controller"]["phi_hat0"], dtype=float)
-        arm = load_arm(self.nominal)
-        x_d0 = np.asarray(self.nominal.trajectory.evaluate(0.0)[0])
-        bounds = self.nominal.bounds
+        arm = load_arm(reference)
+        x_d0 = np.asarray(reference.trajectory.evaluate(0.0)[0])
+        bounds = reference.bounds
         out = {}
         for i in indices:
             rng = np.random.default_rng([pop.seed, i])
@@ -246,7 +260,7 @@ class Runner:
                 if np.all(np.abs(e0) < pop.start_within * bound):
                     draw = {"controller.phi_hat0": [float(v) for v in phi], "q0": [float(v) for v in q], "sensing.seed": i}
                     try:
-                        prepare(self.scenario(draw), arm=arm)
+                        prepare(self.scenario({**overrides, **draw}), arm=arm)
                     except ScenarioError:
                         continue
                     out[i] = draw
@@ -255,6 +269,18 @@ class Runner:
                 raise ScenarioError(f"draw {i}: no start inside {pop.start_within:g} of the bounds in 1000 tries",
                                     key="population")
         return out
+
+
+    def redrawn(self, draws: dict[int, dict], change: Optional[PopulationChange], overrides: dict) -> dict[int, dict]:
+        """The draws of a block or condition: the population's ``draws``, or the same indices
+        drawn again when it changes the box or the start rule (``change``) or when its
+        ``overrides`` move what the start rule is relative to (the bounds, the path's start)."""
+        reference = self.scenario(overrides)
+        moved = [(reference.bounds.rho0, self.nominal.bounds.rho0), (reference.bounds.lower, self.nominal.bounds.lower),
+                 (reference.trajectory.evaluate(0.0)[0], self.nominal.trajectory.evaluate(0.0)[0])]
+        if change is None and all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in moved):
+            return draws
+        return self.draws(list(draws), change=change, overrides=overrides)
 
 
 def _groups(setups: Sequence[Any]) -> list[list[int]]:
@@ -274,7 +300,10 @@ def _threshold(runner: Runner, block: ThresholdBlock, draws: dict[int, dict]) ->
     rows = []
     for cond in block.conditions:
         fixed = {**runner.law(cond.law), **cond.set}
-        mine = runner.starts(cond.start, draws, cond.first)
+        chosen = runner.starts("draws", draws, cond.first)
+        if cond.start == "draws":  # the paper's start, and its seeds, take nothing of the draws' starts
+            chosen = runner.redrawn(chosen, cond.population, fixed)
+        mine = runner.starts(cond.start, chosen)
 
         def evaluate(pairs, fixed=fixed, cond=cond, mine=mine):
             res = runner.run([{**fixed, **knob.keys(level, nv), **mine[d]} for d, level in pairs],
@@ -343,7 +372,7 @@ def _bound(runner: Runner, fixed: dict, keys: dict, draws: dict[int, dict], rows
 def _rate(runner: Runner, block: RateBlock, draws: dict[int, dict]) -> list[dict]:
     rows = []
     levels: list[Optional[tuple[str, int]]] = list(block.at) or [None]
-    draws = runner.starts("draws", draws, block.first)
+    draws = runner.redrawn(runner.starts("draws", draws, block.first), block.population, {**block.set})
     for at in levels:
         keys = KNOBS[at[0]].keys(at[1], runner.values) if at else {}
         for law in block.laws:
@@ -495,13 +524,18 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                 lines.append(f"  paired: {_paired(knob, rows, a, b)}")
         elif isinstance(block, RateBlock):
             lines.append(f"{block.name}: P(break) per law ({dur:g} s runs)")
+            changes = [f"{k} = {v}" for k, v in block.set.items()]
+            if block.population is not None:  # its own starts
+                changes += [f"population.{k} = {v}" for k, v in block.population.model_dump(exclude_none=True).items()]
             levels: list[Optional[tuple[str, int]]] = [*block.at] if block.at else [None]
             for at in levels:
                 here = [r for r in rows if not at or (r["knob"] == at[0] and r["level"] == at[1])]
                 if at and here:
                     lines.append(f"  at {KNOBS[at[0]].name} = {KNOBS[at[0]].show(here[0]['value'])} (level {at[1]}):")
+                elif not at:
+                    lines.append(f"  at {', '.join(changes)}:" if changes else "  nominal:")
                 else:
-                    lines.append("  nominal:" if not at else f"  at {at[0]} level {at[1]}: no rows")
+                    lines.append(f"  at {at[0]} level {at[1]}: no rows")
                 for law in block.laws:
                     rs = [r for r in here if r["law"] == law]
                     if rs:

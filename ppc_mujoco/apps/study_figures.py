@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..simulation.engine import simulate
+from ..spec.study import RateBlock, ThresholdBlock
 from .study_data import KNOBS, quantiles, rate_of
 from .style import BLUE, GREY, ORANGE, PAGE_WIDTH, RED, SERIES, figure, law_colour, law_marker, plain_log, save, styled
 
@@ -417,8 +418,39 @@ def _monte_carlo(sf, runner, tables, path: Path) -> Path:
     return _finish(fig, path)
 
 
+def _sensitivity(sf, runner, tables, path: Path) -> Path:
+    fig, axes = figure(2, 2, width=PAGE_WIDTH, row_height=2.6)
+    nominal = [b for b in sf.blocks if isinstance(b, RateBlock) and b.laws == ["ppc"]]
+    entries = [(f"ppc, {b.name}", rate_of(tables[b.name])) for b in nominal if tables.get(b.name)]
+    rate_bars(axes[0, 0], entries, title="(a) ppc's nominal guarantee, one knob moved (MuJoCo, 1 ms)")
+    ax = axes[0, 1]
+    for block in (b for b in sf.blocks if isinstance(b, ThresholdBlock)):
+        knob = KNOBS[block.knob]
+        for j, cond in enumerate(block.conditions):
+            ecdf(ax, _threshold_values(tables[block.name], cond.label), label=cond.label, colour=SERIES[j % len(SERIES)],
+                 ls=["-", "--", ":", "-."][j // len(SERIES) % 4], factor=knob.factor)
+        ax.set(xlabel=f"first failure: {knob.name} [{knob.unit}]", ylabel="fraction of draws broken at or below",
+               title="(b) the period's first failure, one knob moved (kinematic)")
+    ax.legend(loc="upper left", fontsize=5)
+    combined = [b for b in sf.blocks if isinstance(b, RateBlock) and b.laws != ["ppc"]]
+    for block in combined:
+        rows = tables[block.name]
+        rate_bars(axes[1, 0], _rate_entries(rows, block.laws), title=f"(c) every law, {block.name} condition (MuJoCo)")
+        ax = axes[1, 1]
+        shown = [law for law in ("ppc", "constant_gain_peak_kappa", "bechlioulis_rovithakis_k2", "funnel_controller",
+                                 "ppc_error_filter") if law in block.laws]
+        for j, law in enumerate(shown):
+            ecdf(ax, [max(r["margin_min"], -0.5) for r in rows if r["law"] == law], label=law, colour=law_colour(law),
+                 ls=["-", "--", ":", "-.", "--"][j])
+        ax.axvline(0.0, color="k", lw=0.6)
+        ax.set(xlabel="margin 1 − max|e|/Δ up to the first crossing (< 0: broke; clipped at −0.5)",
+               ylabel="fraction of draws ≤ margin", title=f"(d) margins, {block.name} condition")
+        ax.legend(loc="upper left", fontsize=5.5)
+    return _finish(fig, path)
+
+
 FIGURES = {"control_period": _control_period, "servo": _servo, "camera": _camera, "baseline": _baseline,
-           "monte_carlo": _monte_carlo}
+           "monte_carlo": _monte_carlo, "sensitivity": _sensitivity}
 
 
 def draw_study(sf, runner, tables: dict[str, list[dict]], path: Path) -> Path:

@@ -14,7 +14,7 @@ from ..errors import ScenarioError
 from .scenario import path_text
 from .validation import problems_from
 
-__all__ = ["PopulationFile", "Condition", "LongCheck", "ThresholdBlock", "RateBlock", "ParetoBlock", "PointsBlock",
+__all__ = ["PopulationFile", "PopulationChange", "Condition", "LongCheck", "ThresholdBlock", "RateBlock", "ParetoBlock", "PointsBlock",
            "MatchBlock", "Block", "StudyFile", "is_laws_file", "parse_study"]
 
 
@@ -23,6 +23,17 @@ class _Strict(BaseModel):
 
 
 # -- study files -------------------------------------------------------------------------
+
+def _checked_box(value: Optional[list[list[float]]]) -> Optional[list[list[float]]]:
+    """A box of φ̂(0): ``[lower, upper]``, as long as each other, ``0 < lower <= upper``."""
+    if value is None:
+        return value
+    if len(value) != 2 or len(value[0]) != len(value[1]):
+        raise ValueError(f"expected [lower, upper], two lists of the same length, got {value}")
+    if not all(0 < lo <= hi for lo, hi in zip(*value)):
+        raise ValueError(f"expected 0 < lower <= upper on every link, got {value}")
+    return value
+
 
 class PopulationFile(_Strict):
     """The draws: ``φ̂(0)`` uniform in a box, ``q0`` the base's plus a uniform offset, the
@@ -34,6 +45,27 @@ class PopulationFile(_Strict):
     q0_spread: Optional[list[float]] = Field(None, description="± offset of q0 per joint [rad]; default: none")
     start_within: float = Field(0.9, gt=0, le=1, description="starts with |e_i(0)| >= start_within b_i are redrawn")
 
+    @field_validator("phi_hat0")
+    @classmethod
+    def _box(cls, value):
+        return _checked_box(value)
+
+
+class PopulationChange(_Strict):
+    """A block's or a condition's change to the population: its draws are drawn again (each
+    from its own generator, as the population's) in another box of φ̂(0) or under another
+    start rule. The draws are drawn again too when a condition's ``set`` moves what the start
+    rule is relative to (the bounds, the path's start)."""
+
+    phi_hat0: Optional[list[list[float]]] = Field(None, description="[lower, upper] of φ̂(0) [m]; default: the population's")
+    start_within: Optional[float] = Field(None, gt=0, le=1, description="starts with |e_i(0)| >= start_within b_i are "
+                                          "redrawn; default: the population's")
+
+    @field_validator("phi_hat0")
+    @classmethod
+    def _box(cls, value):
+        return _checked_box(value)
+
 
 class Condition(_Strict):
     label: str
@@ -43,6 +75,7 @@ class Condition(_Strict):
         "draws", description="the population's draws; the base scenario's start alone (draw -1); or the base's start "
         "with each draw's sensing seed")
     first: Optional[int] = Field(None, ge=1, description="only the first draws of the population (a paired subset)")
+    population: Optional[PopulationChange] = Field(None, description="another box of φ̂(0) or start rule (its draws drawn again)")
 
 
 class LongCheck(_Strict):
@@ -94,6 +127,7 @@ class RateBlock(_Strict):
     duration: Optional[float] = None
     long_check: Optional[LongCheck] = Field(None, description="the first draws that held, again for longer")
     first: Optional[int] = Field(None, ge=1, description="only the first draws of the population")
+    population: Optional[PopulationChange] = Field(None, description="another box of φ̂(0) or start rule (its draws drawn again)")
 
 
 class ParetoBlock(_Strict):
@@ -125,7 +159,8 @@ Block = Annotated[Union[ThresholdBlock, RateBlock, ParetoBlock, PointsBlock, Mat
 class StudyFile(_Strict):
     """A study file (``scenarios/studies/NAME.yaml``)."""
 
-    study: str = Field(..., description="which figure to draw: control_period, servo, camera, baseline, monte_carlo")
+    study: str = Field(..., description="which figure to draw: control_period, servo, camera, baseline, monte_carlo, "
+                       "sensitivity")
     description: str = ""
     base: str = Field(..., description="scenario file, relative to this file")
     laws: str = Field("laws.yaml", description="the laws file, relative to this file")
