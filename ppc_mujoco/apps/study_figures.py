@@ -424,10 +424,10 @@ def _sensitivity(sf, runner, tables, path: Path) -> Path:
     entries = [(f"ppc, {b.name}", rate_of(tables[b.name])) for b in nominal if tables.get(b.name)]
     rate_bars(axes[0, 0], entries, title="(a) ppc's nominal guarantee, one knob moved (MuJoCo, 1 ms)")
     ax = axes[0, 1]
-    for block in (b for b in sf.blocks if isinstance(b, ThresholdBlock)):
-        knob = KNOBS[block.knob]
-        for j, cond in enumerate(block.conditions):
-            ecdf(ax, _threshold_values(tables[block.name], cond.label), label=cond.label, colour=SERIES[j % len(SERIES)],
+    for scan in (b for b in sf.blocks if isinstance(b, ThresholdBlock)):
+        knob = KNOBS[scan.knob]
+        for j, cond in enumerate(scan.conditions):
+            ecdf(ax, _threshold_values(tables[scan.name], cond.label), label=cond.label, colour=SERIES[j % len(SERIES)],
                  ls=["-", "--", ":", "-."][j // len(SERIES) % 4], factor=knob.factor)
         ax.set(xlabel=f"first failure: {knob.name} [{knob.unit}]", ylabel="fraction of draws broken at or below",
                title="(b) the period's first failure, one knob moved (kinematic)")
