@@ -30,7 +30,7 @@ from .test_level_scan import bisected
 
 TABLES = ROOT / "recordings" / "studies"
 STUDIES = ROOT / "scenarios" / "studies"
-NAMES = ["control_period", "servo", "camera", "baseline", "monte_carlo"]
+NAMES = ["control_period", "servo", "camera", "baseline", "monte_carlo", "sensitivity"]
 #: The draws re-run by default: the first and one more (every block runs at least 10 draws).
 SUBSET = (0, 7)
 

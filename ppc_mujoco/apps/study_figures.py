@@ -422,16 +422,17 @@ def _sensitivity(sf, runner, tables, path: Path) -> Path:
     fig, axes = figure(2, 2, width=PAGE_WIDTH, row_height=2.6)
     nominal = [b for b in sf.blocks if isinstance(b, RateBlock) and b.laws == ["ppc"]]
     entries = [(f"ppc, {b.name}", rate_of(tables[b.name])) for b in nominal if tables.get(b.name)]
-    rate_bars(axes[0, 0], entries, title="(a) ppc's nominal guarantee, one knob moved (MuJoCo, 1 ms)")
+    rate_bars(axes[0, 0], entries, title="(a) ppc, one knob moved (MuJoCo)")
     ax = axes[0, 1]
+    colours = ["k", *SERIES, RED]  # the reference in black
     for scan in (b for b in sf.blocks if isinstance(b, ThresholdBlock)):
         knob = KNOBS[scan.knob]
         for j, cond in enumerate(scan.conditions):
-            ecdf(ax, _threshold_values(tables[scan.name], cond.label), label=cond.label, colour=SERIES[j % len(SERIES)],
-                 ls=["-", "--", ":", "-."][j // len(SERIES) % 4], factor=knob.factor)
+            ecdf(ax, _threshold_values(tables[scan.name], cond.label), label=cond.label, colour=colours[j % len(colours)],
+                 ls=["-", "--", ":"][j // len(colours) % 3], factor=knob.factor)
         ax.set(xlabel=f"first failure: {knob.name} [{knob.unit}]", ylabel="fraction of draws broken at or below",
-               title="(b) the period's first failure, one knob moved (kinematic)")
-    ax.legend(loc="upper left", fontsize=5)
+               title="(b) first failure of T (kinematic), one knob moved", ylim=(0, 1.6), yticks=np.linspace(0, 1, 6))
+    ax.legend(loc="upper left", fontsize=5, ncol=2)
     combined = [b for b in sf.blocks if isinstance(b, RateBlock) and b.laws != ["ppc"]]
     for block in combined:
         rows = tables[block.name]
@@ -443,7 +444,7 @@ def _sensitivity(sf, runner, tables, path: Path) -> Path:
             ecdf(ax, [max(r["margin_min"], -0.5) for r in rows if r["law"] == law], label=law, colour=law_colour(law),
                  ls=["-", "--", ":", "-.", "--"][j])
         ax.axvline(0.0, color="k", lw=0.6)
-        ax.set(xlabel="margin 1 − max|e|/Δ up to the first crossing (< 0: broke; clipped at −0.5)",
+        ax.set(xlabel="margin 1 − max|e|/Δ to the crossing (≥ −0.5)",
                ylabel="fraction of draws ≤ margin", title=f"(d) margins, {block.name} condition")
         ax.legend(loc="upper left", fontsize=5.5)
     return _finish(fig, path)
