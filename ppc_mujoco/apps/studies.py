@@ -270,7 +270,6 @@ class Runner:
                                     key="population")
         return out
 
-
     def redrawn(self, draws: dict[int, dict], change: Optional[PopulationChange], overrides: dict) -> dict[int, dict]:
         """The draws of a block or condition: the population's ``draws``, or the same indices
         drawn again when it changes the box or the start rule (``change``) or when its

@@ -4,7 +4,8 @@
 # condition (period, camera latency and noise, a soft servo and a torque limit together) for
 # every law.
 # * the nominal guarantee (MuJoCo, 1 ms, no sensing, as monte_carlo's nominal block, whose
-#   ppc row over the first 200 draws is the reference: 0 breaks): a rate block per knob value;
+#   ppc row over the first 200 draws is the reference: 0 breaks): a rate block per knob value,
+#   the two values that break it again under the kinematic engine (the 1 ms step alone);
 # * the period's first failure (kinematic engine, T = 1..64 ms, as control_period's period
 #   block, whose conditions "ppc, kinematic engine", "Γ = 15", "Γ = 60", "k = 0.5", "k = 2"
 #   are the reference and the gains' values; not repeated here): a condition per knob value.
@@ -18,8 +19,8 @@
 # ppc_no_kappa_cap (laws.yaml: kappa_max = 1e12 /s) runs the same draws without it.
 # Every run stops at its first crossing: a broken run's figures end at that step.
 # Sizes: the whole study regenerates in under 10 min of CPU on the loaded team machine (2
-# cores shared by 4-5 engineers; a trial at a third of these sizes, 6800 runs, took 50 s of
-# CPU): 200 draws a nominal knob value (16 x 220 runs with the long checks, as monte_carlo's
+# cores shared by 4-5 engineers; these sizes: 25437 runs, 150 s of CPU, 4.7 min of wall
+# clock): 200 draws a nominal knob value (18 x 220 runs with the long checks, as monte_carlo's
 # 200), 50 draws a period condition (each up to its first failure, about 40 levels; the
 # first 10 on all 64), 100 draws a law in the combined condition (1300 runs of 10 s).
 study: sensitivity
@@ -40,6 +41,8 @@ blocks:
   - {kind: rate, name: omega_double, laws: [ppc], first: 200, long_check: {draws: 20, duration: 20.0}, set: {trajectory.omega: 6.283185307179586}}
   - {kind: rate, name: omega_quadruple, laws: [ppc], first: 200, long_check: {draws: 20, duration: 20.0}, set: {trajectory.omega: 12.566370614359172}}
   - {kind: rate, name: omega_octuple, laws: [ppc], first: 200, long_check: {draws: 20, duration: 20.0}, set: {trajectory.omega: 25.132741228718345}}
+  - {kind: rate, name: delta_quarter_kinematic, laws: [ppc], first: 200, long_check: {draws: 20, duration: 20.0}, set: {engine: kinematic, bounds.Delta: [0.005, 0.0025]}}   # the 1 ms step alone, no servo
+  - {kind: rate, name: omega_octuple_kinematic, laws: [ppc], first: 200, long_check: {draws: 20, duration: 20.0}, set: {engine: kinematic, trajectory.omega: 25.132741228718345}}
   - {kind: rate, name: gamma_15, laws: [ppc], first: 200, long_check: {draws: 20, duration: 20.0}, set: {controller.Gamma: [15.0, 15.0]}}
   - {kind: rate, name: gamma_60, laws: [ppc], first: 200, long_check: {draws: 20, duration: 20.0}, set: {controller.Gamma: [60.0, 60.0]}}
   - {kind: rate, name: gamma_120, laws: [ppc], first: 200, long_check: {draws: 20, duration: 20.0}, set: {controller.Gamma: [120.0, 120.0]}}
