@@ -149,10 +149,10 @@ _HEAD = (f"base: {ROOT / 'scenarios' / 'paper.yaml'}\nlaws: {STUDIES / 'laws.yam
     ("study: control_period\n" + _HEAD + "  - {kind: threshold, name: p, knob: control_period, levels: [1, 2], "
      "conditions: [{label: a}], paired: [[a, b]]}\n", "paired"),
     ("study: my_study\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc]}\n", "study"),
-    ("study: sensitivity\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc], population: {phi_hat0: [[0.5, 0.1], [0.2, 1.0]]}}\n",
+    ("study: sensitivity\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc], population: {n: 2, phi_hat0: [[0.5, 0.1], [0.2, 1.0]]}}\n",
      "population.phi_hat0"),
     ("study: sensitivity\n" + _HEAD + "  - {kind: threshold, name: p, knob: control_period, levels: [1, 2], "
-     "conditions: [{label: a, population: {start_within: 1.5}}]}\n", "population.start_within"),
+     "conditions: [{label: a, population: {n: 2, start_within: 1.5}}]}\n", "population.start_within"),
 ])
 def test_a_hostile_study_file_is_one_line_naming_the_file_and_the_key_before_any_run(text, key, tmp_path, monkeypatch,
                                                                                      capsys):

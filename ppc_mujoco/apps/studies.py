@@ -60,7 +60,7 @@ from ..spec.study import (
     MatchBlock,
     ParetoBlock,
     PointsBlock,
-    PopulationChange,
+    PopulationFile,
     RateBlock,
     StudyFile,
     ThresholdBlock,
@@ -236,12 +236,11 @@ class Runner:
         return {"draw": i, **{f"phi_hat0_{j + 1}": float(v) for j, v in enumerate(phi)},
                 **{f"q0_{j + 1}": float(v) for j, v in enumerate(q)}}
 
-    def draws(self, indices: Sequence[int], *, change: Optional[PopulationChange] = None,
+    def draws(self, indices: Sequence[int], *, population: Optional[PopulationFile] = None,
               overrides: Optional[dict] = None) -> dict[int, dict]:
-        """The draws ``indices`` of the population (with ``change``: in its box, under its
-        start rule), the start rule judged on the scenario with ``overrides``: ``{i: overrides}``."""
-        pop = self.sf.population if change is None else self.sf.population.model_copy(
-            update=change.model_dump(exclude_none=True))
+        """The draws ``indices`` of the study's population (or of ``population``), the start
+        rule judged on the scenario with ``overrides``: ``{i: overrides}``."""
+        pop = population or self.sf.population
         overrides = overrides or {}
         reference = self.scenario(overrides)
         q0 = np.asarray(self.base["q0"], dtype=float)
@@ -270,16 +269,16 @@ class Runner:
                                     key="population")
         return out
 
-    def redrawn(self, draws: dict[int, dict], change: Optional[PopulationChange], overrides: dict) -> dict[int, dict]:
-        """The draws of a block or condition: the population's ``draws``, or the same indices
-        drawn again when it changes the box or the start rule (``change``) or when its
+    def redrawn(self, draws: dict[int, dict], population: Optional[PopulationFile], overrides: dict) -> dict[int, dict]:
+        """The draws of a block or condition: the study's ``draws``, or the same indices drawn
+        again from its own ``population`` (another box, another start rule) or when its
         ``overrides`` move what the start rule is relative to (the bounds, the path's start)."""
         reference = self.scenario(overrides)
         moved = [(reference.bounds.rho0, self.nominal.bounds.rho0), (reference.bounds.lower, self.nominal.bounds.lower),
                  (reference.trajectory.evaluate(0.0)[0], self.nominal.trajectory.evaluate(0.0)[0])]
-        if change is None and all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in moved):
+        if population is None and all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in moved):
             return draws
-        return self.draws(list(draws), change=change, overrides=overrides)
+        return self.draws(list(draws), population=population, overrides=overrides)
 
 
 def _groups(setups: Sequence[Any]) -> list[list[int]]:
@@ -524,8 +523,9 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
         elif isinstance(block, RateBlock):
             lines.append(f"{block.name}: P(break) per law ({dur:g} s runs)")
             changes = [f"{k} = {v}" for k, v in block.set.items()]
-            if block.population is not None:  # its own starts
-                changes += [f"population.{k} = {v}" for k, v in block.population.model_dump(exclude_none=True).items()]
+            if block.population is not None:  # its own starts: what differs from the study's
+                study = sf.population.model_dump()
+                changes += [f"population.{k} = {v}" for k, v in block.population.model_dump().items() if v != study[k]]
             levels: list[Optional[tuple[str, int]]] = [*block.at] if block.at else [None]
             for at in levels:
                 here = [r for r in rows if not at or (r["knob"] == at[0] and r["level"] == at[1])]

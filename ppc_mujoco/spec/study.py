@@ -14,7 +14,7 @@ from ..errors import ScenarioError
 from .scenario import path_text
 from .validation import problems_from
 
-__all__ = ["PopulationFile", "PopulationChange", "Condition", "LongCheck", "ThresholdBlock", "RateBlock", "ParetoBlock", "PointsBlock",
+__all__ = ["PopulationFile", "Condition", "LongCheck", "ThresholdBlock", "RateBlock", "ParetoBlock", "PointsBlock",
            "MatchBlock", "Block", "StudyFile", "is_laws_file", "parse_study"]
 
 
@@ -51,22 +51,6 @@ class PopulationFile(_Strict):
         return _checked_box(value)
 
 
-class PopulationChange(_Strict):
-    """A block's or a condition's change to the population: its draws are drawn again (each
-    from its own generator, as the population's) in another box of φ̂(0) or under another
-    start rule. The draws are drawn again too when a condition's ``set`` moves what the start
-    rule is relative to (the bounds, the path's start)."""
-
-    phi_hat0: Optional[list[list[float]]] = Field(None, description="[lower, upper] of φ̂(0) [m]; default: the population's")
-    start_within: Optional[float] = Field(None, gt=0, le=1, description="starts with |e_i(0)| >= start_within b_i are "
-                                          "redrawn; default: the population's")
-
-    @field_validator("phi_hat0")
-    @classmethod
-    def _box(cls, value):
-        return _checked_box(value)
-
-
 class Condition(_Strict):
     label: str
     law: str = Field("ppc", description="a law of laws.yaml")
@@ -75,7 +59,8 @@ class Condition(_Strict):
         "draws", description="the population's draws; the base scenario's start alone (draw -1); or the base's start "
         "with each draw's sensing seed")
     first: Optional[int] = Field(None, ge=1, description="only the first draws of the population (a paired subset)")
-    population: Optional[PopulationChange] = Field(None, description="another box of φ̂(0) or start rule (its draws drawn again)")
+    population: Optional[PopulationFile] = Field(
+        None, description="the draws of this condition (another box of φ̂(0), another start rule); default: the study's")
 
 
 class LongCheck(_Strict):
@@ -127,7 +112,7 @@ class RateBlock(_Strict):
     duration: Optional[float] = None
     long_check: Optional[LongCheck] = Field(None, description="the first draws that held, again for longer")
     first: Optional[int] = Field(None, ge=1, description="only the first draws of the population")
-    population: Optional[PopulationChange] = Field(None, description="another box of φ̂(0) or start rule (its draws drawn again)")
+    population: Optional[PopulationFile] = Field(None, description="the draws of this block; default: the study's")
 
 
 class ParetoBlock(_Strict):

@@ -9,10 +9,11 @@
 # * the period's first failure (kinematic engine, T = 1..64 ms, as control_period's period
 #   block, whose conditions "ppc, kinematic engine", "Γ = 15", "Γ = 60", "k = 0.5", "k = 2"
 #   are the reference and the gains' values; not repeated here): a condition per knob value.
-# A condition that changes the box, the start rule or the bound draws its starts again (each
-# draw from its own generator, the start rule judged on its own bound): Delta, box and start
-# rule conditions run other starts than the reference (compare them unpaired); omega, Gamma
-# and k run the very same starts (x_d(0) does not depend on omega).
+# A block or condition with a population of its own (another box, another start rule: the
+# study's otherwise) or whose set moves the bound draws its starts again (each draw from its
+# own generator, the start rule judged on its own bound): Delta, box and start rule values run
+# other starts than the reference (compare them unpaired); omega, Gamma and k run the very same
+# starts (x_d(0) does not depend on omega).
 # Run: ppc-mujoco study sensitivity --out DIR
 # The kappa cap: every law caps its gain kappa_i at controller.kappa_max, 1/T by default
 # (kernels/gain_law.py), a change to the paper's law (eq. 7 has no cap); the law
@@ -49,10 +50,10 @@ blocks:
   - {kind: rate, name: k_quarter, laws: [ppc], first: 200, long_check: {draws: 20, duration: 20.0}, set: {controller.k: [0.25, 0.25]}}
   - {kind: rate, name: k_half, laws: [ppc], first: 200, long_check: {draws: 20, duration: 20.0}, set: {controller.k: [0.5, 0.5]}}
   - {kind: rate, name: k_double, laws: [ppc], first: 200, long_check: {draws: 20, duration: 20.0}, set: {controller.k: [2.0, 2.0]}}
-  - {kind: rate, name: box_narrow, laws: [ppc], first: 200, long_check: {draws: 20, duration: 20.0}, population: {phi_hat0: [[0.45, 0.3], [0.75, 0.5]]}}   # true +-25 %
-  - {kind: rate, name: box_wide, laws: [ppc], first: 200, long_check: {draws: 20, duration: 20.0}, population: {phi_hat0: [[0.05, 0.05], [1.5, 1.5]]}}
-  - {kind: rate, name: start_half, laws: [ppc], first: 200, long_check: {draws: 20, duration: 20.0}, population: {start_within: 0.5}}
-  - {kind: rate, name: start_edge, laws: [ppc], first: 200, long_check: {draws: 20, duration: 20.0}, population: {start_within: 0.99}}
+  - {kind: rate, name: box_narrow, laws: [ppc], first: 200, long_check: {draws: 20, duration: 20.0}, population: {n: 200, seed: 1, phi_hat0: [[0.45, 0.3], [0.75, 0.5]], q0_spread: [0.02, 0.02], start_within: 0.9}}   # true +-25 %
+  - {kind: rate, name: box_wide, laws: [ppc], first: 200, long_check: {draws: 20, duration: 20.0}, population: {n: 200, seed: 1, phi_hat0: [[0.05, 0.05], [1.5, 1.5]], q0_spread: [0.02, 0.02], start_within: 0.9}}
+  - {kind: rate, name: start_half, laws: [ppc], first: 200, long_check: {draws: 20, duration: 20.0}, population: {n: 200, seed: 1, phi_hat0: [[0.1, 0.1], [1.0, 1.0]], q0_spread: [0.02, 0.02], start_within: 0.5}}
+  - {kind: rate, name: start_edge, laws: [ppc], first: 200, long_check: {draws: 20, duration: 20.0}, population: {n: 200, seed: 1, phi_hat0: [[0.1, 0.1], [1.0, 1.0]], q0_spread: [0.02, 0.02], start_within: 0.99}}
   # -- the period's first failure: kinematic engine, T = 1..64 ms, one knob moved ------------
   - kind: threshold
     name: period
@@ -67,10 +68,10 @@ blocks:
       - {label: "Δ × 2", first: 50, set: {engine: kinematic, bounds.Delta: [0.04, 0.02]}}
       - {label: "ω / 2", first: 50, set: {engine: kinematic, trajectory.omega: 1.5707963267948966}}
       - {label: "ω × 2", first: 50, set: {engine: kinematic, trajectory.omega: 6.283185307179586}}
-      - {label: "box true ± 25 %", first: 50, set: {engine: kinematic}, population: {phi_hat0: [[0.45, 0.3], [0.75, 0.5]]}}
-      - {label: "box [0.05, 1.5] m", first: 50, set: {engine: kinematic}, population: {phi_hat0: [[0.05, 0.05], [1.5, 1.5]]}}
-      - {label: "start within 0.5 Δ", first: 50, set: {engine: kinematic}, population: {start_within: 0.5}}
-      - {label: "start within 0.99 Δ", first: 50, set: {engine: kinematic}, population: {start_within: 0.99}}
+      - {label: "box true ± 25 %", first: 50, set: {engine: kinematic}, population: {n: 200, seed: 1, phi_hat0: [[0.45, 0.3], [0.75, 0.5]], q0_spread: [0.02, 0.02], start_within: 0.9}}
+      - {label: "box [0.05, 1.5] m", first: 50, set: {engine: kinematic}, population: {n: 200, seed: 1, phi_hat0: [[0.05, 0.05], [1.5, 1.5]], q0_spread: [0.02, 0.02], start_within: 0.9}}
+      - {label: "start within 0.5 Δ", first: 50, set: {engine: kinematic}, population: {n: 200, seed: 1, phi_hat0: [[0.1, 0.1], [1.0, 1.0]], q0_spread: [0.02, 0.02], start_within: 0.5}}
+      - {label: "start within 0.99 Δ", first: 50, set: {engine: kinematic}, population: {n: 200, seed: 1, phi_hat0: [[0.1, 0.1], [1.0, 1.0]], q0_spread: [0.02, 0.02], start_within: 0.99}}
     paired:                       # the same starts (omega does not move x_d(0)): a sign test of the first failures
       - ["ω / 2", "ppc (control_period's reference)"]
       - ["ω × 2", "ppc (control_period's reference)"]
