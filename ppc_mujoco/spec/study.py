@@ -25,6 +25,17 @@ class _Strict(BaseModel):
 
 # -- study files -------------------------------------------------------------------------
 
+def _checked_box(value: Optional[list[list[float]]]) -> Optional[list[list[float]]]:
+    """A box of φ̂(0): ``[lower, upper]``, as long as each other, ``0 < lower <= upper``."""
+    if value is None:
+        return value
+    if len(value) != 2 or len(value[0]) != len(value[1]):
+        raise ValueError(f"expected [lower, upper], two lists of the same length, got {value}")
+    if not all(0 < lo <= hi for lo, hi in zip(*value)):
+        raise ValueError(f"expected 0 < lower <= upper on every link, got {value}")
+    return value
+
+
 class PopulationFile(_Strict):
     """The draws: ``φ̂(0)`` uniform in a box, ``q0`` the base's plus a uniform offset, the
     sensing seed = the draw's index; draw ``i`` uses its own generator ``(seed, i)``."""
@@ -38,10 +49,7 @@ class PopulationFile(_Strict):
     @field_validator("phi_hat0")
     @classmethod
     def _box(cls, value):
-        if value is not None and (len(value) != 2 or len(value[0]) != len(value[1])
-                                  or any(lo > hi for lo, hi in zip(*value))):
-            raise ValueError(f"expected [lower, upper], two lists of one value per link with lower <= upper, got {value}")
-        return value
+        return _checked_box(value)
 
 
 class _OwnBase(_Strict):
@@ -65,6 +73,8 @@ class Condition(_Strict):
         "draws", description="the population's draws; the base scenario's start alone (draw -1); or the base's start "
         "with each draw's sensing seed")
     first: Optional[int] = Field(None, ge=1, description="only the first draws of the population (a paired subset)")
+    population: Optional[PopulationFile] = Field(
+        None, description="the draws of this condition (another box of φ̂(0), another start rule); default: the study's")
 
 
 class LongCheck(_Strict):
@@ -166,7 +176,8 @@ Block = Annotated[Union[ThresholdBlock, RateBlock, ParetoBlock, PointsBlock, Mat
 class StudyFile(_Strict):
     """A study file (``scenarios/studies/NAME.yaml``)."""
 
-    study: str = Field(..., description="which figure to draw: control_period, servo, camera, baseline, monte_carlo, arms")
+    study: str = Field(..., description="which figure to draw: control_period, servo, camera, baseline, monte_carlo, "
+                       "sensitivity, arms")
     description: str = ""
     base: str = Field(..., description="scenario file, relative to this file")
     laws: str = Field("laws.yaml", description="the laws file, relative to this file")
