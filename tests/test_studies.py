@@ -148,11 +148,20 @@ _HEAD = (f"base: {ROOT / 'scenarios' / 'paper.yaml'}\nlaws: {STUDIES / 'laws.yam
     ("study: control_period\n" + _HEAD + "  - {kind: threshold, name: p, knob: control_period, levels: [1, 2], "
      "conditions: [{label: a}], paired: [[a, b]]}\n", "paired"),
     ("study: my_study\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc]}\n", "study"),
+    ("study: control_period\n" + _HEAD.replace(str(ROOT / "scenarios" / "paper.yaml"), "missing_scenario.yaml")
+     + "  - {kind: rate, name: r, laws: [ppc]}\n", "base"),
+    ("study: control_period\n" + _HEAD.replace(str(STUDIES / "laws.yaml"), "missing_rivals.yaml")
+     + "  - {kind: rate, name: r, laws: [ppc]}\n", "laws"),
+    ("study: control_period\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc], first: 5}\n", "blocks.r.first"),
+    ("study: control_period\n" + _HEAD + "  - {kind: threshold, name: p, knob: control_period, levels: [1, 2], "
+     "conditions: [{label: a, first: 3}]}\n", "blocks.p.conditions.a.first"),
 ])
 def test_a_hostile_study_file_is_one_line_naming_the_file_and_the_key_before_any_run(text, key, tmp_path, monkeypatch,
                                                                                      capsys):
     """Reversed levels, a pairing of an unknown condition and a study that names no figure
-    were tracebacks (the last after every run of the study)."""
+    were tracebacks (the last after every run of the study); a missing base or laws file was
+    a line that named the missing file but not the study's key; a ``first`` above the
+    population's n ran the population silently."""
     monkeypatch.chdir(tmp_path)
     path = tmp_path / "bad.yaml"
     path.write_text(text)
