@@ -17,8 +17,9 @@ import os
 
 import numpy as np
 import pytest
+import yaml
 
-from ppc_mujoco.apps.studies import Runner, load_study, read_tables, run_study, summarise
+from ppc_mujoco.apps.studies import Runner, load_study, read_tables, run_study, summarise, tuned_gain
 from ppc_mujoco.apps.study_data import KEY_COLUMNS
 from ppc_mujoco.apps.study_figures import draw_study
 from ppc_mujoco.cli import main
@@ -218,3 +219,20 @@ def test_the_acting_force_above_its_clamp_is_the_servo_s_implicit_velocity_term(
     np.testing.assert_allclose(tau_acting[:-1][~clamped], (tau_servo[:-1] + implicit)[~clamped], rtol=0, atol=1e-9)
     peak = np.unravel_index(np.argmax(np.abs(tau_acting[:-1])), tau_acting[:-1].shape)
     assert abs(tau_acting[peak]) == pytest.approx(1.0712, abs=1e-4) and not clamped[peak]  # joint 1 at t = 4.317 s
+
+
+def test_the_matched_laws_are_the_tuning_block_s_gains():
+    """Fair rivals: every ``*_matched`` law of laws.yaml is its base law with the gain per axis
+    that the baseline study's ``tune`` block found (the committed table), so the tuning is
+    reproducible (the subset test re-runs the block) and the rate blocks run what it found;
+    each tuned run holds with at least PPC's margin on each axis of the paper's start."""
+    sf, _ = load_study(STUDIES / "baseline.yaml")
+    (block,) = [b for b in sf.blocks if b.kind == "tune"]
+    rows = read_tables(sf, "baseline", TABLES)[block.name]
+    laws = yaml.safe_load((STUDIES / "laws.yaml").read_text())
+    for tuned in block.laws:
+        (row,) = [r for r in rows if r["law"] == tuned.law]
+        assert row["label"] == tuned.label and row["converged"] == 1 and row["held"] == 1
+        assert row["margin_1"] >= row["target_margin_1"] and row["margin_2"] >= row["target_margin_2"]
+        gains = [tuned_gain(row["level_1"], block.per_octave), tuned_gain(row["level_2"], block.per_octave)]
+        assert laws[tuned.label] == {**laws[tuned.law], tuned.key: gains}, tuned.label

@@ -16,7 +16,10 @@ round in one batch):
 * ``pareto``: the constant gain over a grid of gains, and the laws, on the same draws
   (P(break) against noise amplification: chatter, peak |u|, feedback effort);
 * ``points``: single runs of the paper's start (tables of steady error, drift, forces);
-* ``match``: constant gains matched to the paper run by a figure (``apps.baseline``).
+* ``match``: constant gains matched to the paper run by a figure (``apps.baseline``);
+* ``tune``: every rival's gain per axis tuned by one rule on the paper's start (matched
+  margin: per axis the smallest gain of a grid that holds with at least PPC's margin on
+  that axis); the tuned laws (``*_matched`` of ``laws.yaml``) copy its table.
 
 Every run stops at its first crossing of the bound (``UNTIL_CROSSING``), so the figures of
 a broken run are those up to its first crossing, never of the motion after the break.
@@ -56,7 +59,7 @@ from ..simulation.results import RunResult
 from ..sinks.files import atomic_write
 from ..spec import shipped
 from ..spec.scenario import Scenario, parse_scenario
-from ..spec.study import MatchBlock, ParetoBlock, PointsBlock, RateBlock, StudyFile, ThresholdBlock, parse_study
+from ..spec.study import MatchBlock, ParetoBlock, PointsBlock, RateBlock, StudyFile, ThresholdBlock, TuneBlock, parse_study
 from ..spec.validation import parse_yaml
 from ..spec.variants import load_document, set_key
 from ..version import __version__, dependency_versions
@@ -404,6 +407,64 @@ def _match(runner: Runner, block: MatchBlock) -> list[dict]:
     return rows
 
 
+def tuned_gain(level: int, per_octave: int) -> float:
+    """The gain of level ``j`` of a ``tune`` block, ``2^(j/per_octave)`` (what ``laws.yaml`` copies)."""
+    return float(2.0 ** (level / per_octave))
+
+
+def _tune(runner: Runner, block: TuneBlock) -> list[dict]:
+    """Matched margin, one rule for every law: per axis the smallest level ``j`` of
+    ``block.levels`` whose run holds with at least the reference's margin on that axis,
+    every level scanned (no monotonicity assumed), the other axis at its current level;
+    both axes from the highest level, updated together, until the pair repeats."""
+    (ref,) = runner.run([runner.law(block.reference)], duration=block.duration, label=f"{block.name}: {block.reference}")
+    target = [float(v) for v in ref.metrics.margin]
+    axes = range(len(target))
+    lo, hi = block.levels
+    rows = [{"law": block.reference, "label": block.reference, **_figures(ref)}]
+    for tuned in block.laws:
+        base = runner.law(tuned.law)
+        chosen: list[int] = [hi] * len(target)
+        seen: list[list[int]] = []
+        evaluations, rounds, converged, short = 0, 0, False, ""
+        while rounds < block.rounds:
+            rounds += 1
+            pairs = [(axis, j) for axis in axes for j in range(lo, hi + 1)]
+            gains = [[tuned_gain(j if a == axis else c, block.per_octave) for a, c in enumerate(chosen)] for axis, j in pairs]
+            res = runner.run([{**base, tuned.key: g} for g in gains], duration=block.duration,
+                             label=f"{block.name} / {tuned.law}: round {rounds}")
+            evaluations += len(res)
+            new: list[int] = []
+            for axis in axes:
+                ok = [j for (a, j), r in zip(pairs, res) if a == axis and r.status == "completed"
+                      and bool(np.all(r.metrics.held)) and float(r.metrics.margin[axis]) >= target[axis]]
+                if not ok:
+                    short = (f"no gain in [{tuned_gain(lo, block.per_octave):.4g}, {tuned_gain(hi, block.per_octave):.4g}] "
+                             f"on axis {axis + 1} holds with margin >= {target[axis]:.4g}")
+                    break
+                new.append(min(ok))
+            if short:
+                break
+            converged = new == chosen
+            if converged or new in seen:
+                chosen = new
+                break
+            seen.append(chosen)
+            chosen = new
+        row: dict[str, Any] = {"law": tuned.law, "label": tuned.label, "key": tuned.key, "rounds": rounds,
+                               "evaluations": evaluations, "converged": int(converged),
+                               **{f"target_margin_{i + 1}": v for i, v in enumerate(target)}}
+        if short:
+            rows.append({**row, "status": "no match", "reason": short})
+            runner.say(f"  {block.name}: {tuned.law}: {short}")
+            continue
+        (final,) = runner.run([{**base, tuned.key: [tuned_gain(j, block.per_octave) for j in chosen]}], duration=block.duration,
+                              label=f"{block.name} / {tuned.law}: tuned")
+        rows.append({**row, **{f"level_{i + 1}": j for i, j in enumerate(chosen)},
+                     **{f"gain_{i + 1}": tuned_gain(j, block.per_octave) for i, j in enumerate(chosen)}, **_figures(final)})
+    return rows
+
+
 # -- tables -------------------------------------------------------------------------------
 
 def read_tables(sf: StudyFile, name: str, folder: Path) -> dict[str, list[dict]]:
@@ -532,6 +593,8 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
             named = [{**r, "law": r["law"] if r["law"] != "constant_gain" else f"constant_gain c = {r['gain_scale']:g}"}
                      for r in rows]
             lines += _against_ppc(named, [f"constant_gain c = {c:g}" for c in block.gains] + list(block.laws))
+        elif isinstance(block, TuneBlock):
+            lines += _tune_lines(block, rows, dur)
         else:
             lines.append(f"{block.name}: the paper's start ({dur:g} s runs)")
             for r in rows:
@@ -547,6 +610,27 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                              f"({r['tau_acting_peak_1']:.3g}, {r['tau_acting_peak_2']:.3g}) / servo "
                              f"({r['tau_servo_peak_1']:.3g}, {r['tau_servo_peak_2']:.3g}) N m, RMS tau acting "
                              f"({r['tau_acting_rms_1']:.3g}, {r['tau_acting_rms_2']:.3g}) N m")
+    return lines
+
+
+def _tune_lines(block: TuneBlock, rows: Sequence[dict], duration: float) -> list[str]:
+    """The tuned gains and what they give on the paper's start, against the reference."""
+    lines = [f"{block.name}: every law's gain per axis tuned to {block.reference}'s margin on the paper's start ({duration:g} s "
+             f"runs; per axis the smallest gain 2^(j/{block.per_octave}), j = {block.levels[0]}..{block.levels[1]}, that holds "
+             f"with at least {block.reference}'s margin on that axis)"]
+    for r in rows:
+        if r["law"] == block.reference:
+            lines.append(f"  {r['law']}: margins ({r['margin_1']:.3f}, {r['margin_2']:.3f}), feedback effort "
+                         f"{r['feedback_effort']:.4g} rad^2/s, chatter {r['chatter']:.3g} rad/s, peak kappa "
+                         f"({r['kappa_peak_1']:.4g}, {r['kappa_peak_2']:.4g}) 1/s")
+        elif r.get("status") == "no match":
+            lines.append(f"  {r['law']} -> {r['label']}: no match ({r['reason']}; {r['evaluations']} runs)")
+        else:
+            lines.append(f"  {r['law']} -> {r['label']}: {r['key']} = ({r['gain_1']:.4g}, {r['gain_2']:.4g}) (levels "
+                         f"{r['level_1']}, {r['level_2']}); margins ({r['margin_1']:.3f}, {r['margin_2']:.3f}) against "
+                         f"({r['target_margin_1']:.3f}, {r['target_margin_2']:.3f}); feedback effort {r['feedback_effort']:.4g} "
+                         f"rad^2/s, chatter {r['chatter']:.3g} rad/s; {r['evaluations']} runs in {r['rounds']} rounds, "
+                         f"{'converged' if r['converged'] else 'stopped on a repeated pair or the round limit'}")
     return lines
 
 
@@ -713,6 +797,8 @@ def run_study(name_or_path: str | Path, out: Path = OUT_DIR, *, figure_dir: Opti
             tables[block.name] = _pareto(runner, block, population)
         elif isinstance(block, PointsBlock):
             tables[block.name] = _points(runner, block)
+        elif isinstance(block, TuneBlock):
+            tables[block.name] = _tune(runner, block)
         else:
             tables[block.name] = _match(runner, block)
     out = Path(out)

@@ -93,9 +93,12 @@ COLUMNS: dict[str, list[str]] = {
                "effort", "feedback_effort", "chatter"],
     "points": ["run", *FIGURE_COLUMNS],
     "match": ["run", "match", "kappa_1", "kappa_2", "evaluations", *FIGURE_COLUMNS],
+    "tune": ["law", "label", "key", "level_1", "level_2", "gain_1", "gain_2", "rounds", "evaluations", "converged",
+             "target_margin_1", "target_margin_2", *FIGURE_COLUMNS],
 }
 KEY_COLUMNS = {"threshold": ("condition", "draw"), "rate": ("law", "knob", "level", "draw"),
-               "pareto": ("law", "gain_scale", "draw"), "points": ("run",), "match": ("run",)}
+               "pareto": ("law", "gain_scale", "draw"), "points": ("run",), "match": ("run",),
+               "tune": ("law",)}
 
 
 def _cell(v: Any) -> str:

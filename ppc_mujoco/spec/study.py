@@ -15,7 +15,7 @@ from .scenario import path_text
 from .validation import problems_from
 
 __all__ = ["PopulationFile", "Condition", "LongCheck", "ThresholdBlock", "RateBlock", "ParetoBlock", "PointsBlock",
-           "MatchBlock", "Block", "StudyFile", "is_laws_file", "parse_study"]
+           "MatchBlock", "TunedLaw", "TuneBlock", "Block", "StudyFile", "is_laws_file", "parse_study"]
 
 
 class _Strict(BaseModel):
@@ -119,7 +119,40 @@ class MatchBlock(_Strict):
     duration: Optional[float] = None
 
 
-Block = Annotated[Union[ThresholdBlock, RateBlock, ParetoBlock, PointsBlock, MatchBlock], Field(discriminator="kind")]
+class TunedLaw(_Strict):
+    """A law of the laws file whose gain is tuned, one value per task axis."""
+
+    law: str = Field(..., description="a law of laws.yaml (its keys are kept, the gain key replaced)")
+    key: str = Field("controller.k", description="the scenario key of its gain per axis (controller.k; the constant gain's "
+                     "controller.kappa)")
+    label: str = Field(..., description="the name of the tuned law in laws.yaml (its gains copied from this block's table)")
+
+
+class TuneBlock(_Strict):
+    """Every rival's gain tuned by one rule, on the base scenario's own start: per axis the
+    smallest gain ``2^(j/per_octave)`` of the levels whose run holds with at least the reference law's
+    margin on that axis (every level scanned, the other axis at its current gain; from the
+    highest level on both axes, axes updated together, until the pair repeats)."""
+
+    kind: Literal["tune"]
+    name: str
+    laws: list[TunedLaw]
+    reference: str = Field("ppc", description="the law whose margins per axis are matched")
+    levels: tuple[int, int] = Field(..., description="[lo, hi]: the gains 2^(j/per_octave), j = lo .. hi, per axis")
+    per_octave: int = Field(8, ge=1, description="levels per doubling of the gain")
+    rounds: int = Field(4, ge=1, description="at most this many scans of both axes")
+    duration: Optional[float] = None
+
+    @field_validator("levels")
+    @classmethod
+    def _ordered(cls, value):
+        if value[0] > value[1]:
+            raise ValueError(f"expected [lo, hi] with lo <= hi, got {list(value)}")
+        return value
+
+
+Block = Annotated[Union[ThresholdBlock, RateBlock, ParetoBlock, PointsBlock, MatchBlock, TuneBlock],
+                  Field(discriminator="kind")]
 
 
 class StudyFile(_Strict):

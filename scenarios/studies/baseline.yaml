@@ -24,6 +24,16 @@ blocks:
     name: match
     duration: 20.0
     matches: [peak_kappa, effort, feedback_effort, peak_kappa_e]
+  - kind: tune                  # fair rivals: every law's gain per axis tuned by one rule, matched margin
+    name: tuning                # (per axis the smallest gain 2^(j/32) that holds with at least ppc's margin on that axis,
+    duration: 20.0              #  on the paper's start); laws.yaml's *_matched copy this block's table
+    reference: ppc
+    levels: [-32, 160]          # gains 0.5 .. 32, 2.2 % a level, every one scanned on each axis
+    per_octave: 32
+    laws:
+      - {law: constant_gain_peak_kappa, key: controller.kappa, label: constant_gain_matched}
+      - {law: bechlioulis_rovithakis, key: controller.k, label: bechlioulis_rovithakis_matched}
+      - {law: funnel_controller, key: controller.k, label: funnel_controller_matched}
   - kind: points                # the same figures for every constant gain of the scan (no noise)
     name: gain_scan
     duration: 20.0
@@ -41,6 +51,7 @@ blocks:
   - kind: pareto
     name: pareto
     gains: [0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0]
-    laws: [ppc, ppc_no_kappa_cap, funnel_controller, bechlioulis_rovithakis_k2, ppc_error_filter]
+    laws: [ppc, ppc_no_kappa_cap, funnel_controller, bechlioulis_rovithakis_k2, ppc_error_filter,
+           constant_gain_matched, bechlioulis_rovithakis_matched, funnel_controller_matched]
     duration: 10.0
     set: {engine: kinematic, sensing.camera.noise: 0.0001}

@@ -1,5 +1,9 @@
 # The laws every study compares on the same draws: overrides of the paper's ppc block
-# (scenarios/paper.yaml). The rivals and the robust modifications keep the paper's gains.
+# (scenarios/paper.yaml). The rivals and the robust modifications keep the paper's gains; the
+# *_matched laws are the rivals with their gain per axis tuned by one rule (matched margin: per axis
+# the smallest gain 2^(j/32) that holds with at least ppc's margin on that axis on the paper's
+# start), copied from the baseline study's block tuning (recordings/studies/baseline_tuning.csv;
+# tests/test_studies.py checks the copy).
 # Every law caps its gain kappa_i at controller.kappa_max, 1/T by default (kernels/gain_law.py): a
 # change to the paper's law, whose eq. 7 has no cap; ppc_no_kappa_cap lifts it.
 ppc: {}                                        # the paper's law (eqs. 6, 7, 12), kappa capped at 1/T
@@ -30,3 +34,13 @@ ppc_freeze_near_pole:                          # no adaptation at a step with so
   controller.freeze_near: 0.9
 ppc_slow_near_pole:                            # the adaptation's gain limited to 10 /s (peak kappa of the paper run: 7.9)
   controller.adaptation_gain_max: 10.0
+constant_gain_matched:                         # constant_gain_peak_kappa tuned: kappa = 2^(50/32), 2^(91/32) (block tuning)
+  controller.name: constant_gain
+  controller.kappa: [2.9536522918789987, 7.178836300012429]
+  controller.k: null
+bechlioulis_rovithakis_matched:                # bechlioulis_rovithakis tuned: k = 2^(26/32), 2^(66/32) (block tuning)
+  controller.name: bechlioulis_rovithakis
+  controller.k: [1.7562521603732995, 4.177095129709655]
+funnel_controller_matched:                     # funnel_controller tuned: k = 2^(-15/32), 2^(-2/32) (block tuning)
+  controller.name: funnel_controller
+  controller.k: [0.7225904034885233, 0.9576032806985737]

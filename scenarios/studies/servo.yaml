@@ -54,13 +54,14 @@ blocks:
   - kind: rate
     name: kv_rates
     laws: [ppc, ppc_no_kappa_cap, constant_gain_peak_kappa, bechlioulis_rovithakis_k2, funnel_controller, ppc_normalised, ppc_projection,
-           ppc_error_filter, ppc_freeze_near_pole, ppc_slow_near_pole]
+           ppc_error_filter, ppc_freeze_near_pole, ppc_slow_near_pole, constant_gain_matched, bechlioulis_rovithakis_matched, funnel_controller_matched]
     duration: 10.0
     first: 40                     # 40 draws: MuJoCo runs of 10 s are the costliest of the studies
     at: [[kv, 70]]                # kv scale 0.0023, the old single-start threshold
   - kind: rate
     name: torque_rates
-    laws: [ppc, ppc_no_kappa_cap, constant_gain_peak_kappa, bechlioulis_rovithakis_k2, funnel_controller]
+    laws: [ppc, ppc_no_kappa_cap, constant_gain_peak_kappa, bechlioulis_rovithakis_k2, funnel_controller,
+           constant_gain_matched, bechlioulis_rovithakis_matched, funnel_controller_matched]
     duration: 8.0
     first: 40
     at: [[torque, 17]]            # +-0.625 N m
