@@ -532,11 +532,7 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                     lines.append(f"    force that acts at level {block.levels[0]} (larger joint): peak |tau_acting| "
                                  f"{_fmt_q(quantiles(peaks))} N m, RMS "
                                  f"{_fmt_q(quantiles([max(r['base_tau_acting_rms_1'], r['base_tau_acting_rms_2']) for r in rs]))} N m")
-                longs = [r.get("held_long", math.nan) for r in rs]
-                longs = [v for v in longs if not math.isnan(v)]
-                if longs:
-                    lines.append(f"    long check: {sum(v == 0 for v in longs)} of {len(longs)} draws break at their last held "
-                                 f"level in {block.long_check.duration if block.long_check else '?'} s runs")
+                lines += _threshold_horizon(knob, rs, dur, block.long_check.duration if block.long_check else math.nan)
                 if block.bound and rs:
                     ratio = [r["broken_value"] / min(r["t_barrier"], r["t_adaptation"]) for r in inside]
                     t_b = [min(r["t_barrier"], r["t_adaptation"]) for r in rs]
@@ -611,6 +607,26 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                              f"({r['tau_servo_peak_1']:.3g}, {r['tau_servo_peak_2']:.3g}) N m, RMS tau acting "
                              f"({r['tau_acting_rms_1']:.3g}, {r['tau_acting_rms_2']:.3g}) N m")
     return lines
+
+
+def _threshold_horizon(knob: Knob, rows: Sequence[dict], duration: float, long: float) -> list[str]:
+    """The horizon of the first failures: the long-checked draws ran their last held level for
+    ``long`` s; one that broke there has a first failure over ``long`` s at or below that level
+    (the levels below it ran ``duration`` s only: still an upper bound). Every checked run is
+    followed to ``long`` s, so the Kaplan–Meier P(break by ``long`` s) at that level is the plain
+    proportion; its Wilson interval."""
+    checked = [r for r in rows if isinstance(r.get("held_long"), int)]
+    if not checked:
+        return []
+    late = [r for r in checked if r["held_long"] == 0]
+    lo, hi = wilson_interval(len(late), len(checked))
+    short = [r["broken_value"] if r["where"] != ABOVE else math.inf for r in checked]
+    longer = [r["held_value"] if r["held_long"] == 0 else v for r, v in zip(checked, short)]
+    times = quantiles([r["long_first_crossing"] for r in late])
+    return [f"    long check: {len(late)} of {len(checked)} draws ({100 * len(late) / len(checked):.0f} % [{100 * lo:.0f}, "
+            f"{100 * hi:.0f}] %) break at their last held level in {long:g} s runs (at t = {_fmt_q(times)} s): for them the "
+            f"{duration:g} s first failure is an upper bound; median first failure of the {len(checked)} checked draws "
+            f"{_show_q(knob, quantiles(short))} over {duration:g} s, at most {_show_q(knob, quantiles(longer))} over {long:g} s"]
 
 
 def _tune_lines(block: TuneBlock, rows: Sequence[dict], duration: float) -> list[str]:
