@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal, Optional, Union
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ..errors import ScenarioError
 from .scenario import path_text
@@ -20,6 +20,16 @@ __all__ = ["PopulationFile", "Condition", "LongCheck", "ThresholdBlock", "RateBl
 
 class _Strict(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+def _ordered(value: tuple[int, int]) -> tuple[int, int]:
+    if value[0] > value[1]:
+        raise ValueError(f"expected [lo, hi] with lo <= hi, got {list(value)}")
+    return value
+
+
+#: ``[lo, hi]``: integer levels with ``lo <= hi``.
+LevelRange = Annotated[tuple[int, int], AfterValidator(_ordered)]
 
 
 # -- study files -------------------------------------------------------------------------
@@ -57,7 +67,7 @@ class ThresholdBlock(_Strict):
     kind: Literal["threshold"]
     name: str
     knob: str
-    levels: tuple[int, int] = Field(..., description="[lo, hi]: integer levels, every one scanned from lo up")
+    levels: LevelRange = Field(..., description="[lo, hi]: integer levels, every one scanned from lo up")
     whole_grid: Optional[int] = Field(
         None, ge=0, description="the draws of index below it run on every level (the curve P(break | level), "
         "holding again above the first failure); the others stop at their first failure; default: every draw")
@@ -67,13 +77,6 @@ class ThresholdBlock(_Strict):
     long_check: Optional[LongCheck] = None
     paired: list[tuple[str, str]] = Field(
         default_factory=list, description="[condition a, condition b]: the difference of their thresholds on the draws both ran")
-
-    @field_validator("levels")
-    @classmethod
-    def _ordered(cls, value):
-        if value[0] > value[1]:
-            raise ValueError(f"expected [lo, hi] with lo <= hi, got {list(value)}")
-        return value
 
     @model_validator(mode="after")
     def _paired_conditions(self):
@@ -138,17 +141,10 @@ class TuneBlock(_Strict):
     name: str
     laws: list[TunedLaw]
     reference: str = Field("ppc", description="the law whose margins per axis are matched")
-    levels: tuple[int, int] = Field(..., description="[lo, hi]: the gains 2^(j/per_octave), j = lo .. hi, per axis")
+    levels: LevelRange = Field(..., description="[lo, hi]: the gains 2^(j/per_octave), j = lo .. hi, per axis")
     per_octave: int = Field(8, ge=1, description="levels per doubling of the gain")
     rounds: int = Field(4, ge=1, description="at most this many scans of both axes")
     duration: Optional[float] = None
-
-    @field_validator("levels")
-    @classmethod
-    def _ordered(cls, value):
-        if value[0] > value[1]:
-            raise ValueError(f"expected [lo, hi] with lo <= hi, got {list(value)}")
-        return value
 
 
 Block = Annotated[Union[ThresholdBlock, RateBlock, ParetoBlock, PointsBlock, MatchBlock, TuneBlock],
