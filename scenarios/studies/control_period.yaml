@@ -27,8 +27,8 @@ blocks:
     bound: true                   # the sampled-data bound per draw (docs/sampled_data.md)
     long_check: {draws: 30, duration: 20.0}    # the first 30 draws again at the T below their first failure for 20 s
     conditions:
-      - {label: "ppc, kinematic engine", first: 100, set: {engine: kinematic}}
-      - {label: "ppc, no κ cap", first: 100, set: {engine: kinematic, controller.kappa_max: 1.0e12}}
+      - {label: "ppc, kinematic engine", first: 300, set: {engine: kinematic}}    # 300 draws: the cheapest (kinematic) scans first
+      - {label: "ppc, no κ cap", first: 300, set: {engine: kinematic, controller.kappa_max: 1.0e12}}
       - {label: "ppc, MuJoCo (first 10 draws)", first: 10}
       - {label: "paper start, MuJoCo", start: paper}
       - {label: "paper start, kinematic", start: paper, set: {engine: kinematic}}
