@@ -29,11 +29,11 @@ blocks:
     whole_grid: 10                # the first 10 draws of a condition on every level; the others stop at their first failure
     long_check: {draws: 20, duration: 20.0}    # the first 20 draws again at the level below their first failure for 20 s
     conditions:
-      - {label: "no latency", first: 30}
+      - {label: "no latency", first: 100}
       - {label: "no latency, MuJoCo (first 10 draws)", first: 10, set: {engine: mujoco}}
-      - {label: "paper start, seeds", start: paper_seeds, first: 30}
-      - {label: "latency 2 ms", first: 30, set: {sensing.camera.latency: 0.002}}
-      - {label: "latency 4 ms", first: 30, set: {sensing.camera.latency: 0.004}}
+      - {label: "paper start, seeds", start: paper_seeds, first: 100}
+      - {label: "latency 2 ms", first: 100, set: {sensing.camera.latency: 0.002}}
+      - {label: "latency 4 ms", first: 100, set: {sensing.camera.latency: 0.004}}
     paired:
       - ["no latency, MuJoCo (first 10 draws)", "no latency"]
   - kind: threshold
@@ -43,8 +43,8 @@ blocks:
     whole_grid: 20
     long_check: {draws: 20, duration: 20.0}
     conditions:
-      - {label: ppc, first: 50}
-      - {label: "ppc, no κ cap", first: 50, set: {controller.kappa_max: 1.0e12}}
+      - {label: ppc, first: 100}
+      - {label: "ppc, no κ cap", first: 100, set: {controller.kappa_max: 1.0e12}}
       - {label: "ppc, MuJoCo (first 10 draws)", first: 10, set: {engine: mujoco}}
       - {label: paper start, start: paper}
       - {label: "paper start, MuJoCo", start: paper, set: {engine: mujoco}}
