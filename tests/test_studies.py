@@ -236,3 +236,18 @@ def test_the_matched_laws_are_the_tuning_block_s_gains():
         assert row["margin_1"] >= row["target_margin_1"] and row["margin_2"] >= row["target_margin_2"]
         gains = [tuned_gain(row["level_1"], block.per_octave), tuned_gain(row["level_2"], block.per_octave)]
         assert laws[tuned.label] == {**laws[tuned.law], tuned.key: gains}, tuned.label
+
+
+def test_the_threshold_summary_states_the_horizon_of_the_first_failures():
+    """The long checks ran the first 30 draws at the level below their first failure for 20 s;
+    8 broke there, so their 10 s first failure is an upper bound: the summary gives the share
+    with its Wilson interval and the median with those draws moved down a level."""
+    sf, _ = load_study(STUDIES / "control_period.yaml")
+    tables = read_tables(sf, "control_period", TABLES)
+    lines = summarise(sf, tables)
+    at = next(i for i, line in enumerate(lines) if line.startswith("  ppc, kinematic engine:"))
+    line = next(line for line in lines[at:] if line.strip().startswith("long check:"))
+    checked = [r for r in tables["period"] if r["condition"] == "ppc, kinematic engine" and isinstance(r["held_long"], int)]
+    late = sum(r["held_long"] == 0 for r in checked)
+    assert (len(checked), late) == (30, 8)
+    assert "8 of 30 draws (27 % [14, 44] %)" in line and "over 10 s, at most 42 ms [5 ms, 48 ms] over 20 s" in line, line
