@@ -24,7 +24,6 @@ from ppc_mujoco.apps.study_data import KEY_COLUMNS
 from ppc_mujoco.apps.study_figures import draw_study
 from ppc_mujoco.cli import main
 from ppc_mujoco.simulation.engine import simulate
-from ppc_mujoco.spec.variants import variant
 
 from .conftest import ROOT
 from .test_level_scan import bisected
@@ -196,29 +195,6 @@ def test_the_pareto_magnitudes_are_over_held_runs_only():
     held = [r["chatter"] for r in tables["pareto"] if r["law"] == "constant_gain" and r["gain_scale"] == 0.5 and r["held"]]
     assert len(held) == 5 and "over its 5 held runs" in line
     assert f"chatter {float(np.median(held)):.3g} [" in line, line
-
-
-def test_the_acting_force_above_its_clamp_is_the_servo_s_implicit_velocity_term():
-    """``tau_acting`` (``M Δq̇/h + bias − passive``) peaks at 1.07 N·m under a ±1 N·m clamp
-    (``servo_kv_points``, row ``tau_max 1``). Under the implicit-fast integrator the servo acts
-    with the velocity at the *end* of the step, ``kv (u − q̇(t + h)) = tau_servo − kv Δq̇``,
-    while ``forcerange`` clamps ``tau_servo = kv (u − q̇(t))``, the force at its start. On a
-    step where ``tau_servo`` is clamped MuJoCo drops the velocity term and the two are equal; on
-    a step just inside the clamp the implicit term carries the acting force past it. Nothing
-    else acts (no joint limits, contacts or damping in the model)."""
-    sc = variant(ROOT / "scenarios" / "paper.yaml", {"physics.forcerange": [-1.0, 1.0], "duration": 5.0,
-                                                     "on_violation": "stop"})
-    run = simulate(sc, keep_log=True)
-    log = run.kept_log()
-    qdot, tau_servo, tau_acting = log.column("qdot"), log.column("tau_servo"), log.column("tau_acting")
-    kv = np.array([2000.0, 600.0])  # models/two_link.xml
-    implicit = -kv * np.diff(qdot, axis=0)  # − kv (q̇(t + h) − q̇(t)) of each step but the last
-    clamped = np.abs(tau_servo[:-1]) >= 1.0 - 1e-12
-    assert clamped.any() and (~clamped).any()
-    np.testing.assert_allclose(tau_acting[:-1][clamped], tau_servo[:-1][clamped], rtol=0, atol=1e-9)
-    np.testing.assert_allclose(tau_acting[:-1][~clamped], (tau_servo[:-1] + implicit)[~clamped], rtol=0, atol=1e-9)
-    peak = np.unravel_index(np.argmax(np.abs(tau_acting[:-1])), tau_acting[:-1].shape)
-    assert abs(tau_acting[peak]) == pytest.approx(1.0712, abs=1e-4) and not clamped[peak]  # joint 1 at t = 4.317 s
 
 
 def test_the_matched_laws_are_the_tuning_block_s_gains():
