@@ -44,5 +44,5 @@ blocks:
     laws: [ppc, ppc_no_kappa_cap, constant_gain_peak_kappa, bechlioulis_rovithakis, bechlioulis_rovithakis_k2, funnel_controller, ppc_sigma_modification, ppc_dead_zone, ppc_normalised, ppc_projection, ppc_error_filter, ppc_freeze_near_pole, ppc_slow_near_pole, constant_gain_matched, bechlioulis_rovithakis_matched, funnel_controller_matched]
     set: {engine: kinematic}
     at: [[control_period, 10]]    # T = 10 ms, the old single-start threshold (kinematic engine)
-    first: 300                    # 300 draws (the machine's budget)
+    first: 1000                   # 1000 draws: runs at T = 10 ms under the kinematic engine are the cheapest
     long_check: {draws: 30, duration: 20.0}
