@@ -55,5 +55,5 @@ blocks:
     name: camera_rates
     laws: [ppc, ppc_no_kappa_cap, constant_gain_peak_kappa, bechlioulis_rovithakis, bechlioulis_rovithakis_k2, funnel_controller, ppc_sigma_modification, ppc_dead_zone, ppc_normalised, ppc_projection, ppc_error_filter, ppc_freeze_near_pole, ppc_slow_near_pole, constant_gain_matched, bechlioulis_rovithakis_matched, funnel_controller_matched]
     at: [[noise, 39], [latency, 6]]   # sigma = 0.294 mm and 6 ms, near the old single-seed thresholds
-    first: 100                    # 100 draws (the machine's budget)
+    first: 300                    # 300 draws (the machine's budget)
     long_check: {draws: 20, duration: 20.0}
