@@ -17,8 +17,9 @@ import os
 
 import numpy as np
 import pytest
+import yaml
 
-from ppc_mujoco.apps.studies import Runner, load_study, read_tables, run_study, summarise
+from ppc_mujoco.apps.studies import Runner, load_study, read_tables, run_study, summarise, tuned_gain
 from ppc_mujoco.apps.study_data import KEY_COLUMNS
 from ppc_mujoco.apps.study_figures import draw_study
 from ppc_mujoco.arm.model import load_arm
@@ -160,12 +161,21 @@ _HEAD = (f"base: {ROOT / 'scenarios' / 'paper.yaml'}\nlaws: {STUDIES / 'laws.yam
      "population.phi_hat0"),
     ("study: sensitivity\n" + _HEAD + "  - {kind: threshold, name: p, knob: control_period, levels: [1, 2], "
      "conditions: [{label: a, population: {n: 2, start_within: 1.5}}]}\n", "population.start_within"),
+    ("study: control_period\n" + _HEAD.replace(str(ROOT / "scenarios" / "paper.yaml"), "missing_scenario.yaml")
+     + "  - {kind: rate, name: r, laws: [ppc]}\n", "base"),
+    ("study: control_period\n" + _HEAD.replace(str(STUDIES / "laws.yaml"), "missing_rivals.yaml")
+     + "  - {kind: rate, name: r, laws: [ppc]}\n", "laws"),
+    ("study: control_period\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc], first: 5}\n", "blocks.r.first"),
+    ("study: control_period\n" + _HEAD + "  - {kind: threshold, name: p, knob: control_period, levels: [1, 2], "
+     "conditions: [{label: a, first: 3}]}\n", "blocks.p.conditions.a.first"),
 ])
 def test_a_hostile_study_file_is_one_line_naming_the_file_and_the_key_before_any_run(text, key, tmp_path, monkeypatch,
                                                                                      capsys):
     """Reversed levels, a pairing of an unknown condition and a study that names no figure
     were tracebacks (the last after every run of the study); so were a population whose box
-    or spread does not fit the arm (a NumPy broadcasting error); a box with lower > upper ran."""
+    or spread does not fit the arm (a NumPy broadcasting error); a box with lower > upper ran;
+    a missing base or laws file was a line that named the missing file but not the study's key;
+    a ``first`` above the population's n ran the population silently."""
     monkeypatch.chdir(tmp_path)
     path = tmp_path / "bad.yaml"
     path.write_text(text)
@@ -227,3 +237,35 @@ def test_a_condition_that_moves_the_bound_or_the_box_draws_its_starts_again_and_
     assert max(np.max(np.abs(x_d0 - arm.x0(np.asarray(d["q0"]))) / runner.nominal.bounds.rho0) for d in near.values()) < 0.5
     fast = cond["ω × 2"]
     assert runner.redrawn(population, fast.population, fast.set) is population
+
+
+def test_the_matched_laws_are_the_tuning_block_s_gains():
+    """Fair rivals: every ``*_matched`` law of laws.yaml is its base law with the gain per axis
+    that the baseline study's ``tune`` block found (the committed table), so the tuning is
+    reproducible (the subset test re-runs the block) and the rate blocks run what it found;
+    each tuned run holds with at least PPC's margin on each axis of the paper's start."""
+    sf, _ = load_study(STUDIES / "baseline.yaml")
+    (block,) = [b for b in sf.blocks if b.kind == "tune"]
+    rows = read_tables(sf, "baseline", TABLES)[block.name]
+    laws = yaml.safe_load((STUDIES / "laws.yaml").read_text())
+    for tuned in block.laws:
+        (row,) = [r for r in rows if r["law"] == tuned.law]
+        assert row["label"] == tuned.label and row["converged"] == 1 and row["held"] == 1
+        assert row["margin_1"] >= row["target_margin_1"] and row["margin_2"] >= row["target_margin_2"]
+        gains = [tuned_gain(row["level_1"], block.per_octave), tuned_gain(row["level_2"], block.per_octave)]
+        assert laws[tuned.label] == {**laws[tuned.law], tuned.key: gains}, tuned.label
+
+
+def test_the_threshold_summary_states_the_horizon_of_the_first_failures():
+    """The long checks ran the first 30 draws at the level below their first failure for 20 s;
+    8 broke there, so their 10 s first failure is an upper bound: the summary gives the share
+    with its Wilson interval and the median with those draws moved down a level."""
+    sf, _ = load_study(STUDIES / "control_period.yaml")
+    tables = read_tables(sf, "control_period", TABLES)
+    lines = summarise(sf, tables)
+    at = next(i for i, line in enumerate(lines) if line.startswith("  ppc, kinematic engine:"))
+    line = next(line for line in lines[at:] if line.strip().startswith("long check:"))
+    checked = [r for r in tables["period"] if r["condition"] == "ppc, kinematic engine" and isinstance(r["held_long"], int)]
+    late = sum(r["held_long"] == 0 for r in checked)
+    assert (len(checked), late) == (30, 8)
+    assert "8 of 30 draws (27 % [14, 44] %)" in line and "over 10 s, at most 42 ms [5 ms, 48 ms] over 20 s" in line, line

@@ -16,7 +16,10 @@ round in one batch):
 * ``pareto``: the constant gain over a grid of gains, and the laws, on the same draws
   (P(break) against noise amplification: chatter, peak |u|, feedback effort);
 * ``points``: single runs of the paper's start (tables of steady error, drift, forces);
-* ``match``: constant gains matched to the paper run by a figure (``apps.baseline``).
+* ``match``: constant gains matched to the paper run by a figure (``apps.baseline``);
+* ``tune``: every rival's gain per axis tuned by one rule on the paper's start (matched
+  margin: per axis the smallest gain of a grid that holds with at least PPC's margin on
+  that axis); the tuned laws (``*_matched`` of ``laws.yaml``) copy its table.
 
 Every run stops at its first crossing of the bound (``UNTIL_CROSSING``), so the figures of
 a broken run are those up to its first crossing, never of the motion after the break.
@@ -65,6 +68,7 @@ from ..spec.study import (
     RateBlock,
     StudyFile,
     ThresholdBlock,
+    TuneBlock,
     parse_study,
 )
 from ..spec.validation import parse_yaml
@@ -476,6 +480,64 @@ def _match(runner: Runner, block: MatchBlock) -> list[dict]:
     return rows
 
 
+def tuned_gain(level: int, per_octave: int) -> float:
+    """The gain of level ``j`` of a ``tune`` block, ``2^(j/per_octave)`` (what ``laws.yaml`` copies)."""
+    return float(2.0 ** (level / per_octave))
+
+
+def _tune(runner: Runner, block: TuneBlock) -> list[dict]:
+    """Matched margin, one rule for every law: per axis the smallest level ``j`` of
+    ``block.levels`` whose run holds with at least the reference's margin on that axis,
+    every level scanned (no monotonicity assumed), the other axis at its current level;
+    both axes from the highest level, updated together, until the pair repeats."""
+    (ref,) = runner.run([runner.law(block.reference)], duration=block.duration, label=f"{block.name}: {block.reference}")
+    target = [float(v) for v in ref.metrics.margin]
+    axes = range(len(target))
+    lo, hi = block.levels
+    rows = [{"law": block.reference, "label": block.reference, **_figures(ref)}]
+    for tuned in block.laws:
+        base = runner.law(tuned.law)
+        chosen: list[int] = [hi] * len(target)
+        seen: list[list[int]] = []
+        evaluations, rounds, converged, short = 0, 0, False, ""
+        while rounds < block.rounds:
+            rounds += 1
+            pairs = [(axis, j) for axis in axes for j in range(lo, hi + 1)]
+            gains = [[tuned_gain(j if a == axis else c, block.per_octave) for a, c in enumerate(chosen)] for axis, j in pairs]
+            res = runner.run([{**base, tuned.key: g} for g in gains], duration=block.duration,
+                             label=f"{block.name} / {tuned.law}: round {rounds}")
+            evaluations += len(res)
+            new: list[int] = []
+            for axis in axes:
+                ok = [j for (a, j), r in zip(pairs, res) if a == axis and r.status == "completed"
+                      and bool(np.all(r.metrics.held)) and float(r.metrics.margin[axis]) >= target[axis]]
+                if not ok:
+                    short = (f"no gain in [{tuned_gain(lo, block.per_octave):.4g}, {tuned_gain(hi, block.per_octave):.4g}] "
+                             f"on axis {axis + 1} holds with margin >= {target[axis]:.4g}")
+                    break
+                new.append(min(ok))
+            if short:
+                break
+            converged = new == chosen
+            if converged or new in seen:
+                chosen = new
+                break
+            seen.append(chosen)
+            chosen = new
+        row: dict[str, Any] = {"law": tuned.law, "label": tuned.label, "key": tuned.key, "rounds": rounds,
+                               "evaluations": evaluations, "converged": int(converged),
+                               **{f"target_margin_{i + 1}": v for i, v in enumerate(target)}}
+        if short:
+            rows.append({**row, "status": "no match", "reason": short})
+            runner.say(f"  {block.name}: {tuned.law}: {short}")
+            continue
+        (final,) = runner.run([{**base, tuned.key: [tuned_gain(j, block.per_octave) for j in chosen]}], duration=block.duration,
+                              label=f"{block.name} / {tuned.law}: tuned")
+        rows.append({**row, **{f"level_{i + 1}": j for i, j in enumerate(chosen)},
+                     **{f"gain_{i + 1}": tuned_gain(j, block.per_octave) for i, j in enumerate(chosen)}, **_figures(final)})
+    return rows
+
+
 # -- tables -------------------------------------------------------------------------------
 
 def read_tables(sf: StudyFile, name: str, folder: Path) -> dict[str, list[dict]]:
@@ -543,11 +605,7 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                     lines.append(f"    force that acts at level {block.levels[0]} (larger joint): peak |tau_acting| "
                                  f"{_fmt_q(quantiles(peaks))} N m, RMS "
                                  f"{_fmt_q(quantiles([max(r['base_tau_acting_rms_1'], r['base_tau_acting_rms_2']) for r in rs]))} N m")
-                longs = [r.get("held_long", math.nan) for r in rs]
-                longs = [v for v in longs if not math.isnan(v)]
-                if longs:
-                    lines.append(f"    long check: {sum(v == 0 for v in longs)} of {len(longs)} draws break at their last held "
-                                 f"level in {block.long_check.duration if block.long_check else '?'} s runs")
+                lines += _threshold_horizon(knob, rs, dur, block.long_check.duration if block.long_check else math.nan)
                 if block.bound and rs:
                     ratio = [r["broken_value"] / min(r["t_barrier"], r["t_adaptation"]) for r in inside]
                     t_b = [min(r["t_barrier"], r["t_adaptation"]) for r in rs]
@@ -612,6 +670,8 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
             named = [{**r, "law": r["law"] if r["law"] != "constant_gain" else f"constant_gain c = {r['gain_scale']:g}"}
                      for r in rows]
             lines += _against_ppc(named, [f"constant_gain c = {c:g}" for c in block.gains] + list(block.laws))
+        elif isinstance(block, TuneBlock):
+            lines += _tune_lines(block, rows, dur)
         else:
             lines.append(f"{block.name}: the paper's start ({dur:g} s runs)")
             for r in rows:
@@ -655,6 +715,47 @@ def _between_lines(block: BetweenBlock, rows: Sequence[dict], duration: float) -
                      f"saw it ({sooner} of {len(broken)} more than one hold before); rebuilt x_true at the instants off the "
                      "recorded by at most "
                      f"{max(r['rebuilt'] for r in rs):.3g} m")
+    return lines
+
+
+def _threshold_horizon(knob: Knob, rows: Sequence[dict], duration: float, long: float) -> list[str]:
+    """The horizon of the first failures: the long-checked draws ran their last held level for
+    ``long`` s; one that broke there has a first failure over ``long`` s at or below that level
+    (the levels below it ran ``duration`` s only: still an upper bound). Every checked run is
+    followed to ``long`` s, so the Kaplan–Meier P(break by ``long`` s) at that level is the plain
+    proportion; its Wilson interval."""
+    checked = [r for r in rows if isinstance(r.get("held_long"), int)]
+    if not checked:
+        return []
+    late = [r for r in checked if r["held_long"] == 0]
+    lo, hi = wilson_interval(len(late), len(checked))
+    short = [r["broken_value"] if r["where"] != ABOVE else math.inf for r in checked]
+    longer = [r["held_value"] if r["held_long"] == 0 else v for r, v in zip(checked, short)]
+    times = quantiles([r["long_first_crossing"] for r in late])
+    return [f"    long check: {len(late)} of {len(checked)} draws ({100 * len(late) / len(checked):.0f} % [{100 * lo:.0f}, "
+            f"{100 * hi:.0f}] %) break at their last held level in {long:g} s runs (at t = {_fmt_q(times)} s): for them the "
+            f"{duration:g} s first failure is an upper bound; median first failure of the {len(checked)} checked draws "
+            f"{_show_q(knob, quantiles(short))} over {duration:g} s, at most {_show_q(knob, quantiles(longer))} over {long:g} s"]
+
+
+def _tune_lines(block: TuneBlock, rows: Sequence[dict], duration: float) -> list[str]:
+    """The tuned gains and what they give on the paper's start, against the reference."""
+    lines = [f"{block.name}: every law's gain per axis tuned to {block.reference}'s margin on the paper's start ({duration:g} s "
+             f"runs; per axis the smallest gain 2^(j/{block.per_octave}), j = {block.levels[0]}..{block.levels[1]}, that holds "
+             f"with at least {block.reference}'s margin on that axis)"]
+    for r in rows:
+        if r["law"] == block.reference:
+            lines.append(f"  {r['law']}: margins ({r['margin_1']:.3f}, {r['margin_2']:.3f}), feedback effort "
+                         f"{r['feedback_effort']:.4g} rad^2/s, chatter {r['chatter']:.3g} rad/s, peak kappa "
+                         f"({r['kappa_peak_1']:.4g}, {r['kappa_peak_2']:.4g}) 1/s")
+        elif r.get("status") == "no match":
+            lines.append(f"  {r['law']} -> {r['label']}: no match ({r['reason']}; {r['evaluations']} runs)")
+        else:
+            lines.append(f"  {r['law']} -> {r['label']}: {r['key']} = ({r['gain_1']:.4g}, {r['gain_2']:.4g}) (levels "
+                         f"{r['level_1']}, {r['level_2']}); margins ({r['margin_1']:.3f}, {r['margin_2']:.3f}) against "
+                         f"({r['target_margin_1']:.3f}, {r['target_margin_2']:.3f}); feedback effort {r['feedback_effort']:.4g} "
+                         f"rad^2/s, chatter {r['chatter']:.3g} rad/s; {r['evaluations']} runs in {r['rounds']} rounds, "
+                         f"{'converged' if r['converged'] else 'stopped on a repeated pair or the round limit'}")
     return lines
 
 
@@ -773,11 +874,23 @@ def load_study(name_or_path: str | Path) -> tuple[StudyFile, Path]:
     if sf.study not in FIGURES:
         raise ScenarioError(f"unknown study {sf.study!r} (it names the figure to draw); studies: {', '.join(FIGURES)}",
                             path=str(path), key="study")
+    for key, what in (("base", "scenario file"), ("laws", "laws file")):
+        target = path.parent / getattr(sf, key)
+        if not target.is_file():
+            raise ScenarioError(f"no {what} {target.resolve()} (relative to this file)", path=str(path), key=key)
+    n = sf.population.n
     for block in sf.blocks:
         knobs = [block.knob] if isinstance(block, ThresholdBlock) else [k for k, _ in block.at] if isinstance(block, RateBlock) else []
         for knob in knobs:
             if knob not in KNOBS:
                 raise ScenarioError(f"unknown knob {knob!r}; knobs: {', '.join(KNOBS)}", path=str(path), key=f"blocks.{block.name}")
+        # a subset larger than the population would run the population silently as if it were that many
+        firsts = [(f"blocks.{block.name}.first", block.first)] if isinstance(block, RateBlock) else \
+            [(f"blocks.{block.name}.conditions.{c.label}.first", c.first) for c in block.conditions] \
+            if isinstance(block, ThresholdBlock) else []
+        for key, first in firsts:
+            if first is not None and first > n:
+                raise ScenarioError(f"first {first} is larger than the population (population.n = {n})", path=str(path), key=key)
     return sf, path
 
 
@@ -827,6 +940,8 @@ def run_study(name_or_path: str | Path, out: Path = OUT_DIR, *, figure_dir: Opti
             tables[block.name] = _pareto(runner, block, population)
         elif isinstance(block, PointsBlock):
             tables[block.name] = _points(runner, block)
+        elif isinstance(block, TuneBlock):
+            tables[block.name] = _tune(runner, block)
         else:
             tables[block.name] = _match(runner, block)
     out = Path(out)
