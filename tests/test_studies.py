@@ -24,6 +24,7 @@ from ppc_mujoco.apps.study_data import KEY_COLUMNS
 from ppc_mujoco.apps.study_figures import draw_study
 from ppc_mujoco.arm.model import load_arm
 from ppc_mujoco.cli import main
+from ppc_mujoco.errors import ScenarioError
 from ppc_mujoco.simulation.engine import simulate
 
 from .conftest import ROOT
@@ -183,6 +184,19 @@ def test_a_hostile_study_file_is_one_line_naming_the_file_and_the_key_before_any
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and str(path) in err[0] and key in err[0], err
     assert not (tmp_path / "out").exists()
+
+
+def test_a_first_is_judged_against_the_block_s_own_population(tmp_path):
+    """A block with a population of its own (another arm) takes its first draws from it: a
+    first above the study's n but within the block's is not refused (arms.yaml was), one
+    above the block's is, naming the block's population."""
+    good = tmp_path / "own.yaml"
+    good.write_text("study: arms\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc], population: {n: 5, seed: 1}, first: 4}\n")
+    load_study(good)
+    bad = tmp_path / "over.yaml"
+    bad.write_text("study: arms\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc], population: {n: 5, seed: 1}, first: 6}\n")
+    with pytest.raises(ScenarioError, match=r"blocks\.r\.first: first 6 is larger than the population \(blocks\.r\.population\.n = 5\)"):
+        load_study(bad)
 
 
 def test_the_survival_line_shows_no_zero_width_interval_and_how_many_runs_were_followed_past_the_horizon():

@@ -878,19 +878,20 @@ def load_study(name_or_path: str | Path) -> tuple[StudyFile, Path]:
         target = path.parent / getattr(sf, key)
         if not target.is_file():
             raise ScenarioError(f"no {what} {target.resolve()} (relative to this file)", path=str(path), key=key)
-    n = sf.population.n
     for block in sf.blocks:
         knobs = [block.knob] if isinstance(block, ThresholdBlock) else [k for k, _ in block.at] if isinstance(block, RateBlock) else []
         for knob in knobs:
             if knob not in KNOBS:
                 raise ScenarioError(f"unknown knob {knob!r}; knobs: {', '.join(KNOBS)}", path=str(path), key=f"blocks.{block.name}")
         # a subset larger than the population would run the population silently as if it were that many
-        firsts = [(f"blocks.{block.name}.first", block.first)] if isinstance(block, RateBlock) else \
+        firsts = [(f"blocks.{block.name}.first", block.first)] if isinstance(block, (RateBlock, BetweenBlock)) else \
             [(f"blocks.{block.name}.conditions.{c.label}.first", c.first) for c in block.conditions] \
             if isinstance(block, ThresholdBlock) else []
+        own = block.population if isinstance(block, (ThresholdBlock, RateBlock, BetweenBlock)) else None
+        n, n_key = (own.n, f"blocks.{block.name}.population.n") if own is not None else (sf.population.n, "population.n")
         for key, first in firsts:
             if first is not None and first > n:
-                raise ScenarioError(f"first {first} is larger than the population (population.n = {n})", path=str(path), key=key)
+                raise ScenarioError(f"first {first} is larger than the population ({n_key} = {n})", path=str(path), key=key)
     return sf, path
 
 
