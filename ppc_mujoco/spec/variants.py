@@ -51,8 +51,8 @@ def set_key(doc: dict, key: str, value: Any, *, broadcast: bool = False) -> None
     """``doc[a][b][c] = value`` for ``key = "a.b.c"``, creating mappings on the way (the one
     setter of dotted keys: variants, overrides, studies, sweeps); ``value = None`` removes the
     key. ``broadcast``: a single value given for a list gives every component that value (a
-    sweep's ``controller.k: 2.0`` for ``k: [1.0, 1.0]``; a number only: ``q0: home`` names a keyframe). ``ScenarioError`` (with ``key``) when
-    a part of the path is not a mapping."""
+    sweep's ``controller.k: 2.0`` for ``k: [1.0, 1.0]``; a number only: ``q0: home`` names a
+    keyframe). ``ScenarioError`` (with ``key``) when a part of the path is not a mapping."""
     parts = key.split(".")
     node = doc
     for p in parts[:-1]:
