@@ -142,6 +142,42 @@ def test_bulk_message_writing_gives_the_same_file_as_add_message_per_step(tmp_pa
     assert summary.statistics.message_count > 2500 and summary.statistics.chunk_count >= (1 if chunk_size > 1e6 else 3)
 
 
+@pytest.mark.parametrize("chunk_size", [1 << 20, 300, 1])
+def test_bulk_groups_between_single_messages_on_the_same_channels_give_the_same_file(chunk_size):
+    """``add_messages`` of two channels' groups, with ``Writer.add_message`` on the same
+    channels before and after each (in the same chunk or across chunks, log times out of
+    order): byte for byte the file of ``add_message`` per message (the bulk message index
+    keeps the single messages' entries in their place)."""
+    import io
+
+    from mcap.writer import Writer
+
+    from ppc_mujoco.sinks.mcap_writer import Messages, add_messages
+
+    def write(bulk: bool) -> bytes:
+        out = io.BytesIO()
+        writer = Writer(out, chunk_size=chunk_size)
+        writer.start()
+        schema = writer.register_schema("s", "x", b"")
+        a, b = writer.register_channel("/a", "x", schema), writer.register_channel("/b", "x", schema)
+        rng, seq, t = np.random.default_rng(0), {a: 0, b: 0}, 1000
+        for block in range(6):
+            writer.add_message(a, t, b"single", t, seq[a])
+            seq[a] += 1
+            t += 5
+            n = 7 + block
+            group_a = Messages(a, np.arange(t, t + n), rng.integers(0, 255, (n, 13), dtype=np.uint8), seq[a])
+            group_b = Messages(b, np.arange(t, t + n)[::-1].copy(), rng.integers(0, 255, (n, 8), dtype=np.uint8), seq[b])
+            seq[a], seq[b] = add_messages(writer, [group_a, group_b], bulk=bulk)
+            t += n
+            writer.add_message(b, t - 100, b"late", t - 100, seq[b])
+            seq[b] += 1
+        writer.finish()
+        return out.getvalue()
+
+    assert write(True) == write(False)
+
+
 def test_the_installed_mcap_writer_has_the_private_state_the_bulk_path_uses():
     """The bulk path reaches into ``mcap.writer.Writer``'s private chunk state in one place
     (``sinks.mcap_writer.chunk_internals``). Were an mcap release to rename or reshape it, the
