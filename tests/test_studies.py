@@ -160,6 +160,26 @@ _HEAD = (f"base: {ROOT / 'scenarios' / 'paper.yaml'}\nlaws: {STUDIES / 'laws.yam
      "population.phi_hat0"),
     ("study: sensitivity\n" + _HEAD + "  - {kind: threshold, name: p, knob: control_period, levels: [1, 2], "
      "conditions: [{label: a, population: {n: 2, start_within: 1.5}}]}\n", "population.start_within"),
+    # a condition's own population that does not fit the arm (after the first block had run: a
+    # broadcasting traceback, or "no start ... in 1000 tries" blamed on the study's population)
+    ("study: sensitivity\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc]}\n  - {kind: threshold, name: p, knob: control_period, "
+     "levels: [1, 2], conditions: [{label: a, population: {n: 2, q0_spread: [0.02, 0.02, 0.02]}}]}\n",
+     "blocks.p.conditions[0].population.q0_spread"),
+    ("study: sensitivity\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc]}\n  - {kind: threshold, name: p, knob: control_period, "
+     "levels: [1, 2], conditions: [{label: a, population: {n: 2, phi_hat0: [[0.1, 0.1, 0.1], [1.0, 1.0, 1.0]]}}]}\n",
+     "blocks.p.conditions[0].population.phi_hat0"),
+    # a between block at level 0 ran the blocks before it, then blamed the scenario's control_period
+    ("study: arms\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc]}\n  - {kind: between, name: b, levels: [0], first: 1}\n",
+     "levels[0]"),
+    # a block population's seed, spread or box out of range were NumPy tracebacks
+    ("study: sensitivity\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc], population: {n: 2, seed: -1}}\n", "population.seed"),
+    ("study: sensitivity\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc], population: {n: 2, q0_spread: [-0.1, 0.02]}}\n",
+     "population.q0_spread"),
+    ("study: sensitivity\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc], population: {n: 2, phi_hat0: [[0.1, 0.1], [.inf, 1.0]]}}\n",
+     "population.phi_hat0"),
+    # no start inside the start rule: the line names the file and the block's key (was "population: ...", no file)
+    ("study: sensitivity\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc], population: {n: 2, start_within: 0.001}}\n",
+     "blocks.r.population.start_within"),
 ])
 def test_a_hostile_study_file_is_one_line_naming_the_file_and_the_key_before_any_run(text, key, tmp_path, monkeypatch,
                                                                                      capsys):

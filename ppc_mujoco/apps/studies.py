@@ -162,7 +162,8 @@ class Runner:
         self.base_path = (path.parent / (base or sf.base)).resolve()
         self.base = load_document(self.base_path)
         self.population = population or sf.population
-        self._fits(path, key)
+        self.key = key
+        self.fits(self.population, key)
         self.anchor = self.base_path.parent / f"{self.base_path.stem}-study.yaml"
         laws_path = (path.parent / sf.laws).resolve()
         try:
@@ -183,15 +184,15 @@ class Runner:
         self.runs = 0
         self.wall = 0.0
 
-    def _fits(self, path: Path, key: str) -> None:
-        """The population's box and spread have one value per link and per joint of the base."""
-        pop = self.population
+    def fits(self, pop: PopulationFile, key: str) -> None:
+        """The population ``pop`` (at ``key`` of the study file) has a box and spread of one
+        value per link and per joint of this runner's base."""
         sizes = [("phi_hat0", pop.phi_hat0 and pop.phi_hat0[0], self.base["controller"]["phi_hat0"], "link (phi_hat0)"),
                  ("q0_spread", pop.q0_spread, self.base["q0"], "joint (q0)")]
         for name, given, of_base, what in sizes:
             if given is not None and len(given) != len(of_base):
                 raise ScenarioError(f"expected one value per {what} of {self.base_path.name}, {len(of_base)}, got {len(given)}",
-                                    path=str(path), key=f"{key}.{name}")
+                                    path=str(self.path), key=f"{key}.{name}")
 
     def law(self, label: str) -> dict:
         if label not in self.laws:
@@ -253,9 +254,9 @@ class Runner:
                 **{f"q0_{j + 1}": float(v) for j, v in enumerate(q)}}
 
     def draws(self, indices: Sequence[int], *, population: Optional[PopulationFile] = None,
-              overrides: Optional[dict] = None) -> dict[int, dict]:
-        """The draws ``indices`` of this runner's population (or of ``population``), the start
-        rule judged on the scenario with ``overrides``: ``{i: overrides}``."""
+              overrides: Optional[dict] = None, key: Optional[str] = None) -> dict[int, dict]:
+        """The draws ``indices`` of this runner's population (or of ``population``, at ``key``
+        of the study file), the start rule judged on the scenario with ``overrides``: ``{i: overrides}``."""
         pop = population or self.population
         overrides = overrides or {}
         reference = self.scenario(overrides)
@@ -282,10 +283,11 @@ class Runner:
                     break
             else:
                 raise ScenarioError(f"draw {i}: no start inside {pop.start_within:g} of the bounds in 1000 tries",
-                                    key="population")
+                                    path=str(self.path), key=f"{key or self.key}.start_within")
         return out
 
-    def redrawn(self, draws: dict[int, dict], population: Optional[PopulationFile], overrides: dict) -> dict[int, dict]:
+    def redrawn(self, draws: dict[int, dict], population: Optional[PopulationFile], overrides: dict,
+                key: Optional[str] = None) -> dict[int, dict]:
         """The draws of a block or condition: the study's ``draws``, or the same indices drawn
         again from its own ``population`` (another box, another start rule) or when its
         ``overrides`` move what the start rule is relative to (the bounds, the path's start)."""
@@ -296,7 +298,7 @@ class Runner:
             population = None
         if population is None and all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in moved):
             return draws
-        return self.draws(list(draws), population=population, overrides=overrides)
+        return self.draws(list(draws), population=population, overrides=overrides, key=key)
 
 
 def _groups(setups: Sequence[Any]) -> list[list[int]]:
@@ -314,11 +316,11 @@ def _threshold(runner: Runner, block: ThresholdBlock, draws: dict[int, dict]) ->
     nv = runner.values
     lo, hi = block.levels
     rows = []
-    for cond in block.conditions:
+    for j, cond in enumerate(block.conditions):
         fixed = {**runner.law(cond.law), **cond.set}
         chosen = runner.starts("draws", draws, cond.first)
         if cond.start == "draws":  # the paper's start, and its seeds, take nothing of the draws' starts
-            chosen = runner.redrawn(chosen, cond.population, fixed)
+            chosen = runner.redrawn(chosen, cond.population, fixed, key=f"blocks.{block.name}.conditions[{j}].population")
         mine = runner.starts(cond.start, chosen)
 
         def evaluate(pairs, fixed=fixed, cond=cond, mine=mine):
@@ -415,7 +417,8 @@ def _between(runner: Runner, block: BetweenBlock, draws: dict[int, dict]) -> lis
 def _rate(runner: Runner, block: RateBlock, draws: dict[int, dict]) -> list[dict]:
     rows = []
     levels: list[Optional[tuple[str, int]]] = list(block.at) or [None]
-    draws = runner.redrawn(runner.starts("draws", draws, block.first), block.population, {**block.set})
+    draws = runner.redrawn(runner.starts("draws", draws, block.first), block.population, {**block.set},
+                           key=f"blocks.{block.name}.population")
     for at in levels:
         keys = KNOBS[at[0]].keys(at[1], runner.values) if at else {}
         for law in block.laws:
@@ -813,6 +816,10 @@ def run_study(name_or_path: str | Path, out: Path = OUT_DIR, *, figure_dir: Opti
             chosen[block.name] = own[key]
         else:
             chosen[block.name] = (runner, population)
+        if isinstance(block, ThresholdBlock):  # a condition's own draws fit its block's arm too
+            for j, cond in enumerate(block.conditions):
+                if cond.population is not None:
+                    chosen[block.name][0].fits(cond.population, f"blocks.{block.name}.conditions[{j}].population")
     tables: dict[str, list[dict]] = {}
     for block in sf.blocks:
         say(f"{name}: {block.name} ({block.kind})")

@@ -4,6 +4,7 @@ one-line errors as scenario files (``apps.studies`` runs them)."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal, Optional, Union
@@ -31,8 +32,8 @@ def _checked_box(value: Optional[list[list[float]]]) -> Optional[list[list[float
         return value
     if len(value) != 2 or len(value[0]) != len(value[1]):
         raise ValueError(f"expected [lower, upper], two lists of the same length, got {value}")
-    if not all(0 < lo <= hi for lo, hi in zip(*value)):
-        raise ValueError(f"expected 0 < lower <= upper on every link, got {value}")
+    if not all(0 < lo <= hi < math.inf for lo, hi in zip(*value)):
+        raise ValueError(f"expected 0 < lower <= upper < inf on every link, got {value}")
     return value
 
 
@@ -41,7 +42,7 @@ class PopulationFile(_Strict):
     sensing seed = the draw's index; draw ``i`` uses its own generator ``(seed, i)``."""
 
     n: int = Field(..., ge=1, description="draws")
-    seed: int = 0
+    seed: int = Field(0, ge=0, description="the generator of draw i is (seed, i)")
     phi_hat0: Optional[list[list[float]]] = Field(None, description="[lower, upper] of φ̂(0) [m]; default: the base's")
     q0_spread: Optional[list[float]] = Field(None, description="± offset of q0 per joint [rad]; default: none")
     start_within: float = Field(0.9, gt=0, le=1, description="starts with |e_i(0)| >= start_within b_i are redrawn")
@@ -50,6 +51,13 @@ class PopulationFile(_Strict):
     @classmethod
     def _box(cls, value):
         return _checked_box(value)
+
+    @field_validator("q0_spread")
+    @classmethod
+    def _spread(cls, value):
+        if value is not None and not all(0 <= v < math.inf for v in value):
+            raise ValueError(f"expected 0 <= spread < inf on every joint, got {value}")
+        return value
 
 
 class _OwnBase(_Strict):
@@ -161,7 +169,8 @@ class BetweenBlock(_OwnBase):
     kind: Literal["between"]
     name: str
     knob: Literal["control_period"] = "control_period"
-    levels: list[int] = Field(..., min_length=1, description="the levels run, e.g. control periods in whole timesteps")
+    levels: list[Annotated[int, Field(ge=1)]] = Field(..., min_length=1,
+                                                       description="the levels run, e.g. control periods in whole timesteps")
     samples: int = Field(16, ge=2, description="points a hold is cut into under the kinematic engine (the instant included); "
                          "MuJoCo: its physics steps")
     first: int = Field(..., ge=1, description="the first draws of the population")
