@@ -195,6 +195,18 @@ def test_a_hostile_study_file_is_one_line_naming_the_file_and_the_key_before_any
     assert not (tmp_path / "out").exists()
 
 
+def test_a_block_base_that_is_not_a_scenario_is_one_line(tmp_path, monkeypatch, capsys):
+    """A block's base: naming a study file was a KeyError traceback (the population's sizes were
+    read from the base before it was parsed as a scenario)."""
+    monkeypatch.chdir(tmp_path)
+    path = tmp_path / "bad.yaml"
+    path.write_text("study: arms\n" + _HEAD + f"  - {{kind: rate, name: r, laws: [ppc], base: {STUDIES / 'sensitivity.yaml'}}}\n")
+    assert main(["study", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not a scenario file" in err[0], err
+    assert not (tmp_path / "out").exists()
+
+
 def test_the_survival_line_shows_no_zero_width_interval_and_how_many_runs_were_followed_past_the_horizon():
     """Kaplan–Meier over the committed Monte Carlo rows: ppc breaks none of 200 starts, so
     Greenwood gives no interval (it printed [0.0, 0.0] %); the constant gain's interval at 20 s

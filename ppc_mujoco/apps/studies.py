@@ -163,7 +163,6 @@ class Runner:
         self.base = load_document(self.base_path)
         self.population = population or sf.population
         self.key = key
-        self.fits(self.population, key)
         self.anchor = self.base_path.parent / f"{self.base_path.stem}-study.yaml"
         laws_path = (path.parent / sf.laws).resolve()
         try:
@@ -176,7 +175,8 @@ class Runner:
         self.laws: dict[str, dict] = laws
         self.threads = threads
         self.say = say
-        nominal = self.scenario({})
+        nominal = self.scenario({})  # the base is a scenario (one line if not) before its sizes are read
+        self.fits(self.population, key)
         arm = load_arm(nominal)
         self.nominal = nominal
         self.values = {"timestep": nominal.timestep, "control_period": nominal.control_period,
