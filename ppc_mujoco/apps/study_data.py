@@ -96,9 +96,12 @@ COLUMNS: dict[str, list[str]] = {
     # the bound at the control instants and between them (apps.between_samples)
     "between": ["level", "value", *DRAW_COLUMNS, "held", "first_crossing", "dense_first_crossing", "ratio_samples",
                 "ratio_between", "rebuilt"],
+    "tune": ["law", "label", "key", "level_1", "level_2", "gain_1", "gain_2", "rounds", "evaluations", "converged",
+             "target_margin_1", "target_margin_2", *FIGURE_COLUMNS],
 }
 KEY_COLUMNS = {"threshold": ("condition", "draw"), "rate": ("law", "knob", "level", "draw"),
-               "pareto": ("law", "gain_scale", "draw"), "points": ("run",), "match": ("run",), "between": ("level", "draw")}
+               "pareto": ("law", "gain_scale", "draw"), "points": ("run",), "match": ("run",), "between": ("level", "draw"),
+               "tune": ("law",)}
 #: Columns of arms with a third joint, link or task axis, after the fixed ones, in a table only
 #: if a row has them (the two-link tables keep their columns).
 THIRD_COLUMNS = ["phi_hat0_3", "q0_3", "u_peak_3", "tau_acting_peak_3", "base_margin_3", "base_u_peak_3"]

@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal, Optional, Union
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ..errors import ScenarioError
 from .file_kind import refuse_other_kind
@@ -17,11 +17,21 @@ from .scenario import path_text
 from .validation import problems_from
 
 __all__ = ["PopulationFile", "Condition", "LongCheck", "ThresholdBlock", "RateBlock", "ParetoBlock", "PointsBlock",
-           "MatchBlock", "BetweenBlock", "Block", "StudyFile", "is_laws_file", "parse_study"]
+           "MatchBlock", "BetweenBlock", "TunedLaw", "TuneBlock", "Block", "StudyFile", "is_laws_file", "parse_study"]
 
 
 class _Strict(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+def _ordered(value: tuple[int, int]) -> tuple[int, int]:
+    if value[0] > value[1]:
+        raise ValueError(f"expected [lo, hi] with lo <= hi, got {list(value)}")
+    return value
+
+
+#: ``[lo, hi]``: integer levels with ``lo <= hi``.
+LevelRange = Annotated[tuple[int, int], AfterValidator(_ordered)]
 
 
 # -- study files -------------------------------------------------------------------------
@@ -97,7 +107,7 @@ class ThresholdBlock(_OwnBase):
     kind: Literal["threshold"]
     name: str
     knob: str
-    levels: tuple[int, int] = Field(..., description="[lo, hi]: integer levels, every one scanned from lo up")
+    levels: LevelRange = Field(..., description="[lo, hi]: integer levels, every one scanned from lo up")
     whole_grid: Optional[int] = Field(
         None, ge=0, description="the draws of index below it run on every level (the curve P(break | level), "
         "holding again above the first failure); the others stop at their first failure; default: every draw")
@@ -107,13 +117,6 @@ class ThresholdBlock(_OwnBase):
     long_check: Optional[LongCheck] = None
     paired: list[tuple[str, str]] = Field(
         default_factory=list, description="[condition a, condition b]: the difference of their thresholds on the draws both ran")
-
-    @field_validator("levels")
-    @classmethod
-    def _ordered(cls, value):
-        if value[0] > value[1]:
-            raise ValueError(f"expected [lo, hi] with lo <= hi, got {list(value)}")
-        return value
 
     @model_validator(mode="after")
     def _paired_conditions(self):
@@ -178,7 +181,32 @@ class BetweenBlock(_OwnBase):
     duration: Optional[float] = None
 
 
-Block = Annotated[Union[ThresholdBlock, RateBlock, ParetoBlock, PointsBlock, MatchBlock, BetweenBlock],
+class TunedLaw(_Strict):
+    """A law of the laws file whose gain is tuned, one value per task axis."""
+
+    law: str = Field(..., description="a law of laws.yaml (its keys are kept, the gain key replaced)")
+    key: str = Field("controller.k", description="the scenario key of its gain per axis (controller.k; the constant gain's "
+                     "controller.kappa)")
+    label: str = Field(..., description="the name of the tuned law in laws.yaml (its gains copied from this block's table)")
+
+
+class TuneBlock(_Strict):
+    """Every rival's gain tuned by one rule, on the base scenario's own start: per axis the
+    smallest gain ``2^(j/per_octave)`` of the levels whose run holds with at least the reference law's
+    margin on that axis (every level scanned, the other axis at its current gain; from the
+    highest level on both axes, axes updated together, until the pair repeats)."""
+
+    kind: Literal["tune"]
+    name: str
+    laws: list[TunedLaw]
+    reference: str = Field("ppc", description="the law whose margins per axis are matched")
+    levels: LevelRange = Field(..., description="[lo, hi]: the gains 2^(j/per_octave), j = lo .. hi, per axis")
+    per_octave: int = Field(8, ge=1, description="levels per doubling of the gain")
+    rounds: int = Field(4, ge=1, description="at most this many scans of both axes")
+    duration: Optional[float] = None
+
+
+Block = Annotated[Union[ThresholdBlock, RateBlock, ParetoBlock, PointsBlock, MatchBlock, BetweenBlock, TuneBlock],
                   Field(discriminator="kind")]
 
 

@@ -27,8 +27,8 @@ blocks:
     bound: true                   # the sampled-data bound per draw (docs/sampled_data.md)
     long_check: {draws: 30, duration: 20.0}    # the first 30 draws again at the T below their first failure for 20 s
     conditions:
-      - {label: "ppc, kinematic engine", first: 100, set: {engine: kinematic}}
-      - {label: "ppc, no κ cap", first: 100, set: {engine: kinematic, controller.kappa_max: 1.0e12}}
+      - {label: "ppc, kinematic engine", first: 300, set: {engine: kinematic}}    # 300 draws: the cheapest (kinematic) scans first
+      - {label: "ppc, no κ cap", first: 300, set: {engine: kinematic, controller.kappa_max: 1.0e12}}
       - {label: "ppc, MuJoCo (first 10 draws)", first: 10}
       - {label: "paper start, MuJoCo", start: paper}
       - {label: "paper start, kinematic", start: paper, set: {engine: kinematic}}
@@ -41,8 +41,8 @@ blocks:
       - ["ppc, no κ cap", "ppc, kinematic engine"]
   - kind: rate
     name: period_rates
-    laws: [ppc, ppc_no_kappa_cap, constant_gain_peak_kappa, bechlioulis_rovithakis, bechlioulis_rovithakis_k2, funnel_controller, ppc_sigma_modification, ppc_dead_zone, ppc_normalised, ppc_projection, ppc_error_filter, ppc_freeze_near_pole, ppc_slow_near_pole]
+    laws: [ppc, ppc_no_kappa_cap, constant_gain_peak_kappa, bechlioulis_rovithakis, bechlioulis_rovithakis_k2, funnel_controller, ppc_sigma_modification, ppc_dead_zone, ppc_normalised, ppc_projection, ppc_error_filter, ppc_freeze_near_pole, ppc_slow_near_pole, constant_gain_matched, bechlioulis_rovithakis_matched, funnel_controller_matched]
     set: {engine: kinematic}
     at: [[control_period, 10]]    # T = 10 ms, the old single-start threshold (kinematic engine)
-    first: 300                    # 300 draws (the machine's budget)
+    first: 1000                   # 1000 draws: runs at T = 10 ms under the kinematic engine are the cheapest
     long_check: {draws: 30, duration: 20.0}
