@@ -178,6 +178,19 @@ _HEAD = (f"base: {ROOT / 'scenarios' / 'paper.yaml'}\nlaws: {STUDIES / 'laws.yam
      "population.q0_spread"),
     ("study: sensitivity\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc], population: {n: 2, phi_hat0: [[0.1, 0.1], [.inf, 1.0]]}}\n",
      "population.phi_hat0"),
+    # a tune block's unknown law or reference ran the blocks before it, then named neither file nor key
+    ("study: baseline\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc]}\n  - {kind: tune, name: t, levels: [0, 2], "
+     "laws: [{law: nolaw, label: x}]}\n", "blocks.t.laws[0].law"),
+    ("study: baseline\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc]}\n  - {kind: tune, name: t, levels: [0, 2], "
+     "reference: nolaw, laws: [{law: funnel_controller, label: x}]}\n", "blocks.t.reference"),
+    ("study: baseline\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc]}\n  - {kind: rate, name: r2, laws: [ppc, nolaw]}\n",
+     "blocks.r2.laws[1]"),
+    # a tune block with no law, or one label twice, ran (an empty table; two tuned laws of one name)
+    ("study: baseline\n" + _HEAD + "  - {kind: tune, name: t, levels: [0, 2], laws: []}\n", "tune.laws"),
+    ("study: baseline\n" + _HEAD + "  - {kind: tune, name: t, levels: [0, 2], laws: [{law: funnel_controller, label: x}, "
+     "{law: ppc, label: x}]}\n", "tune.laws"),
+    # a block's duration 0 silently ran the study's duration
+    ("study: arms\n" + _HEAD + "  - {kind: between, name: b, levels: [5], first: 1, duration: 0}\n", "between.duration"),
     # no start inside the start rule: the line names the file and the block's key (was "population: ...", no file)
     ("study: sensitivity\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc], population: {n: 2, start_within: 0.001}}\n",
      "blocks.r.population.start_within"),

@@ -903,6 +903,17 @@ def draw_figure(sf: StudyFile, path: Path, tables: dict[str, list[dict]], target
     return draw_study(sf, Runner(sf, path, threads=threads, say=say), tables, target)
 
 
+def _named_laws(block: Any) -> list[tuple[str, str]]:
+    """``(key, law)``: every law of the laws file that ``block`` names, with its key in the block."""
+    if isinstance(block, (RateBlock, ParetoBlock)):
+        return [(f"laws[{j}]", law) for j, law in enumerate(block.laws)]
+    if isinstance(block, (ThresholdBlock, PointsBlock)):
+        return [(f"{field}[{j}].law", c.law) for field in ("conditions", "runs") for j, c in enumerate(getattr(block, field, []))]
+    if isinstance(block, TuneBlock):
+        return [("reference", block.reference), *((f"laws[{j}].law", t.law) for j, t in enumerate(block.laws))]
+    return []
+
+
 def run_study(name_or_path: str | Path, out: Path = OUT_DIR, *, figure_dir: Optional[Path] = None,
               draws: Optional[Sequence[int]] = None, threads: int = 2, figure: bool = True,
               say: Callable[[str], None] = print) -> StudyResult:
@@ -933,6 +944,10 @@ def run_study(name_or_path: str | Path, out: Path = OUT_DIR, *, figure_dir: Opti
             for j, cond in enumerate(block.conditions):
                 if cond.population is not None:
                     chosen[block.name][0].fits(cond.population, f"blocks.{block.name}.conditions[{j}].population")
+        for key, label in _named_laws(block):
+            if label not in runner.laws:
+                raise ScenarioError(f"unknown law {label!r}; laws: {', '.join(runner.laws)}", path=str(path),
+                                    key=f"blocks.{block.name}.{key}")
     tables: dict[str, list[dict]] = {}
     for block in sf.blocks:
         say(f"{name}: {block.name} ({block.kind})")

@@ -112,7 +112,7 @@ class ThresholdBlock(_OwnBase):
         None, ge=0, description="the draws of index below it run on every level (the curve P(break | level), "
         "holding again above the first failure); the others stop at their first failure; default: every draw")
     conditions: list[Condition]
-    duration: Optional[float] = None
+    duration: Optional[float] = Field(None, gt=0, description="[s]; default: the study's")
     bound: bool = Field(False, description="compute the sampled-data bound of docs/sampled_data.md per draw")
     long_check: Optional[LongCheck] = None
     paired: list[tuple[str, str]] = Field(
@@ -134,7 +134,7 @@ class RateBlock(_OwnBase):
     laws: list[str]
     at: list[tuple[str, int]] = Field(default_factory=list, description="[knob, level] pairs; none: the nominal scenario")
     set: dict[str, Any] = Field(default_factory=dict)
-    duration: Optional[float] = None
+    duration: Optional[float] = Field(None, gt=0, description="[s]; default: the study's")
     long_check: Optional[LongCheck] = Field(None, description="the first draws that held, again for longer")
     first: Optional[int] = Field(None, ge=1, description="only the first draws of the population")
 
@@ -145,21 +145,21 @@ class ParetoBlock(_Strict):
     gains: list[float] = Field(..., description="constant gains κ = c k, the values of c")
     laws: list[str]
     set: dict[str, Any] = Field(default_factory=dict)
-    duration: Optional[float] = None
+    duration: Optional[float] = Field(None, gt=0, description="[s]; default: the study's")
 
 
 class PointsBlock(_Strict):
     kind: Literal["points"]
     name: str
     runs: list[Condition]
-    duration: Optional[float] = None
+    duration: Optional[float] = Field(None, gt=0, description="[s]; default: the study's")
 
 
 class MatchBlock(_Strict):
     kind: Literal["match"]
     name: str
     matches: list[str]
-    duration: Optional[float] = None
+    duration: Optional[float] = Field(None, gt=0, description="[s]; default: the study's")
 
 
 class BetweenBlock(_OwnBase):
@@ -178,7 +178,7 @@ class BetweenBlock(_OwnBase):
                          "MuJoCo: its physics steps")
     first: int = Field(..., ge=1, description="the first draws of the population")
     set: dict[str, Any] = Field(default_factory=dict)
-    duration: Optional[float] = None
+    duration: Optional[float] = Field(None, gt=0, description="[s]; default: the study's")
 
 
 class TunedLaw(_Strict):
@@ -198,12 +198,21 @@ class TuneBlock(_Strict):
 
     kind: Literal["tune"]
     name: str
-    laws: list[TunedLaw]
+    laws: list[TunedLaw] = Field(..., min_length=1)
     reference: str = Field("ppc", description="the law whose margins per axis are matched")
     levels: LevelRange = Field(..., description="[lo, hi]: the gains 2^(j/per_octave), j = lo .. hi, per axis")
     per_octave: int = Field(8, ge=1, description="levels per doubling of the gain")
     rounds: int = Field(4, ge=1, description="at most this many scans of both axes")
-    duration: Optional[float] = None
+    duration: Optional[float] = Field(None, gt=0, description="[s]; default: the study's")
+
+    @field_validator("laws")
+    @classmethod
+    def _distinct_labels(cls, value):
+        labels = [t.label for t in value]
+        twice = sorted({label for label in labels if labels.count(label) > 1})
+        if twice:
+            raise ValueError(f"expected a label once each, got {', '.join(map(repr, twice))} more than once")
+        return value
 
 
 Block = Annotated[Union[ThresholdBlock, RateBlock, ParetoBlock, PointsBlock, MatchBlock, BetweenBlock, TuneBlock],
