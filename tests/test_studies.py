@@ -24,6 +24,7 @@ from ppc_mujoco.apps.study_data import KEY_COLUMNS
 from ppc_mujoco.apps.study_figures import draw_study
 from ppc_mujoco.arm.model import load_arm
 from ppc_mujoco.cli import main
+from ppc_mujoco.errors import ScenarioError
 from ppc_mujoco.simulation.engine import simulate
 
 from .conftest import ROOT
@@ -216,6 +217,23 @@ def test_a_hostile_study_file_is_one_line_naming_the_file_and_the_key_before_any
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and str(path) in err[0] and key in err[0], err
     assert not (tmp_path / "out").exists()
+
+
+def test_first_is_judged_against_the_population_of_its_block_or_condition(tmp_path):
+    """A block or condition with a population of its own may run more draws than the study's
+    population: the shipped arms study (blocks of 200 draws, a study population of 30) was refused
+    ('first 100 is larger than the population (population.n = 30)'); above its own n it is refused."""
+    load_study(STUDIES / "arms.yaml")
+    own = "{n: 200, seed: 1}"
+    ok = tmp_path / "ok.yaml"
+    ok.write_text("study: arms\n" + _HEAD + f"  - {{kind: rate, name: r, laws: [ppc], first: 100, population: {own}}}\n"
+                  f"  - {{kind: threshold, name: p, knob: control_period, levels: [1, 2], conditions: [{{label: a, first: 100, "
+                  f"population: {own}}}]}}\n  - {{kind: between, name: b, levels: [5], first: 100, population: {own}}}\n")
+    load_study(ok)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("study: arms\n" + _HEAD + "  - {kind: between, name: b, levels: [5], first: 300, population: {n: 200}}\n")
+    with pytest.raises(ScenarioError, match="blocks.b.first"):
+        load_study(bad)
 
 
 def test_a_block_base_that_is_not_a_scenario_is_one_line(tmp_path, monkeypatch, capsys):

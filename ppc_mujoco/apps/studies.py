@@ -881,19 +881,21 @@ def load_study(name_or_path: str | Path) -> tuple[StudyFile, Path]:
         target = path.parent / getattr(sf, key)
         if not target.is_file():
             raise ScenarioError(f"no {what} {target.resolve()} (relative to this file)", path=str(path), key=key)
-    n = sf.population.n
     for block in sf.blocks:
         knobs = [block.knob] if isinstance(block, ThresholdBlock) else [k for k, _ in block.at] if isinstance(block, RateBlock) else []
         for knob in knobs:
             if knob not in KNOBS:
                 raise ScenarioError(f"unknown knob {knob!r}; knobs: {', '.join(KNOBS)}", path=str(path), key=f"blocks.{block.name}")
-        # a subset larger than the population would run the population silently as if it were that many
-        firsts = [(f"blocks.{block.name}.first", block.first)] if isinstance(block, RateBlock) else \
-            [(f"blocks.{block.name}.conditions.{c.label}.first", c.first) for c in block.conditions] \
+        # a subset larger than the population would run the population silently as if it were that many;
+        # the population of a block or condition with one of its own is that one
+        own = getattr(block, "population", None) or sf.population
+        firsts = [(f"blocks.{block.name}.first", block.first, own)] if isinstance(block, (RateBlock, BetweenBlock)) else \
+            [(f"blocks.{block.name}.conditions.{c.label}.first", c.first, c.population or own) for c in block.conditions] \
             if isinstance(block, ThresholdBlock) else []
-        for key, first in firsts:
-            if first is not None and first > n:
-                raise ScenarioError(f"first {first} is larger than the population (population.n = {n})", path=str(path), key=key)
+        for key, first, pop in firsts:
+            if first is not None and first > pop.n:
+                where = "population.n" if pop is sf.population else "its population's n"
+                raise ScenarioError(f"first {first} is larger than the population ({where} = {pop.n})", path=str(path), key=key)
     return sf, path
 
 
