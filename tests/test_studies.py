@@ -236,6 +236,14 @@ def test_first_is_judged_against_the_population_of_its_block_or_condition(tmp_pa
         load_study(bad)
 
 
+def test_the_summary_calls_the_sampled_data_estimate_no_bound():
+    """docs/sampled_data.md proves no sufficient condition: min(T_barrier, T_adaptation) is a
+    heuristic and a necessary condition; the summary printed it as the 'sampled-data bound'."""
+    sf, _ = load_study(STUDIES / "control_period.yaml")
+    lines = [line for line in summarise(sf, read_tables(sf, "control_period", TABLES)) if "T_barrier, T_adaptation" in line]
+    assert lines and all("not a bound" in line and "bound =" not in line and "<= bound" not in line for line in lines)
+
+
 def test_a_block_base_that_is_not_a_scenario_is_one_line(tmp_path, monkeypatch, capsys):
     """A block's base: naming a study file was a KeyError traceback (the population's sizes were
     read from the base before it was parsed as a scenario)."""

@@ -612,8 +612,9 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                 if block.bound and rs:
                     ratio = [r["broken_value"] / min(r["t_barrier"], r["t_adaptation"]) for r in inside]
                     t_b = [min(r["t_barrier"], r["t_adaptation"]) for r in rs]
-                    lines.append(f"    sampled-data bound min(T_barrier, T_adaptation) = {_fmt_q(quantiles(t_b), 1e3)} ms; "
-                                 f"T*/bound = {_fmt_q(quantiles(ratio))}; draws with T* <= bound: "
+                    lines.append(f"    sampled-data estimate min(T_barrier, T_adaptation) (a heuristic and a necessary "
+                                 f"frozen-time condition, not a bound) = {_fmt_q(quantiles(t_b), 1e3)} ms; "
+                                 f"T*/estimate = {_fmt_q(quantiles(ratio))}; draws with T* <= estimate: "
                                  f"{sum(v <= 1.0 for v in ratio)} of {len(ratio)}")
                     barrier = sum(r["t_barrier"] < r["t_adaptation"] for r in rs)
                     lines.append(f"    T_barrier < T_adaptation on {barrier} of {len(rs)} draws; T*/T_adaptation = "

@@ -113,7 +113,8 @@ class ThresholdBlock(_OwnBase):
         "holding again above the first failure); the others stop at their first failure; default: every draw")
     conditions: list[Condition]
     duration: Optional[float] = Field(None, gt=0, description="[s]; default: the study's")
-    bound: bool = Field(False, description="compute the sampled-data bound of docs/sampled_data.md per draw")
+    bound: bool = Field(False, description="compute the sampled-data estimates of docs/sampled_data.md per draw "
+                       "(a heuristic and a necessary frozen-time condition, not a bound)")
     long_check: Optional[LongCheck] = None
     paired: list[tuple[str, str]] = Field(
         default_factory=list, description="[condition a, condition b]: the difference of their thresholds on the draws both ran")
