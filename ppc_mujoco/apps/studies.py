@@ -947,10 +947,10 @@ def run_study(name_or_path: str | Path, out: Path = OUT_DIR, *, figure_dir: Opti
             for j, cond in enumerate(block.conditions):
                 if cond.population is not None:
                     chosen[block.name][0].fits(cond.population, f"blocks.{block.name}.conditions[{j}].population")
-        for key, label in _named_laws(block):
+        for where, label in _named_laws(block):
             if label not in runner.laws:
                 raise ScenarioError(f"unknown law {label!r}; laws: {', '.join(runner.laws)}", path=str(path),
-                                    key=f"blocks.{block.name}.{key}")
+                                    key=f"blocks.{block.name}.{where}")
     tables: dict[str, list[dict]] = {}
     for block in sf.blocks:
         say(f"{name}: {block.name} ({block.kind})")
