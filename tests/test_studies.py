@@ -162,6 +162,39 @@ _HEAD = (f"base: {ROOT / 'scenarios' / 'paper.yaml'}\nlaws: {STUDIES / 'laws.yam
      "population.phi_hat0"),
     ("study: sensitivity\n" + _HEAD + "  - {kind: threshold, name: p, knob: control_period, levels: [1, 2], "
      "conditions: [{label: a, population: {n: 2, start_within: 1.5}}]}\n", "population.start_within"),
+    # a condition's own population that does not fit the arm (after the first block had run: a
+    # broadcasting traceback, or "no start ... in 1000 tries" blamed on the study's population)
+    ("study: sensitivity\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc]}\n  - {kind: threshold, name: p, knob: control_period, "
+     "levels: [1, 2], conditions: [{label: a, population: {n: 2, q0_spread: [0.02, 0.02, 0.02]}}]}\n",
+     "blocks.p.conditions[0].population.q0_spread"),
+    ("study: sensitivity\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc]}\n  - {kind: threshold, name: p, knob: control_period, "
+     "levels: [1, 2], conditions: [{label: a, population: {n: 2, phi_hat0: [[0.1, 0.1, 0.1], [1.0, 1.0, 1.0]]}}]}\n",
+     "blocks.p.conditions[0].population.phi_hat0"),
+    # a between block at level 0 ran the blocks before it, then blamed the scenario's control_period
+    ("study: arms\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc]}\n  - {kind: between, name: b, levels: [0], first: 1}\n",
+     "levels[0]"),
+    # a block population's seed, spread or box out of range were NumPy tracebacks
+    ("study: sensitivity\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc], population: {n: 2, seed: -1}}\n", "population.seed"),
+    ("study: sensitivity\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc], population: {n: 2, q0_spread: [-0.1, 0.02]}}\n",
+     "population.q0_spread"),
+    ("study: sensitivity\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc], population: {n: 2, phi_hat0: [[0.1, 0.1], [.inf, 1.0]]}}\n",
+     "population.phi_hat0"),
+    # a tune block's unknown law or reference ran the blocks before it, then named neither file nor key
+    ("study: baseline\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc]}\n  - {kind: tune, name: t, levels: [0, 2], "
+     "laws: [{law: nolaw, label: x}]}\n", "blocks.t.laws[0].law"),
+    ("study: baseline\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc]}\n  - {kind: tune, name: t, levels: [0, 2], "
+     "reference: nolaw, laws: [{law: funnel_controller, label: x}]}\n", "blocks.t.reference"),
+    ("study: baseline\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc]}\n  - {kind: rate, name: r2, laws: [ppc, nolaw]}\n",
+     "blocks.r2.laws[1]"),
+    # a tune block with no law, or one label twice, ran (an empty table; two tuned laws of one name)
+    ("study: baseline\n" + _HEAD + "  - {kind: tune, name: t, levels: [0, 2], laws: []}\n", "tune.laws"),
+    ("study: baseline\n" + _HEAD + "  - {kind: tune, name: t, levels: [0, 2], laws: [{law: funnel_controller, label: x}, "
+     "{law: ppc, label: x}]}\n", "tune.laws"),
+    # a block's duration 0 silently ran the study's duration
+    ("study: arms\n" + _HEAD + "  - {kind: between, name: b, levels: [5], first: 1, duration: 0}\n", "between.duration"),
+    # no start inside the start rule: the line names the file and the block's key (was "population: ...", no file)
+    ("study: sensitivity\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc], population: {n: 2, start_within: 0.001}}\n",
+     "blocks.r.population.start_within"),
     ("study: control_period\n" + _HEAD.replace(str(ROOT / "scenarios" / "paper.yaml"), "missing_scenario.yaml")
      + "  - {kind: rate, name: r, laws: [ppc]}\n", "base"),
     ("study: control_period\n" + _HEAD.replace(str(STUDIES / "laws.yaml"), "missing_rivals.yaml")
@@ -197,6 +230,43 @@ def test_a_first_is_judged_against_the_block_s_own_population(tmp_path):
     bad.write_text("study: arms\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc], population: {n: 5, seed: 1}, first: 6}\n")
     with pytest.raises(ScenarioError, match=r"blocks\.r\.first: first 6 is larger than the population \(blocks\.r\.population\.n = 5\)"):
         load_study(bad)
+
+
+def test_first_is_judged_against_the_population_of_its_block_or_condition(tmp_path):
+    """A block or condition with a population of its own may run more draws than the study's
+    population: the shipped arms study (blocks of 200 draws, a study population of 30) was refused
+    ('first 100 is larger than the population (population.n = 30)'); above its own n it is refused."""
+    load_study(STUDIES / "arms.yaml")
+    own = "{n: 200, seed: 1}"
+    ok = tmp_path / "ok.yaml"
+    ok.write_text("study: arms\n" + _HEAD + f"  - {{kind: rate, name: r, laws: [ppc], first: 100, population: {own}}}\n"
+                  f"  - {{kind: threshold, name: p, knob: control_period, levels: [1, 2], conditions: [{{label: a, first: 100, "
+                  f"population: {own}}}]}}\n  - {{kind: between, name: b, levels: [5], first: 100, population: {own}}}\n")
+    load_study(ok)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("study: arms\n" + _HEAD + "  - {kind: between, name: b, levels: [5], first: 300, population: {n: 200}}\n")
+    with pytest.raises(ScenarioError, match="blocks.b.first"):
+        load_study(bad)
+
+
+def test_the_summary_calls_the_sampled_data_estimate_no_bound():
+    """docs/sampled_data.md proves no sufficient condition: min(T_barrier, T_adaptation) is a
+    heuristic and a necessary condition; the summary printed it as the 'sampled-data bound'."""
+    sf, _ = load_study(STUDIES / "control_period.yaml")
+    lines = [line for line in summarise(sf, read_tables(sf, "control_period", TABLES)) if "T_barrier, T_adaptation" in line]
+    assert lines and all("not a bound" in line and "bound =" not in line and "<= bound" not in line for line in lines)
+
+
+def test_a_block_base_that_is_not_a_scenario_is_one_line(tmp_path, monkeypatch, capsys):
+    """A block's base: naming a study file was a KeyError traceback (the population's sizes were
+    read from the base before it was parsed as a scenario)."""
+    monkeypatch.chdir(tmp_path)
+    path = tmp_path / "bad.yaml"
+    path.write_text("study: arms\n" + _HEAD + f"  - {{kind: rate, name: r, laws: [ppc], base: {STUDIES / 'sensitivity.yaml'}}}\n")
+    assert main(["study", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not a scenario file" in err[0], err
+    assert not (tmp_path / "out").exists()
 
 
 def test_the_survival_line_shows_no_zero_width_interval_and_how_many_runs_were_followed_past_the_horizon():

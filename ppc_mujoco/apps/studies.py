@@ -166,7 +166,7 @@ class Runner:
         self.base_path = (path.parent / (base or sf.base)).resolve()
         self.base = load_document(self.base_path)
         self.population = population or sf.population
-        self._fits(path, key)
+        self.key = key
         self.anchor = self.base_path.parent / f"{self.base_path.stem}-study.yaml"
         laws_path = (path.parent / sf.laws).resolve()
         try:
@@ -179,7 +179,8 @@ class Runner:
         self.laws: dict[str, dict] = laws
         self.threads = threads
         self.say = say
-        nominal = self.scenario({})
+        nominal = self.scenario({})  # the base is a scenario (one line if not) before its sizes are read
+        self.fits(self.population, key)
         arm = load_arm(nominal)
         self.nominal = nominal
         self.values = {"timestep": nominal.timestep, "control_period": nominal.control_period,
@@ -187,15 +188,15 @@ class Runner:
         self.runs = 0
         self.wall = 0.0
 
-    def _fits(self, path: Path, key: str) -> None:
-        """The population's box and spread have one value per link and per joint of the base."""
-        pop = self.population
+    def fits(self, pop: PopulationFile, key: str) -> None:
+        """The population ``pop`` (at ``key`` of the study file) has a box and spread of one
+        value per link and per joint of this runner's base."""
         sizes = [("phi_hat0", pop.phi_hat0 and pop.phi_hat0[0], self.base["controller"]["phi_hat0"], "link (phi_hat0)"),
                  ("q0_spread", pop.q0_spread, self.base["q0"], "joint (q0)")]
         for name, given, of_base, what in sizes:
             if given is not None and len(given) != len(of_base):
                 raise ScenarioError(f"expected one value per {what} of {self.base_path.name}, {len(of_base)}, got {len(given)}",
-                                    path=str(path), key=f"{key}.{name}")
+                                    path=str(self.path), key=f"{key}.{name}")
 
     def law(self, label: str) -> dict:
         if label not in self.laws:
@@ -257,9 +258,9 @@ class Runner:
                 **{f"q0_{j + 1}": float(v) for j, v in enumerate(q)}}
 
     def draws(self, indices: Sequence[int], *, population: Optional[PopulationFile] = None,
-              overrides: Optional[dict] = None) -> dict[int, dict]:
-        """The draws ``indices`` of this runner's population (or of ``population``), the start
-        rule judged on the scenario with ``overrides``: ``{i: overrides}``."""
+              overrides: Optional[dict] = None, key: Optional[str] = None) -> dict[int, dict]:
+        """The draws ``indices`` of this runner's population (or of ``population``, at ``key``
+        of the study file), the start rule judged on the scenario with ``overrides``: ``{i: overrides}``."""
         pop = population or self.population
         overrides = overrides or {}
         reference = self.scenario(overrides)
@@ -286,10 +287,11 @@ class Runner:
                     break
             else:
                 raise ScenarioError(f"draw {i}: no start inside {pop.start_within:g} of the bounds in 1000 tries",
-                                    key="population")
+                                    path=str(self.path), key=f"{key or self.key}.start_within")
         return out
 
-    def redrawn(self, draws: dict[int, dict], population: Optional[PopulationFile], overrides: dict) -> dict[int, dict]:
+    def redrawn(self, draws: dict[int, dict], population: Optional[PopulationFile], overrides: dict,
+                key: Optional[str] = None) -> dict[int, dict]:
         """The draws of a block or condition: the study's ``draws``, or the same indices drawn
         again from its own ``population`` (another box, another start rule) or when its
         ``overrides`` move what the start rule is relative to (the bounds, the path's start)."""
@@ -300,7 +302,7 @@ class Runner:
             population = None
         if population is None and all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in moved):
             return draws
-        return self.draws(list(draws), population=population, overrides=overrides)
+        return self.draws(list(draws), population=population, overrides=overrides, key=key)
 
 
 def _groups(setups: Sequence[Any]) -> list[list[int]]:
@@ -318,11 +320,11 @@ def _threshold(runner: Runner, block: ThresholdBlock, draws: dict[int, dict]) ->
     nv = runner.values
     lo, hi = block.levels
     rows = []
-    for cond in block.conditions:
+    for j, cond in enumerate(block.conditions):
         fixed = {**runner.law(cond.law), **cond.set}
         chosen = runner.starts("draws", draws, cond.first)
         if cond.start == "draws":  # the paper's start, and its seeds, take nothing of the draws' starts
-            chosen = runner.redrawn(chosen, cond.population, fixed)
+            chosen = runner.redrawn(chosen, cond.population, fixed, key=f"blocks.{block.name}.conditions[{j}].population")
         mine = runner.starts(cond.start, chosen)
 
         def evaluate(pairs, fixed=fixed, cond=cond, mine=mine):
@@ -419,7 +421,8 @@ def _between(runner: Runner, block: BetweenBlock, draws: dict[int, dict]) -> lis
 def _rate(runner: Runner, block: RateBlock, draws: dict[int, dict]) -> list[dict]:
     rows = []
     levels: list[Optional[tuple[str, int]]] = list(block.at) or [None]
-    draws = runner.redrawn(runner.starts("draws", draws, block.first), block.population, {**block.set})
+    draws = runner.redrawn(runner.starts("draws", draws, block.first), block.population, {**block.set},
+                           key=f"blocks.{block.name}.population")
     for at in levels:
         keys = KNOBS[at[0]].keys(at[1], runner.values) if at else {}
         for law in block.laws:
@@ -609,8 +612,9 @@ def summarise(sf: StudyFile, tables: dict[str, list[dict]]) -> list[str]:
                 if block.bound and rs:
                     ratio = [r["broken_value"] / min(r["t_barrier"], r["t_adaptation"]) for r in inside]
                     t_b = [min(r["t_barrier"], r["t_adaptation"]) for r in rs]
-                    lines.append(f"    sampled-data bound min(T_barrier, T_adaptation) = {_fmt_q(quantiles(t_b), 1e3)} ms; "
-                                 f"T*/bound = {_fmt_q(quantiles(ratio))}; draws with T* <= bound: "
+                    lines.append(f"    sampled-data estimate min(T_barrier, T_adaptation) (a heuristic and a necessary "
+                                 f"frozen-time condition, not a bound) = {_fmt_q(quantiles(t_b), 1e3)} ms; "
+                                 f"T*/estimate = {_fmt_q(quantiles(ratio))}; draws with T* <= estimate: "
                                  f"{sum(v <= 1.0 for v in ratio)} of {len(ratio)}")
                     barrier = sum(r["t_barrier"] < r["t_adaptation"] for r in rs)
                     lines.append(f"    T_barrier < T_adaptation on {barrier} of {len(rs)} draws; T*/T_adaptation = "
@@ -883,15 +887,18 @@ def load_study(name_or_path: str | Path) -> tuple[StudyFile, Path]:
         for knob in knobs:
             if knob not in KNOBS:
                 raise ScenarioError(f"unknown knob {knob!r}; knobs: {', '.join(KNOBS)}", path=str(path), key=f"blocks.{block.name}")
-        # a subset larger than the population would run the population silently as if it were that many
-        firsts = [(f"blocks.{block.name}.first", block.first)] if isinstance(block, (RateBlock, BetweenBlock)) else \
-            [(f"blocks.{block.name}.conditions.{c.label}.first", c.first) for c in block.conditions] \
-            if isinstance(block, ThresholdBlock) else []
-        own = block.population if isinstance(block, (ThresholdBlock, RateBlock, BetweenBlock)) else None
-        n, n_key = (own.n, f"blocks.{block.name}.population.n") if own is not None else (sf.population.n, "population.n")
-        for key, first in firsts:
-            if first is not None and first > n:
-                raise ScenarioError(f"first {first} is larger than the population ({n_key} = {n})", path=str(path), key=key)
+        # a subset larger than the population would run the population silently as if it were that many;
+        # the population of a block or condition with one of its own is that one
+        own = getattr(block, "population", None)
+        block_pop, block_key = (own, f"blocks.{block.name}.population.n") if own is not None else (sf.population, "population.n")
+        firsts = [(f"blocks.{block.name}.first", block.first, block_pop, block_key)] \
+            if isinstance(block, (RateBlock, BetweenBlock)) else \
+            [(f"blocks.{block.name}.conditions.{c.label}.first", c.first, c.population or block_pop,
+              f"blocks.{block.name}.conditions.{c.label}.population.n" if c.population else block_key)
+             for c in block.conditions] if isinstance(block, ThresholdBlock) else []
+        for key, first, pop, n_key in firsts:
+            if first is not None and first > pop.n:
+                raise ScenarioError(f"first {first} is larger than the population ({n_key} = {pop.n})", path=str(path), key=key)
     return sf, path
 
 
@@ -899,6 +906,17 @@ def draw_figure(sf: StudyFile, path: Path, tables: dict[str, list[dict]], target
                 say: Callable[[str], None] = print) -> Path:
     """The figure of a study from its tables (a few single runs are made again for time traces)."""
     return draw_study(sf, Runner(sf, path, threads=threads, say=say), tables, target)
+
+
+def _named_laws(block: Any) -> list[tuple[str, str]]:
+    """``(key, law)``: every law of the laws file that ``block`` names, with its key in the block."""
+    if isinstance(block, (RateBlock, ParetoBlock)):
+        return [(f"laws[{j}]", law) for j, law in enumerate(block.laws)]
+    if isinstance(block, (ThresholdBlock, PointsBlock)):
+        return [(f"{field}[{j}].law", c.law) for field in ("conditions", "runs") for j, c in enumerate(getattr(block, field, []))]
+    if isinstance(block, TuneBlock):
+        return [("reference", block.reference), *((f"laws[{j}].law", t.law) for j, t in enumerate(block.laws))]
+    return []
 
 
 def run_study(name_or_path: str | Path, out: Path = OUT_DIR, *, figure_dir: Optional[Path] = None,
@@ -927,6 +945,14 @@ def run_study(name_or_path: str | Path, out: Path = OUT_DIR, *, figure_dir: Opti
             chosen[block.name] = own[key]
         else:
             chosen[block.name] = (runner, population)
+        if isinstance(block, ThresholdBlock):  # a condition's own draws fit its block's arm too
+            for j, cond in enumerate(block.conditions):
+                if cond.population is not None:
+                    chosen[block.name][0].fits(cond.population, f"blocks.{block.name}.conditions[{j}].population")
+        for where, label in _named_laws(block):
+            if label not in runner.laws:
+                raise ScenarioError(f"unknown law {label!r}; laws: {', '.join(runner.laws)}", path=str(path),
+                                    key=f"blocks.{block.name}.{where}")
     tables: dict[str, list[dict]] = {}
     for block in sf.blocks:
         say(f"{name}: {block.name} ({block.kind})")

@@ -4,6 +4,7 @@ one-line errors as scenario files (``apps.studies`` runs them)."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal, Optional, Union
@@ -41,8 +42,8 @@ def _checked_box(value: Optional[list[list[float]]]) -> Optional[list[list[float
         return value
     if len(value) != 2 or len(value[0]) != len(value[1]):
         raise ValueError(f"expected [lower, upper], two lists of the same length, got {value}")
-    if not all(0 < lo <= hi for lo, hi in zip(*value)):
-        raise ValueError(f"expected 0 < lower <= upper on every link, got {value}")
+    if not all(0 < lo <= hi < math.inf for lo, hi in zip(*value)):
+        raise ValueError(f"expected 0 < lower <= upper < inf on every link, got {value}")
     return value
 
 
@@ -51,7 +52,7 @@ class PopulationFile(_Strict):
     sensing seed = the draw's index; draw ``i`` uses its own generator ``(seed, i)``."""
 
     n: int = Field(..., ge=1, description="draws")
-    seed: int = 0
+    seed: int = Field(0, ge=0, description="the generator of draw i is (seed, i)")
     phi_hat0: Optional[list[list[float]]] = Field(None, description="[lower, upper] of φ̂(0) [m]; default: the base's")
     q0_spread: Optional[list[float]] = Field(None, description="± offset of q0 per joint [rad]; default: none")
     start_within: float = Field(0.9, gt=0, le=1, description="starts with |e_i(0)| >= start_within b_i are redrawn")
@@ -60,6 +61,13 @@ class PopulationFile(_Strict):
     @classmethod
     def _box(cls, value):
         return _checked_box(value)
+
+    @field_validator("q0_spread")
+    @classmethod
+    def _spread(cls, value):
+        if value is not None and not all(0 <= v < math.inf for v in value):
+            raise ValueError(f"expected 0 <= spread < inf on every joint, got {value}")
+        return value
 
 
 class _OwnBase(_Strict):
@@ -104,8 +112,9 @@ class ThresholdBlock(_OwnBase):
         None, ge=0, description="the draws of index below it run on every level (the curve P(break | level), "
         "holding again above the first failure); the others stop at their first failure; default: every draw")
     conditions: list[Condition]
-    duration: Optional[float] = None
-    bound: bool = Field(False, description="compute the sampled-data bound of docs/sampled_data.md per draw")
+    duration: Optional[float] = Field(None, gt=0, description="[s]; default: the study's")
+    bound: bool = Field(False, description="compute the sampled-data estimates of docs/sampled_data.md per draw "
+                       "(a heuristic and a necessary frozen-time condition, not a bound)")
     long_check: Optional[LongCheck] = None
     paired: list[tuple[str, str]] = Field(
         default_factory=list, description="[condition a, condition b]: the difference of their thresholds on the draws both ran")
@@ -126,7 +135,7 @@ class RateBlock(_OwnBase):
     laws: list[str]
     at: list[tuple[str, int]] = Field(default_factory=list, description="[knob, level] pairs; none: the nominal scenario")
     set: dict[str, Any] = Field(default_factory=dict)
-    duration: Optional[float] = None
+    duration: Optional[float] = Field(None, gt=0, description="[s]; default: the study's")
     long_check: Optional[LongCheck] = Field(None, description="the first draws that held, again for longer")
     first: Optional[int] = Field(None, ge=1, description="only the first draws of the population")
 
@@ -137,21 +146,21 @@ class ParetoBlock(_Strict):
     gains: list[float] = Field(..., description="constant gains κ = c k, the values of c")
     laws: list[str]
     set: dict[str, Any] = Field(default_factory=dict)
-    duration: Optional[float] = None
+    duration: Optional[float] = Field(None, gt=0, description="[s]; default: the study's")
 
 
 class PointsBlock(_Strict):
     kind: Literal["points"]
     name: str
     runs: list[Condition]
-    duration: Optional[float] = None
+    duration: Optional[float] = Field(None, gt=0, description="[s]; default: the study's")
 
 
 class MatchBlock(_Strict):
     kind: Literal["match"]
     name: str
     matches: list[str]
-    duration: Optional[float] = None
+    duration: Optional[float] = Field(None, gt=0, description="[s]; default: the study's")
 
 
 class BetweenBlock(_OwnBase):
@@ -164,12 +173,13 @@ class BetweenBlock(_OwnBase):
     kind: Literal["between"]
     name: str
     knob: Literal["control_period"] = "control_period"
-    levels: list[int] = Field(..., min_length=1, description="the levels run, e.g. control periods in whole timesteps")
+    levels: list[Annotated[int, Field(ge=1)]] = Field(..., min_length=1,
+                                                       description="the levels run, e.g. control periods in whole timesteps")
     samples: int = Field(16, ge=2, description="points a hold is cut into under the kinematic engine (the instant included); "
                          "MuJoCo: its physics steps")
     first: int = Field(..., ge=1, description="the first draws of the population")
     set: dict[str, Any] = Field(default_factory=dict)
-    duration: Optional[float] = None
+    duration: Optional[float] = Field(None, gt=0, description="[s]; default: the study's")
 
 
 class TunedLaw(_Strict):
@@ -189,12 +199,21 @@ class TuneBlock(_Strict):
 
     kind: Literal["tune"]
     name: str
-    laws: list[TunedLaw]
+    laws: list[TunedLaw] = Field(..., min_length=1)
     reference: str = Field("ppc", description="the law whose margins per axis are matched")
     levels: LevelRange = Field(..., description="[lo, hi]: the gains 2^(j/per_octave), j = lo .. hi, per axis")
     per_octave: int = Field(8, ge=1, description="levels per doubling of the gain")
     rounds: int = Field(4, ge=1, description="at most this many scans of both axes")
-    duration: Optional[float] = None
+    duration: Optional[float] = Field(None, gt=0, description="[s]; default: the study's")
+
+    @field_validator("laws")
+    @classmethod
+    def _distinct_labels(cls, value):
+        labels = [t.label for t in value]
+        twice = sorted({label for label in labels if labels.count(label) > 1})
+        if twice:
+            raise ValueError(f"expected a label once each, got {', '.join(map(repr, twice))} more than once")
+        return value
 
 
 Block = Annotated[Union[ThresholdBlock, RateBlock, ParetoBlock, PointsBlock, MatchBlock, BetweenBlock, TuneBlock],
