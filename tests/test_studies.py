@@ -353,3 +353,19 @@ def test_the_threshold_summary_states_the_horizon_of_the_first_failures():
     late = sum(r["held_long"] == 0 for r in checked)
     assert (len(checked), late) == (30, 8)
     assert "8 of 30 draws (27 % [14, 44] %)" in line and "over 10 s, at most 42 ms [5 ms, 48 ms] over 20 s" in line, line
+
+
+@pytest.mark.parametrize("figure", ["control_period", "servo", "camera", "baseline", "monte_carlo"])
+def test_a_figure_whose_blocks_the_file_lacks_is_one_line_before_any_run(figure, tmp_path, monkeypatch, capsys):
+    """A study file naming a figure without the blocks it draws was a traceback (StopIteration,
+    KeyError) after every run of the study; --no-figure runs it."""
+    monkeypatch.chdir(tmp_path)
+    path = tmp_path / "mine.yaml"
+    path.write_text(f"study: {figure}\n" + _HEAD + "  - {kind: rate, name: r, laws: [ppc]}\n")
+    assert main(["study", str(path), "--out", str(tmp_path / "out"), "-q"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"ppc-mujoco: error: {path}: study: the {figure} figure draws the blocks named "), err
+    assert not (tmp_path / "out").exists()
+    if figure == "baseline":
+        assert main(["study", str(path), "--out", str(tmp_path / "out"), "-q", "--no-figure"]) == 0
+        assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["mine_r.csv", "mine_versions.json"]

@@ -94,7 +94,7 @@ from .study_data import (
     table_text,
     whole_grid_rows,
 )
-from .study_figures import FIGURES, draw_study
+from .study_figures import FIGURES, draw_study, missing_blocks
 
 __all__ = ["OUT_DIR", "COMMITTED_TABLE_DIR", "COMMITTED_FIGURE_DIR", "StudyFile", "StudyResult", "Runner", "COLUMNS", "KEY_COLUMNS",
            "load_study", "run_study", "draw_figure", "summarise", "read_tables", "study_names"]
@@ -902,9 +902,19 @@ def load_study(name_or_path: str | Path) -> tuple[StudyFile, Path]:
     return sf, path
 
 
+def check_figure(sf: StudyFile, path: Path) -> None:
+    """One line, before any run, when the figure that ``study:`` names draws blocks the file
+    does not have (it was a traceback after every run of the study)."""
+    missing = missing_blocks(sf)
+    if missing:
+        raise ScenarioError(f"the {sf.study} figure draws the blocks named {', '.join(missing)}, which this file does not "
+                            "have: name its blocks so, or run it with --no-figure", path=str(path), key="study")
+
+
 def draw_figure(sf: StudyFile, path: Path, tables: dict[str, list[dict]], target: Path, *, threads: int = 2,
                 say: Callable[[str], None] = print) -> Path:
     """The figure of a study from its tables (a few single runs are made again for time traces)."""
+    check_figure(sf, path)
     return draw_study(sf, Runner(sf, path, threads=threads, say=say), tables, target)
 
 
@@ -926,6 +936,8 @@ def run_study(name_or_path: str | Path, out: Path = OUT_DIR, *, figure_dir: Opti
     ``out``), each file whole or not at all. ``draws``: only these draws of the population
     (their rows are those of the full study), and the single runs."""
     sf, path = load_study(name_or_path)
+    if figure:
+        check_figure(sf, path)
     name = path.stem
     runner = Runner(sf, path, threads=threads, say=say)
     indices = list(range(sf.population.n)) if draws is None else sorted(set(draws))

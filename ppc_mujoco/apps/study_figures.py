@@ -516,6 +516,20 @@ FIGURES = {"control_period": _control_period, "servo": _servo, "camera": _camera
            "monte_carlo": _monte_carlo, "sensitivity": _sensitivity, "arms": _arms}
 
 
+#: The blocks, by name, that each figure draws from (a study file that names the figure has them).
+FIGURE_BLOCKS: dict[str, tuple[str, ...]] = {
+    "control_period": ("period",), "servo": ("kv", "torque", "kv_rates", "torque_rates", "kv_points"),
+    "camera": ("noise", "latency", "camera_rates"), "baseline": ("pareto", "match"), "monte_carlo": ("nominal",),
+    "sensitivity": (), "arms": (),
+}
+
+
+def missing_blocks(sf) -> list[str]:
+    """The blocks the figure of ``sf.study`` draws from that the study file does not have."""
+    names = {b.name for b in sf.blocks}
+    return [name for name in FIGURE_BLOCKS.get(sf.study, ()) if name not in names]
+
+
 def draw_study(sf, runner, tables: dict[str, list[dict]], path: Path) -> Path:
     """Draw the figure of study ``sf.study`` into ``path`` (PNG)."""
     with styled():
