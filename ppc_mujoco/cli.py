@@ -660,8 +660,21 @@ def _positive_int(text: str) -> int:
     return int(text)
 
 
+def _parse(argv: list[str] | None) -> argparse.Namespace:
+    """The command line, with ``golden update --studies NAME``: argparse (before Python 3.12)
+    gives an optional positional list (``names``) nothing when an option comes between it and
+    the positional before, and refuses the names after the option as unrecognized."""
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    if extra and getattr(args, "func", None) is cmd_golden and not any(e.startswith("-") for e in extra):
+        args.names = [*args.names, *extra]
+    elif extra:
+        parser.parse_args(argv)  # argparse's own one line for what it does not know
+    return args
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    args = _parse(argv)
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.getsignal(signal.SIGTERM)
     _SIGNALLED.clear()

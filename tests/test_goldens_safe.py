@@ -10,6 +10,8 @@ import subprocess
 
 import pytest
 
+from ppc_mujoco.cli import main as cli_main
+
 from .conftest import ROOT
 from .test_cli import run_cli
 
@@ -92,3 +94,12 @@ def test_shipped_files_by_name_and_init(tmp_path):
     edited.write_text(edited.read_text().replace("duration: 20.0", "duration: 1.0"))
     proc = run_cli("validate", "paper", cwd=tmp_path / "mine")  # the copy in ./scenarios wins over the shipped file
     assert proc.returncode == 0 and "1000 steps" in proc.stdout, proc.stdout + proc.stderr
+
+
+@pytest.mark.parametrize("argv", [["golden", "list", "--studies", "arms"], ["golden", "list", "arms", "--studies"]])
+def test_golden_takes_study_names_after_the_studies_option_too(argv, capsys):
+    """`golden update --studies arms` was refused ('unrecognized arguments: arms'): argparse
+    left the names empty when the option came between them and the action."""
+    assert cli_main([*argv, "--root", str(ROOT)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("arms: 10 tables"), lines
