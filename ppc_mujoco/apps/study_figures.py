@@ -439,6 +439,8 @@ def _arms(sf, runner, tables, path: Path) -> Path:
                         unit="ms")
     ax.set(xlabel="control period T [ms] (kinematic engine)", ylabel="fraction of draws broken at T (T* ≤ T)",
            title="(b) first failure T* over starts")
+    ax.set_ylim(-0.02, 2.0)  # the legend above the curves
+    ax.set_yticks([0.0, 0.2, 0.4, 0.6, 0.8, 1.0])
     ax.legend(loc="upper left", fontsize=5.5)
     ax = axes[1, 0]
     markers = ["o", "^", "s"]
@@ -457,7 +459,7 @@ def _arms(sf, runner, tables, path: Path) -> Path:
     ax.axvline(1.0, color="k", lw=0.6, ls="--")
     ax.set(xlim=(lo, hi), ylim=(lo, hi), xlabel="largest |e_i|/bound_i at the control instants",
            ylabel="largest |e_i|/bound_i between them",
-           title="(c) every run of the between blocks near the bound")
+           title="(c) the between blocks' runs near the bound")
     ax.text(0.98, 0.02, f"{off} broken runs beyond {hi:g} not shown", transform=ax.transAxes, ha="right", va="bottom",
             fontsize=6)
     ax.legend(loc="upper left", fontsize=5.5)
@@ -475,7 +477,7 @@ def _arms(sf, runner, tables, path: Path) -> Path:
                 ax.plot([1e3 * rows[[r["level"] for r in rows].index(v)]["value"] for v in levels], share, ls=ls, marker=marker,
                         ms=3, mfc="none", color=colour, label=f"{label}: judged on the {what}")
     ax.set(xlabel="control period T [ms] (kinematic engine)", ylabel="P(break) over the first draws [%]",
-           title="(d) broken at the instants (solid) and on the motion (dashed)")
+           title="(d) broken: at the instants (solid), on the motion (dashed)")
     ax.legend(loc="upper left", fontsize=5.5)
     return _finish(fig, path)
 
@@ -484,7 +486,7 @@ def _sensitivity(sf, runner, tables, path: Path) -> Path:
     fig, axes = figure(2, 2, width=PAGE_WIDTH, row_height=2.6)
     nominal = [b for b in sf.blocks if isinstance(b, RateBlock) and b.laws == ["ppc"]]
     entries = [(f"ppc, {b.name}", rate_of(tables[b.name])) for b in nominal if tables.get(b.name)]
-    rate_bars(axes[0, 0], entries, title="(a) ppc, one knob moved (MuJoCo)")
+    rate_bars(axes[0, 0], entries, title="(a) ppc, one knob moved\n(MuJoCo; *_kinematic: the kinematic engine)")
     ax = axes[0, 1]
     colours = ["k", *SERIES, RED]  # the reference in black
     for scan in (b for b in sf.blocks if isinstance(b, ThresholdBlock)):
@@ -508,7 +510,7 @@ def _sensitivity(sf, runner, tables, path: Path) -> Path:
         ax.axvline(0.0, color="k", lw=0.6)
         ax.set(xlabel="margin 1 − max|e|/Δ to the crossing (≥ −0.5)",
                ylabel="fraction of draws ≤ margin", title=f"(d) margins, {block.name} condition")
-        ax.legend(loc="upper left", fontsize=5.5)
+        ax.legend(loc="lower right", fontsize=5.5)
     return _finish(fig, path)
 
 

@@ -85,7 +85,7 @@ blocks:
     set:
       control_period: 0.003       # 3 ms: below the 5 % quantile of the period's first failure (MuJoCo 5 ms, kinematic 7 ms)
       sensing.camera.latency: 0.003   # one 3 ms frame: at the 5 % quantile of the latency's first failure on MuJoCo (3 ms)
-      sensing.camera.noise: 0.0001    # 0.1 mm: half the 5 % quantile of the noise's first failure (0.208 mm), baseline's Pareto noise
+      sensing.camera.noise: 0.0001    # 0.1 mm: half the 5 % quantile of the noise's first failure (0.226 mm kinematic, 0.208 mm on MuJoCo's 10 draws), baseline's Pareto noise
       physics.kv: [125.0, 37.5]       # kv / 16: a soft servo, 10 times the 95 % quantile of kv's first failure (0.0066)
       physics.forcerange: [-2.0, 2.0] # +-2 N m: above the 95 % quantile of the torque limit's first failure (1.49 N m)
   # -- each part of the combined condition alone (ppc, the same draws): is the whole worse than its parts?
