@@ -75,7 +75,7 @@ def one_line(stderr: str) -> str:
 def test_two_runs_into_one_folder_leave_complete_files(short_scenario, tmp_path):
     """Both write the same names at once: each under a temporary name of its own, moved into
     place whole, so whichever finishes last wins with a complete file; nothing mixed."""
-    path = short_scenario(40.0, name="both")
+    path = short_scenario(200.0, name="both")  # long enough that both write at once on a loaded machine (40 s ended first)
     out = tmp_path / "out"
     procs = [subprocess.Popen(command("run", str(path), "--out", str(out), "-q"), stdout=subprocess.DEVNULL,
                               stderr=subprocess.PIPE, text=True, env=env()) for _ in range(2)]

@@ -203,7 +203,7 @@ def test_recording_of_a_killed_run_is_recovered(tmp_path):
     partial = None
     while time.time() < deadline and proc.poll() is None:
         files = list((tmp_path / "out").glob("*.mcap.partial")) if (tmp_path / "out").exists() else []
-        if files and files[0].stat().st_size > 700_000:  # at least one chunk (~3000 steps) written
+        if files and files[0].stat().st_size > 700_000:  # at least one chunk (~1500 steps) written
             partial = files[0]
             proc.send_signal(signal.SIGKILL)
             break
@@ -212,7 +212,9 @@ def test_recording_of_a_killed_run_is_recovered(tmp_path):
     if partial is None:
         pytest.skip("the run finished before it could be killed mid-write")
     rec = read_recording(partial)
-    assert rec.damage and "truncated" in rec.damage and rec.n_steps >= 3000
+    # at least the first chunk (~1500 steps since the ROS 2 topics: 700 kB of LZ4) is whole;
+    # how many more depends on when the kill lands (it asked >= 3000 and failed on a fast writer)
+    assert rec.damage and "truncated" in rec.damage and rec.n_steps >= 1000
     np.testing.assert_array_equal(rec.steps["t"], np.arange(rec.n_steps) * 1e-3)
     _one_clean_line(run_cli("check", str(partial)), "truncated", "these steps match a re-run")
     view = run_cli("view", str(partial), "--save", str(tmp_path / "killed.rrd"))

@@ -936,8 +936,6 @@ def run_study(name_or_path: str | Path, out: Path = OUT_DIR, *, figure_dir: Opti
     ``out``), each file whole or not at all. ``draws``: only these draws of the population
     (their rows are those of the full study), and the single runs."""
     sf, path = load_study(name_or_path)
-    if figure:
-        check_figure(sf, path)
     name = path.stem
     runner = Runner(sf, path, threads=threads, say=say)
     indices = list(range(sf.population.n)) if draws is None else sorted(set(draws))
@@ -965,6 +963,8 @@ def run_study(name_or_path: str | Path, out: Path = OUT_DIR, *, figure_dir: Opti
             if label not in runner.laws:
                 raise ScenarioError(f"unknown law {label!r}; laws: {', '.join(runner.laws)}", path=str(path),
                                     key=f"blocks.{block.name}.{where}")
+    if figure:  # the last check before any run: the blocks' own problems first
+        check_figure(sf, path)
     tables: dict[str, list[dict]] = {}
     for block in sf.blocks:
         say(f"{name}: {block.name} ({block.kind})")
