@@ -164,11 +164,14 @@ def _run_with_sinks(s: Scenario | RunSetup, stem: Path | None) -> None:
     simulate(s, sinks=sinks, keep_log=False)
 
 
-def bench_loop(steps: int, repeat: int, sinks: bool) -> list[dict]:
+def bench_loop(steps: int, repeat: int, sinks: bool, every: int = 1) -> list[dict]:
+    """Every shipped scenario against the rollout; ``every``: the sinks record every k-th step
+    (``output.every``)."""
+    recorded = {"output.every": every} if every > 1 else {}
     rows = []
     tmp = Path(tempfile.mkdtemp())
     for name in SHIPPED:
-        s = _for_steps(name, steps)
+        s = _for_steps(name, steps, **recorded)
         setup = prepare(s)
         # compile / load once: the loop and, for ``full``, the sinks' compiled encoders (not in the first round)
         _run_with_sinks(setup.with_duration(10 * setup.scenario.control_period), tmp / f"{name}_warm" if sinks else None)
@@ -179,7 +182,7 @@ def bench_loop(steps: int, repeat: int, sinks: bool) -> list[dict]:
                "bare": partial(bare_loop, arm.model, arm.qpos_adr, resolved.q0, steps, resolved.substeps),
                "ours": partial(_run_with_sinks, s, tmp / name if sinks else None),
                "rollout_short": rollout_stepper(arm.model, arm.qpos_adr, resolved.q0, short, resolved.substeps),
-               "ours_short": partial(_run_with_sinks, _for_steps(name, short), tmp / name if sinks else None)}
+               "ours_short": partial(_run_with_sinks, _for_steps(name, short, **recorded), tmp / name if sinks else None)}
         times: dict[str, list[float]] = {k: [] for k in fns}
         for _ in range(repeat):
             for k, fn in fns.items():
@@ -469,6 +472,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--runs", type=int, default=500, help="sweep: runs (default 500)")
     p.add_argument("--sweep-steps", type=int, default=2000, help="sweep: control steps per run (default 2000)")
     p.add_argument("--threads", type=int, default=os.cpu_count() or 1)
+    p.add_argument("--every", type=int, default=1, help="full: the sinks record every k-th step (output.every; default 1)")
     p.add_argument("--repeat", type=int, default=5, help="rounds of bare and ours, alternately; medians (default 5)")
     p.add_argument("--warm-only", action="store_true", help="startup: skip the run with an empty compilation cache")
     p.add_argument("--ray-cpus", type=int, help="executors: CPUs of the private Ray instance (default: all)")
@@ -478,14 +482,15 @@ def main(argv: list[str] | None = None) -> int:
     print(f"machine: {machine()}\n")
     for part, sinks in (("loop", False), ("full", True)):
         if {part, "all"} & set(a.what):
-            title = "engine, MCAP and .rrd sinks" if sinks else "engine, no sinks"
+            recorded = f" (every {a.every}th step recorded)" if sinks and a.every > 1 else ""
+            title = ("engine, MCAP and .rrd sinks" if sinks else "engine, no sinks") + recorded
             print(f"## {part}: {title}, {a.steps:,} control steps, against mujoco.rollout (one thread) "
                   "and a bare mj_step1/mj_step2 Python loop\n")
             print("| scenario | substeps | rollout [µs/step] | rollout, stage timers on [µs/step] | Python loop [µs/step] | "
                   "ppc-mujoco [µs/step] | timers on × rollout | Python loop × rollout | **ppc-mujoco × rollout** | "
                   "rollout, marginal [µs/step] | ppc-mujoco, marginal [µs/step] | **marginal × rollout** |\n"
                   "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-            for r in bench_loop(a.steps, a.repeat, sinks):
+            for r in bench_loop(a.steps, a.repeat, sinks, a.every if sinks else 1):
                 print(f"| {r['scenario']} | {r['substeps']} | {r['rollout_us']:.2f} | {r['timed_us']:.2f} | {r['bare_us']:.2f} | "
                       f"{r['ours_us']:.2f} | {r['timed_x']:.2f} | {r['bare_x']:.2f} | **{r['ours_x']:.2f}** | "
                       f"{r['rollout_marginal_us']:.2f} | {r['ours_marginal_us']:.2f} | **{r['marginal_x']:.2f}** |")
