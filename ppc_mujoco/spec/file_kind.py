@@ -19,12 +19,29 @@ _TELLTALE: tuple[tuple[FileKind, tuple[str, ...]], ...] = (
     ("scenario", ("model", "trajectory", "controller", "joints")),
 )
 
-_DESCRIBED: dict[FileKind, str] = {
-    "scenario": "a scenario file (one run: model, trajectory, controller, ...)",
-    "sweep": "a sweep file (a base: scenario and what to vary: over it)",
-    "study": "a study file (study:, base: and blocks:)",
-    "laws": "a laws file (the laws the studies compare, named by a study's laws: key)",
+_NAMED: dict[FileKind, str] = {
+    "scenario": "a scenario file", "sweep": "a sweep file", "study": "a study file", "laws": "a laws file",
 }
+
+_HOLDING: dict[FileKind, str] = {
+    "scenario": "one run: model, trajectory, controller, ...",
+    "sweep": "a base: scenario and what to vary: over it",
+    "study": "study:, base: and blocks:",
+    "laws": "the laws the studies compare, named by a study's laws: key",
+}
+
+
+def described(kind: FileKind) -> str:
+    """``a sweep file (a base: scenario and what to vary: over it)``: the kind and what it holds."""
+    return f"{_NAMED[kind]} ({_HOLDING[kind]})"
+
+
+def is_laws_file(document: Any) -> bool:
+    """A laws file (``laws.yaml``): a mapping of law labels to mappings of scenario keys, with
+    none of a study's keys."""
+    return (isinstance(document, dict) and bool(document) and "study" not in document
+            and all(isinstance(v, dict) for v in document.values()))
+
 
 _COMMAND: dict[FileKind, str] = {
     "scenario": "ppc-mujoco run",
@@ -42,9 +59,7 @@ def file_kind(document: Any) -> Optional[tuple[FileKind, Optional[str]]]:
         for key in keys:
             if key in document:
                 return kind, key
-    if all(isinstance(value, dict) for value in document.values()):
-        return "laws", None
-    return None
+    return ("laws", None) if is_laws_file(document) else None
 
 
 def refuse_other_kind(document: Any, expected: FileKind, *, path: str | Path) -> None:
@@ -58,7 +73,7 @@ def refuse_other_kind(document: Any, expected: FileKind, *, path: str | Path) ->
         return
     kind, key = found
     shown = str(path)
-    what = f"this is {_DESCRIBED[kind]}, not {_DESCRIBED[expected].split(' (')[0]}"
+    what = f"this is {described(kind)}, not {_NAMED[expected]}"
     command = _COMMAND.get(kind)
     hint = f"; run it with `{command} {shown}`" if command else ""
     if kind == "scenario" and expected == "sweep":

@@ -12,7 +12,7 @@ from typing import Annotated, Any, Literal, Optional, Union
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ..errors import ScenarioError
-from .file_kind import refuse_other_kind
+from .file_kind import described, is_laws_file, refuse_other_kind
 from .scenario import path_text
 from .validation import problems_from
 
@@ -239,20 +239,12 @@ class StudyFile(_Strict):
         return path_text(value)
 
 
-def is_laws_file(document: Any) -> bool:
-    """A laws file (``laws.yaml``): a mapping of law labels to mappings of scenario keys, with
-    none of a study's keys."""
-    return (isinstance(document, dict) and bool(document) and "study" not in document
-            and all(isinstance(v, dict) for v in document.values()))
-
-
 def parse_study(document: Any, *, path: str | Path, studies: Sequence[str] = ()) -> StudyFile:
     """The study file ``document`` (parsed YAML) read from ``path``: one ``ScenarioError``
     line per problem, each naming its key; a laws file (``laws.yaml``) is named as such, in
     one line (``studies``: the names to suggest instead)."""
     if is_laws_file(document):
-        raise ScenarioError(f"this is a laws file (the laws the studies compare, named by a study's laws: key), not a study; "
-                            f"studies: {', '.join(studies)}", path=str(path))
+        raise ScenarioError(f"this is {described('laws')}, not a study; studies: {', '.join(studies)}", path=str(path))
     refuse_other_kind(document, "study", path=path)
     try:
         return StudyFile.model_validate(document)
