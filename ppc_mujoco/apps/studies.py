@@ -298,8 +298,6 @@ class Runner:
         reference = self.scenario(overrides)
         moved = [(reference.bounds.rho0, self.nominal.bounds.rho0), (reference.bounds.lower, self.nominal.bounds.lower),
                  (reference.trajectory.evaluate(0.0)[0], self.nominal.trajectory.evaluate(0.0)[0])]
-        if population == self.population:  # a runner made for this block's own population (another arm) drew them
-            population = None
         if population is None and all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in moved):
             return draws
         return self.draws(list(draws), population=population, overrides=overrides, key=key)
@@ -421,7 +419,9 @@ def _between(runner: Runner, block: BetweenBlock, draws: dict[int, dict]) -> lis
 def _rate(runner: Runner, block: RateBlock, draws: dict[int, dict]) -> list[dict]:
     rows = []
     levels: list[Optional[tuple[str, int]]] = list(block.at) or [None]
-    draws = runner.redrawn(runner.starts("draws", draws, block.first), block.population, {**block.set},
+    # a block's own population is its runner's (run_study makes one for it): its draws are drawn
+    # again only when the block's set moves what the start rule is judged on
+    draws = runner.redrawn(runner.starts("draws", draws, block.first), None, {**block.set},
                            key=f"blocks.{block.name}.population")
     for at in levels:
         keys = KNOBS[at[0]].keys(at[1], runner.values) if at else {}
