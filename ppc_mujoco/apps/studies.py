@@ -889,13 +889,17 @@ def load_study(name_or_path: str | Path) -> tuple[StudyFile, Path]:
                 raise ScenarioError(f"unknown knob {knob!r}; knobs: {', '.join(KNOBS)}", path=str(path), key=f"blocks.{block.name}")
         # a subset larger than the population would run the population silently as if it were that many;
         # the population of a block or condition with one of its own is that one
+        where = f"blocks.{block.name}"
         own = getattr(block, "population", None)
-        block_pop, block_key = (own, f"blocks.{block.name}.population.n") if own is not None else (sf.population, "population.n")
-        firsts = [(f"blocks.{block.name}.first", block.first, block_pop, block_key)] \
-            if isinstance(block, (RateBlock, BetweenBlock)) else \
-            [(f"blocks.{block.name}.conditions.{c.label}.first", c.first, c.population or block_pop,
-              f"blocks.{block.name}.conditions.{c.label}.population.n" if c.population else block_key)
-             for c in block.conditions] if isinstance(block, ThresholdBlock) else []
+        block_pop, block_key = (own, f"{where}.population.n") if own is not None else (sf.population, "population.n")
+        firsts: list[tuple[str, Optional[int], PopulationFile, str]] = []
+        if isinstance(block, (RateBlock, BetweenBlock)):
+            firsts.append((f"{where}.first", block.first, block_pop, block_key))
+        elif isinstance(block, ThresholdBlock):
+            for c in block.conditions:
+                at = f"{where}.conditions.{c.label}"
+                pop, n_key = (c.population, f"{at}.population.n") if c.population else (block_pop, block_key)
+                firsts.append((f"{at}.first", c.first, pop, n_key))
         for key, first, pop, n_key in firsts:
             if first is not None and first > pop.n:
                 raise ScenarioError(f"first {first} is larger than the population ({n_key} = {pop.n})", path=str(path), key=key)
