@@ -269,6 +269,22 @@ def test_a_block_base_that_is_not_a_scenario_is_one_line(tmp_path, monkeypatch, 
     assert not (tmp_path / "out").exists()
 
 
+def test_a_fault_of_the_base_scenario_names_the_base_file_and_the_study_key(tmp_path, monkeypatch, capsys):
+    """A base scenario the study cannot run was blamed on a file that does not exist
+    (``bad-study.yaml: controller.k[1]: ...``); it names the study's ``base`` key (or the
+    block's) and the base file that is there."""
+    monkeypatch.chdir(tmp_path)
+    base = tmp_path / "bad.yaml"
+    base.write_text((ROOT / "scenarios" / "paper.yaml").read_text().replace("k: [1.0, 1.0]", "k: [1.0, -1.0]")
+                    .replace("../models/", f"{ROOT / 'models'}/"))
+    study = tmp_path / "s.yaml"
+    study.write_text("study: arms\n" + _HEAD + f"  - {{kind: rate, name: r, laws: [ppc], base: {base}}}\n")
+    assert main(["study", str(study), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "-study.yaml" not in err[0], err
+    assert f"s.yaml: blocks.r.base: {base}: controller.k[1]: expected a number > 0" in err[0], err
+
+
 def test_the_survival_line_shows_no_zero_width_interval_and_how_many_runs_were_followed_past_the_horizon():
     """Kaplan–Meier over the committed Monte Carlo rows: ppc breaks none of 200 starts, so
     Greenwood gives no interval (it printed [0.0, 0.0] %); the constant gain's interval at 20 s

@@ -160,14 +160,14 @@ class Runner:
     no YAML round trip) and runs them in batches."""
 
     def __init__(self, sf: StudyFile, path: Path, *, threads: int, say: Callable[[str], None], base: Optional[str] = None,
-                 population: Optional[PopulationFile] = None, key: str = "population"):
+                 population: Optional[PopulationFile] = None, key: str = "population", base_key: str = "base"):
         self.sf = sf
         self.path = path
         self.base_path = (path.parent / (base or sf.base)).resolve()
         self.base = load_document(self.base_path)
         self.population = population or sf.population
         self.key = key
-        self.anchor = self.base_path.parent / f"{self.base_path.stem}-study.yaml"
+        self.base_key = base_key
         laws_path = (path.parent / sf.laws).resolve()
         try:
             text = read_text(laws_path)
@@ -207,7 +207,12 @@ class Runner:
         doc = copy.deepcopy(self.base)
         for key, value in {**self.sf.set, **overrides, **UNTIL_CROSSING, "duration": duration or self.sf.duration}.items():
             set_key(doc, key, value)
-        return parse_scenario(doc, path=self.anchor)
+        try:  # anchored at the base file, so that its model path resolves as it does there
+            return parse_scenario(doc, path=self.base_path)
+        except ScenarioError as exc:
+            key, message = exc.problems[0]
+            raise ScenarioError(f"{self.base_path}: {key + ': ' if key else ''}{message} (the base with this study's set, law and draw)",
+                                path=str(self.path), key=self.base_key) from None
 
     def run(self, overrides: Sequence[dict], *, duration: Optional[float] = None, label: str = "") -> list[RunResult]:
         scenarios = [self.scenario(o, duration=duration) for o in overrides]
@@ -953,7 +958,8 @@ def run_study(name_or_path: str | Path, out: Path = OUT_DIR, *, figure_dir: Opti
             key = (block.base, block.population.model_dump_json() if block.population else None)
             if key not in own:
                 other = Runner(sf, path, threads=threads, say=say, base=block.base, population=block.population,
-                               key=f"blocks.{block.name}.population")
+                               key=f"blocks.{block.name}.population",
+                               base_key=f"blocks.{block.name}.base" if block.base else "base")
                 n = other.population.n
                 own[key] = (other, other.draws(list(range(n)) if draws is None else sorted(i for i in set(draws) if i < n)))
             chosen[block.name] = own[key]
