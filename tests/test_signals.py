@@ -4,6 +4,7 @@ SIGINT and SIGTERM end the run after the block of ``BLOCK`` (1000) steps they ar
 every step of that block is recorded, then an ``interrupted`` event."""
 
 import dataclasses
+import os
 import shutil
 import signal
 import subprocess
@@ -16,6 +17,8 @@ from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader
 from mcap_ros2.decoder import DecoderFactory
 
+from ppc_mujoco.cli import main
+from ppc_mujoco.simulation import engine
 from ppc_mujoco.simulation.engine import BLOCK, simulate
 from ppc_mujoco.simulation.prepare import prepare
 from ppc_mujoco.sinks.mcap import RESULT_METADATA_NAME, STEP_TOPIC, McapSink
@@ -233,3 +236,27 @@ def test_signal_while_the_recordings_are_finished_loses_nothing(tmp_path, short_
     assert_contiguous_from_zero([s for s, _ in steps])
     assert len(steps) == n
     assert meta[RESULT_METADATA_NAME]["status"] == result.status
+
+
+def test_signal_before_the_first_step_leaves_no_new_recording_and_the_earlier_one_as_it_was(short_scenario, tmp_path,
+                                                                                            monkeypatch, capsys):
+    """docs/recordings.md: a signal that arrives while the loop is made ready (before any step)
+    ends the command with 130 and removes the run's ``.partial`` files; an earlier recording of
+    the same name is not touched."""
+    path = short_scenario(0.2)
+    assert main(["run", str(path), "--out", str(tmp_path)]) == 0
+    earlier = {p.name: p.read_bytes() for p in tmp_path.glob("short.*")}
+    assert {"short.mcap", "short.rrd"} <= set(earlier)
+    real = engine.ready_loop
+
+    def signalled(*args, **kwargs):
+        os.kill(os.getpid(), signal.SIGINT)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(engine, "ready_loop", signalled)
+    capsys.readouterr()
+    assert main(["run", str(path), "--out", str(tmp_path)]) == 130
+    err = capsys.readouterr().err
+    assert "interrupted" in err and "Traceback" not in err
+    assert not list(tmp_path.glob("*.partial"))
+    assert {p.name: p.read_bytes() for p in tmp_path.glob("short.*")} == earlier
