@@ -9,8 +9,10 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from ppc_mujoco.simulation.engine import BLOCK, simulate
+from ppc_mujoco.simulation.poses import PoseSampler
+from ppc_mujoco.simulation.prepare import prepare
 from ppc_mujoco.sinks.mcap import STEP_TOPIC, McapSink
-from ppc_mujoco.sinks.ros_topics import PATH_STRIDE
+from ppc_mujoco.sinks.ros_topics import PATH_STRIDE, RosTopics
 from ppc_mujoco.spec.scenario import load_scenario
 
 from .conftest import SCENARIOS
@@ -209,3 +211,50 @@ def test_foxglove_layout_names_only_topics_and_fields_the_recording_has(recorded
     for field in ("e_true[0]", "e_true[1]", "delta[0]", "delta[1]", "phi_hat[0]", "u[0]", "tau_acting[0]", "kappa[0]",
                   "lyapunov"):
         assert f"/ppc/step.{field}" in plotted, field
+
+
+def _frames_by_numpy(xpos: np.ndarray, xquat: np.ndarray, moving: np.ndarray, parents: np.ndarray):
+    """The moving bodies in their parents' frames by NumPy's quaternion algebra (``/tf``'s
+    formulas before they were compiled): the reference for the bits."""
+    def qmul(a, b):
+        aw, ax, ay, az = np.moveaxis(a, -1, 0)
+        bw, bx, by, bz = np.moveaxis(b, -1, 0)
+        return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+                         aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], axis=-1)
+
+    def qrot(q, v):
+        w, u = q[..., :1], q[..., 1:]
+        t = 2.0 * np.cross(u, v)
+        return v + w * t + np.cross(u, t)
+
+    inv = xquat[:, parents] * np.array([1.0, -1.0, -1.0, -1.0])
+    return qrot(inv, xpos[:, moving] - xpos[:, parents]), qmul(inv, xquat[:, moving])
+
+
+@pytest.mark.parametrize("name", ["paper.yaml", "three_dof.yaml", "three_link_redundant.yaml", "ur5e.yaml", "panda.yaml"])
+def test_tf_frames_compiled_are_the_bits_of_the_quaternion_algebra(name):
+    """``/tf``'s poses in the parents' frames, computed in the compiled ``PoseSampler`` beside
+    ``mj_kinematics``, are bit for bit what NumPy's quaternion algebra makes of MuJoCo's world
+    poses (so the recordings' bytes do not move), at random configurations."""
+    setup = prepare(load_scenario(SCENARIOS / name))
+    arm, model = setup.arm, setup.arm.model
+
+    class Channels:  # RosTopics' writer, keeping nothing
+        def register_schema(self, *a):
+            return 1
+
+        def register_channel(self, *a):
+            return 1
+
+        def add_message(self, *a):
+            pass
+
+    topics = RosTopics(Channels(), setup)
+    rng = np.random.default_rng(7)
+    q = rng.uniform(-3.0, 3.0, (500, len(arm.qpos_adr)))
+    pos, quat, site = topics.poses(q)
+    start = topics.poses.qpos_start
+    xpos, xquat, xsite = PoseSampler(model, arm.qpos_adr, np.arange(model.nbody), arm.site_id, start)(q)
+    ref_pos, ref_quat = _frames_by_numpy(xpos, xquat, topics.moving, topics.parents)
+    assert pos.tobytes() == ref_pos.tobytes() and quat.tobytes() == ref_quat.tobytes()
+    assert site.tobytes() == xsite.tobytes()

@@ -1,5 +1,6 @@
 """Body and site poses at many joint configurations (for drawing the arm), compiled:
-``mj_kinematics`` per configuration on one ``MjData``, the results copied out."""
+``mj_kinematics`` per configuration on one ``MjData``, the results copied out, each body's in
+the world frame or in another body's (its parent's, for ROS 2's ``/tf``)."""
 
 from __future__ import annotations
 
@@ -15,9 +16,28 @@ from .natives import mj_kinematics
 __all__ = ["PoseSampler"]
 
 
+@njit(inline=True)
+def _in_frame(xpos: Any, xquat: Any, b: int, f: int, r: int, k: int, out_pos: Any, out_quat: Any) -> None:
+    """Body ``b``'s pose in body ``f``'s frame into ``out_pos[r, k]``, ``out_quat[r, k]`` (w x y z):
+    with ``p`` = ``f``'s quaternion conjugated, ``p ⊗ (xpos_b − xpos_f) ⊗ p*`` (as ``v + w t + u × t``,
+    ``t = 2 u × v``) and ``p ⊗ xquat_b``, the operations in the order NumPy's vectorised form
+    of the same formulas makes them (the same bits)."""
+    w, ux, uy, uz = xquat[f, 0], -xquat[f, 1], -xquat[f, 2], -xquat[f, 3]
+    vx, vy, vz = xpos[b, 0] - xpos[f, 0], xpos[b, 1] - xpos[f, 1], xpos[b, 2] - xpos[f, 2]
+    tx, ty, tz = 2.0 * (uy * vz - uz * vy), 2.0 * (uz * vx - ux * vz), 2.0 * (ux * vy - uy * vx)
+    out_pos[r, k, 0] = vx + w * tx + (uy * tz - uz * ty)
+    out_pos[r, k, 1] = vy + w * ty + (uz * tx - ux * tz)
+    out_pos[r, k, 2] = vz + w * tz + (ux * ty - uy * tx)
+    bw, bx, by, bz = xquat[b, 0], xquat[b, 1], xquat[b, 2], xquat[b, 3]
+    out_quat[r, k, 0] = w * bw - ux * bx - uy * by - uz * bz
+    out_quat[r, k, 1] = w * bx + ux * bw + uy * bz - uz * by
+    out_quat[r, k, 2] = w * by - ux * bz + uy * bw + uz * bx
+    out_quat[r, k, 3] = w * bz + ux * by - uy * bx + uz * bw
+
+
 @njit
 def _poses(model: Any, data: Any, qpos: Any, xpos: Any, xquat: Any, site_xpos: Any, qpos0: Any, qpos_adr: Any,
-           q: np.ndarray, bodies: Any, site: int, out_pos: Any, out_quat: Any, out_site: Any) -> None:
+           q: np.ndarray, bodies: Any, frames: Any, site: int, out_pos: Any, out_quat: Any, out_site: Any) -> None:
     for r in range(q.shape[0]):
         for i in range(qpos0.shape[0]):
             qpos[i] = qpos0[i]
@@ -25,6 +45,9 @@ def _poses(model: Any, data: Any, qpos: Any, xpos: Any, xquat: Any, site_xpos: A
             qpos[qpos_adr[j]] = q[r, j]
         mj_kinematics(model, data)
         for k in range(bodies.shape[0]):
+            if frames[k] >= 0:
+                _in_frame(xpos, xquat, bodies[k], frames[k], r, k, out_pos, out_quat)
+                continue
             for a in range(3):
                 out_pos[r, k, a] = xpos[bodies[k], a]
             for a in range(4):
@@ -36,24 +59,26 @@ def _poses(model: Any, data: Any, qpos: Any, xpos: Any, xquat: Any, site_xpos: A
 class PoseSampler:
     """Poses of ``bodies`` and of ``site`` of ``model`` at rows of joint angles (the joints at
     ``qpos_adr``; every other joint at ``qpos_start``, the run's start state, or else the
-    model's ``qpos0``); owns its ``MjData``."""
+    model's ``qpos0``); owns its ``MjData``. A body's pose is in the world frame, or with
+    ``frames`` (a body id per body, ``-1`` for the world) in that body's frame."""
 
     def __init__(self, model: mujoco.MjModel, qpos_adr: np.ndarray, bodies: Sequence[int] | np.ndarray, site: int,
-                 qpos_start: Optional[np.ndarray] = None):
+                 qpos_start: Optional[np.ndarray] = None, frames: Optional[Sequence[int] | np.ndarray] = None):
         self.model = model
         self.qpos_start = np.ascontiguousarray(model.qpos0 if qpos_start is None else qpos_start, dtype=float)
         self.data = mujoco.MjData(model)
         self.qpos_adr = np.ascontiguousarray(qpos_adr, dtype=np.int64)
         self.bodies = np.ascontiguousarray(bodies, dtype=np.int64)
+        self.frames = np.full(len(self.bodies), -1, np.int64) if frames is None else np.ascontiguousarray(frames, np.int64)
         self.site = int(site)
 
     def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(R, n)`` joint angles -> positions ``(R, nb, 3)``, quaternions ``(R, nb, 4)`` (w, x, y, z)
-        of the bodies and the site position ``(R, 3)``, as ``mj_kinematics`` gives them."""
+        of the bodies (in their ``frames``) and the site position ``(R, 3)``, from ``mj_kinematics``."""
         q = np.ascontiguousarray(q, dtype=float)
         rows = len(q)
         pos, quat, site = np.zeros((rows, len(self.bodies), 3)), np.zeros((rows, len(self.bodies), 4)), np.zeros((rows, 3))
         d = self.data
         _poses(self.model._address, d._address, d.qpos, d.xpos, d.xquat, d.site_xpos, self.qpos_start, self.qpos_adr, q,
-               self.bodies, self.site, pos, quat, site)
+               self.bodies, self.frames, self.site, pos, quat, site)
         return pos, quat, site

@@ -259,25 +259,6 @@ def _split_ns(ns: np.ndarray) -> np.ndarray:
     return np.stack([ns // 1_000_000_000, ns % 1_000_000_000], axis=1)
 
 
-def _qconj(q: np.ndarray) -> np.ndarray:
-    return q * np.array([1.0, -1.0, -1.0, -1.0])
-
-
-def _qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton products of ``w x y z`` quaternions, row by row."""
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], axis=-1)
-
-
-def _qrot(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """``v`` rotated by the unit quaternions ``q``, row by row."""
-    w, u = q[..., :1], q[..., 1:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
-
-
 class RosTopics:
     """The standard topics of a run, written into the MCAP sink's ``Writer`` (or the live
     stream's channels): the constructor registers the channels and writes what is static;
@@ -292,9 +273,6 @@ class RosTopics:
         start = mujoco.MjData(model)
         arm.reset(start, arm.start_q0())
         self.site = int(arm.site_id)
-        # every body's pose at each recorded q_true, the other joints at the start state (an
-        # MjData of its own: the sink's thread only)
-        self.poses = PoseSampler(model, arm.qpos_adr, np.arange(model.nbody), self.site, start.qpos)
         names = list(arm.joint_names)
         n = len(names)
         self.axes = np.asarray(arm.task_axes)
@@ -304,6 +282,9 @@ class RosTopics:
         self.moving = np.array([b for b in range(1, model.nbody) if model.body_jntnum[b] > 0 or model.body_mocapid[b] >= 0],
                                dtype=int)
         self.parents = np.asarray(model.body_parentid[self.moving], dtype=int)
+        # the moving bodies' poses in their parents' frames at each recorded q_true, the other
+        # joints at the start state (compiled, on an MjData of its own: the sink's thread only)
+        self.poses = PoseSampler(model, arm.qpos_adr, self.moving, self.site, start.qpos, frames=self.parents)
         self.channels = {}
         for topic, name in _TOPICS.items():
             schema = writer.register_schema(name, "ros2msg", DEFINITIONS[name].encode())
@@ -369,11 +350,9 @@ class RosTopics:
         secs = _split_ns(stamps)
         out = [self._messages(JOINT_STATES_TOPIC, stamps, self.templates[JOINT_STATES_TOPIC].fill(
             np.hstack([block["q_true"], block["qdot"], block["tau_acting"]]), secs))]
-        xpos, xquat, site = self.poses(block["q_true"])  # MuJoCo's mj_kinematics at each row, compiled
-        # each moving body in its parent's frame
-        inv = _qconj(xquat[:, self.parents])
-        pos = _qrot(inv, xpos[:, self.moving] - xpos[:, self.parents])
-        quat = _qmul(inv, xquat[:, self.moving])[..., [1, 2, 3, 0]]  # ROS order x y z w
+        # each moving body in its parent's frame, from MuJoCo's mj_kinematics at each row
+        pos, quat, site = self.poses(block["q_true"])
+        quat = quat[..., [1, 2, 3, 0]]  # ROS order x y z w
         out.append(self._messages(TF_TOPIC, stamps, self.templates[TF_TOPIC].fill(
             np.concatenate([pos, quat], axis=2).reshape(N, -1), np.tile(secs, (1, len(self.moving))))))
         out.append(self._messages(CLOCK_TOPIC, stamps, self.templates[CLOCK_TOPIC].fill(np.zeros((N, 0)), secs)))
