@@ -12,7 +12,7 @@ import rerun.blueprint as rrb
 
 from ppc_mujoco.simulation.engine import simulate
 from ppc_mujoco.simulation.prepare import prepare
-from ppc_mujoco.sinks.rerun import LYAPUNOV_UNIT, RerunSink, ViewSettings, blueprint
+from ppc_mujoco.sinks.rerun import LYAPUNOV_UNIT, RerunSink, ViewSettings, _extremes, blueprint
 
 from .test_your_arm import ARM, scenario
 
@@ -65,3 +65,15 @@ def test_joints_the_controller_does_not_drive_are_drawn_at_the_start_state(arm_d
     target = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "target")
     pos, _, _ = sink.poses(np.array([[0.3, 1.6]]))
     np.testing.assert_allclose(pos[0, sink.bodies.index(target)], [0.4 + 0.05, 0.3 - 0.02, 0.1], atol=1e-12)
+
+
+@pytest.mark.parametrize("shape", [(10_000, 2), (7, 3), (1, 1), (1000, 6)])
+def test_column_extremes_are_numpys_min_and_max_down_the_columns(shape):
+    """The y ranges' extremes per send (``rerun._extremes``, reduced along the transposed
+    copy) are ``min(axis=0)`` and ``max(axis=0)`` to the bit, NaN and infinities included."""
+    a = np.random.default_rng(3).normal(size=shape)
+    if shape[0] > 5:
+        a[3, 0], a[4, -1], a[5, -1] = np.nan, np.inf, -np.inf
+    got = _extremes(a[:, ::1])
+    want = np.stack([a.min(axis=0), a.max(axis=0)])
+    assert got.tobytes() == want.tobytes()

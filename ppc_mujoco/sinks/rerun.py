@@ -100,6 +100,14 @@ def _quat_rotate(wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
     return out
 
 
+def _extremes(columns: np.ndarray) -> np.ndarray:
+    """``(2, m)``: the least and the greatest value of each column of ``(N, m)`` (what
+    ``min(axis=0)`` and ``max(axis=0)`` give), reduced along the rows of the transposed copy:
+    NumPy reduces down the columns of a narrow array one element at a time, 25 times slower."""
+    rows = np.ascontiguousarray(columns.T)
+    return np.stack([rows.min(axis=1), rows.max(axis=1)])
+
+
 def _visual_only(model: mujoco.MjModel, g: int) -> bool:
     return int(model.geom_contype[g]) == 0 and int(model.geom_conaffinity[g]) == 0
 
@@ -416,8 +424,8 @@ class RerunSink:
         if rows:
             lower = block["delta"] * self.ctx.scenario.bounds.lower
             shown = [e_true, block["delta"], -lower] + ([e] if self.settings.true_and_measured else [])
-            self._e_extremes.append(np.stack([np.min([a.min(axis=0) for a in shown], axis=0),
-                                              np.max([a.max(axis=0) for a in shown], axis=0)]))
+            each = np.stack([_extremes(a) for a in shown])
+            self._e_extremes.append(np.stack([each[:, 0].min(axis=0), each[:, 1].max(axis=0)]))
         for i in range(e.shape[1]):
             rec.send_columns(error_path(i), indexes=idx, columns=rr.Scalars.columns(scalars=e_true[:, i]))
             if self.settings.true_and_measured:
@@ -430,7 +438,7 @@ class RerunSink:
         if block["phi_hat"].shape[1]:
             rec.send_columns(PHI_HAT, indexes=idx, columns=rr.Scalars.columns(scalars=block["phi_hat"]))
         rec.send_columns(COMMAND, indexes=idx, columns=rr.Scalars.columns(scalars=block["u"]))
-        self._u_extremes.append(np.stack([block["u"].min(axis=0), block["u"].max(axis=0)]) if rows else np.zeros((2, 0)))
+        self._u_extremes.append(_extremes(block["u"]) if rows else np.zeros((2, 0)))
         tau = block["tau_acting"]
         if self.settings.tau:  # the kinematic engine has no servo force
             rec.send_columns(TAU, indexes=idx, columns=rr.Scalars.columns(scalars=tau))
