@@ -11,7 +11,6 @@ the path then falls back to ``add_message`` per message, slower but the same fil
 
 from __future__ import annotations
 
-import struct
 from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple, Optional
 
@@ -96,23 +95,33 @@ class Messages(NamedTuple):
     sequence: int
 
 
+def _record_dtype(payload: int) -> np.dtype:
+    """A Message record of a ``payload``-byte message as a packed structured type: the
+    opcode, the record's length, the channel id, the sequence, the log and publish times and
+    the payload, byte for byte as ``mcap`` writes them (little-endian, no padding)."""
+    return np.dtype([("opcode", "u1"), ("length", "<u8"), ("channel", "<u2"), ("sequence", "<u4"), ("log_time", "<u8"),
+                     ("publish_time", "<u8"), ("payload", "u1", (payload,))])
+
+
 def records(groups: Sequence[Messages]) -> tuple[np.ndarray, np.ndarray]:
     """The Message records of ``groups``, one after the other in one buffer: ``(buffer,
-    ends)``, ``ends[i]`` the offset just past message ``i`` (of all the groups' messages in order)."""
+    ends)``, ``ends[i]`` the offset just past message ``i`` (of all the groups' messages in order).
+    Each group's records are filled field by field through a packed structured view of its
+    part of the buffer (one pass per field, not per byte column)."""
     sizes = [9 + _MESSAGE_HEADER + g.payloads.shape[1] for g in groups]
     counts = [len(g.payloads) for g in groups]
     buf = np.empty(sum(n * size for n, size in zip(counts, sizes)), dtype=np.uint8)
     ends = []
     at = 0
     for g, n, size in zip(groups, counts, sizes):
-        rec = buf[at:at + n * size].reshape(n, size)
-        # opcode, record length, channel id; then the sequence, the log and publish times, the payload
-        rec[:, :11] = np.frombuffer(struct.pack("<BQH", _MESSAGE_OPCODE, size - 9, g.channel_id), np.uint8)
-        rec[:, 11:15] = (np.arange(g.sequence, g.sequence + n) & 0xFFFFFFFF).astype("<u4").view(np.uint8).reshape(n, 4)
-        stamps = np.ascontiguousarray(g.log_times, dtype="<u8").view(np.uint8).reshape(n, 8)
-        rec[:, 15:23] = stamps
-        rec[:, 23:31] = stamps
-        rec[:, 31:] = g.payloads
+        rec = buf[at:at + n * size].view(_record_dtype(g.payloads.shape[1]))
+        rec["opcode"] = _MESSAGE_OPCODE
+        rec["length"] = size - 9
+        rec["channel"] = g.channel_id
+        rec["sequence"] = np.arange(g.sequence, g.sequence + n) & 0xFFFFFFFF
+        rec["log_time"] = g.log_times
+        rec["publish_time"] = g.log_times
+        rec["payload"] = g.payloads
         ends.append(at + size * np.arange(1, n + 1, dtype=np.int64))
         at += n * size
     return buf, np.concatenate(ends) if ends else np.zeros(0, dtype=np.int64)

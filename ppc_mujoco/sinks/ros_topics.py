@@ -218,13 +218,11 @@ class Template:
         self.size = len(raw)
         # CDR puts every float64 and int32 of a message at a multiple of 4 (of 8 after the 4-byte
         # header): the message is filled as 4-byte words, padded to whole words
-        self.words = np.frombuffer(raw + bytes(-len(raw) % 4), "<u4")
-        f8_at = np.array([_find(raw, np.float64(v).astype("<f8").tobytes()) for v in f8], dtype=np.int64)
-        i4_at = np.array([_find(raw, np.uint32(v).astype("<u4").tobytes()) for v in i4], dtype=np.int64)
-        if np.any(f8_at % 4) or np.any(i4_at % 4):
-            raise ValueError("a template's value is not at a multiple of 4 bytes")
-        self.f8_words = (f8_at[:, None] // 4 + np.arange(2)).ravel()
-        self.i4_words = i4_at // 4
+        self.words = words = np.frombuffer(raw + bytes(-len(raw) % 4), "<u4")
+        follows = np.append(words[1:] == _F8_MARK_HIGH, False)
+        f8_at = _marked(words, ((words & 0xFF0000FF) == _F8_MARK_LOW) & follows, (words >> 8) & 0xFFFF, n_f8)
+        self.f8_words = (f8_at[:, None] + np.arange(2)).ravel()
+        self.i4_words = _marked(words, (words & 0xFFFF00FF) == _I4_MARK, (words >> 8) & 0xFF, n_i4)
 
     def fill(self, f8: np.ndarray, i4: np.ndarray) -> np.ndarray:
         """``(N, L)`` uint8 payloads from ``f8`` ``(N, n_f8)`` and ``i4`` ``(N, n_i4)``."""
@@ -246,11 +244,20 @@ def _mark_i4(k: int) -> int:
     return int.from_bytes(bytes([0xE7, k & 0xFF, 0x5B, 0x6D]), "little")
 
 
-def _find(raw: bytes, mark: bytes) -> int:
-    at = raw.find(mark)
-    if at < 0 or raw.find(mark, at + 1) >= 0:
-        raise ValueError("a template's marked value is not found exactly once")
-    return at
+# The marks as little-endian 4-byte words: a float64 mark's low word (its number k in the
+# middle bytes) and high word, an integer mark's word (k in its second byte).
+_F8_MARK_LOW, _F8_MARK_HIGH, _I4_MARK = 0xA500005A, 0x417EC33C, 0x6D5B00E7
+
+
+def _marked(words: np.ndarray, hit: np.ndarray, number: np.ndarray, count: int) -> np.ndarray:
+    """The word index of marks 0 .. ``count - 1`` from the words where ``hit`` and each hit's
+    mark ``number``: each must be found exactly once, and at a multiple of 4 bytes (a mark
+    elsewhere is not a whole word, so it is not found)."""
+    at = np.flatnonzero(hit)
+    found = number[at]
+    if len(at) != count or not np.array_equal(np.sort(found), np.arange(count)):
+        raise ValueError("a template's marked value is not found exactly once at a multiple of 4 bytes")
+    return at[np.argsort(found)].astype(np.int64)
 
 
 def _split_ns(ns: np.ndarray) -> np.ndarray:
