@@ -28,13 +28,13 @@ import os
 import sys
 import tempfile
 import time
-import zlib
 from collections.abc import Callable
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
 from typing import Any
 
 import lz4.frame
+import mcap.writer
 import numpy as np
 
 from benchmarks.run import _for_steps, machine
@@ -109,7 +109,6 @@ MCAP_PARTS = [
     (mcap_writer, "records", "the Message records"),
     (mcap_sink, "add_messages", "adding the records to the chunk (index, statistics, copy)"),
     (lz4.frame, "compress", "LZ4 (the chunks)"),
-    (zlib, "crc32", "the chunk's CRC32"),
 ]
 
 
@@ -118,7 +117,8 @@ def mcap_parts(setup: RunSetup, blocks: list[dict[str, np.ndarray]], tmp: Path) 
     clock = _Clock()
     sink = mcap_sink.McapSink(tmp / "parts.mcap")
     sink.begin(setup)
-    targets = [t for t in MCAP_PARTS if hasattr(t[0], t[1])]
+    # the CRC of mcap's writer: zlib's, or (since the fourth pass) ISA-L's through ``fast_crc32``
+    targets = [t for t in MCAP_PARTS if hasattr(t[0], t[1])] + [(mcap.writer.zlib, "crc32", "the chunk's CRC32")]
     if hasattr(ros_topics, "_qrot"):  # /tf's frames by NumPy's quaternion algebra, before the fourth pass
         targets += [(ros_topics, f, "/tf: the moving bodies in their parents' frames") for f in ("_qconj", "_qmul", "_qrot")]
     with _patched(clock, targets):

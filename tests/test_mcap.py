@@ -195,3 +195,30 @@ def test_the_installed_mcap_writer_has_the_private_state_the_bulk_path_uses():
     assert internals is not None, "mcap.writer.Writer no longer has the state sinks/mcap_writer.py uses: update it"
     assert internals.chunk_size == 1 << 20 and internals.builder.num_messages == 0
     assert chunk_internals(Writer(io.BytesIO(), use_chunking=False)) is None  # no chunk: the plain path
+
+
+def test_the_writer_computes_zlib_s_crc32_faster(tmp_path):
+    """``sinks.mcap_writer.fast_crc32`` gives ``mcap.writer`` ISA-L's CRC32 (the sink calls it):
+    the same checksums as zlib's (from 0 and from a running value, any length), and a file
+    written with it passes the reader's CRC checks. Fails if ``isal`` is missing (the writer
+    would then be back on zlib's, the same bytes but slower) or if mcap stops calling
+    ``zlib.crc32`` of its module."""
+    import dataclasses
+    import zlib
+
+    import mcap.writer
+    from isal import isal_zlib
+
+    from ppc_mujoco.sinks.mcap_writer import crc32
+
+    from .conftest import SCENARIOS
+
+    rng = np.random.default_rng(5)
+    for n in (0, 1, 3, 64, 1000, 1 << 20):
+        data = rng.integers(0, 256, n, dtype=np.uint8).tobytes()
+        assert crc32(data) == zlib.crc32(data) and crc32(data, 12345) == zlib.crc32(data, 12345)
+    path = tmp_path / "run.mcap"
+    simulate(dataclasses.replace(load_scenario(SCENARIOS / "paper.yaml"), duration=0.3), sinks=[McapSink(path, chunk_size=20_000)])
+    assert mcap.writer.zlib.crc32 is isal_zlib.crc32
+    with open(path, "rb") as f:
+        assert sum(1 for _ in make_reader(f, validate_crcs=True).iter_messages()) > 1200

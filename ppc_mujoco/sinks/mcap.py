@@ -66,7 +66,7 @@ from .mcap_codec import (
     time_ns,
 )
 from .mcap_reader import Recording, read_recording
-from .mcap_writer import Messages, add_messages
+from .mcap_writer import Messages, add_messages, fast_crc32
 from .ros_topics import RosTopics
 
 __all__ = [
@@ -161,6 +161,7 @@ class McapSink:
 
     def begin(self, ctx: RunSetup) -> None:
         self.tmp = temporary_path(self.path)
+        fast_crc32()  # the chunks' CRC by ISA-L: the same checksum
         with writing(self.path):
             self._file = open(self.tmp, "wb")
             w = Writer(self._file, chunk_size=self.chunk_size, compression=self.compression)

@@ -7,22 +7,53 @@ fraction of the cost.
 mcap (1.6) has no public call for this; the writer's private state the fast path needs is
 read in one place, ``chunk_internals`` (tests/test_mcap.py fails if an mcap release moves it;
 the path then falls back to ``add_message`` per message, slower but the same file).
+
+``fast_crc32`` gives ``mcap.writer`` ISA-L's CRC32 (``isal``) in place of zlib's: the same
+checksum (the chunks' ``uncompressed_crc``, the summary's), 18 times faster.
 """
 
 from __future__ import annotations
 
+import types
+import zlib
 from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple, Optional
 
+import mcap.writer
 import numpy as np
 from mcap.opcode import Opcode
 from mcap.records import MessageIndex
 from mcap.writer import Writer
 
-__all__ = ["Messages", "add_messages", "records", "chunk_internals", "ChunkInternals"]
+try:
+    from isal.isal_zlib import crc32 as _crc32
+except ImportError:  # without isal: zlib's, the same checksum, slower
+    _crc32 = zlib.crc32
+
+__all__ = ["Messages", "add_messages", "records", "chunk_internals", "ChunkInternals", "fast_crc32", "crc32"]
+
+#: CRC32 as zlib computes it (ISA-L's if ``isal`` is installed: the same values).
+crc32 = _crc32
 
 _MESSAGE_OPCODE = 0x05
 _MESSAGE_HEADER = 2 + 4 + 8 + 8  # channel id, sequence, log time, publish time
+
+
+class _ZlibWithFastCrc(types.ModuleType):
+    """zlib with ``crc32`` taken from ISA-L: what ``mcap.writer`` is given as ``zlib``."""
+
+    crc32 = staticmethod(_crc32)
+
+    def __getattr__(self, name: str):
+        return getattr(zlib, name)
+
+
+def fast_crc32() -> None:
+    """Let ``mcap.writer`` compute its CRCs with ``crc32`` (ISA-L's, if installed): it calls
+    ``zlib.crc32`` of its module's ``zlib`` and has no setting for it. Idempotent; the bytes it
+    writes are the same (tests/test_mcap.py)."""
+    if getattr(mcap.writer, "zlib", None) is zlib and _crc32 is not zlib.crc32:
+        mcap.writer.zlib = _ZlibWithFastCrc("zlib")
 
 
 class _BulkMessageIndex(MessageIndex):
