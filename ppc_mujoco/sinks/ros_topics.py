@@ -173,16 +173,19 @@ def _marker(ns: int, frame: str, space: str, ident: int, kind: int, *, pos=(0.0,
             "mesh_use_embedded_materials": False}
 
 
-def _box_edges(lo: np.ndarray, hi: np.ndarray) -> list[np.ndarray]:
-    """The 12 edges of the box ``lo..hi`` as 24 points (a LINE_LIST)."""
-    corners = [np.array([(lo, hi)[(i >> a) & 1][a] for a in range(3)]) for i in range(8)]
-    out = []
-    for i in range(8):
-        for a in range(3):
-            j = i | (1 << a)
-            if j != i:
-                out += [corners[i], corners[j]]
-    return out
+def _edge_corners() -> np.ndarray:
+    """The corners (numbered by their bits: bit a set = the high side on axis a) at the ends
+    of the box's 12 edges, as a LINE_LIST's 24 points: each corner with each neighbour above it."""
+    return np.array([c for i in range(8) for a in range(3) if i | (1 << a) != i for c in (i, i | (1 << a))])
+
+
+#: Of each of the box's 24 edge points, whether it is on the high side on each axis.
+_EDGE_HIGH = ((_edge_corners()[:, None] >> np.arange(3)) & 1).astype(bool)
+
+
+def _box_edges(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The 12 edges of the box ``lo..hi`` as 24 points ``(24, 3)`` (a LINE_LIST)."""
+    return np.where(_EDGE_HIGH, hi, lo)
 
 
 def _geom_marker(model: mujoco.MjModel, g: int, frame: str) -> dict[str, Any] | None:
@@ -368,7 +371,9 @@ class RosTopics:
 
     def _markers(self, block: dict[str, np.ndarray], stamps: np.ndarray, sites: np.ndarray) -> Messages:
         """The block's stretch of both paths (joined to the previous block's) and the bounds."""
-        rows = np.unique(np.append(np.arange(0, len(stamps), PATH_STRIDE), len(stamps) - 1))
+        rows = np.arange(0, len(stamps), PATH_STRIDE)
+        if rows[-1] != len(stamps) - 1:
+            rows = np.append(rows, len(stamps) - 1)
         desired, travelled = sites[rows], sites[rows]
         desired[:, self.axes] = block["x_d"][rows]
         travelled[:, self.axes] = block["x_true"][rows]
@@ -386,7 +391,7 @@ class RosTopics:
         if template is None:
             template = self.scenes[k] = Template(_ENCODERS[_TOPICS[SCENE_TOPIC]], partial(_scene, k), 6 * k + 3 * _BOX_POINTS,
                                                  2 * 3 + 2)
-        f8 = np.concatenate([desired.ravel(), travelled.ravel(), np.ravel(_box_edges(lo, hi))])
+        f8 = np.concatenate([desired.ravel(), travelled.ravel(), _box_edges(lo, hi).ravel()])
         i4 = np.concatenate([np.tile(_split_ns(np.array([ns]))[0], 3), [self.blocks, self.blocks]])
         self.blocks += 1
         return self._messages(SCENE_TOPIC, np.array([ns], dtype=np.int64), template.fill(f8[None], i4[None]))
