@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import importlib
 import os
 import sys
 import tempfile
@@ -43,7 +44,6 @@ from ppc_mujoco.simulation.engine import simulate
 from ppc_mujoco.simulation.prepare import RunSetup, prepare
 from ppc_mujoco.sinks import mcap as mcap_sink
 from ppc_mujoco.sinks import mcap_writer, ros_topics
-from ppc_mujoco.sinks import rerun as rerun_sink
 
 
 class _Keep:
@@ -149,6 +149,9 @@ def rrd_parts(setup: RunSetup, blocks: list[dict[str, np.ndarray]], tmp: Path) -
     """CPU seconds of one ``.rrd`` sink over ``blocks``: this thread's (ours and Rerun's calls),
     the poses within it, and every other thread's meanwhile (Rerun's encoder and writer)."""
     clock = _Clock()
+    # imported here, not with the module: an MCAP-only measurement then has the process of
+    # ``ppc-mujoco run --no-rrd``, without Rerun (whose import changes how malloc returns memory)
+    rerun_sink = importlib.import_module("ppc_mujoco.sinks.rerun")
     sink = rerun_sink.RerunSink(tmp / "parts.rrd")
     sink.begin(setup)
     with _patched(clock, [(poses_module.PoseSampler, "__call__", "poses")]):

@@ -120,22 +120,26 @@ def _word_layout(widths: tuple[tuple[str, int], ...]) -> tuple[np.ndarray, np.nd
 
 
 def encode_steps(columns: dict[str, np.ndarray]) -> np.ndarray:
-    """Encode N steps at once: ``(N, 4 + size)`` uint8, one CDR payload a row (the fields'
-    values gathered into one array, written into the payloads' words in one step)."""
+    """Encode N steps at once: ``(N, 4 + size)`` uint8, one CDR payload a row. The block is
+    built transposed (a row per word of the payload, a column per step), where each field's
+    values and each word are whole rows to copy, then turned into one payload a row: NumPy
+    copies rows of N values at once but the narrow columns of the payloads one row at a time."""
     n_rows = len(columns["t"])
     widths = tuple((f, columns[f].shape[1]) for f in STEP_NAMES if f not in SCALAR_FIELDS)
     words, data, names = _word_layout(widths)
-    values = np.empty((n_rows, len(data) // 2), dtype="<f8")
+    values = np.empty((len(data) // 2, n_rows), dtype="<f8")  # a row per float64 of the payload
     at = 0
     for f in names:
         col = columns[f]
         w = 1 if col.ndim == 1 else col.shape[1]
-        values[:, at:at + w] = col.reshape(n_rows, w)
+        values[at:at + w] = col.reshape(n_rows, w).T
         at += w
-    out = np.empty((n_rows, len(words)), dtype="<u4")
-    out[:] = words
-    out[:, data] = values.view("<u4")
-    return out.view(np.uint8)
+    halves = values.view("<u4").reshape(len(values), n_rows, 2)  # each float64's low and high word
+    out = np.empty((len(words), n_rows), dtype="<u4")
+    out[:] = words[:, None]
+    out[data[0::2]] = halves[:, :, 0]
+    out[data[1::2]] = halves[:, :, 1]
+    return np.ascontiguousarray(out.T).view(np.uint8)
 
 
 def decode_steps(payloads: list[bytes]) -> dict[str, np.ndarray]:
