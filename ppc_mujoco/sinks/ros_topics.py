@@ -173,16 +173,19 @@ def _marker(ns: int, frame: str, space: str, ident: int, kind: int, *, pos=(0.0,
             "mesh_use_embedded_materials": False}
 
 
-def _box_edges(lo: np.ndarray, hi: np.ndarray) -> list[np.ndarray]:
-    """The 12 edges of the box ``lo..hi`` as 24 points (a LINE_LIST)."""
-    corners = [np.array([(lo, hi)[(i >> a) & 1][a] for a in range(3)]) for i in range(8)]
-    out = []
-    for i in range(8):
-        for a in range(3):
-            j = i | (1 << a)
-            if j != i:
-                out += [corners[i], corners[j]]
-    return out
+def _edge_corners() -> np.ndarray:
+    """The corners (numbered by their bits: bit a set = the high side on axis a) at the ends
+    of the box's 12 edges, as a LINE_LIST's 24 points: each corner with each neighbour above it."""
+    return np.array([c for i in range(8) for a in range(3) if i | (1 << a) != i for c in (i, i | (1 << a))])
+
+
+#: Of each of the box's 24 edge points, whether it is on the high side on each axis.
+_EDGE_HIGH = ((_edge_corners()[:, None] >> np.arange(3)) & 1).astype(bool)
+
+
+def _box_edges(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The 12 edges of the box ``lo..hi`` as 24 points ``(24, 3)`` (a LINE_LIST)."""
+    return np.where(_EDGE_HIGH, hi, lo)
 
 
 def _geom_marker(model: mujoco.MjModel, g: int, frame: str) -> dict[str, Any] | None:
@@ -218,13 +221,11 @@ class Template:
         self.size = len(raw)
         # CDR puts every float64 and int32 of a message at a multiple of 4 (of 8 after the 4-byte
         # header): the message is filled as 4-byte words, padded to whole words
-        self.words = np.frombuffer(raw + bytes(-len(raw) % 4), "<u4")
-        f8_at = np.array([_find(raw, np.float64(v).astype("<f8").tobytes()) for v in f8], dtype=np.int64)
-        i4_at = np.array([_find(raw, np.uint32(v).astype("<u4").tobytes()) for v in i4], dtype=np.int64)
-        if np.any(f8_at % 4) or np.any(i4_at % 4):
-            raise ValueError("a template's value is not at a multiple of 4 bytes")
-        self.f8_words = (f8_at[:, None] // 4 + np.arange(2)).ravel()
-        self.i4_words = i4_at // 4
+        self.words = words = np.frombuffer(raw + bytes(-len(raw) % 4), "<u4")
+        follows = np.append(words[1:] == _F8_MARK_HIGH, False)
+        f8_at = _marked(words, ((words & 0xFF0000FF) == _F8_MARK_LOW) & follows, (words >> 8) & 0xFFFF, n_f8)
+        self.f8_words = (f8_at[:, None] + np.arange(2)).ravel()
+        self.i4_words = _marked(words, (words & 0xFFFF00FF) == _I4_MARK, (words >> 8) & 0xFF, n_i4)
 
     def fill(self, f8: np.ndarray, i4: np.ndarray) -> np.ndarray:
         """``(N, L)`` uint8 payloads from ``f8`` ``(N, n_f8)`` and ``i4`` ``(N, n_i4)``."""
@@ -246,36 +247,26 @@ def _mark_i4(k: int) -> int:
     return int.from_bytes(bytes([0xE7, k & 0xFF, 0x5B, 0x6D]), "little")
 
 
-def _find(raw: bytes, mark: bytes) -> int:
-    at = raw.find(mark)
-    if at < 0 or raw.find(mark, at + 1) >= 0:
-        raise ValueError("a template's marked value is not found exactly once")
-    return at
+# The marks as little-endian 4-byte words: a float64 mark's low word (its number k in the
+# middle bytes) and high word, an integer mark's word (k in its second byte).
+_F8_MARK_LOW, _F8_MARK_HIGH, _I4_MARK = 0xA500005A, 0x417EC33C, 0x6D5B00E7
+
+
+def _marked(words: np.ndarray, hit: np.ndarray, number: np.ndarray, count: int) -> np.ndarray:
+    """The word index of marks 0 .. ``count - 1`` from the words where ``hit`` and each hit's
+    mark ``number``: each must be found exactly once, and at a multiple of 4 bytes (a mark
+    elsewhere is not a whole word, so it is not found)."""
+    at = np.flatnonzero(hit)
+    found = number[at]
+    if len(at) != count or not np.array_equal(np.sort(found), np.arange(count)):
+        raise ValueError("a template's marked value is not found exactly once at a multiple of 4 bytes")
+    return at[np.argsort(found)].astype(np.int64)
 
 
 def _split_ns(ns: np.ndarray) -> np.ndarray:
     """``(N,)`` ns to ``(N, 2)`` (sec, nanosec)."""
     ns = np.asarray(ns, dtype=np.int64)
     return np.stack([ns // 1_000_000_000, ns % 1_000_000_000], axis=1)
-
-
-def _qconj(q: np.ndarray) -> np.ndarray:
-    return q * np.array([1.0, -1.0, -1.0, -1.0])
-
-
-def _qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton products of ``w x y z`` quaternions, row by row."""
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], axis=-1)
-
-
-def _qrot(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """``v`` rotated by the unit quaternions ``q``, row by row."""
-    w, u = q[..., :1], q[..., 1:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
 
 
 class RosTopics:
@@ -292,9 +283,6 @@ class RosTopics:
         start = mujoco.MjData(model)
         arm.reset(start, arm.start_q0())
         self.site = int(arm.site_id)
-        # every body's pose at each recorded q_true, the other joints at the start state (an
-        # MjData of its own: the sink's thread only)
-        self.poses = PoseSampler(model, arm.qpos_adr, np.arange(model.nbody), self.site, start.qpos)
         names = list(arm.joint_names)
         n = len(names)
         self.axes = np.asarray(arm.task_axes)
@@ -304,6 +292,9 @@ class RosTopics:
         self.moving = np.array([b for b in range(1, model.nbody) if model.body_jntnum[b] > 0 or model.body_mocapid[b] >= 0],
                                dtype=int)
         self.parents = np.asarray(model.body_parentid[self.moving], dtype=int)
+        # the moving bodies' poses in their parents' frames at each recorded q_true, the other
+        # joints at the start state (compiled, on an MjData of its own: the sink's thread only)
+        self.poses = PoseSampler(model, arm.qpos_adr, self.moving, self.site, start.qpos, frames=self.parents)
         self.channels = {}
         for topic, name in _TOPICS.items():
             schema = writer.register_schema(name, "ros2msg", DEFINITIONS[name].encode())
@@ -369,11 +360,9 @@ class RosTopics:
         secs = _split_ns(stamps)
         out = [self._messages(JOINT_STATES_TOPIC, stamps, self.templates[JOINT_STATES_TOPIC].fill(
             np.hstack([block["q_true"], block["qdot"], block["tau_acting"]]), secs))]
-        xpos, xquat, site = self.poses(block["q_true"])  # MuJoCo's mj_kinematics at each row, compiled
-        # each moving body in its parent's frame
-        inv = _qconj(xquat[:, self.parents])
-        pos = _qrot(inv, xpos[:, self.moving] - xpos[:, self.parents])
-        quat = _qmul(inv, xquat[:, self.moving])[..., [1, 2, 3, 0]]  # ROS order x y z w
+        # each moving body in its parent's frame, from MuJoCo's mj_kinematics at each row
+        pos, quat, site = self.poses(block["q_true"])
+        quat = quat[..., [1, 2, 3, 0]]  # ROS order x y z w
         out.append(self._messages(TF_TOPIC, stamps, self.templates[TF_TOPIC].fill(
             np.concatenate([pos, quat], axis=2).reshape(N, -1), np.tile(secs, (1, len(self.moving))))))
         out.append(self._messages(CLOCK_TOPIC, stamps, self.templates[CLOCK_TOPIC].fill(np.zeros((N, 0)), secs)))
@@ -382,7 +371,9 @@ class RosTopics:
 
     def _markers(self, block: dict[str, np.ndarray], stamps: np.ndarray, sites: np.ndarray) -> Messages:
         """The block's stretch of both paths (joined to the previous block's) and the bounds."""
-        rows = np.unique(np.append(np.arange(0, len(stamps), PATH_STRIDE), len(stamps) - 1))
+        rows = np.arange(0, len(stamps), PATH_STRIDE)
+        if rows[-1] != len(stamps) - 1:
+            rows = np.append(rows, len(stamps) - 1)
         desired, travelled = sites[rows], sites[rows]
         desired[:, self.axes] = block["x_d"][rows]
         travelled[:, self.axes] = block["x_true"][rows]
@@ -400,7 +391,7 @@ class RosTopics:
         if template is None:
             template = self.scenes[k] = Template(_ENCODERS[_TOPICS[SCENE_TOPIC]], partial(_scene, k), 6 * k + 3 * _BOX_POINTS,
                                                  2 * 3 + 2)
-        f8 = np.concatenate([desired.ravel(), travelled.ravel(), np.ravel(_box_edges(lo, hi))])
+        f8 = np.concatenate([desired.ravel(), travelled.ravel(), _box_edges(lo, hi).ravel()])
         i4 = np.concatenate([np.tile(_split_ns(np.array([ns]))[0], 3), [self.blocks, self.blocks]])
         self.blocks += 1
         return self._messages(SCENE_TOPIC, np.array([ns], dtype=np.int64), template.fill(f8[None], i4[None]))
