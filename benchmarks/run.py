@@ -21,7 +21,8 @@ results and how they were taken. Nothing here is a test: no threshold is asserte
   and while it runs Python for as long (increments per second in each).
 * ``live``: the paper scenario with its files, against the same also streamed live to a web
   viewer (``ppc-mujoco run --serve-web``), and streamed alone.
-* ``process``: ``ppc-mujoco run`` of the paper scenario for 200 s, the whole process,
+* ``process``: ``ppc-mujoco run`` of the paper scenario for 200 s (``--all-scenarios``: and of every
+  shipped scenario at its own duration), the whole process, wall and CPU,
   against a bare process that imports MuJoCo and steps the same model as many times.
 * ``sweep``: a sweep of each kind (paper, constant gain, funnel, sensing, three_dof,
   redundant, kinematic engine) on the batched engine against bare ``mujoco.batch.Batch``
@@ -40,9 +41,6 @@ import contextlib
 import dataclasses
 import os
 import platform
-import re
-import resource
-import subprocess
 import sys
 import tempfile
 import threading
@@ -58,6 +56,7 @@ from mujoco.batch import Batch
 from mujoco.rollout import Rollout
 
 from benchmarks.executors import bench_executors, print_executors
+from benchmarks.process import bench_process, bench_startup, bench_startup_parts, print_process, print_startup
 from ppc_mujoco.apps.viewer import WebViewer
 from ppc_mujoco.simulation.engine import BLOCK, run_scenarios, simulate
 from ppc_mujoco.simulation.engine import Batch as EngineBatch
@@ -313,30 +312,6 @@ def bench_live(steps: int, repeat: int) -> dict:
             "live_only_us": only / steps * 1e6}
 
 
-def bench_process(repeat: int, python: str = sys.executable) -> dict:
-    """``python``: the interpreter of both processes (another environment's, e.g. a virtualenv
-    holding only ppc-mujoco's own dependencies, as a user's install does)."""
-    tmp = Path(tempfile.mkdtemp())
-    text = (SCENARIOS / "paper.yaml").read_text().replace("duration: 20.0", "duration: 200.0")
-    text = text.replace("model: ../models/two_link.xml", f"model: {ROOT / 'models' / 'two_link.xml'}")
-    scen = tmp / "paper200.yaml"
-    scen.write_text(text)
-    ours_cmd = [python, "-m", "ppc_mujoco", "run", str(scen), "--out", str(tmp), "-q"]
-    bare_src = (
-        "import mujoco\n"
-        f"m = mujoco.MjModel.from_xml_path({str(ROOT / 'models' / 'two_link.xml')!r})\n"
-        "d = mujoco.MjData(m); d.qpos[:] = [0.135, 1.82]\n"
-        "for _ in range(200000):\n"
-        "    mujoco.mj_step1(m, d); d.ctrl[:] = 0.1; mujoco.mj_step2(m, d)\n"
-    )
-    bare_cmd = [python, "-c", bare_src]
-    subprocess.run(ours_cmd, check=True, cwd=ROOT)  # the cache is filled
-    bare, ours, ratio = _paired(partial(subprocess.run, bare_cmd, check=True),
-                                partial(subprocess.run, ours_cmd, check=True, cwd=ROOT), repeat)
-    return {"ours_s": ours, "bare_s": bare, "ratio": ratio,
-            "mcap_MB": (tmp / "paper.mcap").stat().st_size / 1e6, "rrd_MB": (tmp / "paper.rrd").stat().st_size / 1e6}
-
-
 def bare_batch(model: mujoco.MjModel, qpos_adr, q0, nsim: int, n_steps: int, substeps: int, threads: int) -> None:
     """The baseline: ``mujoco.batch.Batch`` stepping ``nsim`` copies, ``ctrl`` written each
     control step, ``substeps`` physics steps per control step."""
@@ -375,86 +350,6 @@ def bench_sweep(runs: int, steps: int, threads: int, repeat: int) -> list[dict]:
     return rows
 
 
-def _timed_process(cmd: list[str], env: dict) -> dict:
-    """Wall and CPU seconds (user + system, from the kernel's rusage of the child) of one
-    process, and the loop's compile time that its summary reports (0 if it loaded it)."""
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    t0 = time.perf_counter()
-    proc = subprocess.run(cmd, check=True, env=env, cwd=ROOT, capture_output=True, text=True)
-    wall = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    found = re.search(r"the control loop was compiled in ([0-9.]+) s", proc.stdout)
-    ran = re.search(r", ([0-9.]+) s wall,", proc.stdout)
-    return {"wall": wall, "cpu": cpu, "compile": float(found.group(1)) if found else 0.0,
-            "steps": float(ran.group(1)) if ran else float("nan"), "first_line": (proc.stderr or proc.stdout).splitlines()[0]}
-
-
-def bench_startup(repeat: int = 3, cold: bool = True) -> dict:
-    """``ppc-mujoco run`` of the paper scenario (MCAP and ``.rrd``) with an empty compilation
-    cache (``cold``; else the user's cache, filled by a first run), then ``repeat`` times with
-    it filled: wall, CPU, the compilation and the steps."""
-    cache = Path(tempfile.mkdtemp())
-    out = Path(tempfile.mkdtemp())
-    env = dict(os.environ, PPC_MUJOCO_CACHE_DIR=str(cache)) if cold else dict(os.environ)
-    cmd = [sys.executable, "-m", "ppc_mujoco", "run", str(SCENARIOS / "paper.yaml"), "--out", str(out)]
-    first = _timed_process(cmd, env)
-    later = [_timed_process(cmd, env) for _ in range(repeat)]
-    best = min(later, key=lambda r: r["wall"])
-    return {"first": first, "later": best}
-
-
-#: The modules whose import ``startup`` reports apart (cumulative, where first imported).
-STARTUP_PACKAGES = ("numpy", "mujoco", "numba", "scipy", "scipy.linalg", "pydantic", "rerun", "mcap", "pyarrow", "pandas",
-                    "ppc_mujoco.cli", "ppc_mujoco.simulation.engine", "ppc_mujoco.sinks.rerun")
-
-_LOAD_LOOP = """
-import sys, time
-t0 = time.perf_counter()
-from ppc_mujoco.simulation.engine import Batch
-from ppc_mujoco.simulation.loop import ready_loop
-from ppc_mujoco.simulation.prepare import prepare
-from ppc_mujoco.spec.variants import variant
-t1 = time.perf_counter()
-batch = Batch([prepare(variant(sys.argv[1], {}))], recorded=[0])
-t2 = time.perf_counter()
-ready = ready_loop(batch._arguments(0, 0, 0))
-t3 = time.perf_counter()
-print(t1 - t0, t2 - t1, t3 - t2, ready.compiled)
-"""
-
-
-def bench_startup_parts(repeat: int = 3) -> dict:
-    """Where the start-up of ``ppc-mujoco run scenarios/paper.yaml`` goes (cache filled), best of
-    ``repeat``: ``python -X importtime`` of the command (the import of each of
-    ``STARTUP_PACKAGES``, cumulative, where it is first imported, and of everything), and, in a
-    process of its own, the engine's import, the run made ready (``prepare``, ``Batch``) and
-    numba's load of the cached loop (``loop.ready_loop``)."""
-    out = Path(tempfile.mkdtemp())
-    cmd = [sys.executable, "-X", "importtime", "-m", "ppc_mujoco", "run", str(SCENARIOS / "paper.yaml"), "--out", str(out), "-q"]
-    best: dict[str, float] = {}
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        proc = subprocess.run(cmd, check=True, cwd=ROOT, capture_output=True, text=True)
-        parts = {"whole command": time.perf_counter() - t0, "all imports": 0.0}
-        for line in proc.stderr.splitlines():
-            found = re.match(r"import time:\s+(\d+) \|\s+(\d+) \|( *)(\S+)", line)
-            if not found:
-                continue
-            cumulative, depth, name = int(found.group(2)) / 1e6, len(found.group(3)), found.group(4)
-            if depth == 1:
-                parts["all imports"] += cumulative
-            if name in STARTUP_PACKAGES and f"import {name}" not in parts:
-                parts[f"import {name}"] = cumulative
-        load = subprocess.run([sys.executable, "-c", _LOAD_LOOP, str(SCENARIOS / "paper.yaml")], check=True, cwd=ROOT,
-                              capture_output=True, text=True).stdout.split()
-        parts.update({"engine's import (own process)": float(load[0]), "prepare + Batch": float(load[1]),
-                      "numba loads the cached loop": float(load[2])})
-        for k, v in parts.items():
-            best[k] = min(best.get(k, v), v)
-    return best
-
-
 def machine() -> str:
     cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name")),
                platform.processor())
@@ -477,7 +372,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--warm-only", action="store_true", help="startup: skip the run with an empty compilation cache")
     p.add_argument("--ray-cpus", type=int, help="executors: CPUs of the private Ray instance (default: all)")
     p.add_argument("--python", default=sys.executable,
-                   help="process: the interpreter of both processes (default: this one), e.g. a virtualenv's")
+                   help="process, startup: the interpreter of the processes (default: this one), e.g. a virtualenv's")
+    p.add_argument("--all-scenarios", action="store_true",
+                   help="process: every shipped scenario at its own duration too, each against its bare process")
+    p.add_argument("--before", type=Path,
+                   help="process: also run the command from this tree (e.g. a worktree of the commit before), same rounds")
     a = p.parse_args(argv)
     print(f"machine: {machine()}\n")
     for part, sinks in (("loop", False), ("full", True)):
@@ -524,12 +423,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| streamed live only (`run --serve-web --no-mcap --no-rrd`) | {r['live_only_us']:.2f} |")
         print(f"\nlive / files: **{r['ratio']:.2f}** (median of rounds)\n")
     if {"process", "all"} & set(a.what):
-        r = bench_process(a.repeat, a.python)
-        print(f"## process: `ppc-mujoco run` of paper.yaml for 200 s (MCAP + .rrd), whole process ({a.python})\n")
-        print("| | wall [s] |\n| --- | --- |")
-        print(f"| bare process (import mujoco, 200,000 mj_step1/mj_step2) | {r['bare_s']:.2f} |")
-        print(f"| ppc-mujoco run | {r['ours_s']:.2f} |")
-        print(f"\nratio **{r['ratio']:.2f}**; files: MCAP {r['mcap_MB']:.1f} MB, .rrd {r['rrd_MB']:.1f} MB\n")
+        load0 = os.getloadavg()[0]
+        r = bench_process(a.repeat, a.python, a.all_scenarios, a.before)
+        print_process(r, a.python, a.repeat, (load0, os.getloadavg()[0]))
     if {"sweep", "all"} & set(a.what):
         print(f"## sweep: {a.runs} runs × {a.sweep_steps:,} control steps, {a.threads} threads, against bare mujoco.batch\n")
         print("| kind | bare batch [s] | ppc-mujoco [s] | throughput / bare | control steps/s |\n| --- | --- | --- | --- | --- |")
@@ -540,21 +436,10 @@ def main(argv: list[str] | None = None) -> int:
     if {"executors", "all"} & set(a.what):
         print_executors(bench_executors(a.repeat, a.ray_cpus))
     if {"startup", "all"} & set(a.what):
-        r = bench_startup(a.repeat, cold=not a.warm_only)
-        print("## startup: `ppc-mujoco run scenarios/paper.yaml` (MCAP + .rrd), whole process\n")
-        print("| | wall [s] | CPU [s] | loop compiled [s] | 20,000 steps [s] |\n| --- | --- | --- | --- | --- |")
-        first = "first run, empty cache" if not a.warm_only else "first run, cache filled"
-        for label, key in ((first, "first"), (f"later run (best of {a.repeat})", "later")):
-            x = r[key]
-            print(f"| {label} | {x['wall']:.2f} | {x['cpu']:.2f} | {x['compile']:.1f} | {x['steps']:.2f} |")
-        print(f"\nthe first line a user sees: `{r['first']['first_line']}`\n")
-        parts = bench_startup_parts(a.repeat)
-        print(f"### startup by part (cache filled, best of {a.repeat}; imports by `python -X importtime`, cumulative "
-              "where first imported: nested ones are inside their importer's)\n")
-        print("| part | s |\n| --- | --- |")
-        for k, v in parts.items():
-            print(f"| {k} | {v:.3f} |")
-        print()
+        load0 = os.getloadavg()[0]
+        r = bench_startup(a.python, a.repeat, cold=not a.warm_only)
+        parts = bench_startup_parts(a.python, a.repeat)
+        print_startup(r, parts, a.python, a.repeat, a.warm_only, (load0, os.getloadavg()[0]))
     return 0
 
 
