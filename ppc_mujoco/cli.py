@@ -21,20 +21,15 @@ import threading
 import time
 import webbrowser
 from pathlib import Path
-from typing import NoReturn, Optional
+from typing import TYPE_CHECKING, NoReturn, Optional
 
 from tqdm import tqdm
 
 from .apps import estimate
 from .apps.baseline import MATCHES, format_comparison, match_baseline, write_matched
-from .apps.executors import Executor, LocalExecutor, RayExecutor
-from .apps.golden import RECORDINGS, goldens, study_references, update_recordings, update_studies
 from .apps.live import Pacer, both
 from .apps.notices import compile_notice
-from .apps.plots import plot_recordings
-from .apps.studies import OUT_DIR, draw_figure, load_study, read_tables, run_study, study_names, summarise
 from .apps.summary import format_summary
-from .apps.sweep import check_options, format_aggregate, load_sweep, resumable, run_sweep
 from .apps.viewer import (
     WebViewer,
     check_viewer_url,
@@ -54,11 +49,18 @@ from .sinks.files import atomic_write, writing
 from .sinks.foxglove_live import DEFAULT_PORT, HOST, FoxgloveSink
 from .sinks.mcap import ROS2_MESSAGES, read_recording
 from .sinks.outputs import run_sinks
-from .sinks.replay import check_recording, interrupted, steps_reached, write_rrd
 from .spec import shipped
 from .spec.scenario import load_scenario
 from .spec.schema import schema_text
 from .version import __version__, version_differences
+
+if TYPE_CHECKING:
+    from .apps.executors import Executor
+
+# The modules of the other commands (studies, sweeps, the goldens, a recording's re-run, the
+# plots) are imported by the command that uses them: ``run``'s start-up does not pay for
+# their imports (the studies' and sweeps' pydantic models, matplotlib's set-up: about 0.1 s
+# of CPU).
 
 EXIT_OK, EXIT_DRIFT, EXIT_BAD_INPUT, EXIT_RUN_FAILED, EXIT_WRITE_FAILED = 0, 1, 2, 3, 4
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143
@@ -214,6 +216,8 @@ def cmd_schema(args: argparse.Namespace) -> int:
 
 
 def _sweep_executor(args: argparse.Namespace) -> Executor:
+    from .apps.executors import LocalExecutor, RayExecutor  # noqa: PLC0415 -- the command's own modules, at its start
+
     if args.executor == "ray":
         return RayExecutor(address=args.address, threads=args.threads or 1)
     if args.address:
@@ -222,6 +226,8 @@ def _sweep_executor(args: argparse.Namespace) -> Executor:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    from .apps.sweep import check_options, format_aggregate, load_sweep, resumable, run_sweep  # noqa: PLC0415 -- as above
+
     sweep = load_sweep(shipped.find(args.sweep, "sweep"))
     check_options(sweep, batch=args.batch, threads=args.threads, record=args.record)  # before a Ray cluster starts
     folder = Path(args.resume).parent if args.resume else Path(args.out or sweep.out_dir)
@@ -274,6 +280,8 @@ def _tolerances(args: argparse.Namespace) -> Tolerances:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
+    from .sinks.replay import check_recording, interrupted, steps_reached  # noqa: PLC0415 -- the command's own modules
+
     tol = _tolerances(args)
     res = check_recording(args.recording, against=args.against, tolerances=tol, compiling=compile_notice())
     rec, cmp = res.recording, res.comparison
@@ -336,6 +344,8 @@ def cmd_diff(args: argparse.Namespace) -> int:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
+    from .sinks.replay import write_rrd  # noqa: PLC0415 -- the command's own modules, at its start
+
     path = Path(args.recording)
     if not path.is_file():
         raise RecordingError(f"{path}: " + (f"it is {kind_of(path.stat().st_mode)}, not a recording file" if path.exists()
@@ -381,6 +391,8 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
+    from .apps.plots import plot_recordings  # noqa: PLC0415 -- the command's own modules, at its start
+
     recs = [read_recording(p) for p in args.recordings]
     for rec in recs:
         if rec.damage:
@@ -461,6 +473,8 @@ def _fmt(v) -> str:
 
 
 def cmd_study(args: argparse.Namespace) -> int:
+    from .apps.studies import OUT_DIR, draw_figure, load_study, read_tables, run_study, summarise  # noqa: PLC0415 -- as above
+
     say = (lambda s: None) if args.quiet else (lambda s: print(s, file=sys.stderr))
     if args.tables_from:
         sf, path = load_study(args.name)
@@ -488,6 +502,8 @@ def cmd_init(args: argparse.Namespace) -> int:
 
 def cmd_golden(args: argparse.Namespace) -> int:
     """List or rewrite the committed references of a checkout."""
+    from .apps.golden import RECORDINGS, goldens, study_references, update_recordings, update_studies  # noqa: PLC0415
+
     root = Path(args.root)
     if not (root / RECORDINGS).is_dir():
         raise RecordingError(f"{root / RECORDINGS}: no such folder (golden works in a checkout of ppc-mujoco; --root DIR)")
@@ -619,7 +635,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.set_defaults(func=cmd_baseline)
 
     st = sub.add_parser("study", help="run a study (scenarios/studies/NAME.yaml) on the batched engine: tables, a figure, a summary")
-    st.add_argument("name", help="study name (" + ", ".join(study_names()) + ") or a study file")
+    st.add_argument("name", help="study name (" + ", ".join(shipped.study_names()) + ") or a study file")
     st.add_argument("--out", metavar="DIR", help="write NAME_BLOCK.csv and NAME.png into DIR (default: runs/studies; the "
                     "committed tables and figures: golden update --studies)")
     st.add_argument("--from", dest="tables_from", metavar="DIR", help="run nothing: print the summary of the tables in DIR")

@@ -22,7 +22,8 @@ from ..simulation.engine import simulate
 from ..sinks.compare import compare_recordings
 from ..sinks.mcap import McapSink, read_recording
 from ..spec.scenario import load_scenario
-from .studies import COMMITTED_FIGURE_DIR, COMMITTED_TABLE_DIR, load_study, run_study, study_names
+from ..spec.shipped import study_names
+from .studies import COMMITTED_FIGURE_DIR, COMMITTED_TABLE_DIR, load_study, run_study
 
 __all__ = ["RECORDINGS", "Golden", "goldens", "StudyReference", "study_references", "update_recordings", "update_studies"]
 

@@ -59,6 +59,7 @@ from ..simulation.results import RunResult
 from ..sinks.files import atomic_write
 from ..spec import shipped
 from ..spec.scenario import Scenario, parse_scenario
+from ..spec.shipped import study_names
 from ..spec.study import (
     BetweenBlock,
     MatchBlock,
@@ -113,8 +114,6 @@ VERSIONS_SUFFIX = "_versions.json"
 #: stop``): a broken run's figures (margins, peaks, effort, chatter, forces) are those up to
 #: and including the step of its first crossing, never of the motion after the break.
 UNTIL_CROSSING = {"on_violation": "stop"}
-#: A file of the studies' folder that is not a study.
-LAWS_FILE = "laws"
 
 
 @dataclass
@@ -856,11 +855,6 @@ def _show_q(knob: Knob, q: tuple[float, float, float]) -> str:
 
 
 # -- running a study ----------------------------------------------------------------------
-
-def study_names() -> list[str]:
-    """The shipped studies, by name."""
-    return [n for n in shipped.names("study") if n != LAWS_FILE]
-
 
 def load_study(name_or_path: str | Path) -> tuple[StudyFile, Path]:
     """A study file by path, or by name (``./scenarios/studies/NAME.yaml``, else the shipped one)."""

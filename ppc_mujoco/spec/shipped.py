@@ -21,10 +21,12 @@ from typing import Optional
 
 from ..errors import ScenarioError
 
-__all__ = ["KINDS", "data_root", "find", "looks_like_name", "names", "copy_out"]
+__all__ = ["KINDS", "LAWS_FILE", "data_root", "find", "looks_like_name", "names", "study_names", "copy_out"]
 
 #: Where each kind of file lives under ``scenarios/``.
 KINDS: dict[str, str] = {"scenario": "", "study": "studies", "sweep": "sweeps"}
+#: A file of the studies' folder that is not a study.
+LAWS_FILE = "laws"
 
 _PACKAGE = Path(__file__).resolve().parent.parent
 
@@ -48,6 +50,11 @@ def names(kind: str = "scenario") -> list[str]:
     """The shipped files of a kind, by name (``paper``, ``funnel``, ...)."""
     folder = _folder(data_root(), kind)
     return sorted(p.stem for p in folder.glob("*.yaml"))
+
+
+def study_names() -> list[str]:
+    """The shipped studies, by name (the studies' folder less its laws file)."""
+    return [n for n in names("study") if n != LAWS_FILE]
 
 
 def looks_like_name(text: str | Path) -> bool:
