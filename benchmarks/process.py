@@ -269,3 +269,41 @@ def print_startup(r: dict, parts: dict, python: str, repeat: int, warm_only: boo
     for name, s in parts["imports"]:
         print(f"| {name} | {s:.3f} |")
     print(f"\n(load {load[0]:.2f} at the start, {load[1]:.2f} at the end)\n")
+
+
+def bench_rrd_process(repeat: int, python: str = sys.executable) -> dict:
+    """The 200 s paper run (MCAP + ``.rrd``): today's command (the Rerun sink in a thread)
+    against the prototype with the Rerun sink in a process of its own, started first
+    (``benchmarks/rrd_process.py``), in rounds, wall and CPU of the whole process (the child's
+    included: it is waited for); and whether the two ``.rrd`` hold the same data (``rerun rrd
+    compare``, which ignores the ``log_time`` timeline)."""
+    tmp = Path(tempfile.mkdtemp())
+    scenario = paper_200s(tmp)
+    commands = {"thread": [python, "-m", "ppc_mujoco", "run", str(scenario), "--out", str(tmp / "thread"), "-q"],
+                "process": [python, str(ROOT / "benchmarks" / "rrd_process.py"), "run", str(scenario), "--out",
+                            str(tmp / "process"), "-q"]}
+    for cmd in commands.values():
+        timed_process(cmd)  # the cache filled
+    times: dict[str, list[tuple[float, float]]] = {k: [] for k in commands}
+    for _ in range(repeat):
+        for k, cmd in commands.items():
+            r = timed_process(cmd)
+            times[k].append((r["wall"], r["cpu"]))
+    rerun = Path(python).parent / "rerun"
+    same = subprocess.run([str(rerun) if rerun.exists() else "rerun", "rrd", "compare", str(tmp / "thread" / "paper.rrd"),
+                           str(tmp / "process" / "paper.rrd")], capture_output=True, text=True)
+    t = {k: np.asarray(v) for k, v in times.items()}
+    ratio = np.median(t["process"] / t["thread"], axis=0)
+    return {"rows": {k: (float(np.median(v[:, 0])), float(np.median(v[:, 1]))) for k, v in t.items()},
+            "wall_x": float(ratio[0]), "cpu_x": float(ratio[1]), "same": same.returncode == 0,
+            "compare": (same.stdout + same.stderr).strip().splitlines()[-1:] }
+
+
+def print_rrd_process(r: dict, python: str, repeat: int, load: tuple[float, float]) -> None:
+    print(f"## rrdprocess: the 200 s paper run, the Rerun sink in a thread (today) or in a process of its own ({python})\n")
+    print("| Rerun sink | wall [s] | CPU [s] |\n| --- | --- | --- |")
+    for k, (wall, cpu) in r["rows"].items():
+        print(f"| in a {k} | {wall:.2f} | {cpu:.2f} |")
+    print(f"\nprocess / thread: wall **{r['wall_x']:.2f}**, CPU **{r['cpu_x']:.2f}** (medians of {repeat} rounds' ratios); "
+          f"the .rrd files {'hold the same data' if r['same'] else 'DIFFER'} (`rerun rrd compare`); "
+          f"load {load[0]:.2f} at the start, {load[1]:.2f} at the end\n")

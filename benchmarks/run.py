@@ -1,7 +1,7 @@
 """Benchmarks: ratios against bare MuJoCo stepping, measured in the same process (or, for
 whole processes, against a bare process on the same model).
 
-    python -m benchmarks.run [loop|full|live|process|sweep|executors|startup|all ...] [--steps N] [--runs B] [--repeat R]
+    python -m benchmarks.run [loop|full|live|process|rrdprocess|sweep|executors|startup|all ...] [--steps N] [--runs B] [--repeat R]
 
 from the repository root (prefix ``env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE`` where
 those are set). Each part prints a markdown table; ``benchmarks/README.md`` holds the
@@ -24,14 +24,19 @@ results and how they were taken. Nothing here is a test: no threshold is asserte
 * ``process``: ``ppc-mujoco run`` of the paper scenario for 200 s (``--all-scenarios``: and of every
   shipped scenario at its own duration), the whole process, wall and CPU,
   against a bare process that imports MuJoCo and steps the same model as many times.
+* ``rrdprocess`` (not in ``all``): the prototype of ``benchmarks/rrd_process.py`` (the Rerun sink in a
+  process of its own, started first) against today's command on the 200 s paper run, wall and CPU.
 * ``sweep``: a sweep of each kind (paper, constant gain, funnel, sensing, three_dof,
   redundant, kinematic engine) on the batched engine against bare ``mujoco.batch.Batch``
   stepping of the same model, runs, steps and threads.
 * ``executors``: the shipped ``phi_hat0.yaml`` sweep with the local executor and through
   Ray on this machine, runs per second, and the overhead of a batch (``benchmarks/executors.py``).
 * ``startup``: ``ppc-mujoco run scenarios/paper.yaml`` with an empty compilation cache
-  (compilation included) and again with the cache filled, wall seconds; then the start-up by
-  part (the imports, by ``python -X importtime``, and numba's load of the cached loop).
+  (compilation included) and again with the cache filled, wall and CPU seconds; then the
+  whole process by part, wall and CPU (the interpreter, the command line's import, the
+  scenario's load, ``prepare``, the sinks, numba's load of the cached loop, the steps, the
+  files' finishing, the exit: ``benchmarks/startup_driver.py``) and the imports by package
+  (``python -X importtime``).
 """
 
 from __future__ import annotations
@@ -56,7 +61,15 @@ from mujoco.batch import Batch
 from mujoco.rollout import Rollout
 
 from benchmarks.executors import bench_executors, print_executors
-from benchmarks.process import bench_process, bench_startup, bench_startup_parts, print_process, print_startup
+from benchmarks.process import (
+    bench_process,
+    bench_rrd_process,
+    bench_startup,
+    bench_startup_parts,
+    print_process,
+    print_rrd_process,
+    print_startup,
+)
 from ppc_mujoco.apps.viewer import WebViewer
 from ppc_mujoco.simulation.engine import BLOCK, run_scenarios, simulate
 from ppc_mujoco.simulation.engine import Batch as EngineBatch
@@ -361,7 +374,7 @@ def machine() -> str:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m benchmarks.run")
     p.add_argument("what", nargs="*", default=["all"],
-                   choices=["loop", "full", "sinks", "gil", "live", "process", "sweep", "executors", "startup", "all"])
+                   choices=["loop", "full", "sinks", "gil", "live", "process", "rrdprocess", "sweep", "executors", "startup", "all"])
     p.add_argument("--steps", type=int, default=100_000, help="loop/full: control steps per run (default 100000)")
     p.add_argument("--scenario", default="paper", help="sinks: the shipped scenario (default paper)")
     p.add_argument("--runs", type=int, default=500, help="sweep: runs (default 500)")
@@ -426,6 +439,9 @@ def main(argv: list[str] | None = None) -> int:
         load0 = os.getloadavg()[0]
         r = bench_process(a.repeat, a.python, a.all_scenarios, a.before)
         print_process(r, a.python, a.repeat, (load0, os.getloadavg()[0]))
+    if "rrdprocess" in a.what:  # a prototype's measure (benchmarks/rrd_process.py): not in "all"
+        load0 = os.getloadavg()[0]
+        print_rrd_process(bench_rrd_process(a.repeat, a.python), a.python, a.repeat, (load0, os.getloadavg()[0]))
     if {"sweep", "all"} & set(a.what):
         print(f"## sweep: {a.runs} runs × {a.sweep_steps:,} control steps, {a.threads} threads, against bare mujoco.batch\n")
         print("| kind | bare batch [s] | ppc-mujoco [s] | throughput / bare | control steps/s |\n| --- | --- | --- | --- | --- |")
