@@ -5,12 +5,13 @@ Every process is timed from outside: wall (``time.perf_counter`` around ``subpro
 and CPU (user + system of the child, from the kernel's rusage: every thread of it). Each
 command runs in the interpreter given (``--python``: e.g. a virtualenv that holds only
 ppc-mujoco's dependencies, as a user's ``pip install .`` does), from the repository root
-(``-m ppc_mujoco``: this tree's sources).
+(``-m ppc_mujoco``: this tree's sources), with Python's bytecode cache on (``child_env``).
 """
 
 from __future__ import annotations
 
 import json
+import os
 import re
 import resource
 import subprocess
@@ -32,6 +33,20 @@ SCENARIOS = ROOT / "scenarios"
 ALL_SHIPPED = ("paper", "paper_constant_gain", "funnel", "soft_servo", "three_dof", "three_link_redundant", "ur5e", "panda",
                "jaco_arm", "reacher")
 
+#: Where the measured processes keep Python's compiled modules (``child_env``).
+PYCACHE = Path(tempfile.gettempdir()) / "ppc-mujoco-benchmarks-pycache"
+
+
+def child_env() -> dict[str, str]:
+    """The measured processes' environment: Python's bytecode cache on, in ``PYCACHE`` (a user's
+    installed package has its modules compiled once; ``PYTHONDONTWRITEBYTECODE=1``, as set on
+    this machine, would compile every module of the tree at every start, and writing
+    ``__pycache__`` into the tree is not wanted)."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env["PYTHONPYCACHEPREFIX"] = str(PYCACHE)
+    return env
+
+
 #: The bare process: MuJoCo imported, the run's own compiled model loaded (saved by ``prepare``
 #: here: the same servos, integrator and timestep), the scenario's start, its control steps of
 #: ``mj_step1`` / ``ctrl`` / ``mj_step2`` and ``substeps - 1`` ``mj_step`` each.
@@ -49,12 +64,12 @@ for _ in range({steps}):
 """
 
 
-def timed_process(cmd: list[str], ok: tuple[int, ...] = (0,), cwd: Path = ROOT) -> dict:
+def timed_process(cmd: list[str], ok: tuple[int, ...] = (0,), cwd: Path = ROOT, env: dict[str, str] | None = None) -> dict:
     """Wall and CPU seconds of one process (CPU: user + system from the kernel's rusage of the
     child, every thread), its exit code (one of ``ok``, else ``CalledProcessError``) and output."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
+    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, env={**child_env(), **(env or {})})
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode not in ok:
@@ -92,6 +107,7 @@ def _case(name: str, scenario: Path, python: str, tmp: Path, before: Path | None
         before_out = tmp / f"{name}_before"
         commands["before"] = ([python, "-m", "ppc_mujoco", "run", str(scenario), "--out", str(before_out), "-q"], before)
         timed_process(commands["before"][0], ok=(0, 3), cwd=before)  # its cache filled too
+    timed_process(commands["bare"][0])  # its modules compiled (``child_env``)
     return {"name": name, "steps": steps, "substeps": setup.scenario.substeps, "commands": commands,
             "mcap_MB": _size(out / f"{setup.scenario.name}.mcap"), "rrd_MB": _size(out / f"{setup.scenario.name}.rrd")}
 
@@ -230,28 +246,40 @@ def _parts_of(times: dict, spawned: float, ended: float, cpu: float) -> dict[str
     return parts
 
 
-def bench_startup_parts(python: str, repeat: int = 3, scenario: Path = SCENARIOS / "paper.yaml") -> dict:
+def bench_startup_parts(python: str, repeat: int = 3, scenario: Path = SCENARIOS / "paper.yaml",
+                        trees: tuple[Path, ...] = (ROOT,)) -> dict[Path, dict]:
     """Where the whole process of ``ppc-mujoco run SCENARIO`` (cache filled, MCAP + ``.rrd``)
     goes, wall and CPU, medians of ``repeat``: the command's parts timed inside it
     (``benchmarks/startup_driver.py``), the interpreter's start and the exit from outside; and
-    the imports by package, from ``python -X importtime`` of the command itself."""
+    the imports by package, from ``python -X importtime`` of the command itself. Each of
+    ``trees`` (the sources measured: this one, another tree, e.g. a worktree of the commit
+    before) once per round, in the same rounds."""
     out = Path(tempfile.mkdtemp())
     args = ["run", str(scenario), "--out", str(out), "-q"]
-    timed_process([python, "-m", "ppc_mujoco", *args])  # the cache filled
-    runs: list[dict[str, tuple[float, float]]] = []
-    imports: list[list[tuple[str, float]]] = []
+    runs: dict[Path, list[dict[str, tuple[float, float]]]] = {t: [] for t in trees}
+    imports: dict[Path, list[list[tuple[str, float]]]] = {t: [] for t in trees}
+    for tree in trees:
+        timed_process([python, "-m", "ppc_mujoco", *args], cwd=tree)  # the caches filled
     for _ in range(repeat):
-        marks = out / "marks.json"
-        r = timed_process([python, str(ROOT / "benchmarks" / "startup_driver.py"), str(marks), *args])
-        runs.append(_parts_of(json.loads(marks.read_text()), r["ended"] - r["wall"], r["ended"], r["cpu"]))
-        imports.append(import_tops(timed_process([python, "-X", "importtime", "-m", "ppc_mujoco", *args])["stderr"]))
-    parts = {k: (float(np.median([p[k][0] for p in runs])), float(np.median([p[k][1] for p in runs]))) for k in runs[0]}
-    names = [name for name, _ in imports[0]]
-    tops = [(n, float(np.median([dict(i).get(n, 0.0) for i in imports]))) for n in names]
-    return {"parts": parts, "imports": tops}
+        for tree in trees:
+            marks = out / "marks.json"
+            r = timed_process([python, str(ROOT / "benchmarks" / "startup_driver.py"), str(marks), *args],
+                              env={"PPC_MUJOCO_TREE": str(tree)})
+            runs[tree].append(_parts_of(json.loads(marks.read_text()), r["ended"] - r["wall"], r["ended"], r["cpu"]))
+            imports[tree].append(import_tops(timed_process([python, "-X", "importtime", "-m", "ppc_mujoco", *args],
+                                                           cwd=tree)["stderr"]))
+    result = {}
+    for tree in trees:
+        parts = {k: (float(np.median([p[k][0] for p in runs[tree]])), float(np.median([p[k][1] for p in runs[tree]])))
+                 for k in runs[tree][0]}
+        names = [name for name, _ in imports[tree][0]]
+        tops = [(n, float(np.median([dict(i).get(n, 0.0) for i in imports[tree]]))) for n in names]
+        result[tree] = {"parts": parts, "imports": tops}
+    return result
 
 
-def print_startup(r: dict, parts: dict, python: str, repeat: int, warm_only: bool, load: tuple[float, float]) -> None:
+def print_startup(r: dict, parts: dict[Path, dict], python: str, repeat: int, warm_only: bool,
+                  load: tuple[float, float]) -> None:
     print(f"## startup: `ppc-mujoco run scenarios/paper.yaml` (MCAP + .rrd), whole process ({python})\n")
     print("| | wall [s] | CPU [s] | loop compiled [s] | 20,000 steps [s] |\n| --- | --- | --- | --- | --- |")
     first = "first run, cache filled" if warm_only else "first run, empty cache"
@@ -259,16 +287,22 @@ def print_startup(r: dict, parts: dict, python: str, repeat: int, warm_only: boo
         x = r[key]
         print(f"| {label} | {x['wall']:.2f} | {x['cpu']:.2f} | {x['compile']:.1f} | {x['steps']:.2f} |")
     print(f"\nthe first line a user sees: `{r['first']['first_line']}`\n")
-    print(f"### startup by part (cache filled, medians of {repeat}; wall and CPU of the whole process, every thread)\n")
-    print("| part | wall [s] | CPU [s] |\n| --- | --- | --- |")
-    for k, (wall, cpu) in parts["parts"].items():
-        print(f"| {'**' + k + '**' if k == 'whole process' else k} | {wall:.3f} | {cpu:.3f} |")
+    trees = list(parts)
+    print(f"### startup by part (cache filled, medians of {repeat}, in the same rounds; wall and CPU of the whole process, "
+          "every thread)\n")
+    print("| part |" + "".join(f" {t} wall [s] | {t} CPU [s] |" for t in trees) + "\n|" + " --- |" * (1 + 2 * len(trees)))
+    for k in parts[trees[0]]["parts"]:
+        cells = "".join(f" {parts[t]['parts'][k][0]:.3f} | {parts[t]['parts'][k][1]:.3f} |" for t in trees)
+        print(f"| {'**' + k + '**' if k == 'whole process' else k} |{cells}")
     print("\n(the command's parts timed inside it by `benchmarks/startup_driver.py`; the interpreter's start and the "
           "exit from outside)\n")
-    print("| import, by package (`-X importtime`, cumulative where first entered from another package) | s |\n| --- | --- |")
-    for name, s in parts["imports"]:
-        print(f"| {name} | {s:.3f} |")
-    print(f"\n(load {load[0]:.2f} at the start, {load[1]:.2f} at the end)\n")
+    for t in trees:
+        print(f"| import, by package ({t}; `-X importtime`, cumulative where first entered from another package) | s |\n"
+              "| --- | --- |")
+        for name, sec in parts[t]["imports"]:
+            print(f"| {name} | {sec:.3f} |")
+        print()
+    print(f"(load {load[0]:.2f} at the start, {load[1]:.2f} at the end)\n")
 
 
 def bench_rrd_process(repeat: int, python: str = sys.executable) -> dict:

@@ -389,7 +389,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--all-scenarios", action="store_true",
                    help="process: every shipped scenario at its own duration too, each against its bare process")
     p.add_argument("--before", type=Path,
-                   help="process: also run the command from this tree (e.g. a worktree of the commit before), same rounds")
+                   help="process: also run the command from this tree (e.g. a worktree of the commit before), same "
+                        "rounds; startup: its start-up by part too")
     a = p.parse_args(argv)
     print(f"machine: {machine()}\n")
     for part, sinks in (("loop", False), ("full", True)):
@@ -454,7 +455,7 @@ def main(argv: list[str] | None = None) -> int:
     if {"startup", "all"} & set(a.what):
         load0 = os.getloadavg()[0]
         r = bench_startup(a.python, a.repeat, cold=not a.warm_only)
-        parts = bench_startup_parts(a.python, a.repeat)
+        parts = bench_startup_parts(a.python, a.repeat, trees=(ROOT, a.before) if a.before is not None else (ROOT,))
         print_startup(r, parts, a.python, a.repeat, a.warm_only, (load0, os.getloadavg()[0]))
     return 0
 

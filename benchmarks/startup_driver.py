@@ -10,8 +10,8 @@ last mark here).
     python benchmarks/startup_driver.py TIMES.json run SCENARIO --out DIR -q
 
 Run by ``benchmarks.process.bench_startup_parts`` (the same interpreter as the measured
-command); the repository root comes first on ``sys.path``, as for ``python -m ppc_mujoco``
-run from it.
+command); the repository root (or ``$PPC_MUJOCO_TREE``: another tree's, e.g. a worktree of the
+commit before) comes first on ``sys.path``, as for ``python -m ppc_mujoco`` run from it.
 """
 
 import time
@@ -23,7 +23,7 @@ import os  # noqa: E402
 import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+sys.path.insert(0, os.environ.get("PPC_MUJOCO_TREE") or str(Path(__file__).resolve().parent.parent))
 os.environ.setdefault("MUJOCO_GL", "disable")  # as ppc_mujoco.entry sets it, before MuJoCo's import
 
 marks: dict[str, list[float]] = {}
