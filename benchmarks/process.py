@@ -330,7 +330,7 @@ def bench_rrd_process(repeat: int, python: str = sys.executable) -> dict:
     ratio = np.median(t["process"] / t["thread"], axis=0)
     return {"rows": {k: (float(np.median(v[:, 0])), float(np.median(v[:, 1]))) for k, v in t.items()},
             "wall_x": float(ratio[0]), "cpu_x": float(ratio[1]), "same": same.returncode == 0,
-            "compare": (same.stdout + same.stderr).strip().splitlines()[-1:] }
+            "compare": (same.stdout + same.stderr).strip().splitlines()[-3:]}
 
 
 def print_rrd_process(r: dict, python: str, repeat: int, load: tuple[float, float]) -> None:
@@ -339,5 +339,5 @@ def print_rrd_process(r: dict, python: str, repeat: int, load: tuple[float, floa
     for k, (wall, cpu) in r["rows"].items():
         print(f"| in a {k} | {wall:.2f} | {cpu:.2f} |")
     print(f"\nprocess / thread: wall **{r['wall_x']:.2f}**, CPU **{r['cpu_x']:.2f}** (medians of {repeat} rounds' ratios); "
-          f"the .rrd files {'hold the same data' if r['same'] else 'DIFFER'} (`rerun rrd compare`); "
+          f"the .rrd files {'hold the same data' if r['same'] else 'DIFFER: ' + ' '.join(r['compare'])} (`rerun rrd compare`); "
           f"load {load[0]:.2f} at the start, {load[1]:.2f} at the end\n")
