@@ -7,7 +7,7 @@ from the repository root (prefix ``env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE`
 those are set). Each part prints a markdown table; ``benchmarks/README.md`` holds the
 results and how they were taken. Nothing here is a test: no threshold is asserted.
 
-* ``loop``: every shipped scenario, the engine without sinks against MuJoCo's own C rollout
+* ``loop``: every shipped scenario (``spec.shipped``), the engine without sinks against MuJoCo's own C rollout
   (``mujoco.rollout.rollout``, one thread, a constant ctrl: the anchor) and a bare Python loop
   of ``mj_step1`` / ``ctrl`` / ``mj_step2`` (+ the scenario's substeps) on the same compiled
   model, the same steps and substeps, in rounds.
@@ -67,11 +67,13 @@ from ppc_mujoco.simulation.prepare import RunSetup, prepare
 from ppc_mujoco.sinks.mcap import McapSink
 from ppc_mujoco.sinks.rerun import RerunSink
 from ppc_mujoco.spec.scenario import Scenario
+from ppc_mujoco.spec.shipped import names as shipped_names
 from ppc_mujoco.spec.variants import variant
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
-SHIPPED = ("paper", "paper_constant_gain", "funnel", "soft_servo", "three_dof", "three_link_redundant")
+#: Every shipped scenario (``spec.shipped``), the paper's first: the rows of ``loop`` and ``full``.
+SHIPPED = ("paper", *sorted(set(shipped_names("scenario")) - {"paper"}))
 SWEEP_KINDS: dict[str, tuple[str, dict]] = {
     "paper": ("paper", {}),
     "constant gain": ("paper_constant_gain", {}),
