@@ -203,13 +203,8 @@ def _truth_measured(sensing, b, k, k0, x_true, q_true, x, q):  # type: ignore[no
 
 
 @njit(inline=True)
-def _constant_upper(t, rho0, rho_inf, rate):  # type: ignore[no-untyped-def]
-    return rho0
-
-
-@njit(inline=True)
-def _constant_rate(t, rho0, rho_inf, rate):  # type: ignore[no-untyped-def]
-    return 0.0
+def _constant_bound(t, rho0, rho_inf, rate):  # type: ignore[no-untyped-def]
+    return rho0, 0.0
 
 
 @njit(inline=True)
@@ -234,8 +229,8 @@ PARTS: dict[str, tuple[str, dict[str, Any]]] = {
     "acting": ("`tau_acting` (`M Δq̇/h + bias − passive`, `mj_mulM`)", {"_acting_force": _no_acting_force}),
     "unstable": ("the unstable-physics check", {"_unstable": _no_unstable}),
     "sensing": ("sensing (the truth copied, as sensing off does, without the branch)", {"_measure": _truth_measured}),
-    "bounds": ("the three bound functions per axis (constant bound's values)",
-               {"upper_bound": _constant_upper, "bound_rate": _constant_rate, "steady_bound": _constant_steady}),
+    "bounds": ("the bound functions per axis (a constant bound's values)",
+               {"bound_and_rate": _constant_bound, "steady_bound": _constant_steady}),
     "law": ("the law's step (u = 0: the arm held still; MuJoCo's step costs about the same)", {"controller_step": _no_law}),
 }
 

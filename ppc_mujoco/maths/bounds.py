@@ -15,39 +15,45 @@ import math
 
 from .jit import njit
 
-__all__ = ["upper_bound", "bound_rate", "steady_bound", "active_bound", "bound_ratio"]
+__all__ = ["bound_and_rate", "upper_bound", "bound_rate", "steady_bound", "active_bound", "bound_ratio"]
+
+
+@njit(inline=True)
+def bound_and_rate(t: float, rho0: float, rho_inf: float, rate: float) -> tuple[float, float]:
+    """``(ρ(t), ρ̇(t) / ρ(t))`` from one ``exp``: ``(ρ0, 0)`` when ``l = 0`` (the bound does not
+    shrink); the rate ≤ 0 for a shrinking funnel."""
+    if rate == 0.0:
+        return rho0, 0.0
+    decay = (rho0 - rho_inf) * math.exp(-rate * t)
+    upper = decay + rho_inf
+    return upper, -rate * decay / upper
 
 
 @njit
 def upper_bound(t: float, rho0: float, rho_inf: float, rate: float) -> float:
     """``ρ(t)`` [m] (``ρ0`` for all t when ``l = 0``: the bound does not shrink)."""
-    if rate == 0.0:
-        return rho0
-    return (rho0 - rho_inf) * math.exp(-rate * t) + rho_inf
+    return bound_and_rate(t, rho0, rho_inf, rate)[0]
 
 
 @njit
 def bound_rate(t: float, rho0: float, rho_inf: float, rate: float) -> float:
     """``ρ̇(t) / ρ(t)`` [1/s]: ≤ 0 for a shrinking funnel, 0 for a constant bound."""
-    if rate == 0.0:
-        return 0.0
-    decay = (rho0 - rho_inf) * math.exp(-rate * t)
-    return -rate * decay / (decay + rho_inf)
+    return bound_and_rate(t, rho0, rho_inf, rate)[1]
 
 
-@njit
+@njit(inline=True)
 def steady_bound(rho0: float, rho_inf: float, rate: float) -> float:
     """``ρ(t → ∞)`` [m]: ``ρ∞`` for a funnel that shrinks (``l > 0``), ``ρ0`` for one that does not."""
     return rho_inf if rate > 0.0 else rho0
 
 
-@njit
+@njit(inline=True)
 def active_bound(e: float, upper: float, lower: float) -> float:
     """The bound on the side of ``e``: ``upper`` where ``e ≥ 0``, else ``lower`` (magnitudes)."""
     return upper if e >= 0.0 else lower
 
 
-@njit
+@njit(inline=True)
 def bound_ratio(e: float, upper: float, lower: float) -> float:
     """``e / upper`` for ``e ≥ 0``, ``−e / lower`` below: 1 on the bound, > 1 outside."""
     return e / upper if e >= 0.0 else -e / lower

@@ -46,7 +46,7 @@ import numpy as np
 from ..compile_cache import compiled_cache_dir
 from ..kernels import Observation, Output, controller_files, controller_lyapunov, controller_step
 from ..kernels.events import BOUND_CROSSED, BOUND_REENTERED, NON_FINITE_COMMAND, RUN_STOPPED, UNSTABLE, emit
-from ..maths.bounds import active_bound, bound_rate, bound_ratio, steady_bound, upper_bound
+from ..maths.bounds import active_bound, bound_and_rate, bound_ratio, steady_bound
 from ..maths.jit import njit
 from .natives import get_state, mj_kinematics, mj_step1, mj_step2, mul_inertia, set_state
 
@@ -179,13 +179,13 @@ class Progress(NamedTuple):
     event_room: int
 
 
-@njit
+@njit(inline=True)
 def _put(row: np.ndarray, o: int, values: np.ndarray) -> None:
     for i in range(values.shape[0]):
         row[o + i] = values[i]
 
 
-@njit
+@njit(inline=True)
 def _unstable(data: Any) -> bool:
     for a in (data.qpos, data.qvel, data.qacc):
         for i in range(a.shape[0]):
@@ -195,7 +195,7 @@ def _unstable(data: Any) -> bool:
     return False
 
 
-@njit
+@njit(inline=True)
 def _measure(sensing: Any, b: int, k: int, k0: int, x_true: np.ndarray, q_true: np.ndarray, x: np.ndarray, q: np.ndarray) -> None:
     """The measured ``x`` and ``q`` at step ``k`` from the true ones (see ``Sensing``)."""
     if not sensing.on[b]:
@@ -249,7 +249,7 @@ def new_scratch(n: int, m: int, p: int) -> Scratch:
                    np.zeros(m), np.zeros(n), np.zeros(n))
 
 
-@njit
+@njit(inline=True)
 def _acting_force(model: int, d: int, data: Any, plant: Any, h: float, weight: float, tau_acting: np.ndarray) -> None:
     """Add ``weight (M Δq̇/h + bias − passive)`` of the physics step just taken to ``tau_acting
     (n,)``: ``data.qvel_start`` holds q̇ before the step; ``M``, bias and passive forces are
@@ -419,6 +419,10 @@ def run_rows(rows: np.ndarray, k0: int, k1: int, plant: Any, data: Any, path: An
         slot = record.slot[b]
         g = path.of[b]
         tail_from = (3 * plant.steps[b]) // 4
+        for i in range(m):  # constant over the run
+            steady = steady_bound(bounds.rho0[b, i], bounds.rho_inf[b, i], bounds.decay[b, i])
+            obs.steady_upper[i] = steady
+            obs.steady_lower[i] = bounds.lower_factor[b, i] * steady
         set_state(model, d, plant.state[b], plant.state_spec)
         while k < k_end:
             if ev.held[b] + progress.event_room > ev.records.shape[1]:
@@ -440,15 +444,12 @@ def run_rows(rows: np.ndarray, k0: int, k1: int, plant: Any, data: Any, path: An
                 x_true[i] = data.site_xpos[plant.site, plant.task_axes[i]]
             # 2. what the controller measures
             _measure(sensing, b, k, k0, x_true, q_true, obs.x, obs.q)
-            # 3. bounds and errors
+            # 3. bounds and errors (the steady bounds are the run's, set above)
             for i in range(m):
-                up = upper_bound(t, bounds.rho0[b, i], bounds.rho_inf[b, i], bounds.decay[b, i])
+                up, log_rate = bound_and_rate(t, bounds.rho0[b, i], bounds.rho_inf[b, i], bounds.decay[b, i])
                 obs.upper[i] = up
                 obs.lower[i] = bounds.lower_factor[b, i] * up
-                obs.log_rate[i] = bound_rate(t, bounds.rho0[b, i], bounds.rho_inf[b, i], bounds.decay[b, i])
-                steady = steady_bound(bounds.rho0[b, i], bounds.rho_inf[b, i], bounds.decay[b, i])
-                obs.steady_upper[i] = steady
-                obs.steady_lower[i] = bounds.lower_factor[b, i] * steady
+                obs.log_rate[i] = log_rate
                 obs.x_d[i] = path.x_d[g, r, i]
                 obs.xdot_d[i] = path.xdot_d[g, r, i]
                 obs.e[i] = obs.x_d[i] - obs.x[i]
