@@ -14,7 +14,7 @@ from ppc_mujoco.kernels.events import new_event_buffer
 from ppc_mujoco.maths.adaptation import adaptation_step
 from ppc_mujoco.maths.barrier import RATIO_MAX, barrier_gain, barrier_potential, barrier_ratio
 from ppc_mujoco.maths.kinematics import jacobian, planar_two_link, regressor
-from ppc_mujoco.maths.linalg import damped_least_squares, determinant, gram, min_eigenvalue_sym, solve
+from ppc_mujoco.maths.linalg import damped_least_squares, determinant, gram, min_eigenvalue_sym, solve, solve_pair
 from ppc_mujoco.maths.stats import exact_mcnemar, holm, kaplan_meier
 
 from .kernel_helpers import OneRun, observation
@@ -240,6 +240,23 @@ def test_solve_and_determinant_against_numpy(n):
         assert det == pytest.approx(np.linalg.det(a), rel=1e-10, abs=1e-14)
         assert determinant(a, np.zeros((n, n))) == pytest.approx(np.linalg.det(a), rel=1e-10, abs=1e-14)
 
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 6])
+def test_solve_pair_is_two_solves_to_the_bit(n):
+    """One elimination for two right-hand sides (the square laws' command and its feedforward
+    part) gives each the bits of its own ``solve``, pivoting or not, singular too."""
+    rng = np.random.default_rng(10 + n)
+    cases = [rng.normal(size=(n, n)) for _ in range(30)] + [np.zeros((n, n))]
+    for a in cases:
+        b, c = rng.normal(size=n), rng.normal(size=n)
+        x1, y1, x2, y2 = (np.zeros(n) for _ in range(4))
+        with np.errstate(all="ignore"):
+            det1 = solve(a, b, np.zeros((n, n)), x1)
+            solve(a, c, np.zeros((n, n)), y1)
+            det2 = solve_pair(a, b, c, np.zeros((n, n)), x2, y2)
+        assert np.array_equal(x1.view(np.int64), x2.view(np.int64)) and np.array_equal(y1.view(np.int64), y2.view(np.int64))
+        assert det1 == det2
 
 def test_determinant_of_singular_matrices_is_zero():
     for a in (np.zeros((2, 2)), np.array([[1.0, 2.0], [2.0, 4.0]]), np.array([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [0.0, 0.0, 0.0]])):

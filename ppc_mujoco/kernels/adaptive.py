@@ -37,7 +37,7 @@ from ..maths.adaptation import adaptation_step, clip, regressor_norm2
 from ..maths.bounds import active_bound
 from ..maths.jit import njit
 from ..maths.kinematics import chain_pose, jacobian, pose_jacobian, pose_regressor
-from ..maths.linalg import damped_least_squares, determinant, gram, solve
+from ..maths.linalg import damped_least_squares, determinant, gram, solve_pair
 from ..reals import NonNegativeReal, PositiveReal, Real
 from .base import ControllerParams, Dims
 from .events import PHI_PROJECTED, PHI_RELEASED, SINGULAR_HOLD, SINGULAR_RELEASED, SINGULAR_STOP, emit
@@ -240,11 +240,7 @@ def square_command(ad: Any, st: Any, b: int, obs: Any, e: np.ndarray, work: Any,
     pose_jacobian(ad.chain, work.pose, st.phi_hat[b], work.jac)
     for i in range(e.shape[0]):
         work.v[i] = obs.xdot_d[i] + kappa_u[i] * e[i]
-    det = abs(solve(work.jac, work.v, work.lu_n, out.u))
-    for i in range(e.shape[0]):
-        work.v[i] = obs.xdot_d[i]
-    solve(work.jac, work.v, work.lu_n, out.u_feedforward)
-    return det
+    return abs(solve_pair(work.jac, work.v, obs.xdot_d, work.lu_n, out.u, out.u_feedforward))
 
 
 @njit(inline=True)

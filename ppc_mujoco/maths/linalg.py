@@ -15,17 +15,17 @@ import numpy as np
 
 from .jit import njit
 
-__all__ = ["solve", "determinant", "min_eigenvalue_sym", "damped_least_squares", "gram"]
+__all__ = ["solve", "solve_pair", "determinant", "min_eigenvalue_sym", "damped_least_squares", "gram"]
 
 #: Jacobi stops when the off-diagonal mass is below this fraction of the diagonal's.
 JACOBI_TOL = 1e-30
 JACOBI_SWEEPS = 60
 
 
-@njit
-def _eliminate(a: np.ndarray, lu: np.ndarray, x: np.ndarray, with_rhs: bool) -> float:
-    """Gaussian elimination with partial pivoting of ``a`` into ``lu`` (and of the right-hand
-    side ``x`` along with it, if ``with_rhs``); returns ``det a``."""
+@njit(inline=True)
+def _eliminate(a: np.ndarray, lu: np.ndarray, x: np.ndarray, y: np.ndarray, sides: int) -> float:
+    """Gaussian elimination with partial pivoting of ``a`` into ``lu``, and of the right-hand
+    sides ``x`` (if ``sides ≥ 1``) and ``y`` (if ``sides = 2``) along with it; returns ``det a``."""
     n = a.shape[0]
     for i in range(n):
         for j in range(n):
@@ -43,10 +43,14 @@ def _eliminate(a: np.ndarray, lu: np.ndarray, x: np.ndarray, with_rhs: bool) -> 
                 tmp = lu[c, j]
                 lu[c, j] = lu[piv, j]
                 lu[piv, j] = tmp
-            if with_rhs:
+            if sides >= 1:
                 tmp = x[c]
                 x[c] = x[piv]
                 x[piv] = tmp
+            if sides == 2:
+                tmp = y[c]
+                y[c] = y[piv]
+                y[piv] = tmp
             det = -det
         d = lu[c, c]
         det *= d
@@ -56,9 +60,21 @@ def _eliminate(a: np.ndarray, lu: np.ndarray, x: np.ndarray, with_rhs: bool) -> 
             f = lu[r, c] / d
             for j in range(c + 1, n):
                 lu[r, j] -= f * lu[c, j]
-            if with_rhs:
+            if sides >= 1:
                 x[r] -= f * x[c]
+            if sides == 2:
+                y[r] -= f * y[c]
     return det
+
+
+@njit(inline=True)
+def _back_substitute(lu: np.ndarray, x: np.ndarray) -> None:
+    """``x ← U⁻¹ x`` with the upper triangle ``U`` of ``lu``."""
+    for i in range(x.shape[0] - 1, -1, -1):
+        s = x[i]
+        for j in range(i + 1, x.shape[0]):
+            s -= lu[i, j] * x[j]
+        x[i] = s / lu[i, i]
 
 
 @njit
@@ -68,22 +84,30 @@ def solve(a: np.ndarray, b: np.ndarray, lu: np.ndarray, x: np.ndarray) -> float:
     ``lu (n, n)`` is scratch (``a`` is left unchanged), ``x (n,)`` receives the solution.
     When ``det a == 0`` the solution holds inf or NaN: test the determinant first.
     """
-    n = a.shape[0]
-    for i in range(n):
+    for i in range(a.shape[0]):
         x[i] = b[i]
-    det = _eliminate(a, lu, x, True)
-    for i in range(n - 1, -1, -1):
-        s = x[i]
-        for j in range(i + 1, n):
-            s -= lu[i, j] * x[j]
-        x[i] = s / lu[i, i]
+    det = _eliminate(a, lu, x, x, 1)
+    _back_substitute(lu, x)
+    return det
+
+
+@njit(inline=True)
+def solve_pair(a: np.ndarray, b: np.ndarray, c: np.ndarray, lu: np.ndarray, x: np.ndarray, y: np.ndarray) -> float:
+    """``x = a⁻¹ b`` and ``y = a⁻¹ c`` from one elimination of ``a`` (each the same to the bit as
+    ``solve``); returns ``det a``. ``lu`` scratch, as for ``solve``."""
+    for i in range(a.shape[0]):
+        x[i] = b[i]
+        y[i] = c[i]
+    det = _eliminate(a, lu, x, y, 2)
+    _back_substitute(lu, x)
+    _back_substitute(lu, y)
     return det
 
 
 @njit
 def determinant(a: np.ndarray, lu: np.ndarray) -> float:
     """``det a`` of ``a (n, n)``; ``lu (n, n)`` is scratch."""
-    return _eliminate(a, lu, lu[0], False)
+    return _eliminate(a, lu, lu[0], lu[0], 0)
 
 
 @njit
