@@ -43,7 +43,7 @@ def regressor_norm2(w: np.ndarray) -> float:
     return s
 
 
-@njit(inline=True)
+@njit
 def clip(value: float, lower: float, upper: float) -> float:
     """``value`` held inside ``[lower, upper]``."""
     if value < lower:

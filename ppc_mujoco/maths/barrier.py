@@ -36,7 +36,7 @@ RATIO_MAX = 1.0 - 1e-9
 FRACTION_MAX = 1.0 - 1e-9
 
 
-@njit(inline=True)
+@njit
 def barrier_ratio(e: float, bound: float) -> float:
     """``r = min(e² / b², RATIO_MAX)`` [-]: 0 on the desired path, just below 1 on the bound."""
     r = e / bound
@@ -57,7 +57,7 @@ def barrier_potential(e: float, k: float, bound: float, steady: float) -> float:
     return k * steady * steady / math.pi * math.tan(0.5 * math.pi * barrier_ratio(e, bound))
 
 
-@njit(inline=True)
+@njit
 def bound_fraction(e: float, bound: float) -> float:
     """``ξ = e / b`` held inside ``±FRACTION_MAX`` [-]."""
     x = e / bound

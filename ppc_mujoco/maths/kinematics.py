@@ -115,14 +115,14 @@ def new_pose(chain: Chain) -> Pose:
                 np.zeros((chain.const_vecs.shape[0], 3)), np.zeros((n, 3)))
 
 
-@njit(inline=True)
+@njit
 def _rotate(r: np.ndarray, v: np.ndarray, out: np.ndarray, row: int) -> None:
     """``out[row] = r v`` for ``r (3, 3)``, ``v (3,)``."""
     for i in range(3):
         out[row, i] = r[i, 0] * v[0] + r[i, 1] * v[1] + r[i, 2] * v[2]
 
 
-@njit(inline=True)
+@njit
 def chain_pose(chain: Chain, q: np.ndarray, pose: Pose) -> None:
     """Fill ``pose`` with the frames at ``q (n,)``."""
     n = chain.axes.shape[0]
@@ -159,7 +159,7 @@ def chain_pose(chain: Chain, q: np.ndarray, pose: Pose) -> None:
         _rotate(rc[chain.const_levels[c]], chain.const_vecs[c], pose.vc, c)
 
 
-@njit(inline=True)
+@njit
 def _cross_row(a: np.ndarray, b: np.ndarray, i: int) -> float:
     """Component ``i`` of ``a × b`` (3-vectors)."""
     if i == 0:
@@ -185,7 +185,7 @@ def pose_forward(chain: Chain, pose: Pose, phi: np.ndarray, x: np.ndarray) -> No
         x[r] = s
 
 
-@njit(inline=True)
+@njit
 def pose_jacobian(chain: Chain, pose: Pose, phi: np.ndarray, jac: np.ndarray) -> None:
     """``jac (m, n) = J(q; φ)`` at the pose's ``q``."""
     n = chain.axes.shape[0]
@@ -208,7 +208,7 @@ def pose_jacobian(chain: Chain, pose: Pose, phi: np.ndarray, jac: np.ndarray) ->
             jac[r, j] = s
 
 
-@njit(inline=True)
+@njit
 def pose_regressor(chain: Chain, pose: Pose, zeta: np.ndarray, w: np.ndarray) -> None:
     """``w (m, p) = W(q, ζ)`` at the pose's ``q``, for ``zeta (n,)``."""
     for r in range(chain.task_axes.shape[0]):

@@ -22,7 +22,7 @@ JACOBI_TOL = 1e-30
 JACOBI_SWEEPS = 60
 
 
-@njit(inline=True)
+@njit
 def _eliminate(a: np.ndarray, lu: np.ndarray, x: np.ndarray, y: np.ndarray, sides: int) -> float:
     """Gaussian elimination with partial pivoting of ``a`` into ``lu``, and of the right-hand
     sides ``x`` (if ``sides ≥ 1``) and ``y`` (if ``sides = 2``) along with it; returns ``det a``."""
@@ -67,7 +67,7 @@ def _eliminate(a: np.ndarray, lu: np.ndarray, x: np.ndarray, y: np.ndarray, side
     return det
 
 
-@njit(inline=True)
+@njit
 def _back_substitute(lu: np.ndarray, x: np.ndarray) -> None:
     """``x ← U⁻¹ x`` with the upper triangle ``U`` of ``lu``."""
     for i in range(x.shape[0] - 1, -1, -1):
@@ -91,7 +91,7 @@ def solve(a: np.ndarray, b: np.ndarray, lu: np.ndarray, x: np.ndarray) -> float:
     return det
 
 
-@njit(inline=True)
+@njit
 def solve_pair(a: np.ndarray, b: np.ndarray, c: np.ndarray, lu: np.ndarray, x: np.ndarray, y: np.ndarray) -> float:
     """``x = a⁻¹ b`` and ``y = a⁻¹ c`` from one elimination of ``a`` (each the same to the bit as
     ``solve``); returns ``det a``. ``lu`` scratch, as for ``solve``."""
