@@ -285,6 +285,16 @@ def test_a_fault_of_the_base_scenario_names_the_base_file_and_the_study_key(tmp_
     assert f"s.yaml: blocks.r.base: {base}: controller.k[1]: expected a number > 0" in err[0], err
 
 
+def test_an_unknown_study_name_lists_the_studies_not_the_laws_file(tmp_path, monkeypatch, capsys):
+    """``study NAME`` with a name found nowhere lists the shipped studies; the studies' folder's
+    laws file is not one (``study laws`` says so), so it is not offered."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["study", "no_such_study"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no shipped study of that name (shipped: arms, " in err[0], err
+    assert "laws" not in err[0].split("shipped:")[1], err
+
+
 def test_the_survival_line_shows_no_zero_width_interval_and_how_many_runs_were_followed_past_the_horizon():
     """Kaplan–Meier over the committed Monte Carlo rows: ppc breaks none of 200 starts, so
     Greenwood gives no interval (it printed [0.0, 0.0] %); the constant gain's interval at 20 s

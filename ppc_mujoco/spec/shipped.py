@@ -85,7 +85,8 @@ def find(name_or_path: str | Path, kind: str = "scenario", *, cwd: Optional[Path
         found = next((p for p in _named(path.name, kind, cwd) if p.is_file()), None)
         if found is not None:
             return found
-        raise ScenarioError(f"no such file, and no shipped {kind} of that name (shipped: {', '.join(names(kind))})",
+        shown = study_names() if kind == "study" else names(kind)  # the laws file is not a study
+        raise ScenarioError(f"no such file, and no shipped {kind} of that name (shipped: {', '.join(shown)})",
                             path=str(name_or_path))
     if path.suffix == ".yaml" and looks_like_name(path.stem):  # paper.yaml from the root, scenarios/paper.yaml from elsewhere
         here, shipped = _named(path.stem, kind, cwd)
