@@ -3,6 +3,7 @@ generic ROS 2 reader (``mcap-ros2-support``'s decoder, which knows nothing of pp
 
 import dataclasses
 
+import mujoco
 import numpy as np
 import pytest
 from mcap.reader import make_reader
@@ -258,3 +259,101 @@ def test_tf_frames_compiled_are_the_bits_of_the_quaternion_algebra(name):
     ref_pos, ref_quat = _frames_by_numpy(xpos, xquat, topics.moving, topics.parents)
     assert pos.tobytes() == ref_pos.tobytes() and quat.tobytes() == ref_quat.tobytes()
     assert site.tobytes() == xsite.tobytes()
+
+
+#: Free, ball and slide joints, offsets and quaternions, a joint-less (welded) body between
+#: two moving ones, and a mocap body: what the shipped arms do not all have.
+_JOINTS_OF_EVERY_KIND = """
+<mujoco>
+  <worldbody>
+    <body name="floating" pos="0.3 -0.2 1.0" quat="0.7 0.1 -0.5 0.3">
+      <freejoint/>
+      <geom size="0.1"/>
+      <body name="ball" pos="0.1 0.2 -0.3" quat="0.2 0.9 0.1 -0.3">
+        <joint type="ball"/>
+        <geom size="0.05"/>
+        <body name="slider" pos="0 0.1 0.05" euler="30 -40 70">
+          <joint type="slide" axis="0.3 0.5 -0.8"/>
+          <geom size="0.05"/>
+          <body name="welded" pos="0.05 0.02 0.3" quat="0.5 0.5 -0.5 0.5">
+            <geom size="0.02"/>
+            <body name="hinged" pos="0.2 0 0" euler="10 20 30">
+              <joint type="hinge" axis="0.1 0.9 0.4"/>
+              <geom size="0.02"/>
+              <site name="tip" pos="0.1 0 0"/>
+            </body>
+          </body>
+        </body>
+      </body>
+    </body>
+    <body name="mocap" mocap="true" pos="1 2 3" quat="0.3 0.4 0.5 0.6"><geom size="0.1" contype="0" conaffinity="0"/></body>
+  </worldbody>
+</mujoco>"""
+
+
+def _frames_by_mujoco(model: mujoco.MjModel, qpos: np.ndarray, moving: np.ndarray, parents: np.ndarray):
+    """Each body of ``moving`` in its parent's frame, composed with MuJoCo's own quaternion
+    functions from its ``xpos`` / ``xquat`` after ``mj_kinematics`` at ``qpos``."""
+    d = mujoco.MjData(model)
+    d.qpos[:] = qpos
+    mujoco.mj_kinematics(model, d)
+    pos, quat = np.zeros((len(moving), 3)), np.zeros((len(moving), 4))
+    for k, (b, f) in enumerate(zip(moving, parents)):
+        inv = np.zeros(4)
+        mujoco.mju_negQuat(inv, d.xquat[f])
+        mujoco.mju_rotVecQuat(pos[k], d.xpos[b] - d.xpos[f], inv)
+        mujoco.mju_mulQuat(quat[k], inv, d.xquat[b])
+    return pos, quat
+
+
+def test_tf_frames_are_mujocos_poses_composed_on_joints_of_every_kind():
+    """The compiled parents' frames (``PoseSampler(frames=...)``, ``/tf``) against MuJoCo's
+    own composition of its world poses, on a model with free, ball and slide joints, rotated
+    offsets, a welded body between moving ones and a mocap body: the hinge and slide joints
+    set by the rows, the free and ball joints at a random start state."""
+    model = mujoco.MjModel.from_xml_string(_JOINTS_OF_EVERY_KIND)
+    rng = np.random.default_rng(11)
+    start = model.qpos0.copy()
+    start[:3] = rng.normal(size=3)
+    start[3:7], start[7:11] = (q / np.linalg.norm(q) for q in rng.normal(size=(2, 4)))
+    arm = [j for j in range(model.njnt) if model.jnt_type[j] in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)]
+    adr = model.jnt_qposadr[arm]
+    moving = np.array([b for b in range(1, model.nbody) if model.body_jntnum[b] > 0 or model.body_mocapid[b] >= 0])
+    parents = model.body_parentid[moving]
+    assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "welded") in parents  # a joint-less parent
+    q = rng.uniform(-2.0, 2.0, (20, len(adr)))
+    pos, quat, _ = PoseSampler(model, adr, moving, 0, start, frames=parents)(q)
+    for r in range(len(q)):
+        qpos = start.copy()
+        qpos[adr] = q[r]
+        want_pos, want_quat = _frames_by_mujoco(model, qpos, moving, parents)
+        np.testing.assert_allclose(pos[r], want_pos, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(quat[r], want_quat, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["ur5e.yaml", "panda.yaml", "jaco_arm.yaml", "reacher.yaml", "three_link_redundant.yaml"])
+def test_tf_frames_of_the_shipped_arms_are_mujocos_poses_composed(name):
+    """``RosTopics``' frames (its moving bodies, their parents, its sampler at the start state)
+    against MuJoCo's own composition, on the shipped arms (welded links, offsets, quaternions)."""
+    setup = prepare(load_scenario(SCENARIOS / name))
+    arm, model = setup.arm, setup.arm.model
+
+    class Channels:  # RosTopics' writer, keeping nothing
+        def register_schema(self, *a):
+            return 1
+
+        def register_channel(self, *a):
+            return 1
+
+        def add_message(self, *a):
+            pass
+
+    topics = RosTopics(Channels(), setup)
+    q = np.random.default_rng(13).uniform(-3.0, 3.0, (10, len(arm.qpos_adr)))
+    pos, quat, _ = topics.poses(q)
+    for r in range(len(q)):
+        qpos = topics.poses.qpos_start.copy()
+        qpos[arm.qpos_adr] = q[r]
+        want_pos, want_quat = _frames_by_mujoco(model, qpos, topics.moving, topics.parents)
+        np.testing.assert_allclose(pos[r], want_pos, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(quat[r], want_quat, rtol=0, atol=1e-12)
