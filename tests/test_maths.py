@@ -242,21 +242,40 @@ def test_solve_and_determinant_against_numpy(n):
 
 
 
+def _bits(values) -> np.ndarray:
+    return np.asarray(values, dtype=float).view(np.int64)
+
+
 @pytest.mark.parametrize("n", [1, 2, 3, 6])
 def test_solve_pair_is_two_solves_to_the_bit(n):
     """One elimination for two right-hand sides (the square laws' command and its feedforward
-    part) gives each the bits of its own ``solve``, pivoting or not, singular too."""
+    part) gives each the bits of its own ``solve`` (and ``det``), pivoting or not: random and
+    near-singular matrices, ties between pivots, zero pivots, NaN / inf / -0 entries, singular."""
     rng = np.random.default_rng(10 + n)
-    cases = [rng.normal(size=(n, n)) for _ in range(30)] + [np.zeros((n, n))]
+    cases = [rng.normal(size=(n, n)) for _ in range(30)] + [np.zeros((n, n)), np.ones((n, n)), -np.eye(n)[::-1].copy()]
+    cases += [rng.integers(-2, 3, size=(n, n)).astype(float) for _ in range(30)]  # |pivot| ties, zero pivots
+    for _ in range(10):
+        a = rng.normal(size=(n, n))
+        a[-1] = a[0] * (1.0 + 1e-15)  # near-singular
+        cases.append(a)
+    for special in (math.nan, math.inf, -math.inf, -0.0, 5e-324):
+        for _ in range(5):
+            a = rng.normal(size=(n, n))
+            a[rng.integers(n), rng.integers(n)] = special
+            cases.append(a)
     for a in cases:
         b, c = rng.normal(size=n), rng.normal(size=n)
+        b[rng.integers(n)] = rng.choice([0.0, -0.0, math.nan, math.inf, 1.0])
+        a_before = a.copy()
         x1, y1, x2, y2 = (np.zeros(n) for _ in range(4))
         with np.errstate(all="ignore"):
             det1 = solve(a, b, np.zeros((n, n)), x1)
             solve(a, c, np.zeros((n, n)), y1)
             det2 = solve_pair(a, b, c, np.zeros((n, n)), x2, y2)
-        assert np.array_equal(x1.view(np.int64), x2.view(np.int64)) and np.array_equal(y1.view(np.int64), y2.view(np.int64))
-        assert det1 == det2
+        assert np.array_equal(_bits(x1), _bits(x2)) and np.array_equal(_bits(y1), _bits(y2)), a
+        assert np.array_equal(_bits([det1]), _bits([det2])), a
+        assert np.array_equal(_bits(a), _bits(a_before))
+
 
 def test_determinant_of_singular_matrices_is_zero():
     for a in (np.zeros((2, 2)), np.array([[1.0, 2.0], [2.0, 4.0]]), np.array([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [0.0, 0.0, 0.0]])):
