@@ -232,6 +232,19 @@ def _frames_by_numpy(xpos: np.ndarray, xquat: np.ndarray, moving: np.ndarray, pa
     return qrot(inv, xpos[:, moving] - xpos[:, parents]), qmul(inv, xquat[:, moving])
 
 
+class NoChannels:
+    """``RosTopics``' writer, keeping nothing."""
+
+    def register_schema(self, *a):
+        return 1
+
+    def register_channel(self, *a):
+        return 1
+
+    def add_message(self, *a):
+        pass
+
+
 @pytest.mark.parametrize("name", ["paper.yaml", "three_dof.yaml", "three_link_redundant.yaml", "ur5e.yaml", "panda.yaml"])
 def test_tf_frames_compiled_are_the_bits_of_the_quaternion_algebra(name):
     """``/tf``'s poses in the parents' frames, computed in the compiled ``PoseSampler`` beside
@@ -240,17 +253,7 @@ def test_tf_frames_compiled_are_the_bits_of_the_quaternion_algebra(name):
     setup = prepare(load_scenario(SCENARIOS / name))
     arm, model = setup.arm, setup.arm.model
 
-    class Channels:  # RosTopics' writer, keeping nothing
-        def register_schema(self, *a):
-            return 1
-
-        def register_channel(self, *a):
-            return 1
-
-        def add_message(self, *a):
-            pass
-
-    topics = RosTopics(Channels(), setup)
+    topics = RosTopics(NoChannels(), setup)
     rng = np.random.default_rng(7)
     q = rng.uniform(-3.0, 3.0, (500, len(arm.qpos_adr)))
     pos, quat, site = topics.poses(q)
@@ -338,17 +341,7 @@ def test_tf_frames_of_the_shipped_arms_are_mujocos_poses_composed(name):
     setup = prepare(load_scenario(SCENARIOS / name))
     arm, model = setup.arm, setup.arm.model
 
-    class Channels:  # RosTopics' writer, keeping nothing
-        def register_schema(self, *a):
-            return 1
-
-        def register_channel(self, *a):
-            return 1
-
-        def add_message(self, *a):
-            pass
-
-    topics = RosTopics(Channels(), setup)
+    topics = RosTopics(NoChannels(), setup)
     q = np.random.default_rng(13).uniform(-3.0, 3.0, (10, len(arm.qpos_adr)))
     pos, quat, _ = topics.poses(q)
     for r in range(len(q)):
