@@ -25,15 +25,13 @@ from mcap.opcode import Opcode
 from mcap.records import MessageIndex
 from mcap.writer import Writer
 
+# CRC32 as zlib computes it: ISA-L's if ``isal`` is installed (the same values, faster)
 try:
-    from isal.isal_zlib import crc32 as _crc32
-except ImportError:  # without isal: zlib's, the same checksum, slower
-    _crc32 = zlib.crc32
+    from isal.isal_zlib import crc32
+except ImportError:  # without isal: zlib's
+    crc32 = zlib.crc32
 
 __all__ = ["Messages", "add_messages", "records", "chunk_internals", "ChunkInternals", "fast_crc32", "crc32"]
-
-#: CRC32 as zlib computes it (ISA-L's if ``isal`` is installed: the same values).
-crc32 = _crc32
 
 _MESSAGE_OPCODE = 0x05
 _MESSAGE_HEADER = 2 + 4 + 8 + 8  # channel id, sequence, log time, publish time
@@ -42,7 +40,7 @@ _MESSAGE_HEADER = 2 + 4 + 8 + 8  # channel id, sequence, log time, publish time
 class _ZlibWithFastCrc(types.ModuleType):
     """zlib with ``crc32`` taken from ISA-L: what ``mcap.writer`` is given as ``zlib``."""
 
-    crc32 = staticmethod(_crc32)
+    crc32 = staticmethod(crc32)
 
     def __getattr__(self, name: str):
         return getattr(zlib, name)
@@ -52,7 +50,7 @@ def fast_crc32() -> None:
     """Let ``mcap.writer`` compute its CRCs with ``crc32`` (ISA-L's, if installed): it calls
     ``zlib.crc32`` of its module's ``zlib`` and has no setting for it. Idempotent; the bytes it
     writes are the same (tests/test_mcap.py)."""
-    if getattr(mcap.writer, "zlib", None) is zlib and _crc32 is not zlib.crc32:
+    if getattr(mcap.writer, "zlib", None) is zlib and crc32 is not zlib.crc32:
         mcap.writer.zlib = _ZlibWithFastCrc("zlib")
 
 
