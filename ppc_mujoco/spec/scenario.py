@@ -26,6 +26,7 @@ from .file_kind import refuse_other_kind
 from .model_keys import DEFAULT_SITE, HOLD_ALL, EndEffector, EndEffectorFile, ServoFile, parse_hold, parse_start_offset
 from .physics import PhysicsFile
 from .sensing import SensingFile, SensingSpec, resolve_sensing
+from .shipped import ARMS_EXTRA, extra_packages
 from .trajectories import Trajectory, get_trajectory_class, registered_trajectories
 from .validation import NAME_PATTERN, Problem, parse_yaml, problems_from, show, string_key_problems, suggest
 
@@ -543,6 +544,12 @@ def parse_scenario(data: Any, *, path: str | Path = "<scenario>", text: str = ""
     period = raw.control_period if raw.control_period is not None else raw.timestep
     if period is not None:  # the sensing block checked as soon as the control period is known
         _sensing(raw.sensing, period, len(raw.task_axes), len(raw.joints), shown)
+    package = model_package(raw.model)
+    if package is not None and package_root(package) is None:
+        every_arm = f" (the shipped robot arms' packages: pip install 'ppc-mujoco[{ARMS_EXTRA}]')" \
+            if package in extra_packages(ARMS_EXTRA) else ""
+        raise ScenarioError(f"the model is in the package {package!r}, which is not installed: pip install {package}{every_arm}",
+                            path=shown, key="model")
     scenario = Scenario(
         name=raw.name or path.stem,
         description=raw.description,
@@ -579,21 +586,32 @@ def parse_scenario(data: Any, *, path: str | Path = "<scenario>", text: str = ""
 PACKAGE_PREFIX = "package:"
 
 
+def model_package(text: str) -> Optional[str]:
+    """The package ``NAME`` of a ``model: package:NAME/path`` (None for a file path)."""
+    return text[len(PACKAGE_PREFIX):].partition("/")[0] if text.startswith(PACKAGE_PREFIX) else None
+
+
+def package_root(package: str) -> Optional[Path]:
+    """The folder of the installed Python package ``package``, found without importing it;
+    None if it is not installed (or is not a package's name)."""
+    try:
+        found = importlib.util.find_spec(package) if package and "." not in package else None
+    except (ImportError, ValueError):
+        found = None
+    roots = list(found.submodule_search_locations or []) if found is not None else []
+    return Path(roots[0]) if roots else None
+
+
 def model_location(text: str, scenario_path: Path) -> Path:
     """Where ``model:`` points: relative to the scenario file, absolute, or
-    ``package:NAME/path/in/it.xml`` inside the installed package ``NAME`` (found without
-    importing it; a package that is not installed leaves a path that does not exist, which
-    the model's loading reports)."""
-    if text.startswith(PACKAGE_PREFIX):
-        package, _, inner = text[len(PACKAGE_PREFIX):].partition("/")
-        try:
-            found = importlib.util.find_spec(package) if package and "." not in package else None
-        except (ImportError, ValueError):
-            found = None
-        roots = list(found.submodule_search_locations or []) if found is not None else []
-        if not roots:
-            return Path(f"<package {package!r} is not installed>") / inner
-        return Path(roots[0]) / inner
+    ``package:NAME/path/in/it.xml`` inside the installed package ``NAME`` (a package that is
+    not installed leaves a path that does not exist, which the model's loading reports by
+    the package's name)."""
+    package = model_package(text)
+    if package is not None:
+        inner = text[len(PACKAGE_PREFIX):].partition("/")[2]
+        root = package_root(package)
+        return Path(f"<package {package!r} is not installed>") / inner if root is None else root / inner
     model = Path(text).expanduser()
     return model if model.is_absolute() else (scenario_path.parent / model).resolve()
 

@@ -15,20 +15,37 @@ files.
 
 from __future__ import annotations
 
+import importlib.metadata
+import re
 import shutil
 from pathlib import Path
 from typing import Optional
 
 from ..errors import ScenarioError
 
-__all__ = ["KINDS", "LAWS_FILE", "data_root", "find", "looks_like_name", "names", "study_names", "copy_out"]
+__all__ = ["KINDS", "LAWS_FILE", "ARMS_EXTRA", "extra_packages", "data_root", "find", "looks_like_name", "names", "study_names", "copy_out"]
 
 #: Where each kind of file lives under ``scenarios/``.
 KINDS: dict[str, str] = {"scenario": "", "study": "studies", "sweep": "sweeps"}
 #: A file of the studies' folder that is not a study.
 LAWS_FILE = "laws"
+#: The optional dependencies that install the robot packages whose arms the shipped scenarios
+#: name by ``model: package:NAME/...`` (``pip install 'ppc-mujoco[arms]'``).
+ARMS_EXTRA = "arms"
 
 _PACKAGE = Path(__file__).resolve().parent.parent
+
+
+def extra_packages(extra: str) -> frozenset[str]:
+    """The import names (``dm_control`` for ``dm-control``) of the packages that the installed
+    ppc-mujoco's optional dependencies ``extra`` list; empty when its metadata is not found."""
+    try:
+        requires = importlib.metadata.requires("ppc-mujoco") or []
+    except importlib.metadata.PackageNotFoundError:
+        return frozenset()
+    marker = re.compile(r"extra\s*==\s*['\"]" + re.escape(extra) + r"['\"]")
+    return frozenset(re.split(r"[\s\[<>=!~;(]", r, maxsplit=1)[0].lower().replace("-", "_")
+                     for r in requires if marker.search(r))
 
 
 def data_root() -> Path:
