@@ -2,6 +2,7 @@
 generic ROS 2 reader (``mcap-ros2-support``'s decoder, which knows nothing of ppc-mujoco)."""
 
 import dataclasses
+import re
 
 import mujoco
 import numpy as np
@@ -350,3 +351,20 @@ def test_tf_frames_of_the_shipped_arms_are_mujocos_poses_composed(name):
         want_pos, want_quat = _frames_by_mujoco(model, qpos, topics.moving, topics.parents)
         np.testing.assert_allclose(pos[r], want_pos, rtol=0, atol=1e-12)
         np.testing.assert_allclose(quat[r], want_quat, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("change, named", [
+    ({"frames": [0, 1]}, "2 frames for 3 bodies"), ({"frames": [0, 1, 99]}, "frames must be ids in [-1,"),
+    ({"bodies": [1, 2, -1]}, "bodies must be ids in [0,"), ({"site": 7}, "site 7 is not a site id"),
+    ({"qpos_adr": [0, 40]}, "qpos_adr must be ids in [0,"), ({"qpos_start": np.zeros(3)}, "qpos_start has shape (3,)"),
+])
+def test_the_compiled_pose_sampler_refuses_ids_it_would_read_out_of_bounds(change, named):
+    """The sampler indexes MuJoCo's arrays in compiled code with no bounds check: an id out of
+    range is refused when it is made, not read as another array's memory."""
+    model = mujoco.MjModel.from_xml_string(_JOINTS_OF_EVERY_KIND)
+    args = {"qpos_adr": [0, 1], "bodies": [1, 2, 3], "site": 0, "qpos_start": None, "frames": None, **change}
+    with pytest.raises(ValueError, match=re.escape(named)):
+        PoseSampler(model, args["qpos_adr"], args["bodies"], args["site"], args["qpos_start"], frames=args["frames"])
+    sampler = PoseSampler(model, [0, 1], [1, 2, 3], 0)
+    with pytest.raises(ValueError, match=re.escape("expected (rows, 2)")):
+        sampler(np.zeros((4, 3)))

@@ -71,11 +71,24 @@ class PoseSampler:
         self.bodies = np.ascontiguousarray(bodies, dtype=np.int64)
         self.frames = np.full(len(self.bodies), -1, np.int64) if frames is None else np.ascontiguousarray(frames, np.int64)
         self.site = int(site)
+        # the compiled sampler indexes MuJoCo's arrays by these without bounds checks
+        if self.qpos_start.shape != (model.nq,):
+            raise ValueError(f"PoseSampler: qpos_start has shape {self.qpos_start.shape}, the model's qpos ({model.nq},)")
+        for name, ids, low, high in (("qpos_adr", self.qpos_adr, 0, model.nq), ("bodies", self.bodies, 0, model.nbody),
+                                     ("frames", self.frames, -1, model.nbody)):
+            if ids.ndim != 1 or (ids.size and (ids.min() < low or ids.max() >= high)):
+                raise ValueError(f"PoseSampler: {name} must be ids in [{low}, {high}), got {ids.tolist()}")
+        if len(self.frames) != len(self.bodies):
+            raise ValueError(f"PoseSampler: {len(self.frames)} frames for {len(self.bodies)} bodies (one frame a body)")
+        if not 0 <= self.site < model.nsite:
+            raise ValueError(f"PoseSampler: site {self.site} is not a site id of the model ({model.nsite} sites)")
 
     def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(R, n)`` joint angles -> positions ``(R, nb, 3)``, quaternions ``(R, nb, 4)`` (w, x, y, z)
         of the bodies (in their ``frames``) and the site position ``(R, 3)``, from ``mj_kinematics``."""
         q = np.ascontiguousarray(q, dtype=float)
+        if q.ndim != 2 or q.shape[1] != len(self.qpos_adr):
+            raise ValueError(f"PoseSampler: joint angles of shape {q.shape}, expected (rows, {len(self.qpos_adr)})")
         rows = len(q)
         pos, quat, site = np.zeros((rows, len(self.bodies), 3)), np.zeros((rows, len(self.bodies), 4)), np.zeros((rows, 3))
         d = self.data
