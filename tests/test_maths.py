@@ -277,6 +277,23 @@ def test_solve_pair_is_two_solves_to_the_bit(n):
         assert np.array_equal(_bits(a), _bits(a_before))
 
 
+@pytest.mark.parametrize("x_is, y_is", [("b", "c"), ("c", "b"), ("c", None), ("b", None), (None, "b"), (None, "c")])
+def test_solve_pair_writes_its_results_over_its_right_hand_sides_as_two_solves_would(x_is, y_is):
+    """``x`` or ``y`` the same array as ``b`` or ``c`` (a caller solving in place): the results
+    are those of two solves on the unchanged right-hand sides."""
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        a, b, c = rng.normal(size=(3, 3)), rng.normal(size=3), rng.normal(size=3)
+        want_x, want_y = np.zeros(3), np.zeros(3)
+        solve(a, b, np.zeros((3, 3)), want_x)
+        solve(a, c, np.zeros((3, 3)), want_y)
+        rhs = {"b": b.copy(), "c": c.copy()}
+        x = rhs[x_is] if x_is else np.zeros(3)
+        y = rhs[y_is] if y_is else np.zeros(3)
+        solve_pair(a, rhs["b"], rhs["c"], np.zeros((3, 3)), x, y)
+        assert np.array_equal(_bits(x), _bits(want_x)) and np.array_equal(_bits(y), _bits(want_y))
+
+
 def test_determinant_of_singular_matrices_is_zero():
     for a in (np.zeros((2, 2)), np.array([[1.0, 2.0], [2.0, 4.0]]), np.array([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [0.0, 0.0, 0.0]])):
         assert determinant(a, np.zeros(a.shape)) == 0.0

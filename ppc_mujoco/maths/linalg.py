@@ -94,10 +94,12 @@ def solve(a: np.ndarray, b: np.ndarray, lu: np.ndarray, x: np.ndarray) -> float:
 @njit
 def solve_pair(a: np.ndarray, b: np.ndarray, c: np.ndarray, lu: np.ndarray, x: np.ndarray, y: np.ndarray) -> float:
     """``x = a⁻¹ b`` and ``y = a⁻¹ c`` from one elimination of ``a`` (each the same to the bit as
-    ``solve``); returns ``det a``. ``lu`` scratch, as for ``solve``."""
+    ``solve``); returns ``det a``. ``lu`` scratch, as for ``solve``; ``x`` may be ``b`` or ``c``, and
+    ``y`` may be ``b`` or ``c`` (each right-hand side is read before either result is written)."""
     for i in range(a.shape[0]):
-        x[i] = b[i]
-        y[i] = c[i]
+        b_i, c_i = b[i], c[i]
+        x[i] = b_i
+        y[i] = c_i
     det = _eliminate(a, lu, x, y, 2)
     _back_substitute(lu, x)
     _back_substitute(lu, y)
