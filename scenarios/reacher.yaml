@@ -1,6 +1,6 @@
 # docs/your_arm.md: the two-link reacher that gymnasium ships, unmodified
 # (envs/mujoco/assets/reacher.xml: motors with gear 200, a fingertip body and no site,
-# a target on two slide joints, RK4 at 10 ms).
+# a target on two slide joints, RK4 at 10 ms, stepped by Euler: the split step has no RK4).
 name: reacher
 description: Adaptive PPC on gymnasium's reacher.xml, as shipped
 model: package:gymnasium/envs/mujoco/assets/reacher.xml

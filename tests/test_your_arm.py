@@ -218,18 +218,18 @@ def test_model_options_respected_or_overridden_and_logged(arm_dir, tmp_path):
     assert setup.arm.model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     assert not any("option" in n for n in setup.notes)
     over = prepare(scenario(arm_dir, timestep=0.001, control_period=0.004,
-                            physics={"integrator": "rk4", "gravity": [0, 0, -1.62], "contacts": False}))
+                            physics={"integrator": "euler", "gravity": [0, 0, -1.62], "contacts": False}))
     m = over.arm.model
-    assert (m.opt.timestep, m.opt.integrator) == (0.001, mujoco.mjtIntegrator.mjINT_RK4) and over.scenario.substeps == 4
+    assert (m.opt.timestep, m.opt.integrator) == (0.001, mujoco.mjtIntegrator.mjINT_EULER) and over.scenario.substeps == 4
     np.testing.assert_array_equal(m.opt.gravity, [0, 0, -1.62])
     assert m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
     notes = "\n".join(over.notes)
-    assert "option timestep: 0.001 (overridden; the model's: 0.002)" in notes and "option integrator: rk4" in notes
+    assert "option timestep: 0.001 (overridden; the model's: 0.002)" in notes and "option integrator: euler" in notes
     # logged in the recording
     out = tmp_path / "over.mcap"
     simulate(over.with_duration(0.02), sinks=[McapSink(out)], keep_log=False)
     meta = read_generic(out)[2]["ppc_mujoco"]
-    assert json.loads(meta["model_options"]) == {"timestep": 0.001, "integrator": "rk4", "gravity": [0, 0, -1.62], "contacts": False}
+    assert json.loads(meta["model_options"]) == {"timestep": 0.001, "integrator": "euler", "gravity": [0, 0, -1.62], "contacts": False}
     assert meta["options_overridden"] == "timestep,integrator,gravity,contacts"
     assert "position servo 'p1'" in meta["model_notes"]
     # a control period that is not a whole number of the model's steps: said why, and what would do

@@ -37,7 +37,7 @@ from ..spec.validation import suggest
 from .assets import ModelFiles, model_files
 from .constraints import chain_equalities, describe_equality
 from .hold import hold_joints, holdable
-from .physics import apply_options, apply_physics
+from .physics import STEPPED_AS, apply_options, apply_physics
 from .servo import actuator_kind, actuator_label, chain_moments, command_factor, install_servos, joint_actuators
 
 __all__ = ["Arm", "load_arm", "END_EFFECTOR_SITE", "bodies_to"]
@@ -336,6 +336,9 @@ def load_arm(scenario: Scenario) -> Arm:
     for name, o in options.items():
         if o["overridden"]:
             notes.append(f"option {name}: {_show(o['value'])} (overridden; the model's: {_show(o['model'])})")
+        elif o["value"] != o["model"]:  # a model's RK4, stepped by Euler
+            notes.append(f"option {name}: {_show(o['value'])}, not the model's {_show(o['model'])}: "
+                         f"{STEPPED_AS[o['model']][1]}")
     try:
         model = spec.compile()
     except ValueError as exc:

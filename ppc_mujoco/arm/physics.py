@@ -14,13 +14,15 @@ import mujoco
 import numpy as np
 
 from ..errors import ScenarioError
-from ..spec.physics import PhysicsFile, as_list, as_pairs
+from ..spec.physics import NO_SPLIT_RK4, PhysicsFile, as_list, as_pairs
 
-__all__ = ["apply_physics", "apply_options", "INTEGRATORS"]
+__all__ = ["apply_physics", "apply_options", "INTEGRATORS", "STEPPED_AS"]
 
-#: ``physics.integrator`` names and MuJoCo's.
+#: MuJoCo's integrators by name (``physics.integrator`` takes all but ``rk4``).
 INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtIntegrator.mjINT_RK4,
                "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT, "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
+#: The integrator a model's own is stepped as, where they differ, and why.
+STEPPED_AS = {"rk4": ("euler", NO_SPLIT_RK4)}
 
 
 def _per_joint(value, n: int, key: str, src) -> list:
@@ -99,7 +101,9 @@ def apply_physics(spec: mujoco.MjSpec, physics: PhysicsFile, *, joints: list[str
 
 def apply_options(spec: mujoco.MjSpec, physics: PhysicsFile, *, timestep: Optional[float]) -> dict[str, dict]:
     """Set the overridden options on ``spec``; ``{option: {"value": in force, "model": the
-    model's, "overridden": bool}}`` for timestep, integrator, gravity and contacts."""
+    model's, "overridden": bool}}`` for timestep, integrator, gravity and contacts. A model's
+    RK4 is set to Euler, what the loop's split step integrates it by (``STEPPED_AS``): the
+    value in force then differs from the model's without being overridden."""
     opt = spec.option
     contact_bit = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
     names = {int(v): k for k, v in INTEGRATORS.items()}
@@ -113,11 +117,16 @@ def apply_options(spec: mujoco.MjSpec, physics: PhysicsFile, *, timestep: Option
         opt.timestep = timestep
     if physics.integrator is not None:
         opt.integrator = INTEGRATORS[physics.integrator]
+    elif model["integrator"] in STEPPED_AS:
+        opt.integrator = INTEGRATORS[STEPPED_AS[model["integrator"]][0]]
     if physics.gravity is not None:
         opt.gravity = list(physics.gravity)
     if physics.contacts is not None:
         opt.disableflags = (int(opt.disableflags) & ~contact_bit) | (0 if physics.contacts else contact_bit)
-    used = {"timestep": timestep, "integrator": physics.integrator,
+    stepped = STEPPED_AS.get(model["integrator"], (None,))[0]
+    used = {"timestep": timestep, "integrator": physics.integrator or stepped,
             "gravity": list(physics.gravity) if physics.gravity is not None else None, "contacts": physics.contacts}
-    return {k: {"value": used[k] if used[k] is not None else v, "model": v,
-                "overridden": used[k] is not None and used[k] != v} for k, v in model.items()}
+    overridden = {**{k: used[k] is not None and used[k] != v for k, v in model.items()},
+                  "integrator": physics.integrator is not None and physics.integrator != model["integrator"]}
+    return {k: {"value": used[k] if used[k] is not None else v, "model": v, "overridden": overridden[k]}
+            for k, v in model.items()}

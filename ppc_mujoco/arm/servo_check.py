@@ -3,11 +3,13 @@ the run (``validate`` and the summary list the warnings):
 
 * **stability** of the servos' velocity loop under the model's integrator and timestep: a
   servo of gain ``kv`` (gear ``g``) is a damping ``kv g²`` on its joint that MuJoCo's explicit
-  integrators (``euler``, ``rk4``) do not treat implicitly, so the joint velocity follows
-  ``v ← v (1 − h λ)`` with ``λ`` the largest eigenvalue of ``M⁻¹ D`` (``M`` the joint-space
-  inertia, ``D`` the servos' damping): past ``h λ = 2`` (2.785 for RK4) it diverges, past 1
-  it overshoots and alternates sign every step (chatter between the force limits). The
-  implicit integrators (``implicit``, ``implicitfast``) include it and are stable;
+  Euler does not treat implicitly, so the joint velocity follows ``v ← v (1 − h λ)`` with ``λ``
+  the largest eigenvalue of ``M⁻¹ D`` (``M`` the joint-space inertia, ``D`` the servos'
+  damping): past ``h λ = 2`` it diverges, past 1 it overshoots and alternates sign every step
+  (chatter between the force limits). The implicit integrators (``implicit``,
+  ``implicitfast``) include it and are stable. (A model's RK4 is stepped by Euler,
+  ``arm.physics.STEPPED_AS``, and is judged as Euler: RK4's own limit, 2.785, would claim a
+  stability the split step does not have);
 * **force range** against the load at the start: the gravity and bias forces the servo must
   hold (``qfrc_bias`` at rest) against its force limit;
 * **lag** from the joint's own damping and friction: at steady speed the servo gives
@@ -25,8 +27,8 @@ __all__ = ["servo_warnings", "euler_stability", "force_limits", "LAG_SHARE"]
 
 #: A steady velocity deficit above this share of the command is warned of.
 LAG_SHARE = 0.05
-#: The stability limit of ``h λ`` for a real eigenvalue, by explicit integrator.
-STABLE = {int(mujoco.mjtIntegrator.mjINT_EULER): ("euler", 2.0), int(mujoco.mjtIntegrator.mjINT_RK4): ("rk4", 2.785)}
+#: The stability limit of ``h λ`` for a real eigenvalue, by explicit integrator stepped.
+STABLE = {int(mujoco.mjtIntegrator.mjINT_EULER): ("euler", 2.0)}
 
 
 def _kv(model: mujoco.MjModel, a: int) -> float:

@@ -17,7 +17,10 @@ The model's own options are used unless overridden here (the top-level ``timeste
 overrides ``<option timestep>``); every override is logged (summary, MCAP metadata
 ``model_options``):
 
-* ``integrator``: ``euler``, ``implicit``, ``implicitfast`` or ``rk4``;
+* ``integrator``: ``euler``, ``implicit`` or ``implicitfast``. Not ``rk4``: the loop writes the
+  command between MuJoCo's ``mj_step1`` and ``mj_step2``, and that split step has no RK4
+  (``mj_step2`` integrates it by Euler); a model whose own ``<option integrator>`` is RK4 is
+  stepped by Euler, and the summary and the recording's ``model_options`` say so;
 * ``gravity`` [m/s²]: ``[gx, gy, gz]``;
 * ``contacts``: ``true`` / ``false`` (MuJoCo's contact disable flag);
 * ``disable_equalities``: ``true`` turns off the equality constraints that act on the
@@ -36,7 +39,12 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validat
 
 from ..reals import Real
 
-__all__ = ["PhysicsFile", "as_list", "as_pairs", "PositivePerJoint", "NonNegativePerJoint", "OrderedRange"]
+__all__ = ["PhysicsFile", "as_list", "as_pairs", "PositivePerJoint", "NonNegativePerJoint", "OrderedRange",
+           "NO_SPLIT_RK4"]
+
+#: Why RK4 is not stepped: the one reason, for the refused override and for a model that asks it.
+NO_SPLIT_RK4 = ("MuJoCo's split step (mj_step1, the command written, mj_step2), which the loop steps by, "
+                "has no RK4: mj_step2 integrates it by Euler")
 
 PerJoint = Union[float, list[float]]
 Range = Union[tuple[float, float], list[tuple[float, float]]]
@@ -83,8 +91,8 @@ class PhysicsFile(BaseModel):
     frictionloss: Optional[NonNegativePerJoint] = Field(None, description="joint dry friction [N m]")
     masses: Optional[dict[str, float]] = Field(None, description="{body name: mass [kg]}")
     command_delay: float = Field(0.0, ge=0, description="servo command latency [s], a multiple of timestep")
-    integrator: Optional[Literal["euler", "implicit", "implicitfast", "rk4"]] = Field(
-        None, description="override of the model's <option integrator>")
+    integrator: Optional[Literal["euler", "implicit", "implicitfast"]] = Field(
+        None, description="override of the model's <option integrator> (no rk4: the split step the loop needs has none)")
     gravity: Optional[tuple[Real, Real, Real]] = Field(None, description="override of the model's gravity [m/s^2]")
     contacts: Optional[bool] = Field(None, description="override: contacts on (true) or off (false)")
     disable_equalities: Optional[bool] = Field(
@@ -92,6 +100,13 @@ class PhysicsFile(BaseModel):
 
 
 
+
+    @field_validator("integrator", mode="before")
+    @classmethod
+    def _not_rk4(cls, v):
+        if isinstance(v, str) and v.lower() == "rk4":
+            raise ValueError(f"rk4 is not stepped here: {NO_SPLIT_RK4}; use euler, implicit or implicitfast")
+        return v
 
     @field_validator("masses")
     @classmethod
