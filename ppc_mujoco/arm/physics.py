@@ -107,9 +107,10 @@ def apply_options(spec: mujoco.MjSpec, physics: PhysicsFile, *, timestep: Option
     opt = spec.option
     contact_bit = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
     names = {int(v): k for k, v in INTEGRATORS.items()}
+    model_integrator = names.get(int(opt.integrator), str(opt.integrator))
     model = {
         "timestep": float(opt.timestep),
-        "integrator": names.get(int(opt.integrator), str(opt.integrator)),
+        "integrator": model_integrator,
         "gravity": [float(g) for g in opt.gravity],
         "contacts": not (int(opt.disableflags) & contact_bit),
     }
@@ -117,16 +118,16 @@ def apply_options(spec: mujoco.MjSpec, physics: PhysicsFile, *, timestep: Option
         opt.timestep = timestep
     if physics.integrator is not None:
         opt.integrator = INTEGRATORS[physics.integrator]
-    elif model["integrator"] in STEPPED_AS:
-        opt.integrator = INTEGRATORS[STEPPED_AS[model["integrator"]][0]]
+    elif model_integrator in STEPPED_AS:
+        opt.integrator = INTEGRATORS[STEPPED_AS[model_integrator][0]]
     if physics.gravity is not None:
         opt.gravity = list(physics.gravity)
     if physics.contacts is not None:
         opt.disableflags = (int(opt.disableflags) & ~contact_bit) | (0 if physics.contacts else contact_bit)
-    stepped = STEPPED_AS.get(model["integrator"], (None,))[0]
+    stepped = STEPPED_AS[model_integrator][0] if model_integrator in STEPPED_AS else None
     used = {"timestep": timestep, "integrator": physics.integrator or stepped,
             "gravity": list(physics.gravity) if physics.gravity is not None else None, "contacts": physics.contacts}
     overridden = {**{k: used[k] is not None and used[k] != v for k, v in model.items()},
-                  "integrator": physics.integrator is not None and physics.integrator != model["integrator"]}
+                  "integrator": physics.integrator is not None and physics.integrator != model_integrator}
     return {k: {"value": used[k] if used[k] is not None else v, "model": v, "overridden": overridden[k]}
             for k, v in model.items()}
