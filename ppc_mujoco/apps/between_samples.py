@@ -26,8 +26,9 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from ..arm.replay import CommandReplay
 from ..maths.bounds import bound_ratio, upper_bound
-from ..simulation.engine import STATE_SPEC
+from ..simulation.poses import PoseSampler
 from ..simulation.results import RunResult
 
 __all__ = ["dense_motion", "site_positions", "bound_ratios", "Between", "judge", "judge_points", "physics_steps", "judge_run"]
@@ -126,37 +127,22 @@ def judge_points(t_dense: np.ndarray, x: np.ndarray, every: int, trajectory: Any
 
 
 def physics_steps(result: RunResult) -> tuple[np.ndarray, np.ndarray, int]:
-    """``(t (M,), x (M, m), substeps)``: a MuJoCo run replayed from its start with its recorded
-    commands, the end effector at every physics step (``substeps`` of them a hold, the first of
-    each at the control instant), by the calls the loop makes: ``mj_step1`` (positions at t),
-    the command into ``ctrl``, ``mj_step2``, then ``mj_step1``/``mj_step2`` for each further
-    substep of the hold. A run that stopped at its crossing is replayed up to that instant."""
+    """``(t (M,), x (M, m), substeps)``: a MuJoCo run replayed from the engine's start state with
+    its recorded commands, the end effector at every physics step (``substeps`` of them a hold,
+    the first of each at the control instant): the commands held over each hold's physics steps
+    through MuJoCo's own rollout (``arm.replay.CommandReplay``, the run's states bit for bit),
+    the site at each state's positions by the model's forward kinematics (``PoseSampler``:
+    ``mj_kinematics``, as ``mj_step1`` computes it). A run that stopped at its crossing is
+    replayed up to that instant (the last recorded command's hold is not in the log)."""
     sc, arm = result.scenario, result.setup.arm
     log = result.kept_log()
     u, steps = log.column("u"), len(log.column("t"))
-    model = arm.model
-    start = mujoco.MjData(model)
-    arm.reset(start, sc.q0)
-    state = np.empty(mujoco.mj_stateSize(model, STATE_SPEC))
-    mujoco.mj_getState(model, start, state, STATE_SPEC)
-    data = mujoco.MjData(model)
-    mujoco.mj_setState(model, data, state, STATE_SPEC)  # the engine's start, as the loop's set_state
-    substeps, h = sc.substeps, model.opt.timestep
-    t = np.empty(steps * substeps - (substeps - 1))
-    x = np.empty((len(t), len(arm.task_axes)))
-    i = 0
-    for k in range(steps):
-        for sub in range(substeps):
-            mujoco.mj_step1(model, data)
-            t[i] = k * sc.control_period + sub * h
-            x[i] = arm.site_position(data)
-            i += 1
-            if k == steps - 1:  # the last recorded instant: its command's hold is not in the log
-                return t, x, substeps
-            if sub == 0:
-                data.ctrl[arm.actuator_ids] = arm.ctrl_per_u * u[k]
-            mujoco.mj_step2(model, data)
-    return t, x, substeps
+    substeps, h = sc.substeps, arm.model.opt.timestep
+    replay = CommandReplay(arm, sc.q0, u[:steps - 1], substeps)
+    replay.run()
+    site = PoseSampler(replay.model, np.arange(replay.model.nq), [], arm.site_id)(replay.qpos())[2]
+    k, sub = np.divmod(np.arange(len(site)), substeps)
+    return k * sc.control_period + sub * h, site[:, arm.task_axes], substeps
 
 
 def judge_run(result: RunResult, samples: int) -> Between:

@@ -1,0 +1,91 @@
+"""A run's recorded commands replayed open loop through MuJoCo's own C rollout
+(``mujoco.rollout``): the same model, start state, physics steps and ctrl as the run.
+
+The compiled loop (``simulation/loop.py``, step 7) writes ``ctrl = ctrl_per_u u_k`` into the
+controlled joints' servos once a control step and holds it over the hold's ``substeps``
+physics steps, each an ``mj_step1`` / ``mj_step2``; every other actuator keeps the start
+state's ctrl. ``held_controls`` is that ctrl, one row per physics step, and ``CommandReplay``
+steps it with ``mujoco.rollout`` (one thread, no Python per step) from the engine's start
+state (``Arm.reset``: ``mj_setState`` of the full physics state, the warm start and the ctrl).
+``mujoco.rollout``'s ``mj_step`` is the loop's ``mj_step1`` + ``mj_step2`` for every
+integrator but RK4, which the split step does not have (``mj_step2`` integrates by Euler):
+a model that asks for RK4 is replayed with Euler, the integrator the run stepped. So the
+replay's states are the run's, bit for bit (``tests/test_between_samples.py``), and a
+benchmark's rollout of them is MuJoCo doing the run's own motion.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import mujoco
+import numpy as np
+from mujoco.rollout import Rollout
+
+from .model import Arm
+
+__all__ = ["held_controls", "split_step_model", "CommandReplay"]
+
+_FULL = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
+
+
+def held_controls(arm: Arm, u: np.ndarray, substeps: int, start_ctrl: np.ndarray) -> np.ndarray:
+    """``(K substeps, nu)`` the ctrl of every physics step of ``K`` holds of the commands
+    ``u (K, n)`` [rad/s]: ``ctrl_per_u u_k`` on the controlled joints' servos
+    (``arm.actuator_ids``), held over the hold's ``substeps`` steps; every other actuator at
+    ``start_ctrl (nu,)``, the start state's."""
+    u = np.asarray(u, dtype=float).reshape(-1, len(arm.actuator_ids))
+    control = np.repeat(np.asarray(start_ctrl, dtype=float)[None, :], len(u) * substeps, axis=0)
+    control[:, arm.actuator_ids] = np.repeat(arm.ctrl_per_u * u, substeps, axis=0)
+    return control
+
+
+def split_step_model(model: mujoco.MjModel) -> mujoco.MjModel:
+    """``model``, or for RK4 a copy integrating by Euler: what ``mj_step1`` / ``mj_step2``
+    (the loop's split step) integrate with, so that ``mj_step`` is the loop's step."""
+    if model.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4:
+        return model
+    euler = copy.copy(model)
+    euler.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    return euler
+
+
+class CommandReplay:
+    """The commands ``u (K, n)`` of a run of ``arm`` from ``q0`` (``Arm.reset``), held
+    ``substeps`` physics steps each, ready to be stepped by ``mujoco.rollout`` (one thread):
+    the start state, the ctrl of every step (``held_controls``) and the states' buffer are
+    made here, so that ``run()`` is MuJoCo's C loop alone.
+
+    Attributes:
+      model: the model stepped (``split_step_model`` of the arm's).
+      control: ``(K substeps, nu)`` the ctrl of every physics step.
+      start: ``(nstate,)`` the start state (``mjSTATE_FULLPHYSICS``).
+      states: ``(K substeps, nstate)`` the state after each physics step (``run()`` fills it).
+    """
+
+    def __init__(self, arm: Arm, q0: np.ndarray, u: np.ndarray, substeps: int):
+        self.model = split_step_model(arm.model)
+        self.data = mujoco.MjData(self.model)
+        arm.reset(self.data, np.asarray(q0, dtype=float))
+        self.start = np.empty(mujoco.mj_stateSize(self.model, _FULL))
+        mujoco.mj_getState(self.model, self.data, self.start, _FULL)
+        self.warmstart = self.data.qacc_warmstart.copy()
+        self.control = held_controls(arm, u, substeps, self.data.ctrl)
+        self.states = np.empty((len(self.control), len(self.start)))
+        self._sensordata = np.empty((len(self.control), self.model.nsensordata))
+        self._rollout = Rollout(nthread=0)
+
+    def run(self) -> np.ndarray:
+        """``(K substeps, nstate)`` the states after every physics step, by ``mujoco.rollout``."""
+        if len(self.control):
+            # the arrays as made above (C order, float64): passed as they are, no check or copy per call
+            self._rollout.rollout([self.model], [self.data], self.start[None], self.control[None], skip_checks=True,
+                                  nstep=len(self.control), initial_warmstart=self.warmstart[None],
+                                  state=self.states[None], sensordata=self._sensordata[None])
+        return self.states
+
+    def qpos(self) -> np.ndarray:
+        """``(K substeps + 1, nq)`` the joint positions at the start and after every physics
+        step (of the last ``run()``)."""
+        at = mujoco.mj_stateSize(self.model, int(mujoco.mjtState.mjSTATE_TIME))
+        return np.concatenate([self.start[None, at:at + self.model.nq], self.states[:, at:at + self.model.nq]])
