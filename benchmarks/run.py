@@ -8,9 +8,11 @@ those are set). Each part prints a markdown table; ``benchmarks/README.md`` hold
 results and how they were taken. Nothing here is a test: no threshold is asserted.
 
 * ``loop``: every shipped scenario (``spec.shipped``), the engine without sinks against MuJoCo's own C rollout
-  (``mujoco.rollout.rollout``, one thread, a constant ctrl: the anchor) and a bare Python loop
-  of ``mj_step1`` / ``ctrl`` / ``mj_step2`` (+ the scenario's substeps) on the same compiled
-  model, the same steps and substeps, in rounds.
+  of the run's own commands (``mujoco.rollout.rollout`` through ``arm.replay.CommandReplay``, one
+  thread: the anchor; the commands from a run of the same scenario without sinks, before the
+  timing) and a bare Python loop of ``mj_step1`` / ``ctrl`` / ``mj_step2`` (+ the scenario's
+  substeps) of the same commands, on the same compiled model, the same steps and substeps, in
+  rounds; beside them the old anchor, the rollout with every ctrl held at 0.1.
 * ``full``: the same with the MCAP and Rerun sinks.
 * ``sinks``: the paper scenario (``--scenario``) with no sinks, the MCAP sink only, the Rerun
   sink only and both, in rounds: µs per control step of the whole ``simulate`` call and the
@@ -71,7 +73,8 @@ from benchmarks.process import (
     print_startup,
 )
 from ppc_mujoco.apps.viewer import WebViewer
-from ppc_mujoco.simulation.engine import BLOCK, run_scenarios, simulate
+from ppc_mujoco.arm.replay import CommandReplay
+from ppc_mujoco.simulation.engine import BLOCK, Sink, run_scenarios, simulate
 from ppc_mujoco.simulation.engine import Batch as EngineBatch
 from ppc_mujoco.simulation.loop import compiled_for, ready_loop
 from ppc_mujoco.simulation.natives import stage_timers_off
@@ -133,15 +136,18 @@ def _for_steps(name: str, steps: int, **overrides) -> Scenario:
     return dataclasses.replace(s, duration=steps * prepare(s).scenario.control_period)
 
 
-def bare_loop(model: mujoco.MjModel, qpos_adr, q0, n_steps: int, substeps: int) -> None:
-    """The baseline: ``mj_step1`` / ``ctrl`` / ``mj_step2`` (+ ``substeps - 1`` ``mj_step``) in Python."""
+def replay_loop(replay: CommandReplay, substeps: int) -> None:
+    """The Python loop of the run's own ctrl: from the replay's start state, ``mj_step1`` /
+    ``ctrl`` (the hold's, ``replay.control``) / ``mj_step2`` (+ ``substeps - 1`` ``mj_step``)."""
+    model = replay.model
     data = mujoco.MjData(model)
-    data.qpos[qpos_adr] = q0
+    mujoco.mj_setState(model, data, replay.start, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    data.qacc_warmstart[:] = replay.warmstart
     ctrl = data.ctrl
     s1, s2, step = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_step
-    for _ in range(n_steps):
+    for held in replay.control[::substeps]:
         s1(model, data)
-        ctrl[:] = 0.1
+        ctrl[:] = held
         s2(model, data)
         for _ in range(substeps - 1):
             step(model, data)
@@ -149,11 +155,11 @@ def bare_loop(model: mujoco.MjModel, qpos_adr, q0, n_steps: int, substeps: int) 
 
 def rollout_stepper(model: mujoco.MjModel, qpos_adr, q0, n_steps: int, substeps: int,
                     timers: bool = False) -> Callable[[], object]:
-    """The anchor: ``mujoco.rollout`` of ``n_steps × substeps`` physics steps from the
-    scenario's start, one thread (no thread pool), ctrl held at 0.1, in MuJoCo's C loop with no
-    Python per step; MuJoCo's stage timers off, as the engine steps (``timers=True``: on, as
-    ``import mujoco`` leaves them). Its arrays (the start state, the control, the states it
-    writes) are made here, before the timing."""
+    """The old anchor (main's until the fifth pass), ctrl held at 0.1: ``mujoco.rollout`` of
+    ``n_steps × substeps`` physics steps from the scenario's start, one thread (no thread
+    pool), in MuJoCo's C loop with no Python per step; MuJoCo's stage timers off, as the engine
+    steps (``timers=True``: on, as ``import mujoco`` leaves them). Its arrays (the start state,
+    the control, the states it writes) are made here, before the timing."""
     data = mujoco.MjData(model)
     data.qpos[qpos_adr] = q0
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -172,15 +178,32 @@ def rollout_stepper(model: mujoco.MjModel, qpos_adr, q0, n_steps: int, substeps:
     return run
 
 
+def replay_stepper(replay: CommandReplay, timers: bool = False) -> Callable[[], object]:
+    """**The anchor**: the run's own commands through ``mujoco.rollout`` (``arm.replay``: the
+    same model, start state, physics steps and ctrl as the run, one thread, no Python per
+    step), MuJoCo's stage timers off as the engine steps (``timers=True``: on)."""
+    def run() -> None:
+        with contextlib.nullcontext() if timers else stage_timers_off():
+            replay.run()
+
+    return run
+
+
+def run_commands(s: Scenario) -> np.ndarray:
+    """``(K, n)`` the commands ``u`` of a run of ``s`` without sinks (for the replays; not timed)."""
+    return simulate(s, keep_log=True).kept_log().column("u")
+
+
 def _run_with_sinks(s: Scenario | RunSetup, stem: Path | None) -> None:
     """``simulate(s)``, with the MCAP and Rerun sinks writing ``stem.mcap`` and ``stem.rrd`` if ``stem``."""
-    sinks = [McapSink(stem.with_suffix(".mcap")), RerunSink(stem.with_suffix(".rrd"))] if stem is not None else []
+    sinks: list[Sink] = [McapSink(stem.with_suffix(".mcap")), RerunSink(stem.with_suffix(".rrd"))] if stem is not None else []
     simulate(s, sinks=sinks, keep_log=False)
 
 
 def bench_loop(steps: int, repeat: int, sinks: bool, every: int = 1) -> list[dict]:
-    """Every shipped scenario against the rollout; ``every``: the sinks record every k-th step
-    (``output.every``)."""
+    """Every shipped scenario against the rollout of its own commands (``replay_stepper``: the
+    anchor), and against the old anchor (``rollout_stepper``: ctrl held at 0.1) in the same
+    rounds; ``every``: the sinks record every k-th step (``output.every``)."""
     recorded = {"output.every": every} if every > 1 else {}
     rows = []
     tmp = Path(tempfile.mkdtemp())
@@ -190,24 +213,30 @@ def bench_loop(steps: int, repeat: int, sinks: bool, every: int = 1) -> list[dic
         # compile / load once: the loop and, for ``full``, the sinks' compiled encoders (not in the first round)
         _run_with_sinks(setup.with_duration(10 * setup.scenario.control_period), tmp / f"{name}_warm" if sinks else None)
         arm, resolved = setup.arm, setup.scenario
-        short = max(1, steps // 10)
-        fns = {"rollout": rollout_stepper(arm.model, arm.qpos_adr, resolved.q0, steps, resolved.substeps),
-               "timed": rollout_stepper(arm.model, arm.qpos_adr, resolved.q0, steps, resolved.substeps, timers=True),
-               "bare": partial(bare_loop, arm.model, arm.qpos_adr, resolved.q0, steps, resolved.substeps),
-               "ours": partial(_run_with_sinks, s, tmp / name if sinks else None),
-               "rollout_short": rollout_stepper(arm.model, arm.qpos_adr, resolved.q0, short, resolved.substeps),
-               "ours_short": partial(_run_with_sinks, _for_steps(name, short, **recorded), tmp / name if sinks else None)}
+        u = run_commands(s)  # the run's own commands (a run that stops early is replayed as far as it went)
+        done = len(u)
+        short = max(1, done // 10)
+        replay, replay_short = CommandReplay(arm, resolved.q0, u, resolved.substeps), \
+            CommandReplay(arm, resolved.q0, u[:short], resolved.substeps)
+        fns: dict[str, Callable[[], object]] = {
+            "rollout": replay_stepper(replay),
+            "timed": replay_stepper(replay, timers=True),
+            "constant": rollout_stepper(arm.model, arm.qpos_adr, resolved.q0, done, resolved.substeps),
+            "bare": partial(replay_loop, replay, resolved.substeps),
+            "ours": partial(_run_with_sinks, s, tmp / name if sinks else None),
+            "rollout_short": replay_stepper(replay_short),
+            "ours_short": partial(_run_with_sinks, _for_steps(name, short, **recorded), tmp / name if sinks else None)}
         times: dict[str, list[float]] = {k: [] for k in fns}
         for _ in range(repeat):
             for k, fn in fns.items():
                 times[k].append(_best(fn, 1))
         t = {k: np.asarray(v) for k, v in times.items()}
         # marginal: the long run less the short one over the steps between (a run's fixed cost not counted)
-        ours_m, roll_m = (t["ours"] - t["ours_short"]) / (steps - short), (t["rollout"] - t["rollout_short"]) / (steps - short)
-        rows.append({"scenario": name, "steps": steps, "substeps": resolved.substeps,
-                     **{f"{k}_us": float(np.median(t[k])) / steps * 1e6 for k in ("rollout", "timed", "bare", "ours")},
-                     "timed_x": float(np.median(t["timed"] / t["rollout"])), "bare_x": float(np.median(t["bare"] / t["rollout"])),
-                     "ours_x": float(np.median(t["ours"] / t["rollout"])),
+        ours_m, roll_m = (t["ours"] - t["ours_short"]) / (done - short), (t["rollout"] - t["rollout_short"]) / (done - short)
+        rows.append({"scenario": name, "steps": done, "substeps": resolved.substeps,
+                     **{f"{k}_us": float(np.median(t[k])) / done * 1e6 for k in ("rollout", "timed", "constant", "bare", "ours")},
+                     **{f"{k}_x": float(np.median(t[k] / t["rollout"])) for k in ("timed", "constant", "bare", "ours")},
+                     "ours_old_x": float(np.median(t["ours"] / t["constant"])),
                      "ours_marginal_us": float(np.median(ours_m)) * 1e6, "rollout_marginal_us": float(np.median(roll_m)) * 1e6,
                      "marginal_x": float(np.median(ours_m / roll_m))})
     return rows
@@ -399,20 +428,29 @@ def main(argv: list[str] | None = None) -> int:
         if {part, "all"} & set(a.what):
             recorded = f" (every {a.every}th step recorded)" if sinks and a.every > 1 else ""
             title = ("engine, MCAP and .rrd sinks" if sinks else "engine, no sinks") + recorded
-            print(f"## {part}: {title}, {a.steps:,} control steps, against mujoco.rollout (one thread) "
-                  "and a bare mj_step1/mj_step2 Python loop\n")
-            print("| scenario | substeps | rollout [µs/step] | rollout, stage timers on [µs/step] | Python loop [µs/step] | "
-                  "ppc-mujoco [µs/step] | timers on × rollout | Python loop × rollout | **ppc-mujoco × rollout** | "
+            print(f"## {part}: {title}, {a.steps:,} control steps, against mujoco.rollout of the run's own commands "
+                  "(one thread) and a mj_step1/mj_step2 Python loop of them\n")
+            print("| scenario | substeps | rollout [µs/step] | rollout, stage timers on [µs/step] | rollout, ctrl 0.1 "
+                  "(old anchor) [µs/step] | Python loop [µs/step] | ppc-mujoco [µs/step] | timers on × rollout | "
+                  "old anchor × rollout | Python loop × rollout | **ppc-mujoco × rollout** | ppc-mujoco × old anchor | "
                   "rollout, marginal [µs/step] | ppc-mujoco, marginal [µs/step] | **marginal × rollout** |\n"
-                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-            for r in bench_loop(a.steps, a.repeat, sinks, a.every if sinks else 1):
-                print(f"| {r['scenario']} | {r['substeps']} | {r['rollout_us']:.2f} | {r['timed_us']:.2f} | {r['bare_us']:.2f} | "
-                      f"{r['ours_us']:.2f} | {r['timed_x']:.2f} | {r['bare_x']:.2f} | **{r['ours_x']:.2f}** | "
+                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+            rows = bench_loop(a.steps, a.repeat, sinks, a.every if sinks else 1)
+            for r in rows:
+                print(f"| {r['scenario']} | {r['substeps']} | {r['rollout_us']:.2f} | {r['timed_us']:.2f} | "
+                      f"{r['constant_us']:.2f} | {r['bare_us']:.2f} | {r['ours_us']:.2f} | {r['timed_x']:.2f} | "
+                      f"{r['constant_x']:.2f} | {r['bare_x']:.2f} | **{r['ours_x']:.2f}** | {r['ours_old_x']:.2f} | "
                       f"{r['rollout_marginal_us']:.2f} | {r['ours_marginal_us']:.2f} | **{r['marginal_x']:.2f}** |")
-            print("\n(µs per control step; rollout: one thread, MuJoCo's stage timers off as in the engine; the Python "
-                  "loop with the timers on, as `import mujoco` leaves them; × rollout: the median of the per-round ratios; "
+            stopped = [f"{r['scenario']} ({r['steps']:,})" for r in rows if r["steps"] < a.steps]
+            print("\n(µs per control step; rollout: the commands of a run of the same scenario without sinks (made "
+                  "before the timing), held over each hold's substeps, from the run's start state, one thread, MuJoCo's "
+                  "stage timers off as in the engine (bit for bit the run's motion: `arm.replay`); old anchor: the same "
+                  "rollout with every ctrl at 0.1; the Python loop of the same commands with the timers on, as "
+                  "`import mujoco` leaves them; × rollout: the median of the per-round ratios; "
                   f"marginal: runs of {a.steps:,} and {a.steps // 10:,} steps differenced, so that a run's fixed cost "
-                  f"(setup, the sinks' begin and end) is not counted; load {os.getloadavg()[0]:.2f} at the end)\n")
+                  f"(setup, the sinks' begin and end) is not counted; load {os.getloadavg()[0]:.2f} at the end"
+                  + (f"; stopped early, replayed and timed as far as they ran: {', '.join(stopped)}" if stopped else "")
+                  + ")\n")
     if {"sinks", "all"} & set(a.what):
         print(f"## sinks: {a.scenario}, {a.steps:,} control steps, each sink set in the same rounds (load "
               f"{os.getloadavg()[0]:.2f})\n")
