@@ -23,7 +23,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from ppc_mujoco.arm.replay import CommandReplay
 from ppc_mujoco.errors import PpcError
+from ppc_mujoco.simulation.engine import simulate
 from ppc_mujoco.simulation.prepare import prepare
 from ppc_mujoco.spec.scenario import load_scenario
 
@@ -48,17 +50,20 @@ def child_env() -> dict[str, str]:
 
 
 #: The bare process: MuJoCo imported, the run's own compiled model loaded (saved by ``prepare``
-#: here: the same servos, integrator and timestep), the scenario's start, its control steps of
-#: ``mj_step1`` / ``ctrl`` / ``mj_step2`` and ``substeps - 1`` ``mj_step`` each.
+#: here: the same servos, integrator and timestep), the run's start state and its own ctrl of
+#: every control step (``arm.replay``: from a run of the scenario without sinks, made here, not
+#: timed; ``.npy`` files), its control steps of ``mj_step1`` / ``ctrl`` / ``mj_step2`` and
+#: ``substeps - 1`` ``mj_step`` each.
 _BARE = """
 import sys
 import mujoco
+import numpy as np
 m = mujoco.MjModel.from_binary_path(sys.argv[1])
 d = mujoco.MjData(m)
-d.qpos[[{adr}]] = [{q0}]
+mujoco.mj_setState(m, d, np.load(sys.argv[2]), mujoco.mjtState.mjSTATE_FULLPHYSICS)
 s1, s2, step = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_step
-for _ in range({steps}):
-    s1(m, d); d.ctrl[:] = 0.1; s2(m, d)
+for held in np.load(sys.argv[3]):
+    s1(m, d); d.ctrl[:] = held; s2(m, d)
     for _ in range({substeps} - 1):
         step(m, d)
 """
@@ -97,12 +102,17 @@ def _case(name: str, scenario: Path, python: str, tmp: Path, before: Path | None
         first = timed_process(ours, ok=(0, 3))
     except subprocess.CalledProcessError as exc:
         return (exc.stderr or exc.stdout).strip().splitlines()[-1]
-    steps = _steps_run(first["stdout"], setup.scenario.n_steps)
-    mjb = tmp / f"{name}.mjb"
+    ran = _steps_run(first["stdout"], setup.scenario.n_steps)
+    mjb, start, control = tmp / f"{name}.mjb", tmp / f"{name}_start.npy", tmp / f"{name}_ctrl.npy"
     mujoco.mj_saveModel(setup.arm.model, str(mjb), None)
-    bare_src = _BARE.format(adr=", ".join(str(int(i)) for i in setup.arm.qpos_adr),
-                            q0=", ".join(repr(float(q)) for q in setup.scenario.q0), steps=steps, substeps=setup.scenario.substeps)
-    commands = {"bare": ([python, "-c", bare_src, str(mjb)], ROOT), "ours": ([*ours, "-q"], ROOT)}
+    substeps = setup.scenario.substeps
+    u = simulate(setup, keep_log=True).kept_log().column("u")[:ran]  # the same run, in this process, untimed
+    steps = len(u)
+    replay = CommandReplay(setup.arm, setup.scenario.q0, u, substeps)
+    np.save(start, replay.start)
+    np.save(control, replay.control[::substeps])  # the ctrl of each control step, held over its substeps
+    commands = {"bare": ([python, "-c", _BARE.format(substeps=substeps), str(mjb), str(start), str(control)], ROOT),
+                "ours": ([*ours, "-q"], ROOT)}
     if before is not None:
         before_out = tmp / f"{name}_before"
         commands["before"] = ([python, "-m", "ppc_mujoco", "run", str(scenario), "--out", str(before_out), "-q"], before)
@@ -174,8 +184,9 @@ def print_process(r: dict, python: str, repeat: int, load: tuple[float, float]) 
               f"{x['mcap_MB']:.1f} | {x['rrd_MB']:.1f} |")
     for name, why in r["skipped"].items():
         print(f"| {name} | not run here: {why} |" + " |" * (8 + 4 * before))
-    print(f"\n(bare: `python -c` importing MuJoCo, loading the run's compiled model (`.mjb`) and stepping it as many "
-          f"control steps and substeps; CPU: user + system of the child, every thread; medians of {repeat} rounds and "
+    print(f"\n(bare: `python -c` importing MuJoCo and NumPy, loading the run's compiled model (`.mjb`), its start state "
+          f"and its own ctrl of every control step (`.npy`, from a run without sinks in the benchmark's process) and "
+          f"stepping it as many control steps and substeps; CPU: user + system of the child, every thread; medians of {repeat} rounds and "
           f"of the per-round ratios; load {load[0]:.2f} at the start, {load[1]:.2f} at the end)\n")
 
 
