@@ -33,7 +33,7 @@ def test_the_ctrl_of_a_physics_step_is_its_hold_s_command_times_the_servo_s_fact
 def test_the_replayed_commands_are_the_run_s_own_motion_at_every_instant(name):
     """The run's site position at every control instant, from the replay's states, is its
     recorded ``x_true`` to the bit: rollout's ``mj_step`` is the loop's ``mj_step1`` /
-    ``mj_step2`` (RK4 models, e.g. reacher, replayed by Euler as the split step integrates)."""
+    ``mj_step2`` (an RK4 model, e.g. reacher, is stepped by Euler by both: load_arm sets it)."""
     s = variant(ROOT / "scenarios" / f"{name}.yaml", {"on_violation": "continue"})
     res = simulate(dataclasses.replace(s, duration=STEPS * prepare(s).scenario.control_period), keep_log=True)
     log, arm, sc = res.kept_log(), res.setup.arm, res.scenario

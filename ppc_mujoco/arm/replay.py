@@ -8,15 +8,14 @@ state's ctrl. ``held_controls`` is that ctrl, one row per physics step, and ``Co
 steps it with ``mujoco.rollout`` (one thread, no Python per step) from the engine's start
 state (``Arm.reset``: ``mj_setState`` of the full physics state, the warm start and the ctrl).
 ``mujoco.rollout``'s ``mj_step`` is the loop's ``mj_step1`` + ``mj_step2`` for every
-integrator but RK4, which the split step does not have (``mj_step2`` integrates by Euler):
-a model that asks for RK4 is replayed with Euler, the integrator the run stepped. So the
-replay's states are the run's, bit for bit (``tests/test_between_samples.py``), and a
-benchmark's rollout of them is MuJoCo doing the run's own motion.
+integrator but RK4, which the split step does not have (``mj_step2`` integrates by Euler);
+an arm's model never asks for RK4 (``load_arm`` sets a model's RK4 to Euler, what the loop
+steps it by: ``arm.physics.STEPPED_AS``). So the replay's states are the run's, bit for bit
+(``tests/test_between_samples.py``, ``tests/test_command_replay.py``), and a benchmark's
+rollout of them is MuJoCo doing the run's own motion.
 """
 
 from __future__ import annotations
-
-import copy
 
 import mujoco
 import numpy as np
@@ -24,7 +23,7 @@ from mujoco.rollout import Rollout
 
 from .model import Arm
 
-__all__ = ["held_controls", "split_step_model", "CommandReplay"]
+__all__ = ["held_controls", "CommandReplay"]
 
 _FULL = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 
@@ -40,16 +39,6 @@ def held_controls(arm: Arm, u: np.ndarray, substeps: int, start_ctrl: np.ndarray
     return control
 
 
-def split_step_model(model: mujoco.MjModel) -> mujoco.MjModel:
-    """``model``, or for RK4 a copy integrating by Euler: what ``mj_step1`` / ``mj_step2``
-    (the loop's split step) integrate with, so that ``mj_step`` is the loop's step."""
-    if model.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4:
-        return model
-    euler = copy.copy(model)
-    euler.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
-    return euler
-
-
 class CommandReplay:
     """The commands ``u (K, n)`` of a run of ``arm`` from ``q0`` (``Arm.reset``), held
     ``substeps`` physics steps each, ready to be stepped by ``mujoco.rollout`` (one thread):
@@ -57,14 +46,14 @@ class CommandReplay:
     made here, so that ``run()`` is MuJoCo's C loop alone.
 
     Attributes:
-      model: the model stepped (``split_step_model`` of the arm's).
+      model: the model stepped (the arm's).
       control: ``(K substeps, nu)`` the ctrl of every physics step.
       start: ``(nstate,)`` the start state (``mjSTATE_FULLPHYSICS``).
       states: ``(K substeps, nstate)`` the state after each physics step (``run()`` fills it).
     """
 
     def __init__(self, arm: Arm, q0: np.ndarray, u: np.ndarray, substeps: int):
-        self.model = split_step_model(arm.model)
+        self.model = arm.model
         self.data = mujoco.MjData(self.model)
         arm.reset(self.data, np.asarray(q0, dtype=float))
         self.start = np.empty(mujoco.mj_stateSize(self.model, _FULL))
