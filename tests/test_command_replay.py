@@ -44,3 +44,43 @@ def test_the_replayed_commands_are_the_run_s_own_motion_at_every_instant(name):
     assert qpos.shape == ((len(u) - 1) * sc.substeps + 1, arm.model.nq)
     site = PoseSampler(replay.model, np.arange(arm.model.nq), [], arm.site_id)(qpos[::sc.substeps])[2]
     assert np.array_equal(site[:, arm.task_axes], x_true)
+
+
+OBSTACLE = """<mujoco model="obstacle">
+  <option timestep="0.001" integrator="implicitfast"/>
+  <default><joint axis="0 0 1" armature="0.01" damping="0.1"/><geom type="capsule" size="0.02"/></default>
+  <worldbody>
+    <body name="link1">
+      <joint name="shoulder"/>
+      <geom fromto="0 0 0 0.5 0 0" mass="1"/>
+      <body name="link2" pos="0.5 0 0">
+        <joint name="elbow"/>
+        <geom fromto="0 0 0 0.4 0 0" mass="0.5"/>
+        <body name="hand" pos="0.4 0 0"><geom type="sphere" size="0.03" mass="0.1"/><site name="tip"/></body>
+      </body>
+    </body>
+    <body name="block" mocap="true" pos="3 3 0"><geom type="box" size="0.05 0.05 0.05"/></body>
+  </worldbody>
+  <actuator><velocity joint="shoulder" kv="200"/><velocity joint="elbow" kv="100"/></actuator>
+  <keyframe><key name="home" qpos="0.3 1.5" mpos="0.40 0.60 0"/></keyframe>
+</mujoco>
+"""
+
+
+def test_a_keyframe_s_mocap_pose_is_in_the_replay_as_in_the_run(tmp_path):
+    """The run starts at the keyframe, whose mocap block touches the hand (``mpos``, not the
+    body's ``pos``); the engine sets it (``mjSTATE_INTEGRATION`` has the mocap poses), so the
+    replay must too: ``mujoco.rollout`` resets every user input not in ``control_spec`` to the
+    model's default (the mocap body's ``pos``, 3 m away)."""
+    (tmp_path / "arm.xml").write_text(OBSTACLE)
+    (tmp_path / "obstacle.yaml").write_text(
+        "model: arm.xml\nend_effector: {site: tip}\njoints: [shoulder, elbow]\nq0: home\nduration: 0.2\n"
+        "trajectory: {name: paper_circle, center: start, radius: 0.02}\n"
+        "controller: {name: ppc, kinematics: mjcf, k: [1, 1], Gamma: [10, 10], phi_hat0: [0.4, 0.3]}\n"
+        "bounds: {Delta: [0.02, 0.02]}\n")
+    res = simulate(variant(tmp_path / "obstacle.yaml"), keep_log=True)
+    log, arm, sc = res.kept_log(), res.setup.arm, res.scenario
+    u, q_true = log.column("u"), log.column("q_true")
+    replay = CommandReplay(arm, sc.q0, u[:-1], sc.substeps)
+    replay.run()
+    assert np.array_equal(replay.qpos()[::sc.substeps][:, arm.qpos_adr], q_true)
