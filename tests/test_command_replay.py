@@ -8,6 +8,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from ppc_mujoco.apps.between_samples import physics_steps
 from ppc_mujoco.arm.replay import CommandReplay, held_controls
 from ppc_mujoco.simulation.engine import simulate
 from ppc_mujoco.simulation.poses import PoseSampler
@@ -84,3 +85,43 @@ def test_a_keyframe_s_mocap_pose_is_in_the_replay_as_in_the_run(tmp_path):
     replay = CommandReplay(arm, sc.q0, u[:-1], sc.substeps)
     replay.run()
     assert np.array_equal(replay.qpos()[::sc.substeps][:, arm.qpos_adr], q_true)
+
+
+MOCAP_BASE = """<mujoco model="mocap_base">
+  <option timestep="0.001" integrator="implicitfast"/>
+  <default><joint axis="0 0 1" armature="0.01" damping="0.1"/><geom type="capsule" size="0.02" contype="0" conaffinity="0"/></default>
+  <worldbody>
+    <body name="base" mocap="true" pos="0 0 0">
+      <geom type="box" size="0.05 0.05 0.05"/>
+      <body name="link1">
+        <joint name="shoulder"/>
+        <geom fromto="0 0 0 0.5 0 0" mass="1"/>
+        <body name="link2" pos="0.5 0 0">
+          <joint name="elbow"/>
+          <geom fromto="0 0 0 0.4 0 0" mass="0.5"/>
+          <site name="tip" pos="0.4 0 0"/>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+  <actuator><velocity joint="shoulder" kv="200"/><velocity joint="elbow" kv="100"/></actuator>
+  <keyframe><key name="home" qpos="0.3 1.5" mpos="0.1 -0.05 0"/></keyframe>
+</mujoco>
+"""
+
+
+def test_an_arm_on_a_keyframe_s_mocap_base_is_replayed_and_judged_between_samples_where_the_run_was(tmp_path):
+    """The arm's base is a mocap body the keyframe moves 0.11 m: the replay's site at every
+    control instant (``physics_steps``, the between-samples judgement) is the run's ``x_true``,
+    the mocap pose held as in the run (not the model's, which would put every point 0.11 m off)."""
+    (tmp_path / "arm.xml").write_text(MOCAP_BASE)
+    (tmp_path / "base.yaml").write_text(
+        "model: arm.xml\nend_effector: {site: tip}\njoints: [shoulder, elbow]\nq0: home\nduration: 0.2\n"
+        "trajectory: {name: paper_circle, center: start, radius: 0.02}\n"
+        "controller: {name: ppc, kinematics: mjcf, k: [1, 1], Gamma: [10, 10], phi_hat0: [0.4, 0.3]}\n"
+        "bounds: {Delta: [0.02, 0.02]}\n")
+    res = simulate(variant(tmp_path / "base.yaml"), keep_log=True)
+    x_true = res.kept_log().column("x_true")
+    t, x, every = physics_steps(res)
+    assert every == res.scenario.substeps and len(t) == len(x) == (len(x_true) - 1) * every + 1
+    assert np.array_equal(x[::every], x_true)

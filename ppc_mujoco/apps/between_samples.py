@@ -140,7 +140,8 @@ def physics_steps(result: RunResult) -> tuple[np.ndarray, np.ndarray, int]:
     substeps, h = sc.substeps, arm.model.opt.timestep
     replay = CommandReplay(arm, sc.q0, u[:steps - 1], substeps)
     replay.run()
-    site = PoseSampler(replay.model, np.arange(replay.model.nq), [], arm.site_id)(replay.qpos())[2]
+    site = PoseSampler(replay.model, np.arange(replay.model.nq), [], arm.site_id,
+                       mocap_start=replay.mocap_start())(replay.qpos())[2]
     k, sub = np.divmod(np.arange(len(site)), substeps)
     return k * sc.control_period + sub * h, site[:, arm.task_axes], substeps
 

@@ -26,6 +26,10 @@ from .model import Arm
 __all__ = ["held_controls", "CommandReplay"]
 
 _FULL = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
+#: What a rollout's control rows set at every step: every user input (ctrl first, then the applied
+#: forces, ``eq_active``, the mocap poses, userdata); rollout resets what they leave out to the
+#: model's defaults, and the run keeps the start state's (a keyframe's mocap poses).
+_USER = int(mujoco.mjtState.mjSTATE_USER)
 
 
 def held_controls(arm: Arm, u: np.ndarray, substeps: int, start_ctrl: np.ndarray) -> np.ndarray:
@@ -48,6 +52,8 @@ class CommandReplay:
     Attributes:
       model: the model stepped (the arm's).
       control: ``(K substeps, nu)`` the ctrl of every physics step.
+      inputs: ``(K substeps, nuser)`` every user input of every physics step (``mjSTATE_USER``):
+        ``control`` in its first ``nu`` columns, the rest the start state's.
       start: ``(nstate,)`` the start state (``mjSTATE_FULLPHYSICS``).
       states: ``(K substeps, nstate)`` the state after each physics step (``run()`` fills it).
     """
@@ -59,7 +65,12 @@ class CommandReplay:
         self.start = np.empty(mujoco.mj_stateSize(self.model, _FULL))
         mujoco.mj_getState(self.model, self.data, self.start, _FULL)
         self.warmstart = self.data.qacc_warmstart.copy()
+        self._mocap = (self.data.mocap_pos.copy(), self.data.mocap_quat.copy())  # rollout steps self.data
         self.control = held_controls(arm, u, substeps, self.data.ctrl)
+        user = np.empty(mujoco.mj_stateSize(self.model, _USER))
+        mujoco.mj_getState(self.model, self.data, user, _USER)
+        self.inputs = np.repeat(user[None, :], len(self.control), axis=0)
+        self.inputs[:, :self.model.nu] = self.control
         self.states = np.empty((len(self.control), len(self.start)))
         self._sensordata = np.empty((len(self.control), self.model.nsensordata))
         self._rollout = Rollout(nthread=0)
@@ -68,10 +79,15 @@ class CommandReplay:
         """``(K substeps, nstate)`` the states after every physics step, by ``mujoco.rollout``."""
         if len(self.control):
             # the arrays as made above (C order, float64): passed as they are, no check or copy per call
-            self._rollout.rollout([self.model], [self.data], self.start[None], self.control[None], skip_checks=True,
-                                  nstep=len(self.control), initial_warmstart=self.warmstart[None],
+            self._rollout.rollout([self.model], [self.data], self.start[None], self.inputs[None], skip_checks=True,
+                                  control_spec=_USER, nstep=len(self.control), initial_warmstart=self.warmstart[None],
                                   state=self.states[None], sensordata=self._sensordata[None])
         return self.states
+
+    def mocap_start(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(mocap_pos, mocap_quat)`` of the start state (held over the replay), e.g. for a
+        ``PoseSampler`` of its states."""
+        return self._mocap[0].copy(), self._mocap[1].copy()
 
     def qpos(self) -> np.ndarray:
         """``(K substeps + 1, nq)`` the joint positions at the start and after every physics

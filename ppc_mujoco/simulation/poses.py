@@ -59,14 +59,18 @@ def _poses(model: Any, data: Any, qpos: Any, xpos: Any, xquat: Any, site_xpos: A
 class PoseSampler:
     """Poses of ``bodies`` and of ``site`` of ``model`` at rows of joint angles (the joints at
     ``qpos_adr``; every other joint at ``qpos_start``, the run's start state, or else the
-    model's ``qpos0``); owns its ``MjData``. A body's pose is in the world frame, or with
-    ``frames`` (a body id per body, ``-1`` for the world) in that body's frame."""
+    model's ``qpos0``; the mocap bodies at ``mocap_start``, ``(mocap_pos, mocap_quat)`` of the
+    start state, or else the model's); owns its ``MjData``. A body's pose is in the world frame, or
+    with ``frames`` (a body id per body, ``-1`` for the world) in that body's frame."""
 
     def __init__(self, model: mujoco.MjModel, qpos_adr: np.ndarray, bodies: Sequence[int] | np.ndarray, site: int,
-                 qpos_start: Optional[np.ndarray] = None, frames: Optional[Sequence[int] | np.ndarray] = None):
+                 qpos_start: Optional[np.ndarray] = None, frames: Optional[Sequence[int] | np.ndarray] = None,
+                 mocap_start: Optional[tuple[np.ndarray, np.ndarray]] = None):
         self.model = model
         self.qpos_start = np.ascontiguousarray(model.qpos0 if qpos_start is None else qpos_start, dtype=float)
         self.data = mujoco.MjData(model)
+        if mocap_start is not None:  # the mocap bodies where the start state has them (a keyframe's mpos, mquat)
+            self.data.mocap_pos[:], self.data.mocap_quat[:] = mocap_start
         self.qpos_adr = np.ascontiguousarray(qpos_adr, dtype=np.int64)
         self.bodies = np.ascontiguousarray(bodies, dtype=np.int64)
         self.frames = np.full(len(self.bodies), -1, np.int64) if frames is None else np.ascontiguousarray(frames, np.int64)

@@ -275,7 +275,8 @@ class RerunSink:
         self.bodies = [b for b in range(1, model.nbody) if np.any(model.geom_bodyid == b)]
         start = mujoco.MjData(model)  # the joints not controlled are drawn where the run has them: at the start state
         ctx.arm.reset(start, ctx.arm.start_q0())
-        self.poses = PoseSampler(model, ctx.arm.qpos_adr, self.bodies, ctx.arm.site_id, start.qpos)
+        self.poses = PoseSampler(model, ctx.arm.qpos_adr, self.bodies, ctx.arm.site_id, start.qpos,
+                                 mocap_start=(start.mocap_pos, start.mocap_quat))
         self._log_static_geometry()
         self._log_static_series()
         self._travelled = ThinnedPath()

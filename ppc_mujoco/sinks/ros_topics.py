@@ -294,7 +294,8 @@ class RosTopics:
         self.parents = np.asarray(model.body_parentid[self.moving], dtype=int)
         # the moving bodies' poses in their parents' frames at each recorded q_true, the other
         # joints at the start state (compiled, on an MjData of its own: the sink's thread only)
-        self.poses = PoseSampler(model, arm.qpos_adr, self.moving, self.site, start.qpos, frames=self.parents)
+        self.poses = PoseSampler(model, arm.qpos_adr, self.moving, self.site, start.qpos, frames=self.parents,
+                                 mocap_start=(start.mocap_pos, start.mocap_quat))
         self.channels = {}
         for topic, name in _TOPICS.items():
             schema = writer.register_schema(name, "ros2msg", DEFINITIONS[name].encode())
