@@ -10,7 +10,7 @@ import yaml
 from ppc_mujoco.cli import main
 from ppc_mujoco.errors import ScenarioError
 from ppc_mujoco.spec import scenario as scenario_module
-from ppc_mujoco.spec.scenario import PACKAGE_PREFIX, load_scenario, model_package
+from ppc_mujoco.spec.scenario import PACKAGE_PREFIX, load_scenario, loads_scenario, model_package
 from ppc_mujoco.spec.shipped import ARMS_EXTRA, extra_packages
 
 from .conftest import ROOT, SCENARIOS
@@ -58,3 +58,18 @@ def test_a_shipped_robot_arm_without_its_package_names_the_package_and_the_arms_
     assert str(caught.value) == (f"{SCENARIOS / f'{name}.yaml'}: model: the model is in the package {package!r}, which is "
                                  f"not installed: pip install {package} (the shipped robot arms' packages: "
                                  "pip install 'ppc-mujoco[arms]')")
+
+
+@pytest.mark.parametrize("model, says", [
+    ("package:", "with NAME an installed Python package's name, got 'package:'"),
+    ("package:/x.xml", "with NAME an installed Python package's name, got 'package:/x.xml'"),
+    ("package:a.b/x.xml", "with NAME an installed Python package's name, got 'package:a.b/x.xml'"),
+    ("package:../x.xml", "with NAME an installed Python package's name, got 'package:../x.xml'"),
+    ("package: robosuite/x.xml", "with NAME an installed Python package's name, got 'package: robosuite/x.xml'"),
+    ("package:os/x.xml", "with NAME a package (a folder of files), but 'os' is a single module"),
+])
+def test_a_package_model_that_names_no_package_says_what_the_form_is_not_what_to_install(model, says, tmp_path):
+    text = (SCENARIOS / "reacher.yaml").read_text()
+    with pytest.raises(ScenarioError) as caught:
+        loads_scenario(text.replace(yaml.safe_load(text)["model"], f'"{model}"'), path=tmp_path / "mine.yaml")
+    assert caught.value.key == "model" and says in str(caught.value) and "pip install" not in str(caught.value)

@@ -545,6 +545,12 @@ def parse_scenario(data: Any, *, path: str | Path = "<scenario>", text: str = ""
     if period is not None:  # the sensing block checked as soon as the control period is known
         _sensing(raw.sensing, period, len(raw.task_axes), len(raw.joints), shown)
     package = model_package(raw.model)
+    if package is not None and not package.isidentifier():
+        raise ScenarioError(f"expected package:NAME/path/in/it.xml with NAME an installed Python package's name, got {raw.model!r}",
+                            path=shown, key="model")
+    if package is not None and package_root(package) is None and _is_module(package):
+        raise ScenarioError(f"expected package:NAME/path/in/it.xml with NAME a package (a folder of files), "
+                            f"but {package!r} is a single module", path=shown, key="model")
     if package is not None and package_root(package) is None:
         every_arm = f" (the shipped robot arms' packages: pip install 'ppc-mujoco[{ARMS_EXTRA}]')" \
             if package in extra_packages(ARMS_EXTRA) else ""
@@ -600,6 +606,15 @@ def package_root(package: str) -> Optional[Path]:
         found = None
     roots = list(found.submodule_search_locations or []) if found is not None else []
     return Path(roots[0]) if roots else None
+
+
+def _is_module(name: str) -> bool:
+    """True if ``name`` is an importable module that is not a package (found without importing it)."""
+    try:
+        found = importlib.util.find_spec(name)
+    except (ImportError, ValueError):
+        return False
+    return found is not None and not found.submodule_search_locations
 
 
 def model_location(text: str, scenario_path: Path) -> Path:
