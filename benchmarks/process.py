@@ -25,7 +25,7 @@ import numpy as np
 
 from ppc_mujoco.arm.replay import CommandReplay
 from ppc_mujoco.errors import PpcError
-from ppc_mujoco.simulation.engine import simulate
+from ppc_mujoco.simulation.engine import STATE_SPEC, simulate
 from ppc_mujoco.simulation.prepare import prepare
 from ppc_mujoco.spec.scenario import load_scenario
 
@@ -60,7 +60,7 @@ import mujoco
 import numpy as np
 m = mujoco.MjModel.from_binary_path(sys.argv[1])
 d = mujoco.MjData(m)
-mujoco.mj_setState(m, d, np.load(sys.argv[2]), mujoco.mjtState.mjSTATE_FULLPHYSICS)
+mujoco.mj_setState(m, d, np.load(sys.argv[2]), mujoco.mjtState.mjSTATE_INTEGRATION)  # the engine's start (STATE_SPEC)
 s1, s2, step = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_step
 for held in np.load(sys.argv[3]):
     s1(m, d); d.ctrl[:] = held; s2(m, d)
@@ -109,7 +109,11 @@ def _case(name: str, scenario: Path, python: str, tmp: Path, before: Path | None
     u = simulate(setup, keep_log=True).kept_log().column("u")[:ran]  # the same run, in this process, untimed
     steps = len(u)
     replay = CommandReplay(setup.arm, setup.scenario.q0, u, substeps)
-    np.save(start, replay.start)
+    start_data = mujoco.MjData(setup.arm.model)  # the engine's start state: physics, warm start and user inputs (mocap)
+    setup.arm.reset(start_data, setup.scenario.q0)
+    start_state = np.empty(mujoco.mj_stateSize(setup.arm.model, STATE_SPEC))
+    mujoco.mj_getState(setup.arm.model, start_data, start_state, STATE_SPEC)
+    np.save(start, start_state)
     np.save(control, replay.control[::substeps])  # the ctrl of each control step, held over its substeps
     commands = {"bare": ([python, "-c", _BARE.format(substeps=substeps), str(mjb), str(start), str(control)], ROOT),
                 "ours": ([*ours, "-q"], ROOT)}
