@@ -8,6 +8,10 @@ version. It lives under ``$PPC_MUJOCO_CACHE_DIR``, else ``$XDG_CACHE_HOME/ppc-mu
 else ``~/.cache/ppc-mujoco``; ``compiled_cache_dir(extra)`` gives the directory for code
 that also depends on other files (a third-party controller's module).
 
+numba's cache has no lock: two processes that need the same compiled code at once (two runs
+started together on an empty cache, the workers of a sweep or of the test suite) would both
+compile it. ``compile_lock`` makes the second wait for the first and then load its result.
+
 This module sits below every layer (with ``errors``, ``reals``, ``version`` and
 ``reading``) so that ``maths.jit`` can decorate with it while ``maths`` itself reads and
 writes no file.
@@ -15,15 +19,18 @@ writes no file.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import os
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
+from typing import Optional
 
+import filelock
 import numba
 
-__all__ = ["COMPILED_FOLDERS", "source_digest", "compiled_cache_dir", "package_cache_dir"]
+__all__ = ["COMPILED_FOLDERS", "source_digest", "compiled_cache_dir", "package_cache_dir", "compile_lock"]
 
 #: The package's folders whose modules hold compiled code (their sources key the cache).
 COMPILED_FOLDERS = ("maths", "kernels", "simulation")
@@ -68,3 +75,31 @@ def package_cache_dir() -> str:
     """``compiled_cache_dir()`` of the package's own sources, found once per process (at the
     first decoration of a compiled function)."""
     return compiled_cache_dir()
+
+
+@contextlib.contextmanager
+def compile_lock(cache_dir: str, key: str,
+                 waiting: Optional[Callable[[], contextlib.AbstractContextManager]] = None) -> Iterator[None]:
+    """Hold, for the block, the lock of one compilation (``key``: what is compiled, e.g. a
+    function and its argument types) in ``cache_dir``: a process that enters it while another
+    holds it waits (inside ``waiting()``, to say so) until that one has compiled and cached
+    the code, then loads it from the cache instead of compiling it too. The lock is the
+    operating system's (``filelock``): a process that dies while holding it releases it.
+    No lock without a cache directory (``""``: numba's default place)."""
+    if not cache_dir:
+        yield
+        return
+    name = hashlib.sha256(key.encode()).hexdigest()[:16]
+    lock = filelock.FileLock(Path(cache_dir) / f"compiling-{name}.lock")
+    try:
+        lock.acquire(timeout=0)
+    except filelock.Timeout:
+        with waiting() if waiting is not None else contextlib.nullcontext():
+            lock.acquire()
+    except OSError:  # a cache directory that cannot hold the lock file: compile without it
+        yield
+        return
+    try:
+        yield
+    finally:
+        lock.release()

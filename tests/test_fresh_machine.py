@@ -88,9 +88,11 @@ def test_ctrl_c_in_the_api_stops_the_loop_with_its_files_complete(short_scenario
     assert not list(out.glob("*.partial"))
 
 
-def test_the_loop_says_it_compiles_when_its_cache_has_never_held_it(tmp_path):
+def test_the_loop_says_it_compiles_when_its_cache_has_never_held_it_and_compiles_once_for_two_runs(tmp_path):
     # The loop is in this process's cache already (or loads from it); with the markers of
-    # earlier compilations gone, the run says that it compiles before the first step.
+    # earlier compilations gone, the run says that it compiles before the first step. Two
+    # such runs at once on an empty cache: one compiles, the other waits for it (saying that
+    # the loop compiles) and loads it from the cache instead of compiling it too.
     script = textwrap.dedent("""
         import sys
         from pathlib import Path
@@ -108,11 +110,17 @@ def test_the_loop_says_it_compiles_when_its_cache_has_never_held_it(tmp_path):
     """)
     cache = tmp_path / "cache"
     env = dict(os.environ, PPC_MUJOCO_CACHE_DIR=str(cache))
-    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=900)
-    assert proc.returncode == 0, proc.stderr
-    lines = proc.stdout.splitlines()
-    assert lines[0].startswith("ppc-mujoco: compiling the control loop once for this kind of scenario ("), lines
-    assert lines[1].startswith("compiled ") and lines[2] == "again 0.0", lines
+    procs = [subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+             for _ in range(2)]
+    outputs = [proc.communicate(timeout=900) for proc in procs]
+    for proc, (_, stderr) in zip(procs, outputs):
+        assert proc.returncode == 0, stderr
+    said = sorted(stdout.splitlines() for stdout, _ in outputs)
+    for lines in said:
+        assert lines[0].startswith("ppc-mujoco: compiling the control loop once for this kind of scenario ("), said
+        assert lines[-1] == "again 0.0", said
+    verdicts = sorted(next(line.split()[0] for line in lines if line.startswith(("compiled ", "loaded "))) for lines in said)
+    assert verdicts == ["compiled", "loaded"], said  # not compiled twice
     assert list(cache.glob("numba-*/run_rows-*.compiled"))  # the next process loads it without a word
     proc = subprocess.run([sys.executable, "-c", script.replace("marker.unlink()", "pass")], capture_output=True, text=True,
                           env=env, timeout=900)
