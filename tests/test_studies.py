@@ -33,8 +33,11 @@ from .test_level_scan import bisected
 TABLES = ROOT / "recordings" / "studies"
 STUDIES = ROOT / "scenarios" / "studies"
 NAMES = ["control_period", "servo", "camera", "baseline", "monte_carlo", "sensitivity", "arms"]
-#: The draws re-run by default: the first and one more (every block runs at least 10 draws).
-SUBSET = (0, 7)
+#: The draw re-run by default: one that is not the first, so that its rows come without the draws
+#: before it being run (every block runs at least 10 draws, so it is in each; it is scanned on
+#: every level where a block scans its first 10 or 20 so, and stops at its first failure in
+#: servo's kv block, which scans its first 5 so).
+SUBSET = (7,)
 
 
 def _lines(path) -> tuple[str, list[str]]:
