@@ -90,16 +90,17 @@ def compile_lock(cache_dir: str, key: str,
         yield
         return
     name = hashlib.sha256(key.encode()).hexdigest()[:16]
-    lock = filelock.FileLock(Path(cache_dir) / f"compiling-{name}.lock")
+    lock: Optional[filelock.BaseFileLock] = filelock.FileLock(Path(cache_dir) / f"compiling-{name}.lock")
     try:
-        lock.acquire(timeout=0)
-    except filelock.Timeout:
-        with waiting() if waiting is not None else contextlib.nullcontext():
-            lock.acquire()
+        try:
+            lock.acquire(timeout=0)
+        except filelock.Timeout:  # another process compiles it
+            with waiting() if waiting is not None else contextlib.nullcontext():
+                lock.acquire()
     except OSError:  # a cache directory that cannot hold the lock file: compile without it
-        yield
-        return
+        lock = None
     try:
         yield
     finally:
-        lock.release()
+        if lock is not None:
+            lock.release()
