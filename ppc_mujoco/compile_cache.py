@@ -90,7 +90,8 @@ def compile_lock(cache_dir: str, key: str,
         yield
         return
     name = hashlib.sha256(key.encode()).hexdigest()[:16]
-    lock: Optional[filelock.BaseFileLock] = filelock.FileLock(Path(cache_dir) / f"compiling-{name}.lock")
+    lock = filelock.FileLock(Path(cache_dir) / f"compiling-{name}.lock")
+    held = True
     try:
         try:
             lock.acquire(timeout=0)
@@ -98,9 +99,9 @@ def compile_lock(cache_dir: str, key: str,
             with waiting() if waiting is not None else contextlib.nullcontext():
                 lock.acquire()
     except OSError:  # a cache directory that cannot hold the lock file: compile without it
-        lock = None
+        held = False
     try:
         yield
     finally:
-        if lock is not None:
+        if held:
             lock.release()
