@@ -4,6 +4,7 @@ of every physics step, and the run's own states, bit for bit, for every shipped 
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -47,25 +48,52 @@ def test_the_replayed_commands_are_the_run_s_own_motion_at_every_instant(name):
     assert np.array_equal(site[:, arm.task_axes], x_true)
 
 
-OBSTACLE = """<mujoco model="obstacle">
+#: A two-link arm with velocity servos, its end effector the site ``tip``.
+_LINKS = """
+      <body name="link1">
+        <joint name="shoulder"/>
+        <geom fromto="0 0 0 0.5 0 0" mass="1"/>
+        <body name="link2" pos="0.5 0 0">
+          <joint name="elbow"/>
+          <geom fromto="0 0 0 0.4 0 0" mass="0.5"/>
+          <body name="hand" pos="0.4 0 0"><geom type="sphere" size="0.03" mass="0.1"/><site name="tip"/></body>
+        </body>
+      </body>"""
+
+
+def _keyframed(name: str, world: str, mpos: str, contacts: bool) -> str:
+    """The arm in ``world`` (``{links}`` where it goes), starting at the keyframe ``home``: q, and
+    the mocap body at ``mpos``."""
+    collide = "" if contacts else ' contype="0" conaffinity="0"'
+    return f"""<mujoco model="{name}">
   <option timestep="0.001" integrator="implicitfast"/>
-  <default><joint axis="0 0 1" armature="0.01" damping="0.1"/><geom type="capsule" size="0.02"/></default>
-  <worldbody>
-    <body name="link1">
-      <joint name="shoulder"/>
-      <geom fromto="0 0 0 0.5 0 0" mass="1"/>
-      <body name="link2" pos="0.5 0 0">
-        <joint name="elbow"/>
-        <geom fromto="0 0 0 0.4 0 0" mass="0.5"/>
-        <body name="hand" pos="0.4 0 0"><geom type="sphere" size="0.03" mass="0.1"/><site name="tip"/></body>
-      </body>
-    </body>
-    <body name="block" mocap="true" pos="3 3 0"><geom type="box" size="0.05 0.05 0.05"/></body>
+  <default><joint axis="0 0 1" armature="0.01" damping="0.1"/><geom type="capsule" size="0.02"{collide}/></default>
+  <worldbody>{world.format(links=_LINKS)}
   </worldbody>
   <actuator><velocity joint="shoulder" kv="200"/><velocity joint="elbow" kv="100"/></actuator>
-  <keyframe><key name="home" qpos="0.3 1.5" mpos="0.40 0.60 0"/></keyframe>
+  <keyframe><key name="home" qpos="0.3 1.5" mpos="{mpos}"/></keyframe>
 </mujoco>
 """
+
+
+#: A mocap block that the keyframe puts against the hand (its body ``pos`` is 3 m away).
+OBSTACLE = _keyframed("obstacle", '{links}\n    <body name="block" mocap="true" pos="3 3 0"><geom type="box" size="0.05 0.05 0.05"/></body>',
+                      "0.40 0.60 0", contacts=True)
+#: The arm's base a mocap body that the keyframe moves 0.11 m from its ``pos``.
+MOCAP_BASE = _keyframed("mocap_base", '\n    <body name="base" mocap="true" pos="0 0 0"><geom type="box" size="0.05 0.05 0.05"/>'
+                        '{links}\n    </body>', "0.1 -0.05 0", contacts=False)
+
+
+def keyframed_scenario(folder: Path, model: str, duration: float = 0.2) -> Path:
+    """``folder/arm.xml`` (``model``) and a scenario of it from its keyframe ``home``."""
+    (folder / "arm.xml").write_text(model)
+    path = folder / "keyframed.yaml"
+    path.write_text(
+        f"model: arm.xml\nend_effector: {{site: tip}}\njoints: [shoulder, elbow]\nq0: home\nduration: {duration}\n"
+        "trajectory: {name: paper_circle, center: start, radius: 0.02}\n"
+        "controller: {name: ppc, kinematics: mjcf, k: [1, 1], Gamma: [10, 10], phi_hat0: [0.4, 0.3]}\n"
+        "bounds: {Delta: [0.02, 0.02]}\n")
+    return path
 
 
 def test_a_keyframe_s_mocap_pose_is_in_the_replay_as_in_the_run(tmp_path):
@@ -73,13 +101,7 @@ def test_a_keyframe_s_mocap_pose_is_in_the_replay_as_in_the_run(tmp_path):
     body's ``pos``); the engine sets it (``mjSTATE_INTEGRATION`` has the mocap poses), so the
     replay must too: ``mujoco.rollout`` resets every user input not in ``control_spec`` to the
     model's default (the mocap body's ``pos``, 3 m away)."""
-    (tmp_path / "arm.xml").write_text(OBSTACLE)
-    (tmp_path / "obstacle.yaml").write_text(
-        "model: arm.xml\nend_effector: {site: tip}\njoints: [shoulder, elbow]\nq0: home\nduration: 0.2\n"
-        "trajectory: {name: paper_circle, center: start, radius: 0.02}\n"
-        "controller: {name: ppc, kinematics: mjcf, k: [1, 1], Gamma: [10, 10], phi_hat0: [0.4, 0.3]}\n"
-        "bounds: {Delta: [0.02, 0.02]}\n")
-    res = simulate(variant(tmp_path / "obstacle.yaml"), keep_log=True)
+    res = simulate(variant(keyframed_scenario(tmp_path, OBSTACLE)), keep_log=True)
     log, arm, sc = res.kept_log(), res.setup.arm, res.scenario
     u, q_true = log.column("u"), log.column("q_true")
     replay = CommandReplay(arm, sc.q0, u[:-1], sc.substeps)
@@ -87,40 +109,11 @@ def test_a_keyframe_s_mocap_pose_is_in_the_replay_as_in_the_run(tmp_path):
     assert np.array_equal(replay.qpos()[::sc.substeps][:, arm.qpos_adr], q_true)
 
 
-MOCAP_BASE = """<mujoco model="mocap_base">
-  <option timestep="0.001" integrator="implicitfast"/>
-  <default><joint axis="0 0 1" armature="0.01" damping="0.1"/><geom type="capsule" size="0.02" contype="0" conaffinity="0"/></default>
-  <worldbody>
-    <body name="base" mocap="true" pos="0 0 0">
-      <geom type="box" size="0.05 0.05 0.05"/>
-      <body name="link1">
-        <joint name="shoulder"/>
-        <geom fromto="0 0 0 0.5 0 0" mass="1"/>
-        <body name="link2" pos="0.5 0 0">
-          <joint name="elbow"/>
-          <geom fromto="0 0 0 0.4 0 0" mass="0.5"/>
-          <site name="tip" pos="0.4 0 0"/>
-        </body>
-      </body>
-    </body>
-  </worldbody>
-  <actuator><velocity joint="shoulder" kv="200"/><velocity joint="elbow" kv="100"/></actuator>
-  <keyframe><key name="home" qpos="0.3 1.5" mpos="0.1 -0.05 0"/></keyframe>
-</mujoco>
-"""
-
-
 def test_an_arm_on_a_keyframe_s_mocap_base_is_replayed_and_judged_between_samples_where_the_run_was(tmp_path):
     """The arm's base is a mocap body the keyframe moves 0.11 m: the replay's site at every
     control instant (``physics_steps``, the between-samples judgement) is the run's ``x_true``,
     the mocap pose held as in the run (not the model's, which would put every point 0.11 m off)."""
-    (tmp_path / "arm.xml").write_text(MOCAP_BASE)
-    (tmp_path / "base.yaml").write_text(
-        "model: arm.xml\nend_effector: {site: tip}\njoints: [shoulder, elbow]\nq0: home\nduration: 0.2\n"
-        "trajectory: {name: paper_circle, center: start, radius: 0.02}\n"
-        "controller: {name: ppc, kinematics: mjcf, k: [1, 1], Gamma: [10, 10], phi_hat0: [0.4, 0.3]}\n"
-        "bounds: {Delta: [0.02, 0.02]}\n")
-    res = simulate(variant(tmp_path / "base.yaml"), keep_log=True)
+    res = simulate(variant(keyframed_scenario(tmp_path, MOCAP_BASE)), keep_log=True)
     x_true = res.kept_log().column("x_true")
     t, x, every = physics_steps(res)
     assert every == res.scenario.substeps and len(t) == len(x) == (len(x_true) - 1) * every + 1

@@ -18,7 +18,7 @@ from ppc_mujoco.sinks.ros_topics import PATH_STRIDE, RosTopics
 from ppc_mujoco.spec.scenario import load_scenario
 
 from .conftest import SCENARIOS
-from .test_command_replay import MOCAP_BASE
+from .test_command_replay import MOCAP_BASE, keyframed_scenario
 
 
 def _read(path):
@@ -374,13 +374,7 @@ def test_the_compiled_pose_sampler_refuses_ids_it_would_read_out_of_bounds(chang
 def test_tf_of_an_arm_on_a_keyframe_s_mocap_base_puts_the_base_where_the_keyframe_has_it(tmp_path):
     """A mocap base that the start keyframe moves (``mpos``): ``/tf``'s base frame, and the site,
     are at the keyframe's pose, where the run's base is, not at the model's ``pos``."""
-    (tmp_path / "arm.xml").write_text(MOCAP_BASE)
-    (tmp_path / "base.yaml").write_text(
-        "model: arm.xml\nend_effector: {site: tip}\njoints: [shoulder, elbow]\nq0: home\nduration: 0.01\n"
-        "trajectory: {name: paper_circle, center: start, radius: 0.02}\n"
-        "controller: {name: ppc, kinematics: mjcf, k: [1, 1], Gamma: [10, 10], phi_hat0: [0.4, 0.3]}\n"
-        "bounds: {Delta: [0.02, 0.02]}\n")
-    setup = prepare(load_scenario(tmp_path / "base.yaml"))
+    setup = prepare(load_scenario(keyframed_scenario(tmp_path, MOCAP_BASE, duration=0.01)))
     topics = RosTopics(NoChannels(), setup)
     base = mujoco.mj_name2id(setup.arm.model, mujoco.mjtObj.mjOBJ_BODY, "base")
     pos, _, site = topics.poses(np.array([[0.3, 1.5]]))
