@@ -500,12 +500,16 @@ def test_a_nul_character_in_a_path_is_one_line(short_scenario, tmp_path):
 # -- stale partial files ------------------------------------------------------------------------
 
 def start_writing(path: Path, out: Path) -> subprocess.Popen:
-    proc = subprocess.Popen([sys.executable, "-m", "ppc_mujoco", "run", str(path), "--out", str(out), "-q"],
+    """A long run (killed by the test) writing its partial files: ``--allow-large``, so that its
+    output estimate (GBs for the whole duration) is not refused on a machine with less free disk."""
+    proc = subprocess.Popen([sys.executable, "-m", "ppc_mujoco", "run", str(path), "--out", str(out), "-q", "--allow-large"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                             env=dict(os.environ, PYTHONPATH=str(ROOT)))
     deadline = time.time() + 120
     while len(list(out.glob(f"*.{proc.pid}-*.partial"))) < 2:
-        assert proc.poll() is None and time.time() < deadline, "the run did not start writing"
+        if proc.poll() is not None:
+            pytest.fail(f"the run did not start writing: it exited {proc.returncode}: {proc.stderr.read() if proc.stderr else ''}")
+        assert time.time() < deadline, "the run did not start writing in 120 s"
         time.sleep(0.05)
     return proc
 
