@@ -30,11 +30,9 @@ from functools import partial
 from typing import Any, Optional, Protocol
 
 import mujoco
-import numba
 import numpy as np
 
 from ..arm.model import Arm, load_arm
-from ..compile_cache import compile_lock
 from ..errors import PpcError, WriteError
 from ..kernels import new_work
 from ..kernels.events import EVENT_KINDS, INTERRUPTED, describe, max_per_step, new_event_buffer
@@ -353,7 +351,7 @@ class Batch:
         try:
             # a run's Ctrl-C while it compiles stops it at once: no step, no file is finished (a
             # sweep notes it, as always, and keeps the rows it has)
-            with flag.acting() if sinks else contextlib.nullcontext(), _one_compiler(self._arguments(0, 0, 0), compiling):
+            with flag.acting() if sinks else contextlib.nullcontext():
                 self.loop_ready = ready_loop(self._arguments(0, 0, 0), compiling)
             self._run_rows = compiled_for(self._arguments(0, 0, 0))
             wall0 = _time.perf_counter()
@@ -528,21 +526,6 @@ def _begin(sinks: Sequence[Sink], setup: RunSetup) -> None:
             if isinstance(exc, WriteError):
                 raise exc.noted("nothing was run") from None
             raise
-
-
-def _one_compiler(args: tuple, compiling: Optional[Compiling]) -> contextlib.AbstractContextManager:
-    """While the loop is not ready in this process for the types of ``args``: its
-    ``compile_lock`` in the loop's cache, so that of two processes that would compile it at
-    once (two runs on an empty cache, a sweep's or the tests' workers) one compiles and the
-    other waits, inside ``compiling(True)``, and then loads it from the cache."""
-    function = loop_function()
-    overloads = getattr(function, "overloads", None)
-    if overloads is None:  # NUMBA_DISABLE_JIT: the plain Python function
-        return contextlib.nullcontext()
-    signature = tuple(numba.typeof(a) for a in args)
-    if signature in overloads:
-        return contextlib.nullcontext()
-    return compile_lock(function.stats.cache_path, f"run_rows {signature}", None if compiling is None else partial(compiling, True))
 
 
 def simulate(scenario: Scenario | RunSetup, *, sinks: Sequence[Sink] = (), progress: Optional[Callable[[int], None]] = None,

@@ -32,6 +32,7 @@ Python (``maths.jit``).
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import math
 import threading
@@ -43,7 +44,7 @@ from typing import Any, NamedTuple, Optional
 import numba
 import numpy as np
 
-from ..compile_cache import compiled_cache_dir
+from ..compile_cache import compile_lock, compiled_cache_dir
 from ..kernels import Observation, Output, controller_files, controller_lyapunov, controller_step
 from ..kernels.events import BOUND_CROSSED, BOUND_REENTERED, NON_FINITE_COMMAND, RUN_STOPPED, UNSTABLE, emit
 from ..maths.bounds import active_bound, bound_and_rate, bound_ratio, steady_bound
@@ -559,7 +560,11 @@ def ready_loop(args: tuple, compiling: Optional[Compiling] = None) -> LoopReady:
     ``compiling``: a callable ``compiling(expected)`` returning a context manager, entered
     while the loop is compiled: at once (``expected=True``) when this cache has never held
     the loop for these types (a marker file beside numba's, written after each compilation),
-    or after ``LATE_NOTICE`` s of a load that turns out to compile (``expected=False``)."""
+    or after ``LATE_NOTICE`` s of a load that turns out to compile (``expected=False``).
+
+    Of two processes that would compile it at once (two runs on an empty cache, a sweep's or the
+    tests' workers), one compiles and the other waits on its ``compile_lock``, inside
+    ``compiling(True)``, and then loads it from the cache."""
     function = loop_function()
     compile_for = getattr(function, "compile", None)
     if compile_for is None:  # NUMBA_DISABLE_JIT: the plain Python function
@@ -567,16 +572,18 @@ def ready_loop(args: tuple, compiling: Optional[Compiling] = None) -> LoopReady:
     signature = tuple(numba.typeof(a) for a in args)
     if signature in function.overloads:
         return LoopReady(0.0, False)
-    marker = _marker(signature)
-    misses = function.stats.cache_misses.get(signature, 0)
-    start = time.perf_counter()
-    expected = marker is not None and not marker.exists()
-    with _notice(compiling, expected):
-        compile_for(signature)
-    compiled = function.stats.cache_misses.get(signature, 0) > misses
-    if compiled and marker is not None:
-        with contextlib.suppress(OSError):
-            marker.write_text(str(signature))
+    waiting = None if compiling is None else functools.partial(compiling, True)
+    with compile_lock(function.stats.cache_path, f"run_rows {signature}", waiting):
+        marker = _marker(signature)
+        misses = function.stats.cache_misses.get(signature, 0)
+        start = time.perf_counter()
+        expected = marker is not None and not marker.exists()
+        with _notice(compiling, expected):
+            compile_for(signature)
+        compiled = function.stats.cache_misses.get(signature, 0) > misses
+        if compiled and marker is not None:
+            with contextlib.suppress(OSError):
+                marker.write_text(str(signature))
     return LoopReady(time.perf_counter() - start, compiled)
 
 
