@@ -114,20 +114,18 @@ def apply_options(spec: mujoco.MjSpec, physics: PhysicsFile, *, timestep: Option
         "gravity": [float(g) for g in opt.gravity],
         "contacts": not (int(opt.disableflags) & contact_bit),
     }
+    asked = {"timestep": timestep, "integrator": physics.integrator,
+             "gravity": list(physics.gravity) if physics.gravity is not None else None, "contacts": physics.contacts}
+    stepped = STEPPED_AS[model_integrator][0] if model_integrator in STEPPED_AS else None
+    integrator = physics.integrator or stepped
+    in_force = {**asked, "integrator": integrator}
     if timestep is not None:
         opt.timestep = timestep
-    if physics.integrator is not None:
-        opt.integrator = INTEGRATORS[physics.integrator]
-    elif model_integrator in STEPPED_AS:
-        opt.integrator = INTEGRATORS[STEPPED_AS[model_integrator][0]]
+    if integrator is not None:
+        opt.integrator = INTEGRATORS[integrator]
     if physics.gravity is not None:
         opt.gravity = list(physics.gravity)
     if physics.contacts is not None:
         opt.disableflags = (int(opt.disableflags) & ~contact_bit) | (0 if physics.contacts else contact_bit)
-    stepped = STEPPED_AS[model_integrator][0] if model_integrator in STEPPED_AS else None
-    used = {"timestep": timestep, "integrator": physics.integrator or stepped,
-            "gravity": list(physics.gravity) if physics.gravity is not None else None, "contacts": physics.contacts}
-    overridden = {**{k: used[k] is not None and used[k] != v for k, v in model.items()},
-                  "integrator": physics.integrator is not None and physics.integrator != model_integrator}
-    return {k: {"value": used[k] if used[k] is not None else v, "model": v, "overridden": overridden[k]}
-            for k, v in model.items()}
+    return {k: {"value": in_force[k] if in_force[k] is not None else v, "model": v,
+                "overridden": asked[k] is not None and asked[k] != v} for k, v in model.items()}
