@@ -50,7 +50,7 @@ def test_a_model_in_a_package_that_is_not_installed_is_one_line_naming_file_key_
 
 @pytest.mark.parametrize("name", sorted(_package_models()))
 def test_a_shipped_robot_arm_without_its_package_names_the_package_and_the_arms_extra(name, monkeypatch):
-    monkeypatch.setattr(scenario_module, "package_root", lambda package: None)  # as in a user's install without it
+    monkeypatch.setattr(scenario_module, "_find", lambda package: None)  # as in a user's install without it: no such module
     with pytest.raises(ScenarioError) as caught:
         load_scenario(SCENARIOS / f"{name}.yaml")
     package = _package_models()[name]

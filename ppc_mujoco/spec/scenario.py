@@ -544,18 +544,9 @@ def parse_scenario(data: Any, *, path: str | Path = "<scenario>", text: str = ""
     period = raw.control_period if raw.control_period is not None else raw.timestep
     if period is not None:  # the sensing block checked as soon as the control period is known
         _sensing(raw.sensing, period, len(raw.task_axes), len(raw.joints), shown)
-    package = model_package(raw.model)
-    if package is not None and not package.isidentifier():
-        raise ScenarioError(f"expected package:NAME/path/in/it.xml with NAME an installed Python package's name, got {raw.model!r}",
-                            path=shown, key="model")
-    if package is not None and package_root(package) is None and _is_module(package):
-        raise ScenarioError(f"expected package:NAME/path/in/it.xml with NAME a package (a folder of files), "
-                            f"but {package!r} is a single module", path=shown, key="model")
-    if package is not None and package_root(package) is None:
-        every_arm = f" (the shipped robot arms' packages: pip install 'ppc-mujoco[{ARMS_EXTRA}]')" \
-            if package in extra_packages(ARMS_EXTRA) else ""
-        raise ScenarioError(f"the model is in the package {package!r}, which is not installed: pip install {package}{every_arm}",
-                            path=shown, key="model")
+    problem = _package_problem(raw.model)
+    if problem is not None:
+        raise ScenarioError(problem, path=shown, key="model")
     scenario = Scenario(
         name=raw.name or path.stem,
         description=raw.description,
@@ -597,24 +588,37 @@ def model_package(text: str) -> Optional[str]:
     return text[len(PACKAGE_PREFIX):].partition("/")[0] if text.startswith(PACKAGE_PREFIX) else None
 
 
+def _find(package: str) -> Optional[importlib.machinery.ModuleSpec]:
+    """The installed module ``package``, found without importing it (None if there is none)."""
+    try:
+        return importlib.util.find_spec(package) if package and "." not in package else None
+    except (ImportError, ValueError):
+        return None
+
+
 def package_root(package: str) -> Optional[Path]:
     """The folder of the installed Python package ``package``, found without importing it;
     None if it is not installed (or is not a package's name)."""
-    try:
-        found = importlib.util.find_spec(package) if package and "." not in package else None
-    except (ImportError, ValueError):
-        found = None
+    found = _find(package)
     roots = list(found.submodule_search_locations or []) if found is not None else []
     return Path(roots[0]) if roots else None
 
 
-def _is_module(name: str) -> bool:
-    """True if ``name`` is an importable module that is not a package (found without importing it)."""
-    try:
-        found = importlib.util.find_spec(name)
-    except (ImportError, ValueError):
-        return False
-    return found is not None and not found.submodule_search_locations
+def _package_problem(text: str) -> Optional[str]:
+    """Why ``model: package:NAME/...`` names no installed package (None if it does, or is a path)."""
+    package = model_package(text)
+    if package is None:
+        return None
+    if not package.isidentifier():
+        return f"expected package:NAME/path/in/it.xml with NAME an installed Python package's name, got {text!r}"
+    found = _find(package)
+    if found is not None and found.submodule_search_locations:
+        return None
+    if found is not None:
+        return f"expected package:NAME/path/in/it.xml with NAME a package (a folder of files), but {package!r} is a single module"
+    every_arm = f" (the shipped robot arms' packages: pip install 'ppc-mujoco[{ARMS_EXTRA}]')" \
+        if package in extra_packages(ARMS_EXTRA) else ""
+    return f"the model is in the package {package!r}, which is not installed: pip install {package}{every_arm}"
 
 
 def model_location(text: str, scenario_path: Path) -> Path:
