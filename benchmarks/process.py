@@ -23,7 +23,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from ppc_mujoco.arm.replay import CommandReplay
+from ppc_mujoco.arm.replay import held_controls
 from ppc_mujoco.errors import PpcError
 from ppc_mujoco.simulation.engine import STATE_SPEC, simulate
 from ppc_mujoco.simulation.prepare import prepare
@@ -108,13 +108,12 @@ def _case(name: str, scenario: Path, python: str, tmp: Path, before: Path | None
     substeps = setup.scenario.substeps
     u = simulate(setup, keep_log=True).kept_log().column("u")[:ran]  # the same run, in this process, untimed
     steps = len(u)
-    replay = CommandReplay(setup.arm, setup.scenario.q0, u, substeps)
     start_data = mujoco.MjData(setup.arm.model)  # the engine's start state: physics, warm start and user inputs (mocap)
     setup.arm.reset(start_data, setup.scenario.q0)
     start_state = np.empty(mujoco.mj_stateSize(setup.arm.model, STATE_SPEC))
     mujoco.mj_getState(setup.arm.model, start_data, start_state, STATE_SPEC)
     np.save(start, start_state)
-    np.save(control, replay.control[::substeps])  # the ctrl of each control step, held over its substeps
+    np.save(control, held_controls(setup.arm, u, 1, start_data.ctrl))  # the ctrl of each control step, held over its substeps
     commands = {"bare": ([python, "-c", _BARE.format(substeps=substeps), str(mjb), str(start), str(control)], ROOT),
                 "ours": ([*ours, "-q"], ROOT)}
     if before is not None:

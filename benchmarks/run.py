@@ -143,6 +143,7 @@ def replay_loop(replay: CommandReplay, substeps: int) -> None:
     data = mujoco.MjData(model)
     mujoco.mj_setState(model, data, replay.start, mujoco.mjtState.mjSTATE_FULLPHYSICS)
     data.qacc_warmstart[:] = replay.warmstart
+    data.mocap_pos[:], data.mocap_quat[:] = replay.mocap_start()  # as the rollout's rows hold them
     ctrl = data.ctrl
     s1, s2, step = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_step
     for held in replay.control[::substeps]:

@@ -66,21 +66,26 @@ class CommandReplay:
         mujoco.mj_getState(self.model, self.data, self.start, _FULL)
         self.warmstart = self.data.qacc_warmstart.copy()
         self._mocap = (self.data.mocap_pos.copy(), self.data.mocap_quat.copy())  # rollout steps self.data
-        self.control = held_controls(arm, u, substeps, self.data.ctrl)
+        control = held_controls(arm, u, substeps, self.data.ctrl)
         user = np.empty(mujoco.mj_stateSize(self.model, _USER))
         mujoco.mj_getState(self.model, self.data, user, _USER)
-        self.inputs = np.repeat(user[None, :], len(self.control), axis=0)
-        self.inputs[:, :self.model.nu] = self.control
-        self.states = np.empty((len(self.control), len(self.start)))
-        self._sensordata = np.empty((len(self.control), self.model.nsensordata))
+        self.inputs = np.repeat(user[None, :], len(control), axis=0)
+        self.inputs[:, :self.model.nu] = control
+        self.states = np.empty((len(control), len(self.start)))
+        self._sensordata = np.empty((len(control), self.model.nsensordata))
         self._rollout = Rollout(nthread=0)
+
+    @property
+    def control(self) -> np.ndarray:
+        """``(K substeps, nu)`` the ctrl of every physics step (a view of ``inputs``)."""
+        return self.inputs[:, :self.model.nu]
 
     def run(self) -> np.ndarray:
         """``(K substeps, nstate)`` the states after every physics step, by ``mujoco.rollout``."""
-        if len(self.control):
+        if len(self.inputs):
             # the arrays as made above (C order, float64): passed as they are, no check or copy per call
             self._rollout.rollout([self.model], [self.data], self.start[None], self.inputs[None], skip_checks=True,
-                                  control_spec=_USER, nstep=len(self.control), initial_warmstart=self.warmstart[None],
+                                  control_spec=_USER, nstep=len(self.inputs), initial_warmstart=self.warmstart[None],
                                   state=self.states[None], sensordata=self._sensordata[None])
         return self.states
 
